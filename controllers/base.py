@@ -1,0 +1,59 @@
+"""The common shape of every longitudinal law.
+
+Every law is a frozen dataclass with
+
+* ``delay``: its response delay tau_n [s] (eq. dyn: v_n' = sat(u_n(t - tau_n))),
+* ``n_ahead``: how many vehicles ahead it reads (1 for OVM/ACC/ATC, M for CCC/CTC, 0 for a lone CC),
+* ``n_behind``: how many connected vehicles behind it reads (0 for vehicle control, N-terms for TC/ATC/CTC),
+* ``accel(h, v, v_ahead, v_behind)``: the commanded acceleration u_n [m/s^2] from the headway h [m] to the
+  vehicle immediately ahead, the own speed v [m/s], the speeds of the vehicles ahead (nearest first) and the
+  speeds of the connected vehicles behind, all scalars or numpy arrays of one shape;
+* ``equilibrium_headway(v)``: the headway h* at which the law holds speed v with every neighbour at v.
+
+The same call serves the SUMO loop (one array over all vehicles of one law), the batch engine
+(arrays [runs]) and the linearisation (finite differences at the equilibrium).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, Sequence, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from controllers.policies import speed_policy
+
+
+@runtime_checkable
+class Law(Protocol):
+    """Structural type of a longitudinal law (see the module docstring)."""
+
+    @property
+    def delay(self) -> float: ...
+
+    @property
+    def n_ahead(self) -> int: ...
+
+    @property
+    def n_behind(self) -> int: ...
+
+    def accel(self, h: ArrayLike, v: ArrayLike, v_ahead: Sequence[ArrayLike] = (),
+              v_behind: Sequence[ArrayLike] = ()) -> np.ndarray: ...
+
+    def equilibrium_headway(self, v: ArrayLike) -> np.ndarray: ...
+
+
+def speed_feedback(v, speeds: Sequence[ArrayLike], gains: Sequence[float], v_max: float):
+    """sum_m gains[m] (W(speeds[m]) - v): the speed-feedback sums of eqs. (CCC), (TC_multi), (CTC_multi)."""
+    v = np.asarray(v, dtype=float)
+    total = np.zeros(np.broadcast(v, *speeds).shape) if speeds else np.zeros_like(v)
+    for g, vm in zip(gains, speeds, strict=True):
+        if g != 0.0:
+            total = total + g * (speed_policy(np.asarray(vm, dtype=float), v_max) - v)
+    return total
+
+
+def need(law_name: str, what: str, got: Sequence, n: int) -> None:
+    """Guard: the law needs ``n`` entries of ``what``."""
+    if len(got) != n:
+        raise ValueError(f"{law_name}.accel: needs {n} {what} speed(s), got {len(got)}")

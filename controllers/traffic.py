@@ -1,0 +1,143 @@
+"""Traffic control with feedback from connected vehicles behind: TC, ATC, CTC (paper Sec. 2.3, Example 3).
+
+* :class:`TC`  eq. (TC_multi):  u = beta (v_ref - v) + sum_n beta_n (W(v_n) - v)
+* :class:`ATC` eq. (ATC):       u = alpha (V(h) - v) + beta (W(v_1) - v) + beta_B (W(v_-N) - v)
+* :class:`CTC` eq. (CTC_multi): u = alpha (V(h) - v) + sum_m beta_m (W(v_m) - v) + sum_n beta_n (W(v_n) - v)
+
+Eq. (ATC) writes V(s_1 - s_0); as in eq. (ACC) the headway h_0 = s_1 - s_0 - l_0 is used.
+Which vehicles behind are connected is the scenario's business; the law only sees their speeds, in the
+order of its gain vector. Defaults are the Appendix table (beta_B = 0.2 1/s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from controllers._validate import check_gains, check_range
+from controllers.base import need, speed_feedback
+from controllers.cruise import CC, Reference, _check_av
+from controllers.policies import AV_POLICY, RangePolicy
+
+
+@dataclass(frozen=True)
+class TC:
+    """Traffic control, eq. (TC_multi): CC plus speed feedback from connected vehicles behind."""
+
+    beta: float = 0.5
+    betas_behind: tuple[float, ...] = (0.2,)  #: beta_{-1..-N} in the order of the connected vehicles [1/s]
+    sigma: float = 0.6
+    reference: Reference = "ahead"
+    v_ref: float = 20.0
+    policy: RangePolicy = field(default=AV_POLICY)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "betas_behind", tuple(self.betas_behind))
+        check_gains("TC", "betas_behind", self.betas_behind)
+        self._cc  # validates beta, sigma, reference, v_ref
+
+    @property
+    def _cc(self) -> CC:
+        return CC(beta=self.beta, sigma=self.sigma, reference=self.reference, v_ref=self.v_ref,
+                  policy=self.policy)
+
+    @property
+    def delay(self) -> float:
+        return self.sigma
+
+    @property
+    def n_ahead(self) -> int:
+        return self._cc.n_ahead
+
+    @property
+    def n_behind(self) -> int:
+        return len(self.betas_behind)
+
+    def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
+        """u_0 = beta (v_ref - v_0) + sum_n beta_n (W(v_n) - v_0) [m/s^2], eq. (TC_multi)."""
+        need("TC", "behind", v_behind, self.n_behind)
+        return (self._cc.accel(h, v, v_ahead)
+                + speed_feedback(v, v_behind, self.betas_behind, self.policy.v_max))
+
+    def equilibrium_headway(self, v):
+        return self.policy.headway(v)
+
+
+@dataclass(frozen=True)
+class ATC:
+    """Adaptive traffic control with one connected vehicle N cars behind, eq. (ATC)."""
+
+    alpha: float = 0.4
+    beta: float = 0.5
+    beta_b: float = 0.2  #: beta_B, gain on the connected vehicle behind [1/s]
+    sigma: float = 0.6
+    policy: RangePolicy = field(default=AV_POLICY)
+
+    n_ahead = 1
+    n_behind = 1
+
+    def __post_init__(self) -> None:
+        _check_av("ATC", self.alpha, self.sigma)
+        check_range("ATC", "beta", self.beta, 0.0, None, unit="1/s")
+        check_range("ATC", "beta_b", self.beta_b, 0.0, None, unit="1/s")
+
+    @property
+    def delay(self) -> float:
+        return self.sigma
+
+    def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
+        """u_0 = alpha (V(h_0) - v_0) + beta (W(v_1) - v_0) + beta_B (W(v_-N) - v_0) [m/s^2], eq. (ATC)."""
+        need("ATC", "ahead", v_ahead, 1)
+        need("ATC", "behind", v_behind, 1)
+        v = np.asarray(v, dtype=float)
+        return (self.alpha * (self.policy(h) - v)
+                + speed_feedback(v, (v_ahead[0], v_behind[0]), (self.beta, self.beta_b), self.policy.v_max))
+
+    def equilibrium_headway(self, v):
+        return self.policy.headway(v)
+
+
+@dataclass(frozen=True)
+class CTC:
+    """Connected traffic control, eq. (CTC_multi); also eq. (ATC_multi) with a single gain ahead."""
+
+    alpha: float = 0.4
+    betas: tuple[float, ...] = (0.5,)         #: beta_1..beta_M on vehicles ahead [1/s]
+    betas_behind: tuple[float, ...] = (0.2,)  #: beta_{-1..-N} on connected vehicles behind [1/s]
+    sigma: float = 0.6
+    policy: RangePolicy = field(default=AV_POLICY)
+
+    def __post_init__(self) -> None:
+        _check_av("CTC", self.alpha, self.sigma)
+        object.__setattr__(self, "betas", tuple(self.betas))
+        object.__setattr__(self, "betas_behind", tuple(self.betas_behind))
+        check_gains("CTC", "betas", self.betas)
+        check_gains("CTC", "betas_behind", self.betas_behind)
+        if not self.betas:
+            raise ValueError("CTC.betas = []: must name at least one vehicle ahead")
+
+    @property
+    def delay(self) -> float:
+        return self.sigma
+
+    @property
+    def n_ahead(self) -> int:
+        return len(self.betas)
+
+    @property
+    def n_behind(self) -> int:
+        return len(self.betas_behind)
+
+    def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
+        """eq. (CTC_multi) [m/s^2]."""
+        need("CTC", "ahead", v_ahead, self.n_ahead)
+        need("CTC", "behind", v_behind, self.n_behind)
+        v = np.asarray(v, dtype=float)
+        return (self.alpha * (self.policy(h) - v)
+                + speed_feedback(v, tuple(v_ahead) + tuple(v_behind), self.betas + self.betas_behind,
+                                 self.policy.v_max))
+
+    def equilibrium_headway(self, v):
+        return self.policy.headway(v)
