@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from numbers import Real
 
+import numpy as np
+
 
 def check_range(owner: str, name: str, value: object, lo: float | None = None,
                 hi: float | None = None, *, lo_open: bool = False, unit: str = "") -> None:
@@ -12,6 +14,10 @@ def check_range(owner: str, name: str, value: object, lo: float | None = None,
 
     The message names ``owner.name``, the offending value and the allowed range, in one line.
     """
+    if isinstance(value, np.ndarray):  # batch engines pass one value per run
+        for item in value.ravel():
+            check_range(owner, name, float(item), lo, hi, lo_open=lo_open, unit=unit)
+        return
     lo_txt = "-inf" if lo is None else f"{lo:g}"
     hi_txt = "inf" if hi is None else f"{hi:g}"
     bracket = "(" if lo_open or lo is None else "["

@@ -1,0 +1,145 @@
+"""The resolved vehicle chain: who follows whom, who is connected to whom, and the decide step.
+
+Vehicles are indexed from the lead backwards (index 0 = the first vehicle listed). Positions s are the
+rear-bumper odometer coordinate [m]; the headway is h_n = s_{n+1} - s_n - l_n (vehicle n+1 is ahead of n, i.e.
+index j-1 ahead of index j). On a ring the vehicle ahead of index 0 is the last one, one lap further on.
+
+:meth:`Chain.decide` turns one snapshot (s, v) into every vehicle's commanded acceleration u_n(t). It
+calls each distinct law once with the arrays of all its vehicles, so the order of vehicles never matters
+and a 1000-vehicle ring costs two law calls per step. It works on arrays of shape ``batch + (n,)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from sumo_vring.scenario import Scenario, ScenarioError
+
+
+@dataclass(frozen=True)
+class LawGroup:
+    """The vehicles sharing one law object, with the indices of their neighbours."""
+
+    law: object
+    members: np.ndarray          #: vehicle indices [k]
+    ahead: np.ndarray            #: [n_ahead, k] indices of the vehicles ahead, nearest first
+    behind: np.ndarray           #: [n_behind, k] indices of the connected vehicles behind
+
+
+class Chain:
+    """Index structure of a scenario on a road of known length (ring: lap length)."""
+
+    def __init__(self, scenario: Scenario, lap_length: float | None = None):
+        self.scenario = scenario
+        self.n = len(scenario.vehicles)
+        self.ring = scenario.network.is_ring
+        if self.ring and lap_length is None:
+            raise ValueError("Chain: a ring needs its lap length")
+        self.lap = float(lap_length) if self.ring else 0.0
+        veh = scenario.vehicles
+        self.lengths = np.array([v.body.length for v in veh])
+        self.a_min = np.array([v.body.a_min for v in veh])
+        self.a_max = np.array([v.body.a_max for v in veh])
+        self.delays = np.array([v.delay for v in veh])
+        self.has_lead = not self.ring
+        self.controlled = np.array([v.law is not None for v in veh])
+        self.leader = (np.arange(self.n) - 1) % self.n           # index of the vehicle ahead
+        self.wrap = np.zeros(self.n)                              # lap offset of the vehicle ahead
+        if self.ring:
+            self.wrap[0] = self.lap
+        self.groups = self._group_laws()
+
+    def _group_laws(self) -> tuple[LawGroup, ...]:
+        ids = self.scenario.ids
+        by_law: dict[object, list[int]] = {}
+        for i, v in enumerate(self.scenario.vehicles):
+            if v.law is not None:
+                key = (v.law, v.connected) if v.law.n_behind else (v.law, ())
+                by_law.setdefault(key, []).append(i)
+        groups = []
+        for (law, _), members in by_law.items():
+            m = np.array(members)
+            ahead = np.array([(m - k) % self.n for k in range(1, law.n_ahead + 1)]).reshape(law.n_ahead, m.size)
+            behind = np.array([[ids.index(c) for c in self.scenario.vehicles[i].connected] for i in members])
+            groups.append(LawGroup(law, m, ahead, behind.T.reshape(law.n_behind, m.size)))
+        return tuple(groups)
+
+    # ------------------------------------------------------------------------------------------------------
+    def headways(self, s: np.ndarray) -> np.ndarray:
+        """h_n = s_ahead + wrap - s_n - l_n [m]; NaN for the lead of a straight road."""
+        h = s[..., self.leader] + self.wrap - s - self.lengths
+        if self.has_lead:
+            h[..., 0] = np.nan
+        return h
+
+    def decide(self, s: np.ndarray, v: np.ndarray, behind_speeds=None) -> np.ndarray:
+        """Commanded accelerations u_n(t) from one snapshot; 0 for the prescribed lead.
+
+        ``behind_speeds`` optionally replaces the true speeds of connected vehicles (a V2X link model): a
+        callable ``(group_index, true_speeds[n_behind, ..., k]) -> received speeds``.
+        """
+        h = self.headways(s)
+        u = np.zeros(np.broadcast(s, v).shape)
+        for g_idx, g in enumerate(self.groups):
+            va = [v[..., row] for row in g.ahead]
+            vb = [v[..., row] for row in g.behind]
+            if behind_speeds is not None and vb:
+                vb = list(behind_speeds(g_idx, np.stack(vb)))
+            u[..., g.members] = g.law.accel(h[..., g.members], v[..., g.members], va, vb)
+        return u
+
+    # ------------------------------------------------------------------------------------------------------
+    def equilibrium_headways(self, v_star: float) -> np.ndarray:
+        """h_n*(v*) of each vehicle's own range policy (the lead's entry is 0)."""
+        return np.array([0.0 if x.law is None else float(x.law.equilibrium_headway(v_star))
+                         for x in self.scenario.vehicles])
+
+    def ring_speed(self) -> float:
+        """Equilibrium speed v* of the ring: sum_n (l_n + h_n*(v*)) = lap length."""
+        def excess(v: float) -> float:
+            return float(np.sum(self.lengths + self.equilibrium_headways(v)) - self.lap)
+        v_max = min(x.law.policy.v_max for x in self.scenario.vehicles)
+        lo, hi = 1e-9, v_max * (1 - 1e-12)
+        if excess(lo) > 0 or excess(hi) < 0:
+            raise ScenarioError(f"network.length = {self.lap:.3f} m: a ring of {self.n} vehicles has an "
+                                f"equilibrium only for laps in [{excess(lo) + self.lap:.1f}, "
+                                f"{excess(hi) + self.lap:.1f}] m")
+        return brentq(excess, lo, hi, xtol=1e-13, rtol=1e-15)
+
+    def ring_lap_for(self, v_star: float) -> float:
+        """Lap length that puts the ring in equilibrium at v* [m]."""
+        return float(np.sum(self.lengths + self.equilibrium_headways(v_star)))
+
+    def initial_state(self, v_star: float, rear_of_last: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+        """Equilibrium positions s_n(0) (rear bumpers) and speeds, plus the scenario's perturbation.
+
+        Straight road: the last vehicle's rear bumper at ``rear_of_last``; ring: the first vehicle's rear
+        at 0 and the others behind it (negative s is taken modulo the lap by the engine).
+        """
+        h = self.equilibrium_headways(v_star)
+        spacing = h + self.lengths                 # rear-to-rear distance to the vehicle ahead
+        spacing[0] = 0.0
+        s = -np.cumsum(spacing)
+        s = s - s[-1] + rear_of_last if not self.ring else s
+        v = np.full(self.n, float(v_star))
+        p = self.scenario.perturbation
+        if p.vehicle:
+            i = self.scenario.index(p.vehicle)
+            v[i] += p.speed
+            s[i] += p.position
+        if np.any(v < 0):
+            raise ScenarioError(f"perturbation.speed = {p.speed:g}: the initial speed must stay >= 0 m/s")
+        self.check_no_overlap(s)
+        return s, v
+
+    def check_no_overlap(self, s: np.ndarray) -> None:
+        """ScenarioError if any vehicle would overlap the one ahead at insertion."""
+        h = self.headways(s)
+        bad = np.flatnonzero(np.nan_to_num(h, nan=1.0) <= 0.0)
+        if bad.size:
+            i = int(bad[0])
+            raise ScenarioError(f"vehicles[{self.scenario.ids[i]}]: would overlap the vehicle ahead at insertion "
+                                f"(headway {h[i]:.3f} m): headways must be > 0 m")

@@ -1,0 +1,143 @@
+"""The co-simulation loop: observe -> decide -> delay -> apply -> step -> record.
+
+At step k (t_k = k dt) every vehicle is read once, every commanded acceleration u_n(t_k) is computed from
+that one snapshot (:meth:`Chain.decide`), pushed into its delay line, and the realised acceleration
+a_k = sat(u_n(t_k - tau_n)) is applied over [t_k, t_{k+1}) (eq. dyn). The lead follows its prescribed
+acceleration without delay or saturation. The engine (SUMO or the array engine) then moves the vehicles.
+
+A run ends early, cleanly, when two vehicles collide (a headway <= 0) or the state stops being finite; the
+result then says so in ``status`` and lists the collisions.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from sumo_vring.chain import Chain
+from sumo_vring.dynamics import DelayLine, ballistic_step, saturate
+from sumo_vring.roads import Road, check_fits, resolve_road
+from sumo_vring.scenario import Scenario
+
+ENGINES = ("sumo", "batch")
+
+
+class Engine(Protocol):
+    def start(self, s0: np.ndarray, v0: np.ndarray) -> None: ...
+    def read(self) -> tuple[np.ndarray, np.ndarray]: ...
+    def advance(self, s_next: np.ndarray, v_next: np.ndarray) -> None: ...
+    def close(self) -> None: ...
+
+
+class ArrayEngine:
+    """Integrates eq. (dyn) itself: what SUMO does with the ballistic update, without SUMO."""
+
+    def start(self, s0: np.ndarray, v0: np.ndarray) -> None:
+        self.s, self.v = np.array(s0, dtype=float), np.array(v0, dtype=float)
+
+    def read(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.s.copy(), self.v.copy()
+
+    def advance(self, s_next: np.ndarray, v_next: np.ndarray) -> None:
+        self.s, self.v = s_next, v_next
+
+    def close(self) -> None:
+        pass
+
+
+@dataclass
+class RunResult:
+    """Trajectories of one run, arrays [steps, vehicles] in chain order (lead first)."""
+
+    scenario: Scenario
+    time: np.ndarray
+    position: np.ndarray     #: rear-bumper coordinate s [m]
+    speed: np.ndarray        #: v [m/s]
+    accel_cmd: np.ndarray    #: u(t_k) [m/s^2] (the lead: its prescribed acceleration)
+    accel: np.ndarray        #: realised sat(u(t_k - tau)) over [t_k, t_k+1) [m/s^2]
+    headway: np.ndarray      #: h [m] (NaN for the lead of a straight road)
+    energy: np.ndarray       #: w(t_k) [J/kg], eq. (energy_consumption)
+    status: str = "ok"       #: "ok", "collision" or "unstable"
+    collisions: list[dict[str, Any]] = field(default_factory=list)
+    v_star: float = 0.0
+    road_length: float = 0.0
+    net_file: str = ""
+    engine: str = "sumo"
+    wall_time: float = 0.0
+
+    @property
+    def ids(self) -> tuple[str, ...]:
+        return self.scenario.ids
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        return tuple(v.role for v in self.scenario.vehicles)
+
+
+def simulate(scenario: Scenario, engine: str = "sumo", *, gui: bool = False, fcd_file=None,
+             api: Any = None, road: Road | None = None) -> RunResult:
+    """Run one scenario on the SUMO engine (default) or the array engine and return its trajectories."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r}: must be one of {', '.join(ENGINES)}")
+    road = road or resolve_road(scenario)
+    chain = Chain(scenario, lap_length=road.length if road.ring else None)
+    v_star = chain.ring_speed() if road.ring else scenario.v_star
+    s0, v0 = chain.initial_state(v_star)
+    if not road.ring:
+        check_fits(scenario, road, float(s0[0] + chain.lengths[0]))
+    if engine == "sumo":
+        from sumo_vring.sumo_engine import SumoEngine
+        eng: Engine = SumoEngine(scenario, road, chain, api=api, gui=gui, fcd_file=fcd_file)
+    else:
+        eng = ArrayEngine()
+    started = _time.perf_counter()
+    eng.start(s0, v0)
+    try:
+        result = _run(scenario, chain, eng, v_star)
+    finally:
+        eng.close()
+    result.wall_time = _time.perf_counter() - started
+    result.road_length, result.net_file, result.engine = road.length, str(road.net_file), engine
+    return result
+
+
+def _run(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResult:
+    n, K, dt = chain.n, sc.n_steps, sc.step
+    rows = K + 1
+    out = {k: np.full((rows, n), np.nan) for k in ("s", "v", "u", "a", "h", "w")}
+    lead_a = sc.lead.accel_series(rows, dt) if chain.has_lead else None
+    delay = DelayLine(np.where(chain.controlled, chain.delays, dt), dt, (n,))
+    w = np.zeros(n)
+    status, collisions = "ok", []
+    last = K
+    for k in range(rows):
+        s, v = eng.read()
+        h = chain.headways(s)
+        u = chain.decide(s, v)
+        delay.push(u)
+        a = saturate(delay.delayed(), chain.a_min, chain.a_max)
+        if lead_a is not None:
+            u[0] = a[0] = lead_a[k]
+        s_next, v_next, a_real = ballistic_step(s, v, a, dt)
+        for key, val in (("s", s), ("v", v), ("u", u), ("a", a_real), ("h", h), ("w", w)):
+            out[key][k] = val
+        bad = np.flatnonzero(np.nan_to_num(h, nan=1.0) <= 0.0)
+        if bad.size:
+            status, last = "collision", k
+            collisions = [{"time": round(k * dt, 10), "vehicle": sc.ids[i], "leader": sc.ids[chain.leader[i]],
+                           "headway": float(h[i])} for i in bad]
+            break
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(v))):
+            status, last = "unstable", k
+            break
+        if k == K:
+            break
+        w = w + sc.energy.step_energy(v, v_next, a_real, dt)
+        eng.advance(s_next, v_next)
+    keep = slice(0, last + 1)
+    return RunResult(scenario=sc, time=np.arange(last + 1) * dt, position=out["s"][keep], speed=out["v"][keep],
+                     accel_cmd=out["u"][keep], accel=out["a"][keep], headway=out["h"][keep],
+                     energy=out["w"][keep], status=status, collisions=collisions, v_star=v_star)
