@@ -1,0 +1,145 @@
+"""A (possibly heterogeneous) chain or ring of linearised vehicles and its DDE (paper eqs. HV_linear..ATC_linear).
+
+Vehicles are listed from the one directly behind the lead (index 0) to the tail (index n-1). Each vehicle
+reads ``len(c_ahead)`` vehicles ahead (the lead counts as index -1 and is the input) and the connected
+vehicles behind named by ``behind``. In a ring (eq. periodicBC_linear) vehicle 0 follows vehicle n-1.
+
+State per vehicle, in headway coordinates: (h~_k, v~_k), with h~_k' = v~_ahead - v~_k and
+v~_k'(t) = u~_k(t - tau_k). A vehicle whose law ignores the headway (c_h = 0: CC, TC) carries v~_k only;
+otherwise its headway would be a neutral s = 0 mode that no speed transfer function sees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from sumo_vring.analysis.errors import AnalysisError
+from sumo_vring.analysis.linearise import LinearLink, linearise
+
+
+@dataclass(frozen=True)
+class Chain:
+    links: tuple[LinearLink, ...]
+    behind: tuple[tuple[int, ...], ...] = ()   #: per vehicle, indices of its connected vehicles behind
+    ring: bool = False
+
+    def __post_init__(self) -> None:
+        links = tuple(self.links)
+        object.__setattr__(self, "links", links)
+        n = len(links)
+        if n == 0:
+            raise AnalysisError("chain: needs at least one vehicle")
+        behind = tuple(tuple(b) for b in self.behind) if self.behind else tuple(
+            (n - 1,) * len(l.c_behind) if len(l.c_behind) == 1 else () for l in links)
+        if len(behind) != n:
+            raise AnalysisError(f"chain.behind: needs one entry per vehicle ({n}), got {len(behind)}")
+        for k, (l, b) in enumerate(zip(links, behind)):
+            if len(b) != len(l.c_behind):
+                raise AnalysisError(f"chain vehicle {k}: law reads {len(l.c_behind)} vehicle(s) behind, "
+                                    f"behind = {b} names {len(b)}; give 'behind' explicitly")
+            for j in b:
+                if not (0 <= j < n) or (j <= k and not self.ring):
+                    raise AnalysisError(f"chain vehicle {k}: connected vehicle {j} must be behind it, in 0..{n - 1}")
+            if not self.ring and k - len(l.c_ahead) < -1:
+                raise AnalysisError(f"chain vehicle {k}: law reads {len(l.c_ahead)} vehicles ahead, "
+                                    f"only {k + 1} (incl. the lead) exist")
+        object.__setattr__(self, "behind", behind)
+
+    @property
+    def size(self) -> int:
+        return len(self.links)
+
+
+def chain_from_laws(laws: Sequence, v_star: float, behind: Sequence[Sequence[int]] | None = None,
+                    ring: bool = False) -> Chain:
+    """Linearise every law (see :func:`linearise`) and assemble the chain (followers of the lead, in order)."""
+    return Chain(tuple(linearise(l, v_star) for l in laws), tuple(tuple(b) for b in behind) if behind else (), ring)
+
+
+@dataclass(frozen=True)
+class DDE:
+    """x' = A0 x + sum_k A[k] x(t - delays[k]) + B0 w + sum_k B[k] w(t - delays[k]); output y = v~_tail."""
+
+    a0: np.ndarray
+    delays: tuple[float, ...]
+    a: tuple[np.ndarray, ...]
+    b0: np.ndarray
+    b: tuple[np.ndarray, ...]
+    out: int                                  #: state index of the tail speed
+    speed_index: tuple[int, ...] = field(default=())
+
+    @property
+    def dim(self) -> int:
+        return self.a0.shape[0]
+
+    def char_matrix(self, s) -> np.ndarray:
+        """Delta(s) = s I - A0 - sum_k A_k exp(-s tau_k), shape s.shape + (d, d)."""
+        s = np.asarray(s, dtype=complex)[..., None, None]
+        m = s * np.eye(self.dim) - self.a0
+        for tau, ak in zip(self.delays, self.a):
+            m = m - ak * np.exp(-s * tau)
+        return m
+
+    def char_matrix_derivative(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=complex)[..., None, None]
+        m = np.eye(self.dim) + 0.0 * s
+        for tau, ak in zip(self.delays, self.a):
+            m = m + tau * ak * np.exp(-s * tau)
+        return m
+
+    def input_vector(self, s) -> np.ndarray:
+        s = np.asarray(s, dtype=complex)[..., None]
+        v = self.b0 + 0.0 * s
+        for tau, bk in zip(self.delays, self.b):
+            v = v + bk * np.exp(-s * tau)
+        return v
+
+
+def chain_dde(chain: Chain) -> DDE:
+    """Assemble the linear DDE of the whole chain (ring) in headway coordinates."""
+    n = chain.size
+    idx_h: list[int | None] = []
+    idx_v: list[int] = []
+    d = 0
+    for l in chain.links:
+        if l.uses_headway:
+            idx_h.append(d)
+            d += 1
+        else:
+            idx_h.append(None)
+        idx_v.append(d)
+        d += 1
+    delays = tuple(sorted({float(l.delay) for l in chain.links}))
+    a0 = np.zeros((d, d))
+    b0 = np.zeros(d)
+    a = {tau: np.zeros((d, d)) for tau in delays}
+    b = {tau: np.zeros(d) for tau in delays}
+
+    def ahead(k: int, m: int) -> int:   # index of the m-th vehicle ahead of k (-1: the lead input)
+        j = k - 1 - m
+        return j % n if chain.ring else j
+
+    for k, (l, bk) in enumerate(zip(chain.links, chain.behind)):
+        hk, vk = idx_h[k], idx_v[k]
+        j = ahead(k, 0)
+        if hk is not None:
+            a0[hk, vk] -= 1.0
+            if j >= 0:
+                a0[hk, idx_v[j]] += 1.0
+            else:
+                b0[hk] += 1.0
+            a[l.delay][vk, hk] += l.c_h
+        a[l.delay][vk, vk] += l.c_v
+        for m, c in enumerate(l.c_ahead):
+            j = ahead(k, m)
+            if j >= 0:
+                a[l.delay][vk, idx_v[j]] += c
+            else:
+                b[l.delay][vk] += c
+        for c, jb in zip(l.c_behind, bk):
+            a[l.delay][vk, idx_v[jb]] += c
+    return DDE(a0, delays, tuple(a[t] for t in delays), b0, tuple(b[t] for t in delays), idx_v[-1],
+               tuple(idx_v))

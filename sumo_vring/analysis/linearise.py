@@ -1,0 +1,82 @@
+"""Linear coefficients of a law at the uniform-flow equilibrium (paper eqs. HV_linear, ACC_linear, ATC_linear).
+
+For a law u = f(h, v, v_ahead, v_behind) the linearisation about h = h*(v*), every speed = v*, is
+
+    u~ = c_h h~ + c_v v~ + sum_m c_ahead[m] v~_m + sum_n c_behind[n] v~_n
+
+with partial derivatives taken by central differences of ``law.accel`` itself, so any law (OVM, ACC, ATC,
+a future IDM ...) gets its transfer functions without new algebra. For OVM this gives eq. (HV_matrices):
+c_h = alpha_H kappa_H, c_v = -(alpha_H + beta_H), c_ahead = (beta_H,).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sumo_vring.analysis.errors import AnalysisError
+
+DIFF_STEP_H = 1e-4   #: central-difference step in the headway [m]
+DIFF_STEP_V = 1e-4   #: central-difference step in the speeds [m/s]
+
+
+@dataclass(frozen=True)
+class LinearLink:
+    """Linearised response of one vehicle; v~_n' = u~_n(t - delay)."""
+
+    c_h: float                          #: du/dh [1/s^2]
+    c_v: float                          #: du/dv (own speed) [1/s]
+    c_ahead: tuple[float, ...] = ()     #: du/dv_m, m = 1.. (nearest ahead first) [1/s]
+    c_behind: tuple[float, ...] = ()    #: du/dv_n of the connected vehicles behind [1/s]
+    delay: float = 0.0                  #: response delay [s]
+
+    @property
+    def uses_headway(self) -> bool:
+        """False for CC/TC (alpha = 0): the headway state is then dropped (no neutral s = 0 mode)."""
+        return self.c_h != 0.0
+
+
+def link_from_gains(alpha: float, beta: float, kappa: float, delay: float,
+                    beta_b: tuple[float, ...] = ()) -> LinearLink:
+    """Closed-form coefficients of eqs. (ACC_matrices)/(ATC_matrices): c_h = alpha kappa, c_v = -(alpha + beta + sum beta_B)."""
+    return LinearLink(c_h=alpha * kappa, c_v=-(alpha + beta + sum(beta_b)), c_ahead=(beta,),
+                      c_behind=tuple(beta_b), delay=delay)
+
+
+def human_link(alpha_h: float, beta_h: float, kappa_h: float, tau: float) -> LinearLink:
+    """eq. (HV_matrices): c_h = alpha_H kappa_H, c_v = -(alpha_H + beta_H), c_ahead = beta_H."""
+    return link_from_gains(alpha_h, beta_h, kappa_h, tau)
+
+
+def linearise(law, v_star: float) -> LinearLink:
+    """Central-difference partial derivatives of ``law.accel`` at h*(v*), all speeds v* [m/s]."""
+    if not np.isfinite(v_star) or v_star <= 0.0:
+        raise AnalysisError(f"v_star = {v_star!r}: must be a speed > 0 m/s")
+    h0 = float(law.equilibrium_headway(v_star))
+    na, nb = int(law.n_ahead), int(law.n_behind)
+    ahead = [v_star] * na
+    behind = [v_star] * nb
+
+    def u(h=h0, v=v_star, a=None, b=None) -> float:
+        return float(law.accel(h, v, tuple(ahead if a is None else a), tuple(behind if b is None else b)))
+
+    def d(f_plus: float, f_minus: float, step: float) -> float:
+        return (f_plus - f_minus) / (2.0 * step)
+
+    c_h = d(u(h=h0 + DIFF_STEP_H), u(h=h0 - DIFF_STEP_H), DIFF_STEP_H)
+    c_v = d(u(v=v_star + DIFF_STEP_V), u(v=v_star - DIFF_STEP_V), DIFF_STEP_V)
+    c_a, c_b = [], []
+    for m in range(na):
+        plus, minus = list(ahead), list(ahead)
+        plus[m] += DIFF_STEP_V
+        minus[m] -= DIFF_STEP_V
+        c_a.append(d(u(a=plus), u(a=minus), DIFF_STEP_V))
+    for n in range(nb):
+        plus, minus = list(behind), list(behind)
+        plus[n] += DIFF_STEP_V
+        minus[n] -= DIFF_STEP_V
+        c_b.append(d(u(b=plus), u(b=minus), DIFF_STEP_V))
+    rnd = lambda x: 0.0 if abs(x) < 1e-9 else x  # exact zeros (CC has no headway term) stay exact
+    return LinearLink(c_h=rnd(c_h), c_v=rnd(c_v), c_ahead=tuple(map(rnd, c_a)), c_behind=tuple(map(rnd, c_b)),
+                      delay=float(law.delay))
