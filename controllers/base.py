@@ -48,7 +48,7 @@ def speed_feedback(v, speeds: Sequence[ArrayLike], gains: Sequence[float], v_max
     v = np.asarray(v, dtype=float)
     total = np.zeros(np.broadcast(v, *speeds).shape) if speeds else np.zeros_like(v)
     for g, vm in zip(gains, speeds, strict=True):
-        if g != 0.0:
+        if not (np.ndim(g) == 0 and g == 0.0):  # a zero gain reads nothing (arrays: one gain per run)
             total = total + g * (speed_policy(np.asarray(vm, dtype=float), v_max) - v)
     return total
 

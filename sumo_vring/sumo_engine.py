@@ -83,7 +83,7 @@ class SumoEngine:
                "--step-length", repr(self.sc.step), "--step-method.ballistic", "true",
                "--time-to-teleport", "-1", "--collision.action", "warn", "--collision.check-junctions", "true",
                "--no-step-log", "true", "--seed", "0", "--default.speeddev", "0",
-               "--max-depart-delay", "0"]
+               "--max-depart-delay", "0", "--insertion-checks", "none"]
         if not self.gui:
             cmd += ["--no-warnings", "true"]
         else:
