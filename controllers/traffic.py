@@ -1,7 +1,8 @@
 """Traffic control with feedback from connected vehicles behind: TC, ATC, CTC (paper Sec. 2.3, Example 3).
 
 * :class:`TC`  eq. (TC_multi):  u = beta (v_ref - v) + sum_n beta_n (W(v_n) - v)
-* :class:`ATC` eq. (ATC):       u = alpha (V(h) - v) + beta (W(v_1) - v) + beta_B (W(v_-N) - v)
+* :class:`ATC` eq. (ATC):       u = alpha (V(h) - v) + beta (W(v_1) - v) + beta_B (W(v_-N) - v);
+  with a list ``beta_b`` eq. (ATC_multi): ... + sum_n beta_n (W(v_n) - v)
 * :class:`CTC` eq. (CTC_multi): u = alpha (V(h) - v) + sum_m beta_m (W(v_m) - v) + sum_n beta_n (W(v_n) - v)
 
 Eq. (ATC) writes V(s_1 - s_0); as in eq. (ACC) the headway h_0 = s_1 - s_0 - l_0 is used.
@@ -67,33 +68,53 @@ class TC:
 
 @dataclass(frozen=True)
 class ATC:
-    """Adaptive traffic control with one connected vehicle N cars behind, eq. (ATC)."""
+    """Adaptive traffic control, eq. (ATC) with one connected vehicle behind, eq. (ATC_multi) with several.
+
+    ``beta_b`` is beta_B = beta_{-N} (a number: one connected vehicle) or the gains beta_{-1..-N} of several
+    connected vehicles in the order the scenario names them (a list); eq. (ATC_multi) is eq. (CTC_multi)
+    with a single gain ahead.
+    """
 
     alpha: float = 0.4
     beta: float = 0.5
-    beta_b: float = 0.2  #: beta_B, gain on the connected vehicle behind [1/s]
+    beta_b: float | tuple[float, ...] = 0.2  #: beta_B, or beta_{-1..-N} for several connected vehicles [1/s]
     sigma: float = 0.6
     policy: RangePolicy = field(default=AV_POLICY)
 
     n_ahead = 1
-    n_behind = 1
 
     def __post_init__(self) -> None:
         _check_av("ATC", self.alpha, self.sigma)
         check_range("ATC", "beta", self.beta, 0.0, None, unit="1/s")
-        check_range("ATC", "beta_b", self.beta_b, 0.0, None, unit="1/s")
+        if isinstance(self.beta_b, (list, tuple)):
+            object.__setattr__(self, "beta_b", tuple(self.beta_b))
+            check_gains("ATC", "beta_b", self.beta_b)
+            if not self.beta_b:
+                raise ValueError("ATC.beta_b = []: must name at least one connected vehicle behind")
+        else:
+            check_range("ATC", "beta_b", self.beta_b, 0.0, None, unit="1/s")
 
     @property
     def delay(self) -> float:
         return self.sigma
 
+    @property
+    def gains_behind(self) -> tuple[float, ...]:
+        """beta_{-1..-N} as a tuple (one entry for the single-gain eq. ATC) [1/s]."""
+        return self.beta_b if isinstance(self.beta_b, tuple) else (self.beta_b,)
+
+    @property
+    def n_behind(self) -> int:
+        return len(self.gains_behind)
+
     def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
-        """u_0 = alpha (V(h_0) - v_0) + beta (W(v_1) - v_0) + beta_B (W(v_-N) - v_0) [m/s^2], eq. (ATC)."""
+        """u_0 = alpha (V(h_0) - v_0) + beta (W(v_1) - v_0) + sum_n beta_n (W(v_n) - v_0) [m/s^2], eq. (ATC_multi)."""
         need("ATC", "ahead", v_ahead, 1)
-        need("ATC", "behind", v_behind, 1)
+        need("ATC", "behind", v_behind, self.n_behind)
         v = np.asarray(v, dtype=float)
         return (self.alpha * (self.policy(h) - v)
-                + speed_feedback(v, (v_ahead[0], v_behind[0]), (self.beta, self.beta_b), self.policy.v_max))
+                + speed_feedback(v, (v_ahead[0],) + tuple(v_behind), (self.beta,) + self.gains_behind,
+                                 self.policy.v_max))
 
     def equilibrium_headway(self, v):
         return self.policy.headway(v)
