@@ -68,8 +68,11 @@ def sup_gain(g: Callable, omega_min: float = 0.0, omega_max: float = OMEGA_MAX,
 
 def low_frequency_index(g: Callable, step: float = LOWFREQ_STEP) -> float:
     """(ln G)''(0) [s^2]; > 0 is omega = 0 string stability (P(0) > 0), G(0) = 1 assumed."""
-    vals = np.log(np.real(g(np.array([-step, 0.0, step], dtype=complex))))
-    return float((vals[0] - 2 * vals[1] + vals[2]) / step**2)
+    try:
+        vals = np.log(np.real(g(np.array([-step, step], dtype=complex))))
+    except np.linalg.LinAlgError:      # R(+-step) singular: only at an s = 0 plant boundary
+        return float("nan")
+    return float((vals[0] + vals[1]) / step**2)   # ln G(0) = 0
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,10 @@ def _link_parts(s, c_h, c_v, c_a, c_b, delay):
     c_h = np.asarray(c_h, dtype=float)
     e = np.exp(-s * delay)
     full = c_h != 0.0
+    if np.all(full):
+        return e, e * (c_a * s + c_h), s * s + e * (c_h - c_v * s), e * (c_b * s)
+    if not np.any(full):
+        return e, e * c_a, s - e * c_v, e * c_b
     num = np.where(full, e * (c_a * s + c_h), e * c_a)
     den = np.where(full, s * s + e * (c_h - c_v * s), s - e * c_v)
     back = np.where(full, e * c_b * s, e * c_b)
@@ -88,6 +92,8 @@ def chain_parts(controller: str, p: ChainParams, n: int, s):
         _, num, den, back = _link_parts(s, c_h, c_v, c_a, c_b, delay)
         g = gamma(s, n, p)
     degree = np.where(np.asarray(c_h) != 0.0, 2, 1)
+    if np.all(np.asarray(c_b) == 0.0):
+        return num * g, den, degree
     return num * g, den - back * g, degree
 
 
