@@ -67,6 +67,8 @@ class DelayLine:
 
 def ballistic_step(s, v, a, dt: float):
     """One step of eq. (dyn) with constant acceleration; returns (s_next, v_next, a_realised)."""
-    v_next = np.maximum(0.0, v + a * dt)
-    a_real = (v_next - v) / dt
+    v_free = v + a * dt
+    stops = v_free < 0.0
+    v_next = np.where(stops, 0.0, v_free)
+    a_real = np.where(stops, -v / dt, a)
     return s + 0.5 * dt * (v + v_next), v_next, a_real

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Set up the project's virtual environment (once; again whenever pyproject.toml changes) and then
+#   bash dev.sh run  [run_scenario.py args]   run scenarios (default: fig5-acc and fig5-atc)
+#   bash dev.sh test [pytest args]            run the whole test suite
+#   bash dev.sh python ...                    any command in the environment
+set -euo pipefail
+cd "$(dirname "$0")"
+PYTHON="${PYTHON:-python3}"
+if [ ! -x .venv/bin/python ]; then
+  "$PYTHON" -m venv .venv
+fi
+stamp=".venv/.installed-$(cat pyproject.toml | sha1sum | cut -c1-12)"
+if [ ! -f "$stamp" ]; then
+  .venv/bin/python -m pip install --quiet --upgrade pip
+  .venv/bin/python -m pip install --quiet -e ".[test,dask]"
+  rm -f .venv/.installed-* && touch "$stamp"
+fi
+cmd="${1:-run}"
+[ $# -gt 0 ] && shift
+case "$cmd" in
+  run)    exec .venv/bin/python run_scenario.py "$@" ;;
+  test)   exec .venv/bin/python -m pytest -q "$@" ;;
+  python) exec .venv/bin/python "$@" ;;
+  *)      echo "dev.sh: unknown command '$cmd': use run, test or python" >&2; exit 2 ;;
+esac
