@@ -5,8 +5,11 @@ controlled vehicle has speed mode 0 and lane-change mode 0, so SUMO's own car fo
 never act, on internal junction lanes too; every step we set the speed that eq. (dyn) gives,
 v_{k+1} = v_k + a_k dt, and SUMO moves the vehicle by dt (v_k + v_{k+1}) / 2.
 
-Data crosses the boundary once per step in each direction: one ``getAllSubscriptionResults()`` for the
-speeds and odometers of all vehicles, and one ``setSpeed`` per vehicle.
+Data crosses the boundary once per step in each direction. Through libsumo (an in-process call costs
+well under a microsecond) speeds and odometers are read with the plain getters mapped over all ids, which
+measured cheaper than subscriptions (these also slow down ``simulationStep``); through TraCI (a socket
+round trip per call) one ``getAllSubscriptionResults()`` fetches everything. Speeds go back with one
+``setSpeed`` per vehicle.
 
 SUMO quirks absorbed here:
 
@@ -76,6 +79,7 @@ class SumoEngine:
         self._open = False
         c = api.constants
         self._vars = (c.VAR_SPEED, c.VAR_DISTANCE)
+        self.subscribe = getattr(api, "__name__", "") != "libsumo"   # see the module docstring
 
     # ------------------------------------------------------------------------------------------------------
     def command(self) -> list[str]:
@@ -92,8 +96,11 @@ class SumoEngine:
             cmd += ["--fcd-output", str(self.fcd_file), "--device.fcd.period", repr(self.sc.step)]
         return cmd + list(self.extra_args)
 
-    def start(self, s0: np.ndarray, v0: np.ndarray) -> None:
-        """Launch SUMO and insert every vehicle at rear position s0 and speed v0."""
+    def start(self, s0: np.ndarray, v0: np.ndarray, *, takeover: bool = True) -> None:
+        """Launch SUMO and insert every vehicle at rear position s0 and speed v0.
+
+        ``takeover=False`` leaves the vehicles to SUMO's own car following (for benchmarks only).
+        """
         self.api.start(self.command())
         self._open = True
         api, ring = self.api, self.road.ring
@@ -132,12 +139,14 @@ class SumoEngine:
             raise ScenarioError(f"vehicles[{missing[0]}]: SUMO could not insert it at its equilibrium position "
                                 f"(insertion refused): check the spacing and the road length")
         for vid in self.ids:
-            api.vehicle.setSpeedMode(vid, 0)
-            api.vehicle.setLaneChangeMode(vid, 0)
-            api.vehicle.subscribe(vid, self._vars)
+            if takeover:
+                api.vehicle.setSpeedMode(vid, 0)
+                api.vehicle.setLaneChangeMode(vid, 0)
+            if self.subscribe:
+                api.vehicle.subscribe(vid, self._vars)
         self.t0 = api.simulation.getTime()
-        results = api.vehicle.getAllSubscriptionResults()
-        self.odo_start = np.array([results[i][self._vars[1]] for i in self.ids])
+        self.s_start = np.zeros(len(self.ids))
+        self.odo_start = self.read()[0]
         self.s_start = np.array(s0, dtype=float)
 
     def _ring_shift(self, s0: np.ndarray) -> float:
@@ -170,21 +179,28 @@ class SumoEngine:
     # ------------------------------------------------------------------------------------------------------
     def read(self) -> tuple[np.ndarray, np.ndarray]:
         """Rear-bumper coordinates s [m] and speeds v [m/s] of every vehicle, in chain order."""
-        results = self.api.vehicle.getAllSubscriptionResults()
-        k_v, k_d = self._vars
+        n = len(self.ids)
         try:
-            rows = [results[i] for i in self.ids]
-        except KeyError as exc:
-            raise RuntimeError(f"vehicle {exc.args[0]!r} left the SUMO network") from None
-        v = np.fromiter((r[k_v] for r in rows), float, len(rows))
-        odo = np.fromiter((r[k_d] for r in rows), float, len(rows))
+            if self.subscribe:
+                results = self.api.vehicle.getAllSubscriptionResults()
+                k_v, k_d = self._vars
+                rows = [results[i] for i in self.ids]
+                v = np.fromiter((r[k_v] for r in rows), float, n)
+                odo = np.fromiter((r[k_d] for r in rows), float, n)
+            else:
+                v = np.fromiter(map(self.api.vehicle.getSpeed, self.ids), float, n)
+                odo = np.fromiter(map(self.api.vehicle.getDistance, self.ids), float, n)
+        except (KeyError, self._error_types()) as exc:
+            raise RuntimeError(f"a vehicle left the SUMO network: {exc}") from None
         return self.s_start + (odo - self.odo_start), v
+
+    def _error_types(self):
+        return getattr(self.api, "TraCIException", RuntimeError)
 
     def advance(self, s_next: np.ndarray, v_next: np.ndarray) -> None:
         """Command the speeds of the next step and let SUMO move (positions come from SUMO)."""
-        set_speed = self.api.vehicle.setSpeed
-        for vid, v in zip(self.ids, v_next.tolist()):
-            set_speed(vid, v)
+        for _ in map(self.api.vehicle.setSpeed, self.ids, v_next.tolist()):
+            pass
         self.api.simulationStep()
 
     def collisions(self) -> list[str]:
