@@ -1,0 +1,72 @@
+"""Spectral roots vs Newton-refined roots of the paper's scalar quasi-polynomials."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from sumo_vring.analysis import ChainParams, chain_dde
+from sumo_vring.analysis.roots import ring_rightmost_root, rightmost_roots, spectral_roots
+from sumo_vring.analysis.stability import decomposition, params_chain
+
+P = ChainParams()
+
+
+def quasi_poly(s, p, n):
+    """Whole ATC chain: D_F(s) D_H(s)^N - beta_B s N_H(s)^N (times e^{-s(sigma + N tau)}), derived from
+    eqs. (ATC_TF), (HV_TF), (ATC_H2TTF): the denominator of G; N_H = beta_H s + alpha_H kappa_H."""
+    df = s**2 + np.exp(-s * p.sigma) * ((p.alpha + p.beta + p.beta_b) * s + p.alpha * p.kappa)
+    dh = s**2 + np.exp(-s * p.tau) * ((p.alpha_h + p.beta_h) * s + p.alpha_h * p.kappa_h)
+    nh = np.exp(-s * p.tau) * (p.beta_h * s + p.alpha_h * p.kappa_h)
+    return df * dh**n - p.beta_b * s * np.exp(-s * p.sigma) * nh**n
+
+
+def newton_scalar(f, s, h=1e-7, it=50):
+    for _ in range(it):
+        d = (f(s + h) - f(s - h)) / (2 * h)
+        step = f(s) / d
+        s -= step
+        if abs(step) < 1e-15:
+            break
+    return s
+
+
+@pytest.mark.parametrize("n,beta_b", [(1, 0.2), (3, 0.2), (5, 0.4)])
+def test_spectral_roots_match_newton_on_quasi_polynomial(n, beta_b):
+    p = P.with_(beta_b=beta_b)
+    f = lambda s: quasi_poly(s, p, n)
+    ev = spectral_roots(chain_dde(params_chain("atc", p, n)), 32)
+    ev = ev[ev.imag >= 0][:4]
+    for s0 in ev:
+        s_ref = newton_scalar(f, complex(s0))
+        assert abs(f(s_ref)) < 1e-12
+        assert_allclose(s0, s_ref, rtol=0, atol=1e-8)
+
+
+def test_refined_roots_are_roots():
+    p = P
+    roots = rightmost_roots(chain_dde(params_chain("atc", p, 4)), 5)
+    assert_allclose(np.abs(quasi_poly(roots, p, 4)), 0.0, atol=1e-12)
+
+
+def test_multiple_human_root_is_exact():
+    # ACC + N humans: D_H^N has the human root with multiplicity N (eq. ACC_plant_stability)
+    roots, mult = rightmost_roots(chain_dde(params_chain("acc", P, 4)), 3, with_multiplicity=True)
+    dh = lambda s: s**2 + np.exp(-s * P.tau) * ((P.alpha_h + P.beta_h) * s + P.alpha_h * P.kappa_h)
+    human = [r for r, m in zip(roots, mult) if m == 4]
+    assert human and abs(dh(human[0])) < 1e-12
+
+
+def test_homogeneous_ring_matches_eq_homogeneous_ring_chareq():
+    # eq. (homogeneous_ring_chareq): the ring of N + 1 humans has T_H(s)^(N+1) = 1
+    from controllers import OVM
+    lam = ring_rightmost_root([OVM()] * 6, 20.0)
+    kh = 2 * 30 * np.sqrt(1 / 3) / 50
+    o = OVM()
+    th = (o.beta * lam + o.alpha * kh) / (lam**2 * np.exp(lam * o.tau) + (o.alpha + o.beta) * lam + o.alpha * kh)
+    assert_allclose(th**6, 1.0, atol=1e-8)
+
+
+def test_decomposition_is_conservative_but_same_ring_root():
+    # eq. (ATC_plant_stability_decomposition): the virtual-ring roots are the chain's roots
+    d = decomposition("atc", P, 4)
+    assert d.ring_root == d.chain_root and d.paper_plant_stable == d.chain_plant_stable
