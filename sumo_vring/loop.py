@@ -18,6 +18,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from sumo_vring.chain import Chain
+from sumo_vring.connectivity import V2X
 from sumo_vring.dynamics import DelayLine, ballistic_step, saturate
 from sumo_vring.roads import Road, check_fits, resolve_road
 from sumo_vring.scenario import Scenario
@@ -67,6 +68,11 @@ class RunResult:
     net_file: str = ""
     engine: str = "sumo"
     wall_time: float = 0.0
+    #: per vehicle whose law reads vehicles behind: its mode at each step, e.g. "atc" (every V2X term live),
+    #: "acc" (fallback: none live), "partial" (some) -- see sumo_vring.connectivity
+    mode: dict[str, np.ndarray] = field(default_factory=dict)
+    #: per such vehicle: the time during which at least one of its V2X terms was missing [s]
+    feedback_missing_s: dict[str, float] = field(default_factory=dict)
 
     @property
     def ids(self) -> tuple[str, ...]:
@@ -86,6 +92,9 @@ def simulate(scenario: Scenario, engine: str = "sumo", *, gui: bool = False, fcd
     chain = Chain(scenario, lap_length=road.length if road.ring else None)
     v_star = chain.ring_speed() if road.ring else scenario.v_star
     s0, v0 = chain.initial_state(v_star)
+    for i, veh in enumerate(scenario.vehicles):   # a replayed vehicle starts at its recording's speed
+        if veh.replay is not None:
+            v0[i] = float(veh.replay.speeds_at(0.0))
     if not road.ring:
         check_fits(scenario, road, float(s0[0] + chain.lengths[0]))
     if engine == "sumo":
@@ -113,14 +122,25 @@ def _run(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResult:
     w = np.zeros(n)
     status, collisions = "ok", []
     last = K
+    v2x = V2X(sc, chain, dt) if any(x.law is not None and x.law.n_behind for x in sc.vehicles) else None
+    replays = [(i, x.replay.speed_series(rows + 1, dt)) for i, x in enumerate(sc.vehicles) if x.replay is not None]
     for k in range(rows):
         s, v = eng.read()
         h = chain.headways(s)
-        u = chain.decide(s, v)
+        if v2x is not None:
+            if k == 0:
+                v2x.start(s, v)
+            v2x.observe(k, s, v)
+            u = chain.decide(s, v, behind_speeds=v2x.behind_speeds)
+            v2x.override(u, h, v)
+        else:
+            u = chain.decide(s, v)
         delay.push(u)
         a = saturate(delay.delayed(), chain.a_min, chain.a_max)
         if lead_a is not None:
             u[0] = a[0] = lead_a[k]
+        for i, v_rec in replays:   # follow the recording exactly: v_{k+1} = v_rec(t_{k+1})
+            u[i] = a[i] = (v_rec[k + 1] - v[i]) / dt
         s_next, v_next, a_real = ballistic_step(s, v, a, dt)
         for key, val in (("s", s), ("v", v), ("u", u), ("a", a_real), ("h", h), ("w", w)):
             out[key][k] = val
@@ -138,6 +158,8 @@ def _run(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResult:
         w = w + sc.energy.step_energy(v, v_next, a_real, dt)
         eng.advance(s_next, v_next)
     keep = slice(0, last + 1)
+    modes, missing = v2x.results(last + 1, sc.ids) if v2x is not None else ({}, {})
     return RunResult(scenario=sc, time=np.arange(last + 1) * dt, position=out["s"][keep], speed=out["v"][keep],
                      accel_cmd=out["u"][keep], accel=out["a"][keep], headway=out["h"][keep],
-                     energy=out["w"][keep], status=status, collisions=collisions, v_star=v_star)
+                     energy=out["w"][keep], status=status, collisions=collisions, v_star=v_star,
+                     mode=modes, feedback_missing_s=missing)

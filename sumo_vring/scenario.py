@@ -73,11 +73,13 @@ ROLE_LAWS: dict[str, tuple[str, ...]] = {
 DEFAULT_LAW = {"HV": "ovm", "CHV": "ovm", "AV": "acc", "CAV": "acc"}
 
 TOP_KEYS = ("name", "description", "duration", "step", "v_star", "n_behind",
-            "network", "lead", "human", "automated", "perturbation", "energy", "vehicles")
-TABLE_KEYS = ("network", "lead", "human", "automated", "perturbation", "energy")
+            "network", "lead", "human", "automated", "perturbation", "energy", "vehicles", "composition")
+TABLE_KEYS = ("network", "lead", "human", "automated", "perturbation", "energy", "composition")
 POLICY_KEYS = tuple(f.name for f in dataclasses.fields(RangePolicy))
 BODY_KEYS = ("length", "a_min", "a_max")
-ENTRY_KEYS = ("id", "role", "law", "count", "connected")
+ENTRY_KEYS = ("id", "role", "law", "count", "connected", "link", "replay")
+#: ``connected = "auto"``: the farthest live CHV/CAV among link.max_behind vehicles behind (sumo_vring.connectivity)
+AUTO = "auto"
 
 PRESET_PACKAGE = "sumo_vring.presets"
 
@@ -175,6 +177,9 @@ class VehicleSpec:
     law: Any = None
     body: Body = field(default_factory=Body)
     connected: tuple[str, ...] = ()  #: ids of the connected vehicles behind, in the order of the gains
+    link: Any = None                 #: connectivity.LinkSpec of its V2X links (None: ideal links)
+    candidates: tuple[str, ...] = ()  #: connected = "auto": the CHV/CAV ids it may listen to, nearest first
+    replay: Any = field(default=None, compare=False)  #: replay.Recording driving this vehicle (None: its law)
 
     @property
     def is_lead(self) -> bool:
@@ -200,6 +205,8 @@ class Scenario:
     v_star: float = 20.0     #: equilibrium speed [m/s]
     description: str = ""
     source: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    #: a drawn ``[composition]``: {"input": table, "seed", "roles", "vehicles": expanded entries}; {} otherwise
+    composition: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def n_steps(self) -> int:
@@ -289,6 +296,11 @@ def set_path(raw: dict[str, Any], key: str, value: Any) -> None:
     if len(parts) == 2 and entries:
         entries[0][parts[1]] = value
         return
+    if len(parts) == 3 and entries and parts[1] == "link":
+        link = entries[0].setdefault("link", {})
+        if isinstance(link, dict):
+            link[parts[2]] = value
+            return
     ids = [str(e.get("id")) for e in raw.get("vehicles", [])]
     raise ScenarioError(f"unknown key {key!r}: must be one of {', '.join(k for k in TOP_KEYS if k not in TABLE_KEYS + ('vehicles',))}, "
                         f"<table>.<key> with table in {', '.join(TABLE_KEYS)}, or <vehicle id>.<parameter> "
@@ -340,8 +352,9 @@ def _law(where: str, role: str, params: dict[str, Any]):
         raise ScenarioError(f"{where}.law = {name!r}: not available; known laws are {', '.join(LAWS)}")
     cls = LAWS[name]
     law_fields = [f.name for f in dataclasses.fields(cls) if f.name != "policy"]
-    policy_kw = {k: params.pop(k) for k in list(params) if k in POLICY_KEYS}
-    _reject_unknown(f"{where} ({name})", params, law_fields + list(POLICY_KEYS) + list(BODY_KEYS) + list(ENTRY_KEYS))
+    policy_keys = tuple(getattr(cls, "POLICY_KEYS", POLICY_KEYS))   # IDM reads only v_max (= v0)
+    policy_kw = {k: params.pop(k) for k in list(params) if k in policy_keys}
+    _reject_unknown(f"{where} ({name})", params, law_fields + list(policy_keys) + list(BODY_KEYS) + list(ENTRY_KEYS))
     default_policy = next(f.default for f in dataclasses.fields(cls) if f.name == "policy")
     policy = dataclasses.replace(default_policy, **policy_kw) if policy_kw else default_policy
     for key in ("betas", "betas_behind"):
@@ -349,6 +362,8 @@ def _law(where: str, role: str, params: dict[str, Any]):
             raise ScenarioError(f"{where}.{key} = {params[key]!r}: must be a list of gains >= 0 1/s")
         if key in params:
             params[key] = tuple(params[key])
+    if isinstance(params.get("beta_b"), list):   # ATC with several connected vehicles, eq. (ATC_multi)
+        params["beta_b"] = tuple(params["beta_b"])
     try:
         return cls(policy=policy, **{k: params[k] for k in law_fields if k in params})
     except (TypeError, ValueError) as exc:
@@ -400,6 +415,7 @@ def _apply_n_behind(raw: dict[str, Any]) -> None:
 
 def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
     _reject_unknown("scenario", raw, TOP_KEYS)
+    composition = _apply_composition(raw)
     if "n_behind" in raw:
         _apply_n_behind(raw)
     name = str(raw.get("name", "scenario"))
@@ -432,8 +448,14 @@ def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
         connected = entry.pop("connected", [])
         if isinstance(connected, str):
             connected = [connected]
+        if not isinstance(connected, list) or not all(isinstance(c, str) for c in connected):
+            raise ScenarioError(f"{where}.connected = {connected!r}: must be a vehicle id, a list of ids or 'auto'")
+        link = _link(where, entry.pop("link", None), step)
+        replay = _replay(where, entry.pop("replay", None), base_dir, duration, step)
         if role == "lead":
             _reject_unknown(where, entry, ("id", "role") + BODY_KEYS)
+            if link is not None:
+                raise ScenarioError(f"{where}.link: the lead has no controller to use a link")
             law = None
         else:
             group = defaults["human" if role in HUMAN_ROLES else "automated"]
@@ -441,13 +463,97 @@ def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
                       **{k: v for k, v in entry.items() if k not in ("id", "role")}}
             body_kw = {**{k: v for k, v in group.items() if k in BODY_KEYS}, **body_kw}
             law = _law(where, role, params)
+        if link is not None and (law is None or law.n_behind == 0):
+            raise ScenarioError(f"{where}.link: law {type(law).__name__} reads no vehicle behind: a link needs "
+                                f"tc, atc or ctc")
         vehicles.append(VehicleSpec(id=entry["id"], role=role, law=law, body=_make(Body, where, body_kw),
-                                    connected=tuple(connected)))
+                                    connected=tuple(connected), link=link, replay=replay))
+    vehicles = _resolve_auto(vehicles, network.is_ring)
     scenario = Scenario(name=name, vehicles=tuple(vehicles), network=network, lead=lead,
                         perturbation=perturbation, energy=energy, duration=duration, step=step,
-                        v_star=v_star, description=str(raw.get("description", "")), source=raw)
+                        v_star=v_star, description=str(raw.get("description", "")), source=raw,
+                        composition=composition)
     _check_structure(scenario)
     return scenario
+
+
+def _apply_composition(raw: dict[str, Any]) -> dict[str, Any]:
+    """Expand ``[composition]`` into ``vehicles`` in place (see sumo_vring.composition); the drawn record."""
+    if "composition" not in raw:
+        return {}
+    from sumo_vring.composition import expand
+    table = _table(raw, "composition")
+    if "vehicles" in raw:
+        raise ScenarioError("composition: give either [composition] or [[vehicles]], not both")
+    ring = _table(raw, "network").get("kind", "straight") == "ring"
+    law = _table(raw, "automated").get("law", DEFAULT_LAW["CAV"])
+    entries, record = expand(table, ring=ring, automated_law=law)
+    del raw["composition"]
+    raw["vehicles"] = entries
+    return record
+
+
+def _link(where: str, table: Any, step: float):
+    """The LinkSpec of a vehicle's ``link`` table (None without one)."""
+    if table is None:
+        return None
+    from sumo_vring.connectivity import LinkSpec
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where}.link = {table!r}: must be a table like {{ loss = 0.1, period = 0.1 }}")
+    spec = _make(LinkSpec, f"{where}.link", dict(table))
+    try:
+        spec.check_timing(step, f"{where}.link")
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    return spec
+
+
+def _replay(where: str, file: Any, base_dir: Path | None, duration: float, step: float):
+    """The Recording of a vehicle's ``replay`` file (None without one); relative paths: scenario folder,
+    for presets the preset folder."""
+    if file is None:
+        return None
+    from sumo_vring.replay import check_covers, load_recording
+    if not isinstance(file, str) or not file:
+        raise ScenarioError(f"{where}.replay = {file!r}: must be the path of a CSV recording")
+    path = Path(file)
+    if not path.is_absolute():
+        if base_dir is not None:
+            path = base_dir / path
+        else:
+            packaged = resources.files(PRESET_PACKAGE).joinpath(file)
+            path = Path(str(packaged)) if packaged.is_file() else path
+    rec = load_recording(path, f"{where}.replay")
+    check_covers(rec, duration, step, f"{where}.replay")
+    return rec
+
+
+def _resolve_auto(vehicles: list[VehicleSpec], ring: bool) -> list[VehicleSpec]:
+    """connected = "auto": candidates are the CHV/CAVs among link.max_behind vehicles behind; the farthest
+    one stands in ``connected`` (the chain's index structure)."""
+    out = []
+    n = len(vehicles)
+    for i, veh in enumerate(vehicles):
+        if AUTO not in veh.connected:
+            out.append(veh)
+            continue
+        where = f"vehicles[{veh.id}]"
+        if veh.connected != (AUTO,):
+            raise ScenarioError(f"{where}.connected = {list(veh.connected)}: 'auto' stands alone")
+        if veh.law is None or veh.law.n_behind != 1:
+            raise ScenarioError(f"{where}.connected = 'auto': needs a law with exactly one connected vehicle "
+                                f"behind (atc, or tc/ctc with one gain behind)")
+        if veh.link is None or veh.link.max_behind < 1:
+            raise ScenarioError(f"{where}.link.max_behind: connected = 'auto' needs link.max_behind >= 1 "
+                                f"(how many vehicles behind to search)")
+        behind = [(i + k) % n if ring else i + k for k in range(1, veh.link.max_behind + 1)]
+        behind = [j for j in behind if j < n and j != i]
+        cands = tuple(vehicles[j].id for j in behind if vehicles[j].role in ("CHV", "CAV"))
+        if not cands:
+            raise ScenarioError(f"{where}.connected = 'auto': no CHV or CAV among the {veh.link.max_behind} "
+                                f"vehicle(s) behind it")
+        out.append(dataclasses.replace(veh, connected=(cands[-1],), candidates=cands))
+    return out
 
 
 def _check_structure(sc: Scenario) -> None:
