@@ -1,0 +1,241 @@
+"""The energy study of Fig. 6: the ego CAV's energy over (beta, beta_B), and ATC-vs-ACC savings over N.
+
+* :func:`energy_map`: w_0(t_f) [J/kg] of the ego CAV for beta in [0, 1] step 0.05 1/s x beta_B in
+  [0, 0.3] step 0.01 1/s (the Appendix table's contour resolution) on the Fig. 5 chain (N = 10), and the
+  CAV's minimum headway min_t h_0(t) [m] over the same grid (safety).
+* :func:`savings`: w_0(t_f) and w_-N(t_f) for ACC (point A, preset ``fig5-acc``: beta_B = 0) and ATC
+  (point B, preset ``fig5-atc``: the table's gains) for N = 1..20, and the relative saving
+  100 (w_ACC - w_ATC) / w_ACC [%].
+
+Both are sweeps (:mod:`sumo_vring.sweep`) on either engine. Computation returns data objects; the plot
+functions take them plus an optional matplotlib ``ax`` and return the artists.
+``python -m sumo_vring.energy --out DIR [--engine batch|sumo]`` regenerates everything (:func:`main`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from sumo_vring.scenario import ScenarioError, load_scenario
+from sumo_vring.sweep import Axis, SweepError, dask_executor, run_sweep
+
+ACC_PRESET, ATC_PRESET = "fig5-acc", "fig5-atc"
+EGO, CHV = "cav", "chv"
+#: Appendix table: contour resolution 0.05 x 0.01 1/s over beta in [0, 1], beta_B in [0, 0.3]
+BETA_GRID = "cav.beta=0:1:0.05"
+BETA_B_GRID = "cav.beta_b=0:0.3:0.01"
+N_GRID = "n_behind=1:20"
+
+
+def point_gains(preset: str) -> tuple[float, float]:
+    """(beta, beta_B) [1/s] of the ego CAV in a preset: point A (fig5-acc) or B (fig5-atc)."""
+    law = load_scenario(preset).vehicles[load_scenario(preset).index(EGO)].law
+    return float(law.beta), float(law.beta_b)
+
+
+@dataclass(frozen=True)
+class EnergyMap:
+    """Fig. 6 left: arrays [len(beta), len(beta_b)]."""
+
+    beta: np.ndarray             #: [1/s]
+    beta_b: np.ndarray           #: [1/s]
+    ego_energy: np.ndarray       #: w_0(t_f) [J/kg] (NaN where the run did not finish: see status)
+    ego_min_headway: np.ndarray  #: min_t h_0(t) [m]
+    status: np.ndarray           #: "ok", "collision", ... per grid point
+    point_a: tuple[float, float]  #: (beta, beta_B) of ACC
+    point_b: tuple[float, float]  #: (beta, beta_B) of ATC
+    engine: str = "batch"
+
+
+@dataclass(frozen=True)
+class Savings:
+    """Fig. 6 right: arrays [len(N)]."""
+
+    n: np.ndarray
+    ego_energy_acc: np.ndarray   #: w_0(t_f) with ACC [J/kg]
+    ego_energy_atc: np.ndarray   #: w_0(t_f) with ATC [J/kg]
+    chv_energy_acc: np.ndarray   #: w_-N(t_f) with ACC [J/kg]
+    chv_energy_atc: np.ndarray   #: w_-N(t_f) with ATC [J/kg]
+    engine: str = "batch"
+
+    @property
+    def ego_saving_pct(self) -> np.ndarray:
+        """100 (w_ACC - w_ATC) / w_ACC for the ego CAV [%]."""
+        return 100.0 * (self.ego_energy_acc - self.ego_energy_atc) / self.ego_energy_acc
+
+    @property
+    def chv_saving_pct(self) -> np.ndarray:
+        """100 (w_ACC - w_ATC) / w_ACC for the CHV [%]."""
+        return 100.0 * (self.chv_energy_acc - self.chv_energy_atc) / self.chv_energy_acc
+
+
+def _finished(result, name: str) -> np.ndarray:
+    """A column with NaN where the run did not end normally (its energy would cover a shorter time)."""
+    col = result.column(name)
+    ok = np.array([row["status"] == "ok" for row in result.rows])
+    return np.where(ok, col, np.nan)
+
+
+def energy_map(engine: str = "batch", *, beta: str = BETA_GRID, beta_b: str = BETA_B_GRID,
+               executor: Executor | None = None, workers: int | None = None,
+               progress: bool = False) -> EnergyMap:
+    """Sweep the ego CAV's gains on the Fig. 5 ATC chain (N = 10) and collect w_0(t_f) and min h_0."""
+    res = run_sweep(ATC_PRESET, [beta, beta_b], engine=engine, executor=executor, workers=workers,
+                    progress=progress)
+    b_axis, bb_axis = res.plan.axes
+    shape = (len(b_axis), len(bb_axis))
+    return EnergyMap(beta=np.array(b_axis.values, dtype=float), beta_b=np.array(bb_axis.values, dtype=float),
+                     ego_energy=_finished(res, f"energy_{EGO}").reshape(shape),
+                     ego_min_headway=res.column(f"min_headway_{EGO}").reshape(shape),
+                     status=np.array([row["status"] for row in res.rows], dtype=object).reshape(shape),
+                     point_a=point_gains(ACC_PRESET), point_b=point_gains(ATC_PRESET), engine=engine)
+
+
+def savings(engine: str = "batch", *, n_grid: str = N_GRID, executor: Executor | None = None,
+            workers: int | None = None, progress: bool = False) -> Savings:
+    """ACC (point A) vs ATC (point B) for each N: one sweep over N x beta_B in {beta_B(A), beta_B(B)}.
+
+    fig5-acc and fig5-atc differ only in beta_B (tests/test_energy_study.py checks it), so both points
+    are the ATC preset with beta_B of A or of B.
+    """
+    (beta_a, bb_a), (beta_b_pt, bb_b) = point_gains(ACC_PRESET), point_gains(ATC_PRESET)
+    if beta_a != beta_b_pt:
+        raise ValueError(f"points A and B differ in beta ({beta_a:g} vs {beta_b_pt:g}): not one sweep")
+    res = run_sweep(ATC_PRESET, [n_grid, Axis("cav.beta_b", (bb_a, bb_b))], engine=engine, executor=executor,
+                    workers=workers, progress=progress)
+    n_axis = res.plan.axes[0]
+    shape = (len(n_axis), 2)
+    ego = _finished(res, f"energy_{EGO}").reshape(shape)
+    chv = _finished(res, f"energy_{CHV}").reshape(shape)
+    return Savings(n=np.array(n_axis.values, dtype=int), ego_energy_acc=ego[:, 0], ego_energy_atc=ego[:, 1],
+                   chv_energy_acc=chv[:, 0], chv_energy_atc=chv[:, 1], engine=engine)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# files
+def _num(x: float) -> str:
+    return "" if math.isnan(x) else repr(float(x))
+
+
+def write_map_csv(m: EnergyMap, path: Path) -> None:
+    """Columns beta, beta_b [1/s], ego_energy [J/kg], ego_min_headway [m]; one row per grid point."""
+    with Path(path).open("w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(["beta", "beta_b", "ego_energy", "ego_min_headway"])
+        for i, b in enumerate(m.beta):
+            for j, bb in enumerate(m.beta_b):
+                w.writerow([_num(b), _num(bb), _num(m.ego_energy[i, j]), _num(m.ego_min_headway[i, j])])
+
+
+def write_savings_csv(s: Savings, path: Path) -> None:
+    """Columns N, ego/chv energies [J/kg] for ACC and ATC, and the savings [%]."""
+    cols = (s.ego_energy_acc, s.ego_energy_atc, s.chv_energy_acc, s.chv_energy_atc, s.ego_saving_pct,
+            s.chv_saving_pct)
+    with Path(path).open("w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(["N", "ego_energy_acc", "ego_energy_atc", "chv_energy_acc", "chv_energy_atc",
+                    "ego_saving_pct", "chv_saving_pct"])
+        for i, n in enumerate(s.n):
+            w.writerow([str(int(n))] + [_num(c[i]) for c in cols])
+
+
+# ----------------------------------------------------------------------------------------------------------
+# plots (matplotlib is imported here only)
+def _axes(ax):
+    if ax is not None:
+        return ax
+    from matplotlib.figure import Figure
+    return Figure(figsize=(5.5, 4.2)).add_subplot()
+
+
+def plot_energy_map(m: EnergyMap, ax=None, *, quantity: str = "ego_energy", levels: int = 20):
+    """Filled contours of ``quantity`` ("ego_energy" or "ego_min_headway") over (beta_B, beta), with
+    points A and B marked. Returns (contour set, colorbar, [marker artists])."""
+    ax = _axes(ax)
+    z = getattr(m, quantity)
+    bb, b = np.meshgrid(m.beta_b, m.beta)
+    cs = ax.contourf(bb, b, z, levels=levels, cmap="viridis" if quantity == "ego_energy" else "magma")
+    cbar = ax.figure.colorbar(cs, ax=ax)
+    cbar.set_label(r"$w_0(t_{\rm f})$ [J/kg]" if quantity == "ego_energy" else r"$\min_t h_0(t)$ [m]")
+    marks = []
+    for (beta, beta_b), label in ((m.point_a, "A (ACC)"), (m.point_b, "B (ATC)")):
+        marks += ax.plot([beta_b], [beta], "o", color="white", mec="black", ms=7)
+        marks.append(ax.annotate(label, (beta_b, beta), xytext=(6, 6), textcoords="offset points",
+                                 color="white", fontweight="bold"))
+    ax.set_xlabel(r"$\beta_{\rm B}$ [1/s]")
+    ax.set_ylabel(r"$\beta$ [1/s]")
+    ax.set_title("ego CAV energy" if quantity == "ego_energy" else "ego CAV minimum headway")
+    return cs, cbar, marks
+
+
+def plot_savings(s: Savings, ax=None):
+    """Relative saving of ATC over ACC [%] versus N for the ego CAV and the CHV. Returns the lines."""
+    ax = _axes(ax)
+    lines = ax.plot(s.n, s.ego_saving_pct, "o-", label="ego CAV")
+    lines += ax.plot(s.n, s.chv_saving_pct, "s-", label="CHV")
+    ax.axhline(0.0, color="grey", lw=0.8)
+    ax.set_xlabel("N (CHV position behind the CAV)")
+    ax.set_ylabel(r"energy saving $100 (w_{\rm ACC} - w_{\rm ATC}) / w_{\rm ACC}$ [%]")
+    ax.set_xticks(s.n[:: max(1, len(s.n) // 10)])
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return lines
+
+
+def _save(fig, path: Path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sumo_vring.energy",
+                                description="Regenerate the Fig. 6 energy study (energy map and savings).")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--engine", choices=("batch", "sumo"), default="batch")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    prog = "sumo_vring.energy"
+    try:
+        if args.workers is not None and args.workers < 1:
+            raise SweepError(f"--workers {args.workers}: must be >= 1")
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        executor = dask_executor(args.scheduler) if args.scheduler else None
+        kw = dict(executor=executor, workers=args.workers, progress=not args.no_progress)
+        m = energy_map(args.engine, **kw)
+        s = savings(args.engine, **kw)
+    except (SweepError, ScenarioError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    write_map_csv(m, out / "energy_map.csv")
+    write_savings_csv(s, out / "savings.csv")
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(11, 4.2))
+    plot_energy_map(m, fig.add_subplot(1, 2, 1))
+    plot_energy_map(m, fig.add_subplot(1, 2, 2), quantity="ego_min_headway")
+    _save(fig, out / "energy_map.png")
+    fig = Figure(figsize=(5.5, 4.2))
+    plot_savings(s, fig.add_subplot())
+    _save(fig, out / "savings.png")
+    bad = int(np.sum(m.status != "ok"))
+    ego5, chv14 = s.ego_saving_pct[s.n >= 5], s.chv_saving_pct[s.n >= 14]
+    print(f"energy map: {m.status.size} runs ({bad} not ok); ego w_0(t_f) in "
+          f"[{np.nanmin(m.ego_energy):.2f}, {np.nanmax(m.ego_energy):.2f}] J/kg; "
+          f"min headway >= {np.nanmin(m.ego_min_headway):.2f} m")
+    if ego5.size:
+        print(f"ego saving for N >= 5: {np.nanmin(ego5):.2f} .. {np.nanmax(ego5):.2f} % (paper: about 2-3 %)")
+    if chv14.size:
+        print(f"CHV saving for N >= 14: {np.nanmin(chv14):.2f} .. {np.nanmax(chv14):.2f} % (paper: about 6-8 %)")
+    print(f"-> {out}/energy_map.csv, savings.csv, energy_map.png, savings.png")
+    return 0
