@@ -96,7 +96,7 @@ def simulate(scenario: Scenario, engine: str = "sumo", *, gui: bool = False, fcd
         if veh.replay is not None:
             v0[i] = float(veh.replay.speeds_at(0.0))
     if not road.ring:
-        check_fits(scenario, road, float(s0[0] + chain.lengths[0]))
+        check_fits(scenario, road)
     if engine == "sumo":
         from sumo_vring.sumo_engine import SumoEngine
         eng: Engine = SumoEngine(scenario, road, chain, api=api, gui=gui, fcd_file=fcd_file)

@@ -1,7 +1,7 @@
 """Which SUMO network a scenario drives on, and its geometry (shared by both engines).
 
-* straight, length "auto" or 6000 m: the shipped ``networks/straight.net.xml``; another length is built
-  with netconvert into a cache folder;
+* straight, length "auto": the shipped ``networks/straight.net.xml`` (6000 m) when the run fits on it, else
+  a road just long enough, built with netconvert into a cache folder; an explicit length: that length;
 * ring, length "auto": a ring whose driven lap (edges plus junction-internal lanes) puts the scenario's
   vehicles in equilibrium at v*; the shipped ``networks/ring.net.xml`` serves 22 human drivers at 20 m/s;
 * ``network.file``: that file, as it is.
@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 import tempfile
 from dataclasses import dataclass
@@ -56,6 +57,14 @@ def _cached(kind: str, size: float, speed: float, build) -> Path:
     return out
 
 
+def required_length(scenario: Scenario) -> float:
+    """Road length a straight-road scenario needs: the chain at equilibrium plus t_f at up to v_max [m]."""
+    chain = Chain(scenario)
+    s0, _ = chain.initial_state(scenario.v_star)
+    v_max = max([v.law.policy.v_max for v in scenario.vehicles if v.law is not None] + [scenario.v_star])
+    return float(s0[0] + chain.lengths[0]) + scenario.duration * v_max + ROAD_END_MARGIN
+
+
 def resolve_road(scenario: Scenario) -> Road:
     """The road of a scenario, generating the network if needed."""
     net = scenario.network
@@ -73,22 +82,22 @@ def resolve_road(scenario: Scenario) -> Road:
                        lambda out: networks.build_ring(lap, out, speed=net.speed, tol=RING_TOLERANCE))
         return Road(path, networks.ring_geometry(path), True)
     shipped = networks.straight_geometry(SHIPPED["straight"])
-    if net.size == "auto" or (abs(float(net.size) - shipped.length) < 1e-6 and net.speed == 50.0):
+    size = float(net.size) if net.size != "auto" else max(shipped.length, math.ceil(required_length(scenario) / 1000) * 1000)
+    if abs(size - shipped.length) < 1e-6 and net.speed == 50.0:
         road = Road(SHIPPED["straight"], shipped, False)
     else:
-        length = float(net.size)
+        length = size
         path = _cached("straight", length, net.speed,
                        lambda out: networks.build_straight(length, out, speed=net.speed))
         road = Road(path, networks.straight_geometry(path), False)
     return road
 
 
-def check_fits(scenario: Scenario, road: Road, front_of_lead: float) -> None:
+def check_fits(scenario: Scenario, road: Road) -> None:
     """A straight road must hold the chain for the whole run at up to v_max."""
     if road.ring:
         return
-    v_max = max([v.law.policy.v_max for v in scenario.vehicles if v.law is not None] + [scenario.v_star])
-    needed = front_of_lead + scenario.duration * v_max + ROAD_END_MARGIN
+    needed = required_length(scenario)
     if needed > road.length:
         raise ScenarioError(f"network.length = {road.length:.1f} m: too short for {len(scenario.vehicles)} vehicles "
-                            f"over {scenario.duration:g} s at up to {v_max:g} m/s: must be >= {needed:.0f} m")
+                            f"over {scenario.duration:g} s at up to v_max: must be >= {needed:.0f} m")
