@@ -237,5 +237,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"ego saving for N >= 5: {np.nanmin(ego5):.2f} .. {np.nanmax(ego5):.2f} % (paper: about 2-3 %)")
     if chv14.size:
         print(f"CHV saving for N >= 14: {np.nanmin(chv14):.2f} .. {np.nanmax(chv14):.2f} % (paper: about 6-8 %)")
+    missing = [int(n) for n, a, b in zip(s.n, s.ego_energy_acc, s.ego_energy_atc) if math.isnan(a) or math.isnan(b)]
+    if missing:
+        print(f"savings: no value for N = {', '.join(map(str, missing))}: a run collided or went unstable "
+              f"(empty cells in savings.csv)")
     print(f"-> {out}/energy_map.csv, savings.csv, energy_map.png, savings.png")
     return 0
