@@ -173,6 +173,8 @@ def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: Chai
     zh = _human_unstable(p, shape) if n > 0 else np.zeros(shape, int)
     unstable = z + n * zh
     plant = (unstable == 0) & r0_ok
+    if controller in ("acc", "atc"):   # alpha = 0 is the s = 0 boundary (ATC_plant_1), not CC
+        plant &= np.asarray(p.alpha) * np.asarray(p.kappa) != 0.0
     # refine the peak of every plant-stable pixel near or above |G| = 1
     w_grid = w[in_str]
     need = plant & (gmax > GAIN_REFINE)

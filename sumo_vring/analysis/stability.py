@@ -13,7 +13,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Callable, Sequence
 
 import numpy as np
@@ -135,7 +135,11 @@ def analyse_point(controller: str, p: ChainParams, n: int, omegas: Sequence[floa
                   omega_max: float = OMEGA_MAX, omega_min: float = 0.0, nodes: int = NODES) -> PointResult:
     """:func:`analyse_chain` of :func:`params_chain` (what ``python -m sumo_vring.analysis point`` prints)."""
     check_controller(controller)
-    return analyse_chain(params_chain(controller, p, n), omegas, omega_max, omega_min, nodes)
+    res = analyse_chain(params_chain(controller, p, n), omegas, omega_max, omega_min, nodes)
+    if controller in ("acc", "atc") and float(p.alpha) * float(p.kappa) == 0.0:
+        # alpha = 0 is the s = 0 plant boundary of eq. (ATC_plant_1): the headway mode is neutral
+        res = replace(res, rightmost_root=(0.0, 0.0), plant_stable=False, string_stable=False)
+    return res
 
 
 @dataclass(frozen=True)
