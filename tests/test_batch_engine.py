@@ -13,8 +13,10 @@ from sumo_vring import batch_engine as be
 from sumo_vring.loop import simulate
 from sumo_vring.scenario import load_scenario, preset_names
 
-STRAIGHT = [p for p in preset_names() if not load_scenario(p).network.is_ring]
-RING = [p for p in preset_names() if load_scenario(p).network.is_ring]
+#: presets with V2X link models or replayed vehicles are SUMO-loop only (see test_unsupported_...)
+UNSUPPORTED = [p for p in preset_names() if be.unsupported(load_scenario(p))]
+STRAIGHT = [p for p in preset_names() if not load_scenario(p).network.is_ring and p not in UNSUPPORTED]
+RING = [p for p in preset_names() if load_scenario(p).network.is_ring and p not in UNSUPPORTED]
 FIELDS = ("position", "speed", "accel_cmd", "accel", "headway", "energy")
 
 
@@ -43,6 +45,14 @@ def test_batch_engine_equals_single_run_loop_bitwise(name):
     ref, got = simulate(sc, engine="batch"), be.simulate(sc)
     for f in FIELDS:
         assert_array_equal(getattr(got, f), getattr(ref, f), err_msg=f)
+
+
+@pytest.mark.parametrize("name", UNSUPPORTED or ["(none)"])
+def test_unsupported_features_are_refused_not_approximated(name):
+    if name == "(none)":
+        pytest.skip("every preset is supported")
+    with pytest.raises(ValueError, match=r"(link|replay).*not in the batch engine: use engine 'sumo'"):
+        be.simulate(load_scenario(name))
 
 
 def _fig5(beta, beta_b, n=10):
