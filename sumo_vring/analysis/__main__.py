@@ -1,7 +1,7 @@
 """CLI: ``python -m sumo_vring.analysis {chart,point,preset} ...`` (bad input: one stderr line, exit 2).
 
   chart  --controller acc --plane beta,alpha --N 0 1 2 3 4 [--scenario FILE] --out DIR
-  point  --controller atc --alpha 0.4 --beta 0.5 --beta-b 0.2 --N 10 [--omega W ...]  -> JSON on stdout
+  point  --controller atc --alpha 0.4 --beta 0.5 --beta-b 0.2 --N 10 [--omega W ...] [--plot DIR]  -> JSON
   preset fig7|fig8 --out DIR
 """
 
@@ -64,48 +64,80 @@ def _ns(values: list[str]) -> list[int]:
     return out
 
 
+def _size(text) -> int:
+    v = _number("--size", str(text))
+    if v != int(v) or v < 2:
+        raise AnalysisError(f"--size = {text!r}: must be an integer >= 2")
+    return int(v)
+
+
+def _overrides(args) -> dict[str, float]:
+    """The chart parameters given on the command line (name -> value)."""
+    return {name: _number(f"--{name.replace('_', '-')}", getattr(args, name)) for name in PARAM_NAMES
+            if getattr(args, name, None) is not None}
+
+
+def _plot_dir(text: str) -> Path:
+    out = Path(text)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise AnalysisError(f"--plot {text}: cannot create the directory ({exc.strerror})") from None
+    return out
+
+
 def cmd_point(args) -> int:
-    from sumo_vring.analysis.stability import analyse_chain, analyse_point
+    from sumo_vring.analysis.stability import analyse_chain, analyse_point, chain_curves, point_curves
     omegas = [_number("--omega", w) for w in args.omega]
     wmin = _number("--omega-min", args.omega_min)
     wmax = _number("--omega-max", args.omega_max)
     for w in omegas:
         if w <= 0:
             raise AnalysisError(f"--omega = {w!r}: must be > 0 rad/s")
+    plot_dir = _plot_dir(args.plot) if args.plot else None
     if args.scenario and args.controller is None:
         from sumo_vring.analysis.scenario_link import load, scenario_chain
-        res = analyse_chain(scenario_chain(load(args.scenario)), omegas, wmax, wmin)
+        chain = scenario_chain(load(args.scenario), _overrides(args))
+        res = analyse_chain(chain, omegas, wmax, wmin)
+        curves = lambda: chain_curves(chain, wmin, wmax)
+        title = Path(args.scenario).stem
     else:
         controller = check_controller(args.controller or "atc")
         (n,) = _ns([args.N])
-        res = analyse_point(controller, _params(args), n, omegas, wmax, wmin)
+        p = _params(args)
+        res = analyse_point(controller, p, n, omegas, wmax, wmin)
+        curves = lambda: point_curves(controller, p, n, wmin, wmax)
+        title = f"{controller.upper()}, N = {n}"
+    if plot_dir is not None:
+        from sumo_vring.analysis import plots
+        plots.point_figures(curves(), plot_dir, title)
     d = json.loads(res.to_json())
     print(json.dumps({k: d[k] for k in ("max_gain", "omega_peak", "gain", "rightmost_root", "plant_stable",
                                         "string_stable", "low_frequency_index")}))
     return 0
 
 
-def _chart_set(panels, params: ChainParams, size: int, out: Path, stem: str, omega_max: float) -> list[str]:
-    from sumo_vring.analysis import plots
+def _chart_set(panels, params: ChainParams, size: int, out: Path, stem: str, omega_max: float):
+    """Classify every panel (rows of presets.Panel); write npz/csv per panel; returns (files, rows of
+    (grid, curves))."""
     from sumo_vring.analysis.boundaries import boundaries
     from sumo_vring.analysis.charts import classify
-    from sumo_vring.analysis.presets import PLANES
     out.mkdir(parents=True, exist_ok=True)
     rows, files = [], []
     for row in panels:
         drawn = []
-        for controller, plane, n, fixed in row:
-            p = params.with_(**dict(fixed))
-            xlim, ylim = PLANES[plane[0]], PLANES[plane[1]]
-            grid = classify(controller, plane, np.linspace(*xlim, size), np.linspace(*ylim, size), n, p, omega_max)
-            tag = f"{stem}_{controller}_{plane[0]}-{plane[1]}_N{n}"
+        for pn in row:
+            p = params.with_(**dict(pn.fixed))
+            xlim, ylim = pn.limits()
+            grid = classify(pn.controller, pn.plane, np.linspace(*xlim, size), np.linspace(*ylim, size), pn.n, p,
+                            omega_max)
+            tag = f"{stem}_{pn.controller}_{pn.plane[0]}-{pn.plane[1]}_N{pn.n}"
             grid.to_npz(out / f"{tag}.npz")
             grid.to_csv(out / f"{tag}.csv")
             files += [str(out / f"{tag}.npz"), str(out / f"{tag}.csv")]
-            drawn.append((grid, boundaries(controller, plane, p, n, xlim, ylim, omega_max)))
+            drawn.append((grid, boundaries(pn.controller, pn.plane, p, pn.n, xlim, ylim, omega_max)))
         rows.append(drawn)
-    files += plots.save(plots.chart_figure(rows), out / stem)
-    return files
+    return files, rows
 
 
 def cmd_chart(args) -> int:
@@ -128,22 +160,53 @@ def cmd_chart(args) -> int:
     wmax = _number("--omega-max", args.omega_max)
     if wmax <= 0:
         raise AnalysisError(f"--omega-max = {wmax!r}: must be > 0 rad/s")
-    size = int(args.size)
-    if size < 2:
-        raise AnalysisError(f"--size = {size}: must be >= 2")
-    stem = "chart"
-    files = _chart_set([[(controller, plane, n, ()) for n in ns]], params, size, Path(args.out), stem, wmax)
+    size = _size(args.size)
+    from sumo_vring.analysis import plots
+    from sumo_vring.analysis.presets import Panel
+    out = Path(args.out)
+    files, rows = _chart_set([[Panel(controller, plane, n) for n in ns]], params, size, out, "chart", wmax)
+    files += plots.save(plots.chart_figure(rows), out / "chart")
     print("\n".join(files))
     return 0
 
 
+def _preset_points(pre, params: ChainParams, out: Path):
+    """Analyse the preset's marked points (on its first panel); writes ``<name>_points.json``.
+    Returns (files, [(ChartPoint, PointCurves)])."""
+    from sumo_vring.analysis.stability import analyse_point, point_curves
+    pn = pre.rows[0][0]
+    report, drawn = {}, []
+    for pt in pre.points:
+        p = params.with_(**dict(pn.fixed), **{pn.plane[0]: pt.x, pn.plane[1]: pt.y})
+        res = analyse_point(pn.controller, p, pn.n)
+        if res.regime != pt.regime:   # only with parameters changed on the command line
+            print(f"warning: point {pt.letter} is {res.regime!r}, not {pt.regime!r} as in the paper",
+                  file=sys.stderr)
+        d = json.loads(res.to_json())
+        report[pt.letter] = {pn.plane[0]: pt.x, pn.plane[1]: pt.y, "regime": res.regime, "expected": pt.regime,
+                             **{k: d[k] for k in ("max_gain", "omega_peak", "rightmost_root", "plant_stable",
+                                                  "string_stable", "low_frequency_index")}}
+        drawn.append((pt, point_curves(pn.controller, p, pn.n)))
+    path = out / f"{pre.name}_points.json"
+    path.write_text(json.dumps(report, indent=1) + "\n")
+    return [str(path)], drawn
+
+
 def cmd_preset(args) -> int:
+    from sumo_vring.analysis import plots
     from sumo_vring.analysis.presets import GRID, PRESETS
     if args.name not in PRESETS:
         raise AnalysisError(f"preset = {args.name!r}: must be one of {', '.join(PRESETS)}")
     pre = PRESETS[args.name]
-    panels = [[(pn.controller, pn.plane, pn.n, pn.fixed) for pn in row] for row in pre.rows]
-    files = _chart_set(panels, _params(args), int(args.size or GRID), Path(args.out), pre.name, OMEGA_MAX)
+    size = _size(args.size) if args.size is not None else GRID
+    out = Path(args.out)
+    params = _params(args)
+    files, rows = _chart_set(pre.rows, params, size, out, pre.name, OMEGA_MAX)
+    if pre.points:
+        more, drawn = _preset_points(pre, params, out)
+        files += more + plots.save(plots.fig7_figure(*rows[0][0], drawn), out / pre.name)
+    else:
+        files += plots.save(plots.chart_figure(rows), out / pre.name)
     print("\n".join(files))
     return 0
 
@@ -168,6 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("--omega-min", dest="omega_min", default="0")
     pt.add_argument("--omega-max", dest="omega_max", default=str(OMEGA_MAX))
     pt.add_argument("--scenario", default=None)
+    pt.add_argument("--plot", default=None, metavar="DIR",
+                    help="also write DIR/roots.png|pdf (rightmost roots) and DIR/gain.png|pdf (|G(i w)|)")
     _add_params(pt)
     pt.set_defaults(func=cmd_point)
     pr = sub.add_parser("preset", help="regenerate a paper figure")

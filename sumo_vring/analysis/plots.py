@@ -45,12 +45,27 @@ def draw_chart(grid: ChartGrid, curves: list[Curve] = (), ax=None, title: str | 
     return ax
 
 
-def draw_roots(roots, ax=None, title: str = "characteristic roots"):
+IM_VIEW = 15.0   #: default |Im s| window of the root plots [rad/s] (the delay's root chain runs to infinity)
+
+
+def draw_roots(roots, ax=None, title: str = "characteristic roots", im_max: float | None = IM_VIEW):
+    """Roots (Im >= 0 of each pair, mirrored here) in the complex plane [1/s]; Re s > 0 shaded.
+
+    ``im_max``: show |Im s| <= im_max [rad/s] (None: all roots)."""
     ax = ax or plt.gca()
-    r = np.asarray(roots)
+    r = np.asarray(roots, dtype=complex)
     r = np.concatenate([r, np.conj(r[r.imag > 0])])
     ax.plot(r.real, r.imag, "kx")
     ax.axvline(0.0, color="0.5", lw=0.8)
+    ax.axhline(0.0, color="0.5", lw=0.5)
+    shown = r if im_max is None else r[np.abs(r.imag) <= im_max]
+    if shown.size:
+        lo, hi = min(shown.real.min(), -0.5), max(shown.real.max(), 0.5)
+        pad = 0.1 * (hi - lo)
+        ax.set_xlim(lo - pad, hi + pad)
+        ax.axvspan(0.0, hi + pad, color="r", alpha=0.08, lw=0)
+    if im_max is not None:
+        ax.set_ylim(-im_max, im_max)
     ax.set_xlabel(r"Re $s$ [1/s]")
     ax.set_ylabel(r"Im $s$ [rad/s]")
     ax.set_title(title)
@@ -58,13 +73,63 @@ def draw_roots(roots, ax=None, title: str = "characteristic roots"):
 
 
 def draw_gain(omega, gain, ax=None, title: str = r"$|G(i\omega)|$"):
+    """|G(i omega)| against omega [rad/s] with the string-stability limit |G| = 1."""
     ax = ax or plt.gca()
     ax.plot(omega, gain, "k-")
     ax.axhline(1.0, color="b", ls="--", lw=0.8)
+    if len(omega):
+        ax.set_xlim(0.0, float(np.max(omega)))
+    ax.set_ylim(0.0, max(1.5, 1.1 * float(np.nanmax(gain))) if len(gain) else 1.5)
     ax.set_xlabel(r"$\omega$ [rad/s]")
     ax.set_ylabel(r"$|G(i\omega)|$")
     ax.set_title(title)
     return ax
+
+
+def mark_points(points, ax=None):
+    """Label chart points: ``points`` are (letter, x, y)."""
+    ax = ax or plt.gca()
+    for letter, x, y in points:
+        ax.plot([x], [y], "ko", ms=4)
+        ax.annotate(letter, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=9, weight="bold")
+    return ax
+
+
+def point_figures(curves, out_dir, title: str = "") -> list[str]:
+    """``out_dir/roots.{png,pdf}`` and, unless the chain is a ring, ``out_dir/gain.{png,pdf}``."""
+    from pathlib import Path
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(4.0, 3.4))
+    draw_roots(curves.roots, ax, title=title or "characteristic roots")
+    fig.tight_layout()
+    files = save(fig, out_dir / "roots")
+    if len(curves.omega):
+        fig, ax = plt.subplots(figsize=(4.0, 3.0))
+        draw_gain(curves.omega, curves.gain, ax, title=title or r"$|G(i\omega)|$")
+        fig.tight_layout()
+        files += save(fig, out_dir / "gain")
+    return files
+
+
+def fig7_figure(grid: ChartGrid, curves: list[Curve], points):
+    """The paper's Fig. 7 layout: chart with the points marked (left), roots of the points with
+    ``roots`` (top row) and |G(i omega)| of those with ``gain`` (bottom row). ``points`` are
+    (ChartPoint, PointCurves)."""
+    top = [(pt, c) for pt, c in points if pt.roots]
+    bottom = [(pt, c) for pt, c in points if pt.gain]
+    nc = max(len(top), len(bottom), 1)
+    fig = plt.figure(figsize=(3.2 * (nc + 1.4), 5.8))
+    gs = fig.add_gridspec(2, nc + 1, width_ratios=[1.4] + [1] * nc)
+    ax = fig.add_subplot(gs[:, 0])
+    draw_chart(grid, curves, ax=ax)
+    mark_points([(pt.letter, pt.x, pt.y) for pt, _ in points], ax)
+    for j, (pt, c) in enumerate(top):
+        draw_roots(c.roots, fig.add_subplot(gs[0, j + 1]), title=f"{pt.letter}: roots")
+    for j, (pt, c) in enumerate(bottom):
+        draw_gain(c.omega, c.gain, fig.add_subplot(gs[1, j + 1]), title=f"{pt.letter}: " + r"$|G(i\omega)|$")
+    fig.tight_layout()
+    return fig
 
 
 def chart_figure(rows: list[list[tuple[ChartGrid, list[Curve]]]]):

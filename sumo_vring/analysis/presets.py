@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from sumo_vring.analysis.stability import (PLANT_UNSTABLE_COMPLEX, PLANT_UNSTABLE_REAL, STRING_STABLE,
+                                           STRING_UNSTABLE_OMEGA, STRING_UNSTABLE_OMEGA0)
+
 #: default axis ranges [1/s] of each sweepable parameter (gains); delays in s, gradients in 1/s
 PLANES: dict[str, tuple[float, float]] = {
     "alpha": (0.0, 2.0), "beta": (0.0, 2.0), "beta_b": (0.0, 1.0), "sigma": (0.0, 1.5),
@@ -20,6 +23,23 @@ class Panel:
     plane: tuple[str, str]
     n: int
     fixed: tuple[tuple[str, float], ...] = ()
+    xlim: tuple[float, float] | None = None   #: axis range of plane[0]; None: PLANES
+    ylim: tuple[float, float] | None = None   #: axis range of plane[1]; None: PLANES
+
+    def limits(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        return self.xlim or PLANES[self.plane[0]], self.ylim or PLANES[self.plane[1]]
+
+
+@dataclass(frozen=True)
+class ChartPoint:
+    """A marked point of a chart: its letter, its coordinates in the panel's plane, and what it shows."""
+
+    letter: str
+    x: float
+    y: float
+    regime: str          #: the regime it must lie in (stability.PointResult.regime)
+    roots: bool          #: draw its characteristic roots
+    gain: bool           #: draw its |G(i omega)|
 
 
 @dataclass(frozen=True)
@@ -27,11 +47,27 @@ class Preset:
     name: str
     rows: tuple[tuple[Panel, ...], ...]
     description: str
+    points: tuple[ChartPoint, ...] = ()   #: marked on the first panel, analysed and drawn (Fig. 7)
+
+
+#: Fig. 7's points A-E in the (beta, alpha) plane [1/s] of ACC, N = 0, table parameters. Picked from the
+#: computed classification (26 x 26 map of analyse_point on [-0.5, 2]^2, every 3 x 3 neighbourhood at
+#: +-0.05 1/s in the same regime); tests/analysis/test_plots_cli.py asserts each regime. Real roots cross
+#: only through s = 0, i.e. alpha kappa = 0, so E needs alpha < 0 and the Fig. 7 chart extends below 0.
+FIG7_POINTS = (
+    ChartPoint("A", 1.6, 1.5, PLANT_UNSTABLE_COMPLEX, roots=True, gain=False),
+    ChartPoint("B", 0.1, 0.4, STRING_UNSTABLE_OMEGA0, roots=False, gain=True),
+    ChartPoint("C", 0.55, 0.5, STRING_STABLE, roots=True, gain=True),
+    ChartPoint("D", 1.2, 0.4, STRING_UNSTABLE_OMEGA, roots=False, gain=True),
+    ChartPoint("E", 1.0, -0.25, PLANT_UNSTABLE_REAL, roots=True, gain=False),
+)
+FIG7_LIMITS = (-0.5, 2.0)   #: beta and alpha range of Fig. 7 [1/s]
 
 
 PRESETS: dict[str, Preset] = {
-    "fig7": Preset("fig7", ((Panel("acc", ("beta", "alpha"), 0),),),
-                   "Fig. 7: ACC without the traffic behind (N = 0), (beta, alpha) plane"),
+    "fig7": Preset("fig7", ((Panel("acc", ("beta", "alpha"), 0, (), FIG7_LIMITS, FIG7_LIMITS),),),
+                   "Fig. 7: ACC without the traffic behind (N = 0), (beta, alpha) plane; roots of A, C, E and "
+                   "|G(i omega)| of B, C, D", FIG7_POINTS),
     "fig8": Preset("fig8", (
         tuple(Panel("acc", ("beta", "alpha"), n) for n in (1, 2, 3, 4)),
         tuple(Panel("atc", ("beta", "alpha"), n) for n in (1, 2, 3, 4)),

@@ -3,9 +3,23 @@ parameters (ego = first AV/CAV, N = vehicles behind it, kappa from the policy sl
 
 from __future__ import annotations
 
-from sumo_vring.analysis.chain import Chain, chain_from_laws
+import dataclasses
+from typing import Mapping
+
+from sumo_vring.analysis.chain import Chain
 from sumo_vring.analysis.errors import AnalysisError
+from sumo_vring.analysis.linearise import linearise
 from sumo_vring.analysis.params import ChainParams
+
+HUMAN_ROLES = ("HV", "CHV")
+EGO_ROLES = ("AV", "CAV")
+#: chart parameter -> (roles it applies to, field of the law); kappa / kappa_h replace the gradient V'(h*)
+OVERRIDE_FIELDS: dict[str, tuple[tuple[str, ...], str]] = {
+    "alpha": (EGO_ROLES, "alpha"), "beta": (EGO_ROLES, "beta"), "beta_b": (EGO_ROLES, "beta_b"),
+    "sigma": (EGO_ROLES, "sigma"), "kappa": (EGO_ROLES, "kappa"),
+    "alpha_h": (HUMAN_ROLES, "alpha"), "beta_h": (HUMAN_ROLES, "beta"), "tau": (HUMAN_ROLES, "tau"),
+    "kappa_h": (HUMAN_ROLES, "kappa"),
+}
 
 
 def load(path: str):
@@ -19,8 +33,51 @@ def load(path: str):
         raise AnalysisError(f"--scenario {path}: {exc}") from None
 
 
-def scenario_chain(sc) -> Chain:
-    """Followers of the lead (straight road) or all vehicles (ring, no lead), linearised at v*."""
+def _override_law(v, changes: dict[str, float]):
+    """The vehicle's law with its gains / delay replaced (dataclasses.replace, so the law validates them)."""
+    law = v.law
+    kw = {}
+    for name, value in changes.items():
+        if name == "beta_b" and not hasattr(law, "beta_b") and len(getattr(law, "betas_behind", ())) == 1:
+            kw["betas_behind"] = (value,)     # TC with one connected vehicle
+        elif dataclasses.is_dataclass(law) and name in {f.name for f in dataclasses.fields(law)}:
+            kw[name] = value
+        else:
+            raise AnalysisError(f"--scenario: vehicle {v.id!r} ({type(law).__name__}) has no parameter {name!r}")
+    try:
+        return dataclasses.replace(law, **kw)
+    except ValueError as exc:
+        raise AnalysisError(f"--scenario: vehicle {v.id!r}: {exc}") from None
+
+
+def _link(v, v_star: float, overrides: Mapping[str, float]):
+    """Linearised link of one vehicle; chart parameters in ``overrides`` replace the law's own values.
+
+    kappa (kappa_h) replaces the range-policy gradient V'(h*): c_h = alpha kappa, eq. (ACC_matrices) /
+    (HV_matrices); only laws with a headway gain alpha have one.
+    """
+    mine = {OVERRIDE_FIELDS[k][1]: float(x) for k, x in overrides.items() if v.role in OVERRIDE_FIELDS[k][0]}
+    kappa = mine.pop("kappa", None)
+    law = _override_law(v, mine) if mine else v.law
+    link = linearise(law, v_star)
+    if kappa is not None:
+        if not hasattr(law, "alpha"):
+            raise AnalysisError(f"--scenario: vehicle {v.id!r} ({type(law).__name__}) has no range-policy "
+                                f"gradient to override (no headway gain alpha)")
+        link = dataclasses.replace(link, c_h=float(law.alpha) * kappa)
+    return link
+
+
+def scenario_chain(sc, overrides: Mapping[str, float] | None = None) -> Chain:
+    """Followers of the lead (straight road) or all vehicles (ring, no lead), linearised at v*.
+
+    ``overrides``: chart parameters (names of :class:`ChainParams`) applied to every automated vehicle
+    (alpha, beta, beta_b, sigma, kappa) or every human driver (alpha_h, beta_h, tau, kappa_h) of the scenario.
+    """
+    overrides = dict(overrides or {})
+    for k in overrides:
+        if k not in OVERRIDE_FIELDS:
+            raise AnalysisError(f"--scenario: unknown parameter {k!r}; allowed: {', '.join(OVERRIDE_FIELDS)}")
     vehicles = [v for v in sc.vehicles if v.role != "lead"]
     ring = getattr(getattr(sc, "network", None), "kind", "straight") == "ring"
     if not ring and (not sc.vehicles or sc.vehicles[0].role != "lead"):
@@ -32,7 +89,12 @@ def scenario_chain(sc) -> Chain:
             behind.append(tuple(ids.index(c) for c in v.connected))
         except ValueError:
             raise AnalysisError(f"--scenario: vehicle {v.id!r} connects to unknown ids {v.connected}") from None
-    return chain_from_laws([v.law for v in vehicles], float(sc.v_star), behind=behind, ring=ring)
+    for k in overrides:
+        if not any(v.role in OVERRIDE_FIELDS[k][0] for v in vehicles):
+            raise AnalysisError(f"--scenario: {k!r} applies to {'/'.join(OVERRIDE_FIELDS[k][0])} vehicles; "
+                                f"the scenario has none")
+    links = tuple(_link(v, float(sc.v_star), overrides) for v in vehicles)
+    return Chain(links, tuple(behind), ring)
 
 
 def scenario_params(sc) -> tuple[str, ChainParams, int]:

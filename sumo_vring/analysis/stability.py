@@ -23,7 +23,7 @@ from sumo_vring.analysis.chain import Chain, DDE, chain_dde
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import LinearLink
 from sumo_vring.analysis.params import OMEGA_MAX, ChainParams, check_controller, check_n
-from sumo_vring.analysis.roots import NODES, rightmost_roots
+from sumo_vring.analysis.roots import NODES, newton, rightmost_roots
 from sumo_vring.analysis.transfer import chain_tf, ego_coefficients, head_to_tail
 
 OMEGA_MIN = 1e-4          #: lower end of the string-stability frequency grid [rad/s]
@@ -32,6 +32,14 @@ GRID_LIN = 2000           #: linear points on [OMEGA_SPLIT, omega_max]
 OMEGA_SPLIT = 0.1         #: [rad/s]
 SEED_RE = 0.5             #: roots with Re s > -SEED_RE seed a refinement at omega = Im s [1/s]
 LOWFREQ_STEP = 1e-3       #: real-axis step for (ln G)''(0) [1/s]
+ROOTS_PLOTTED = 20        #: rightmost roots returned by :func:`chain_curves` for plotting
+
+#: stability regimes of one point, the five cases A-E of the paper's Fig. 7 (see :attr:`PointResult.regime`)
+PLANT_UNSTABLE_COMPLEX = "plant unstable, complex pair"   # A
+STRING_UNSTABLE_OMEGA0 = "string unstable at omega -> 0"  # B
+STRING_STABLE = "string stable"                           # C
+STRING_UNSTABLE_OMEGA = "string unstable at omega > 0"    # D
+PLANT_UNSTABLE_REAL = "plant unstable, real root"         # E
 
 
 def check_omega_range(omega_min: float, omega_max: float) -> None:
@@ -86,6 +94,19 @@ class PointResult:
     low_frequency_index: float       #: (ln G)''(0) [s^2], > 0 <=> P(0) > 0
     roots: tuple[tuple[float, float], ...] = ()
 
+    @property
+    def regime(self) -> str:
+        """Which of the paper's Fig. 7 cases A-E the point is (ring chains: plant stable is string stable).
+
+        Plant unstable: a complex rightmost pair (A) or a real rightmost root (E). Plant stable: string
+        stable (C), otherwise omega -> 0 string unstable if (ln G)''(0) < 0 (B), else |G| > 1 at some omega > 0 (D).
+        """
+        if not self.plant_stable:
+            return PLANT_UNSTABLE_COMPLEX if self.rightmost_root[1] > 0.0 else PLANT_UNSTABLE_REAL
+        if self.string_stable:
+            return STRING_STABLE
+        return STRING_UNSTABLE_OMEGA0 if self.low_frequency_index < 0.0 else STRING_UNSTABLE_OMEGA
+
     def to_json(self, **kw) -> str:
         d = asdict(self)
         d["rightmost_root"] = list(self.rightmost_root)
@@ -115,6 +136,54 @@ def analyse_chain(chain: Chain, omegas: Sequence[float] = (), omega_max: float =
                        lf, tuple((float(r.real), float(r.imag)) for r in roots))
 
 
+@dataclass(frozen=True)
+class PointCurves:
+    """What the ``--plot`` figures draw: rightmost roots and |G(i omega)| on a frequency grid."""
+
+    roots: np.ndarray     #: rightmost characteristic roots, Im >= 0 of each pair, decreasing Re [1/s]
+    omega: np.ndarray     #: frequencies [rad/s] (empty for a ring: no head-to-tail transfer function)
+    gain: np.ndarray      #: |G(i omega)| [-]
+
+
+def chain_curves(chain: Chain, omega_min: float = 0.0, omega_max: float = OMEGA_MAX,
+                 count: int = ROOTS_PLOTTED, nodes: int = NODES) -> PointCurves:
+    """The ``count`` rightmost roots of the chain and |G(i omega)| on :func:`frequency_grid` (omega_min, omega_max]."""
+    check_omega_range(omega_min, omega_max)
+    dde = chain_dde(chain)
+    roots = np.asarray(rightmost_roots(dde, count, nodes, ring=chain.ring), dtype=complex)
+    # deep eigenvalues of the collocation are not roots (Newton left them unrefined): keep verified ones
+    keep = [k for k, r in enumerate(roots) if k == 0 or _is_root(dde, r, chain.ring)]
+    roots = roots[keep]
+    if chain.ring:
+        return PointCurves(roots, np.empty(0), np.empty(0))
+    w = frequency_grid(omega_min, omega_max)
+    return PointCurves(roots, w, np.abs(chain_tf(dde, 1j * w)))
+
+
+def _is_root(dde: DDE, s0: complex, ring: bool) -> bool:
+    """Newton from s0 stays at s0: s0 is a characteristic root, not a collocation artefact."""
+    if ring and s0 == 0:
+        return True
+    s, ok = newton(dde, s0, deflate_zero=1 if ring else 0)
+    return bool(ok and abs(s - s0) < 1e-8 * max(1.0, abs(s0)))
+
+
+def _neutral_headway(controller: str, p: ChainParams) -> bool:
+    """alpha kappa = 0 for ACC/ATC: the s = 0 plant boundary of eq. (ATC_plant_1), a neutral headway mode
+    that the chain (which drops the headway state when c_h = 0) does not carry."""
+    return controller in ("acc", "atc") and float(p.alpha) * float(p.kappa) == 0.0
+
+
+def point_curves(controller: str, p: ChainParams, n: int, omega_min: float = 0.0, omega_max: float = OMEGA_MAX,
+                 count: int = ROOTS_PLOTTED, nodes: int = NODES) -> PointCurves:
+    """:func:`chain_curves` of :func:`params_chain`, with the neutral s = 0 root where :func:`analyse_point` has it."""
+    check_controller(controller)
+    c = chain_curves(params_chain(controller, p, n), omega_min, omega_max, count, nodes)
+    if _neutral_headway(controller, p):
+        c = replace(c, roots=np.concatenate([[0j], c.roots])[:count])
+    return c
+
+
 def params_chain(controller: str, p: ChainParams, n: int, ring: bool = False) -> Chain:
     """Ego (controller) followed by N identical humans; ATC/TC connect to vehicle -N (for N = 0 the
     feedback term beta_B (v_0 - v_0) vanishes, so G = T, eq. Special cases)."""
@@ -136,8 +205,7 @@ def analyse_point(controller: str, p: ChainParams, n: int, omegas: Sequence[floa
     """:func:`analyse_chain` of :func:`params_chain` (what ``python -m sumo_vring.analysis point`` prints)."""
     check_controller(controller)
     res = analyse_chain(params_chain(controller, p, n), omegas, omega_max, omega_min, nodes)
-    if controller in ("acc", "atc") and float(p.alpha) * float(p.kappa) == 0.0:
-        # alpha = 0 is the s = 0 plant boundary of eq. (ATC_plant_1): the headway mode is neutral
+    if _neutral_headway(controller, p):
         res = replace(res, rightmost_root=(0.0, 0.0), plant_stable=False, string_stable=False)
     return res
 

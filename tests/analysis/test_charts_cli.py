@@ -69,7 +69,8 @@ def test_cli_bad_input_exit_2_one_line(args, field):
 
 
 def test_import_pulls_no_libsumo_or_matplotlib():
-    code = ("import sys, sumo_vring.analysis, sumo_vring.analysis.charts, sumo_vring.analysis.boundaries;"
+    code = ("import sys, sumo_vring.analysis, sumo_vring.analysis.charts, sumo_vring.analysis.boundaries,"
+            " sumo_vring.analysis.stability, sumo_vring.analysis.presets, sumo_vring.analysis.scenario_link;"
             "print(any(m.split('.')[0] in ('libsumo', 'matplotlib', 'traci') for m in sys.modules))")
     r = subprocess.run([PY, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.stdout.strip() == "False", r.stderr
