@@ -9,10 +9,11 @@ or a ``position`` column [m] (a ``speed`` column wins if both are present; other
     ...
 
 * ``time`` must be finite and strictly increasing; it is shifted so that the first row is t = 0 of the run,
-  and the last row must reach the scenario's duration (a recording is never extrapolated);
+  and the last row must reach the scenario's duration plus one step (a recording is never extrapolated);
 * ``speed`` must be finite and >= 0; it is interpolated linearly to the simulation steps;
 * ``position`` (any origin: only differences are used) must be finite and non-decreasing; it is
-  interpolated linearly to the steps and turned into speeds by central differences (one-sided at the ends).
+  turned into speeds at its own rows by central differences (second-order one-sided at the ends), which are
+  then interpolated linearly to the steps.
 
 The replayed vehicle starts at its equilibrium place in the chain with the recording's first speed and
 then follows v(t_k) of the recording exactly: a_k = (v_rec(t_{k+1}) - v_k) / dt, with neither delay nor
@@ -89,7 +90,7 @@ def load_recording(path: str | Path, where: str = "replay") -> Recording:
     for label, values in ((TIME, t), (column, x)):
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
-            raise ScenarioError(f"{where} = {name!r}: line {bad[0] + 2}: {label} = {values[bad[0]]!r}: "
+            raise ScenarioError(f"{where} = {name!r}: line {bad[0] + 2}: {label} = {float(values[bad[0]])!r}: "
                                 f"must be finite (no NaN/inf)")
     step = np.diff(t)
     if np.any(step <= 0.0):
@@ -107,7 +108,7 @@ def load_recording(path: str | Path, where: str = "replay") -> Recording:
             i = int(np.flatnonzero(np.diff(x) < 0.0)[0])
             raise ScenarioError(f"{where} = {name!r}: line {i + 3}: position decreases ({x[i + 1]:g} m after "
                                 f"{x[i]:g} m): a vehicle cannot reverse")
-        v = np.gradient(x, t)
+        v = np.gradient(x, t, edge_order=2 if t.size > 2 else 1)
     return Recording(file=name, time=t, speed=np.maximum(v, 0.0), column=column)
 
 
