@@ -24,7 +24,6 @@ Connected vehicles may sit at different indices in different runs (per-run gathe
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import time as _time
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -214,7 +213,6 @@ class BatchResult:
 
 
 _ROADS: dict[Any, Road] = {}
-_CHECK_FITS_ARGS = len(inspect.signature(check_fits).parameters)
 
 
 def _road(sc: Scenario) -> Road:
@@ -231,10 +229,7 @@ def _initial(sc: Scenario) -> tuple[np.ndarray, np.ndarray, float, Road]:
     v_star = chain.ring_speed() if road.ring else sc.v_star
     s0, v0 = chain.initial_state(v_star)
     if not road.ring:
-        if _CHECK_FITS_ARGS == 2:
-            check_fits(sc, road)
-        else:  # the older signature check_fits(scenario, road, front_of_lead)
-            check_fits(sc, road, float(s0[0] + chain.lengths[0]))
+        check_fits(sc, road)
     return s0, v0, v_star, road
 
 
