@@ -438,6 +438,10 @@ def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
     energy = _make(EnergyModel, "energy", _table(raw, "energy"))
     perturbation = _make(Perturbation, "perturbation", _table(raw, "perturbation"))
     defaults = {"human": _table(raw, "human"), "automated": _table(raw, "automated")}
+    for group, table in defaults.items():
+        for key in ("link", "replay"):   # per-vehicle only: a default would silently apply to every vehicle
+            if key in table:
+                raise ScenarioError(f"{group}.{key}: set it on the vehicle entry ([[vehicles]] or composition.link)")
 
     vehicles: list[VehicleSpec] = []
     for where, entry in _expand(raw):

@@ -16,7 +16,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from controllers import ACC, ATC, CC, CCC, CTC, IDM, TC
+from controllers import ACC, ATC, CC, CCC, CTC, IDM, OVM, TC
 from sumo_vring.analysis import chain_from_laws, chain_tf
 from sumo_vring.loop import simulate
 from sumo_vring.scenario import ScenarioError, Scenario, load_scenario, read_raw
@@ -174,3 +174,27 @@ def test_gain_vector_must_match_the_connected_vehicles():
 def test_connected_vehicle_must_be_behind():
     with pytest.raises(ScenarioError, match=r"vehicles\[cav\].connected: 'chv_ahead' must be behind 'cav'"):
         load_scenario("ctc", ["cav.connected=['chv_ahead', 'chv10']"])
+
+
+# --------------------------------------------------------------------------------------------- analysis
+def test_analysis_covers_heterogeneous_humans_idm_and_tc():
+    """Gamma(s) of a heterogeneous human chain is the product of the individual T_H,n (paper, after
+    eq. HV_H2TTF); every law's link TF has T(0) = 1 (V(h*) = v*: a steady speed change passes unchanged)."""
+    from sumo_vring.analysis import t_h
+    humans = [OVM(alpha=0.1, beta=0.6, tau=0.8), OVM(alpha=0.12, beta=0.5, tau=0.7), OVM(alpha=0.08, beta=0.7, tau=0.9)]
+    s = 1j * np.linspace(0.05, 2.0, 40)
+    product = np.ones_like(s)
+    for law in humans:
+        kappa = float(law.policy.slope(law.equilibrium_headway(20.0)))
+        product = product * t_h(s, law.alpha, law.beta, kappa, law.tau)
+    # linearise() uses central differences (step 1e-4 on a quadratic policy: exact up to rounding ~1e-10)
+    np.testing.assert_allclose(chain_tf(chain_from_laws(humans, 20.0), s), product, rtol=1e-8)
+    for law in (IDM(), CC(), CCC(betas=(0.3, 0.2)), OVM()):
+        followers = [OVM(), OVM(), law] if law.n_ahead > 1 else [law]
+        assert abs(chain_tf(chain_from_laws(followers, 20.0), 1e-9j) - 1.0) < 1e-6
+    tc = load_scenario("tc")   # Fig. 8 last row: TC with connected vehicles behind (virtual ring)
+    followers = tc.vehicles[1:]
+    ids = [v.id for v in followers]
+    behind = [[ids.index(c) for c in v.connected] for v in followers]
+    g = chain_tf(chain_from_laws([v.law for v in followers], tc.v_star, behind=behind), 1j * np.array([1e-9, 0.5]))
+    assert abs(g[0] - 1.0) < 1e-6 and np.isfinite(g[1])
