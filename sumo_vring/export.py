@@ -6,7 +6,10 @@
 
 time [s]; position = rear-bumper coordinate s [m] (odometer-like, continuous across ring laps);
 speed [m/s]; accel_cmd = u(t) [m/s^2]; accel = realised sat(u(t - tau)) [m/s^2]; headway h [m] (empty for
-the lead of a straight road); energy = w(t) [J/kg], eq. (energy_consumption).
+the lead of a straight road); energy = w(t) [J/kg], eq. (energy_consumption); mode = the control mode in
+force: for traffic control (tc/atc/ctc) "atc" etc. while every V2X term is live, the fallback "acc"/"cc"/"ccc"
+or "partial" while feedback is missing; for every other vehicle its law ("ovm", "acc", ...) or "prescribed"
+(the lead, a replayed vehicle).
 
 Every file is written to a temporary name in the same folder and renamed into place, so an error or
 Ctrl-C never leaves a half-written file; :func:`output_folder` does the same for a whole run folder.
@@ -30,7 +33,7 @@ import numpy as np
 import sumo_vring
 from sumo_vring.loop import RunResult
 
-COLUMNS = ("time", "id", "role", "position", "speed", "accel_cmd", "accel", "headway", "energy")
+COLUMNS = ("time", "id", "role", "position", "speed", "accel_cmd", "accel", "headway", "energy", "mode")
 #: significant digits written: 1e-6 m resolution on roads up to 1e7 m
 DIGITS = 13
 
@@ -79,7 +82,7 @@ def _fmt(x: float) -> str:
 
 
 def trajectory_columns(result: RunResult) -> dict[str, np.ndarray]:
-    """The numeric columns of trajectories.csv as arrays [steps, vehicles]; extra per-step arrays too."""
+    """The numeric columns of trajectories.csv as arrays [steps, vehicles]."""
     steps, n = result.speed.shape
     cols = {"time": np.repeat(result.time[:, None], n, axis=1), "position": result.position,
             "speed": result.speed, "accel_cmd": result.accel_cmd, "accel": result.accel,
@@ -87,24 +90,34 @@ def trajectory_columns(result: RunResult) -> dict[str, np.ndarray]:
     return cols
 
 
+def modes(result: RunResult) -> list[np.ndarray | str]:
+    """Per vehicle: its per-step mode array (traffic control) or one constant mode string."""
+    out: list[np.ndarray | str] = []
+    for veh in result.scenario.vehicles:
+        if veh.id in result.mode:
+            out.append(result.mode[veh.id])
+        elif veh.law is None or getattr(veh, "replay", None):
+            out.append("prescribed")
+        else:
+            out.append(type(veh.law).__name__.lower())
+    return out
+
+
 def write_trajectories(result: RunResult, path: Path) -> Path:
-    """trajectories.csv (see the module docstring); extra per-step string columns (e.g. ``mode``) follow."""
+    """trajectories.csv (see the module docstring)."""
     cols = trajectory_columns(result)
-    extra = getattr(result, "extra_columns", {}) or {}
-    names = list(COLUMNS) + list(extra)
-    ids, roles = result.ids, result.roles
-    numeric = [c for c in COLUMNS if c not in ("id", "role")]
+    ids, roles, mode = result.ids, result.roles, modes(result)
+    numeric = [c for c in COLUMNS if c not in ("id", "role", "mode")]
     stacked = np.stack([cols[c] for c in numeric], axis=-1)   # [steps, n, 7]
 
     def write(handle) -> None:
-        handle.write(",".join(names) + "\n")
+        handle.write(",".join(COLUMNS) + "\n")
         lines = []
         for k in range(stacked.shape[0]):
             for i in range(stacked.shape[1]):
                 row = stacked[k, i]
-                vals = [_fmt(row[0]), ids[i], roles[i]] + [_fmt(x) for x in row[1:]]
-                vals += [str(extra[name][k][i]) for name in extra]
-                lines.append(",".join(vals))
+                m = mode[i] if isinstance(mode[i], str) else str(mode[i][k])
+                lines.append(",".join([_fmt(row[0]), ids[i], roles[i]] + [_fmt(x) for x in row[1:]] + [m]))
             if len(lines) > 20000:
                 handle.write("\n".join(lines) + "\n")
                 lines.clear()
@@ -137,9 +150,9 @@ def summary(result: RunResult) -> dict[str, Any]:
                          "law": None if veh.law is None else type(veh.law).__name__.lower(),
                          "min_speed": _min(result.speed[:, i]), "min_headway": _min(result.headway[:, i]),
                          "energy": float(result.energy[-1, i])})
-    extra = getattr(result, "extra_summary", {}) or {}
-    for i, veh in enumerate(vehicles):
-        veh.update(extra.get("vehicles", {}).get(veh["id"], {}))
+    for veh in vehicles:
+        if veh["id"] in result.feedback_missing_s:
+            veh["feedback_missing_s"] = float(result.feedback_missing_s[veh["id"]])
     data = {
         "scenario": sc.name,
         "description": sc.description,
@@ -157,7 +170,9 @@ def summary(result: RunResult) -> dict[str, Any]:
                      "wall_time_s": round(result.wall_time, 3)},
         "versions": versions(),
     }
-    data.update({k: v for k, v in extra.items() if k != "vehicles"})
+    if getattr(sc, "composition", None):
+        data["composition"] = sc.composition   # the drawn traffic: Scenario.from_dict(source) reruns it
+        data["source"] = sc.source
     return data
 
 

@@ -94,7 +94,7 @@ def test_cli_writes_the_map_and_the_savings(study):
 
 
 def test_measured_values_documented_in_docs(study):
-    # docs/sweeps_energy.md quotes these numbers (batch engine, Appendix-table parameters)
+    # README.md (energy study) quotes these numbers (batch engine, Appendix-table parameters)
     out, _ = study
     rows = _read(out / "energy_map.csv")
     e = np.array([float(r["ego_energy"]) for r in rows]).reshape(21, 31)
