@@ -11,7 +11,6 @@ Reference values:
   delayed command over a step (ballistic update), an extra dt/2 of delay on average, so the analysis uses
   tau + dt/2 and sigma + dt/2 (see tests/test_sim_vs_analysis.py for the same correction).
 """
-import dataclasses
 
 import numpy as np
 import pytest
@@ -136,30 +135,7 @@ def test_several_cavs_each_follow_their_own_law():
     assert set(r.mode) == {"c2", "c3"} and r.feedback_missing_s == {"c2": 0.0, "c3": 0.0}
 
 
-def _steady_amplitude(t, v, omega, window):
-    """Least-squares amplitude of c + a cos(wt) + b sin(wt) over the last ``window`` seconds [m/s]."""
-    m = t >= t[-1] - window
-    basis = np.column_stack([np.ones(m.sum()), np.cos(omega * t[m]), np.sin(omega * t[m])])
-    coef, *_ = np.linalg.lstsq(basis, v[m], rcond=None)
-    return float(np.hypot(coef[1], coef[2]))
-
-
-def test_ccc_head_to_tail_gain_matches_sumo_amplification():
-    omega, amplitude = 0.5, 0.1   # rad/s; m/s (small: linear regime, no saturation)
-    sc = load_scenario("ccc", ["lead.accel=[[0.0, 0.0]]", f"lead.sine_amplitude={amplitude}",
-                               f"lead.sine_omega={omega}", "duration=180"])
-    followers = sc.vehicles[1:]
-    laws = [dataclasses.replace(v.law, **{"tau" if hasattr(v.law, "tau") else "sigma": v.law.delay + sc.step / 2})
-            for v in followers]
-    gain = float(np.abs(chain_tf(chain_from_laws(laws, sc.v_star), 1j * omega)))
-    r = simulate(sc)
-    assert r.status == "ok"
-    window = 4 * 2 * np.pi / omega
-    lead = _steady_amplitude(r.time, r.speed[:, 0], omega, window)
-    tail = _steady_amplitude(r.time, r.speed[:, -1], omega, window)
-    assert lead == pytest.approx(amplitude, rel=1e-3)
-    assert tail / lead == pytest.approx(gain, rel=0.03)   # the issue's tolerance
-    assert tail / lead == pytest.approx(gain, rel=1e-3)   # what it achieves (0.76547 vs 0.76546)
+# The CCC head-to-tail gain against a SUMO run: tests/test_sim_vs_analysis.py (preset 'ccc').
 
 
 # --------------------------------------------------------------------------------------------- bad input

@@ -64,6 +64,7 @@ def _sinusoidal(scenario: str | dict, omega: float, duration: float) -> Scenario
     (ACC_ALONE, 0.3, 150.0, True),       # ACC, N = 0: string stable, |G(0.3i)| = 0.957
     ("fig1a", 0.58, 250.0, False),       # 11 humans, near the peak: |G| = 1.37
     ("fig5-atc", 0.415, 300.0, False),   # ATC virtual ring, N = 10, near the peak: |G| = 1.28
+    ("ccc", 0.5, 180.0, False),          # CCC with a non-connected vehicle ahead (issue 5): |G| = 0.765
 ])
 def test_sinusoidal_lead_amplitude_ratio_equals_gain(scenario, omega, duration, expect_stable):
     sc = _sinusoidal(scenario, omega, duration)

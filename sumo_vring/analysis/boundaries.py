@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.params import OMEGA_MAX, ChainParams, check_n, forced
 from sumo_vring.analysis.transfer import gamma
 

@@ -24,7 +24,7 @@ from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import LinearLink
 from sumo_vring.analysis.params import OMEGA_MAX, ChainParams, check_controller, check_n
 from sumo_vring.analysis.roots import NODES, newton, rightmost_roots
-from sumo_vring.analysis.transfer import chain_tf, ego_coefficients, head_to_tail
+from sumo_vring.analysis.transfer import chain_tf, ego_coefficients
 
 OMEGA_MIN = 1e-4          #: lower end of the string-stability frequency grid [rad/s]
 GRID_LOG = 200            #: log-spaced points on [OMEGA_MIN, OMEGA_SPLIT]
