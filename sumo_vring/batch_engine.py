@@ -234,14 +234,50 @@ def _initial(sc: Scenario) -> tuple[np.ndarray, np.ndarray, float, Road]:
 
 
 def unsupported(scenario: Scenario) -> str:
-    """Why the batch engine cannot run a scenario ("" if it can): V2X link models and replayed vehicles
-    live in the SUMO loop only, and a silently different model would be worse than none."""
+    """Why a scenario cannot share a vectorised batch ("" if it can): V2X link models (per-run message
+    streams) and replayed vehicles. Such runs go one by one through the single-run array engine of
+    :mod:`sumo_vring.loop`, which implements them exactly as the SUMO loop does."""
     for veh in scenario.vehicles:
         if getattr(veh, "link", None) is not None:
-            return f"vehicles[{veh.id}].link: V2X link models are not in the batch engine: use engine 'sumo'"
+            return f"vehicles[{veh.id}].link: V2X link models run one by one"
         if getattr(veh, "replay", None) is not None:
-            return f"vehicles[{veh.id}].replay: replayed vehicles are not in the batch engine: use engine 'sumo'"
+            return f"vehicles[{veh.id}].replay: replayed vehicles run one by one"
     return ""
+
+
+def _one_by_one(scenarios: tuple[Scenario, ...], record: bool) -> BatchResult:
+    """The BatchResult of runs simulated separately by the single-run array engine (NaN-padded)."""
+    from sumo_vring.loop import simulate as simulate_one
+    started = _time.perf_counter()
+    runs = [simulate_one(sc, engine=ENGINE) for sc in scenarios]
+    R, n = len(runs), max(len(sc.vehicles) for sc in scenarios)
+    rows = max(r.time.size for r in runs)
+
+    def per_run(values) -> np.ndarray:
+        out = np.full((R, n), np.nan)
+        for i, x in enumerate(values):
+            out[i, : x.size] = x
+        return out
+
+    with np.errstate(all="ignore"):
+        result = BatchResult(
+            scenarios=scenarios, energy=per_run([r.energy[-1] for r in runs]),
+            min_speed=per_run([np.nanmin(r.speed, axis=0) for r in runs]),
+            min_headway=per_run([np.nanmin(r.headway, axis=0) if r.headway.size else r.headway for r in runs]),
+            status=[r.status for r in runs], last_step=np.array([r.time.size - 1 for r in runs]),
+            collisions=[r.collisions for r in runs], v_star=np.array([r.v_star for r in runs]),
+            road_length=np.array([r.road_length for r in runs]), net_file=[r.net_file for r in runs])
+    if record:
+        result.trajectories = {}
+        for key, attr in (("s", "position"), ("v", "speed"), ("u", "accel_cmd"), ("a", "accel"),
+                          ("h", "headway"), ("w", "energy")):
+            arr = np.full((rows, R, n), np.nan)
+            for i, r in enumerate(runs):
+                x = getattr(r, attr)
+                arr[: x.shape[0], i, : x.shape[1]] = x
+            result.trajectories[key] = arr
+    result.wall_time = _time.perf_counter() - started
+    return result
 
 
 def simulate_batch(scenarios: Sequence[Scenario], *, record: bool = False) -> BatchResult:
@@ -253,10 +289,8 @@ def simulate_batch(scenarios: Sequence[Scenario], *, record: bool = False) -> Ba
     scenarios = tuple(scenarios)
     if not scenarios:
         raise ValueError("simulate_batch: needs at least one scenario")
-    for sc in scenarios:
-        why = unsupported(sc)
-        if why:
-            raise ValueError(why)
+    if any(unsupported(sc) for sc in scenarios):
+        return _one_by_one(scenarios, record)
     keys = {structure_key(sc) for sc in scenarios}
     if len(keys) > 1:
         raise ValueError("simulate_batch: scenarios of different structure: group them with plan_batches")
@@ -286,6 +320,9 @@ def simulate_batch(scenarios: Sequence[Scenario], *, record: bool = False) -> Ba
 
 def simulate(scenario: Scenario) -> RunResult:
     """One scenario on the batch engine, as :func:`sumo_vring.loop.simulate` returns it."""
+    if unsupported(scenario):
+        from sumo_vring.loop import simulate as simulate_one
+        return simulate_one(scenario, engine=ENGINE)
     return simulate_batch([scenario], record=True).run(0)
 
 

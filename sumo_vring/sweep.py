@@ -402,11 +402,6 @@ def run_sweep(scenario: str | Path | Plan, grid: Sequence[Axis | str] = (), *, o
     if engine not in ENGINES:
         raise SweepError(f"engine = {engine!r}: must be one of {', '.join(ENGINES)}")
     plan = scenario if isinstance(scenario, Plan) else prepare(scenario, grid, overrides)
-    if engine == "batch":
-        from sumo_vring.batch_engine import unsupported
-        why = next((w for w in map(unsupported, plan.scenarios) if w), "")
-        if why:
-            raise SweepError(why)
     keys = [point_key(p) for p in plan.points]
     done = _open_store(plan, engine, Path(out)) if out is not None else {}
     csv_path = Path(out) / CSV_NAME if out is not None else None

@@ -13,10 +13,10 @@ from sumo_vring import batch_engine as be
 from sumo_vring.loop import simulate
 from sumo_vring.scenario import load_scenario, preset_names
 
-#: presets with V2X link models or replayed vehicles are SUMO-loop only (see test_unsupported_...)
-UNSUPPORTED = [p for p in preset_names() if be.unsupported(load_scenario(p))]
-STRAIGHT = [p for p in preset_names() if not load_scenario(p).network.is_ring and p not in UNSUPPORTED]
-RING = [p for p in preset_names() if load_scenario(p).network.is_ring and p not in UNSUPPORTED]
+#: presets with V2X link models or replayed vehicles: not vectorised, run one by one (same model)
+ONE_BY_ONE = [p for p in preset_names() if be.unsupported(load_scenario(p))]
+STRAIGHT = [p for p in preset_names() if not load_scenario(p).network.is_ring]
+RING = [p for p in preset_names() if load_scenario(p).network.is_ring]
 FIELDS = ("position", "speed", "accel_cmd", "accel", "headway", "energy")
 
 
@@ -47,12 +47,15 @@ def test_batch_engine_equals_single_run_loop_bitwise(name):
         assert_array_equal(getattr(got, f), getattr(ref, f), err_msg=f)
 
 
-@pytest.mark.parametrize("name", UNSUPPORTED or ["(none)"])
-def test_unsupported_features_are_refused_not_approximated(name):
-    if name == "(none)":
-        pytest.skip("every preset is supported")
-    with pytest.raises(ValueError, match=r"(link|replay).*not in the batch engine: use engine 'sumo'"):
-        be.simulate(load_scenario(name))
+def test_link_and_replay_presets_run_one_by_one_in_a_batch():
+    assert {"v2x-lossy", "replay-demo"} <= set(ONE_BY_ONE)
+    scs = [load_scenario("v2x-lossy", ["duration=10", f"cav.link.seed={seed}"]) for seed in (1, 2)]
+    batch = be.simulate_batch(scs, record=True)
+    for i, sc in enumerate(scs):
+        alone = simulate(sc, engine="batch")
+        for f in FIELDS:
+            assert_array_equal(getattr(batch.run(i), f), getattr(alone, f), err_msg=f)
+        assert batch.energy[i, 1] == alone.energy[-1, 1]
 
 
 def _fig5(beta, beta_b, n=10):
