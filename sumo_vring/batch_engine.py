@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import time as _time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -259,7 +260,8 @@ def _one_by_one(scenarios: tuple[Scenario, ...], record: bool) -> BatchResult:
             out[i, : x.size] = x
         return out
 
-    with np.errstate(all="ignore"):
+    with warnings.catch_warnings():   # the lead's all-NaN headway column
+        warnings.simplefilter("ignore", RuntimeWarning)
         result = BatchResult(
             scenarios=scenarios, energy=per_run([r.energy[-1] for r in runs]),
             min_speed=per_run([np.nanmin(r.speed, axis=0) for r in runs]),
