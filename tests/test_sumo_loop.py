@@ -178,3 +178,12 @@ def test_ring_human_perturbation_grows():
     assert dev[0] == pytest.approx(0.5)
     assert dev[-1000:].max() > 10 * 0.5            # grown into stop-and-go ...
     assert r.speed[-1000:].min() < 10.0            # ... with vehicles braking to half speed and less
+
+
+def test_traci_client_gives_the_same_run_as_libsumo():
+    # --gui drives sumo-gui through the traci socket client; the same client on headless sumo must give
+    # the libsumo run exactly (subscriptions instead of getters, same SUMO underneath)
+    import traci
+    sc = load_scenario("fig1c", ["duration=3"])
+    a, b = simulate(sc), simulate(sc, api=traci)
+    assert np.array_equal(a.position, b.position) and np.array_equal(a.speed, b.speed)
