@@ -43,6 +43,19 @@ class Law(Protocol):
     def equilibrium_headway(self, v: ArrayLike) -> np.ndarray: ...
 
 
+class AutomatedLaw:
+    """Mixin of the automated laws (CC, ACC, CCC, TC, ATC, CTC): their delay is ``sigma`` and their
+    equilibrium headway is h*(v) of their range policy V (CC and TC hold any headway; the scenario spaces
+    them at that h*(v) too)."""
+
+    @property
+    def delay(self) -> float:
+        return self.sigma
+
+    def equilibrium_headway(self, v):
+        return self.policy.headway(v)
+
+
 def speed_feedback(v, speeds: Sequence[ArrayLike], gains: Sequence[float], v_max: float):
     """sum_m gains[m] (W(speeds[m]) - v): the speed-feedback sums of eqs. (CCC), (TC_multi), (CTC_multi)."""
     v = np.asarray(v, dtype=float)

@@ -17,7 +17,7 @@ from typing import Literal, Sequence
 import numpy as np
 
 from controllers._validate import check_gains, check_range
-from controllers.base import need, speed_feedback
+from controllers.base import AutomatedLaw, need, speed_feedback
 from controllers.policies import AV_POLICY, RangePolicy, speed_policy
 
 Reference = Literal["ahead", "constant"]
@@ -30,7 +30,7 @@ def _check_av(owner: str, alpha: float | None, sigma: float) -> None:
 
 
 @dataclass(frozen=True)
-class CC:
+class CC(AutomatedLaw):
     """Cruise control, eq. (CC): u = beta (v_ref - v)."""
 
     beta: float = 0.5        #: speed-tracking gain [1/s]
@@ -49,10 +49,6 @@ class CC:
             raise ValueError(f"CC.reference = {self.reference!r}: must be 'ahead' or 'constant'")
 
     @property
-    def delay(self) -> float:
-        return self.sigma
-
-    @property
     def n_ahead(self) -> int:
         return 1 if self.reference == "ahead" else 0
 
@@ -68,13 +64,10 @@ class CC:
         v = np.asarray(v, dtype=float)
         return self.beta * (self.reference_speed(v_ahead) - v) + 0.0 * np.asarray(h, dtype=float)
 
-    def equilibrium_headway(self, v):
-        """CC holds any headway; the scenario's spacing is taken to be the AV range policy's h*(v)."""
-        return self.policy.headway(v)
 
 
 @dataclass(frozen=True)
-class ACC:
+class ACC(AutomatedLaw):
     """Adaptive cruise control, eq. (ACC): u = alpha (V(h) - v) + beta (W(v_1) - v)."""
 
     alpha: float = 0.4   #: headway gain [1/s]
@@ -89,22 +82,16 @@ class ACC:
         _check_av("ACC", self.alpha, self.sigma)
         check_range("ACC", "beta", self.beta, 0.0, None, unit="1/s")
 
-    @property
-    def delay(self) -> float:
-        return self.sigma
-
     def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
         """u_0 = alpha (V(h_0) - v_0) + beta (W(v_1) - v_0) [m/s^2], eq. (ACC)."""
         need("ACC", "ahead", v_ahead, 1)
         v = np.asarray(v, dtype=float)
         return self.alpha * (self.policy(h) - v) + speed_feedback(v, v_ahead, (self.beta,), self.policy.v_max)
 
-    def equilibrium_headway(self, v):
-        return self.policy.headway(v)
 
 
 @dataclass(frozen=True)
-class CCC:
+class CCC(AutomatedLaw):
     """Connected cruise control, eq. (CCC): gains beta_1..beta_M on the speeds of M vehicles ahead."""
 
     alpha: float = 0.4
@@ -122,10 +109,6 @@ class CCC:
             raise ValueError("CCC.betas = []: must name at least one vehicle ahead")
 
     @property
-    def delay(self) -> float:
-        return self.sigma
-
-    @property
     def n_ahead(self) -> int:
         return len(self.betas)
 
@@ -135,5 +118,3 @@ class CCC:
         v = np.asarray(v, dtype=float)
         return self.alpha * (self.policy(h) - v) + speed_feedback(v, v_ahead, self.betas, self.policy.v_max)
 
-    def equilibrium_headway(self, v):
-        return self.policy.headway(v)

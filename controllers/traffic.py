@@ -18,13 +18,13 @@ from typing import Sequence
 import numpy as np
 
 from controllers._validate import check_gains, check_range
-from controllers.base import need, speed_feedback
+from controllers.base import AutomatedLaw, need, speed_feedback
 from controllers.cruise import CC, Reference, _check_av
 from controllers.policies import AV_POLICY, RangePolicy
 
 
 @dataclass(frozen=True)
-class TC:
+class TC(AutomatedLaw):
     """Traffic control, eq. (TC_multi): CC plus speed feedback from connected vehicles behind."""
 
     beta: float = 0.5
@@ -45,10 +45,6 @@ class TC:
                   policy=self.policy)
 
     @property
-    def delay(self) -> float:
-        return self.sigma
-
-    @property
     def n_ahead(self) -> int:
         return self._cc.n_ahead
 
@@ -62,12 +58,10 @@ class TC:
         return (self._cc.accel(h, v, v_ahead)
                 + speed_feedback(v, v_behind, self.betas_behind, self.policy.v_max))
 
-    def equilibrium_headway(self, v):
-        return self.policy.headway(v)
 
 
 @dataclass(frozen=True)
-class ATC:
+class ATC(AutomatedLaw):
     """Adaptive traffic control, eq. (ATC) with one connected vehicle behind, eq. (ATC_multi) with several.
 
     ``beta_b`` is beta_B = beta_{-N} (a number: one connected vehicle) or the gains beta_{-1..-N} of several
@@ -95,10 +89,6 @@ class ATC:
             check_range("ATC", "beta_b", self.beta_b, 0.0, None, unit="1/s")
 
     @property
-    def delay(self) -> float:
-        return self.sigma
-
-    @property
     def gains_behind(self) -> tuple[float, ...]:
         """beta_{-1..-N} as a tuple (one entry for the single-gain eq. ATC) [1/s]."""
         return self.beta_b if isinstance(self.beta_b, tuple) else (self.beta_b,)
@@ -116,12 +106,10 @@ class ATC:
                 + speed_feedback(v, (v_ahead[0],) + tuple(v_behind), (self.beta,) + self.gains_behind,
                                  self.policy.v_max))
 
-    def equilibrium_headway(self, v):
-        return self.policy.headway(v)
 
 
 @dataclass(frozen=True)
-class CTC:
+class CTC(AutomatedLaw):
     """Connected traffic control, eq. (CTC_multi); also eq. (ATC_multi) with a single gain ahead."""
 
     alpha: float = 0.4
@@ -140,10 +128,6 @@ class CTC:
             raise ValueError("CTC.betas = []: must name at least one vehicle ahead")
 
     @property
-    def delay(self) -> float:
-        return self.sigma
-
-    @property
     def n_ahead(self) -> int:
         return len(self.betas)
 
@@ -160,5 +144,3 @@ class CTC:
                 + speed_feedback(v, tuple(v_ahead) + tuple(v_behind), self.betas + self.betas_behind,
                                  self.policy.v_max))
 
-    def equilibrium_headway(self, v):
-        return self.policy.headway(v)

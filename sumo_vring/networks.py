@@ -39,6 +39,7 @@ Units: lengths and positions in m, speeds in m/s.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import bisect
 import math
 import os
@@ -297,6 +298,16 @@ def _netconvert(workdir: Path, stem: str) -> None:
         raise NetconvertError(f"netconvert failed (exit {proc.returncode}): {tail}")
 
 
+@contextlib.contextmanager
+def _workspace(out: Path):
+    """(temporary folder beside ``out``, file stem): netconvert works there, nothing reaches ``out`` on error."""
+    out = Path(out)
+    stem = _stem(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=f".{stem}.") as tmp:
+        yield Path(tmp), stem
+
+
 def _publish(workdir: Path, stem: str, out: Path) -> None:
     """Move the sources first and the network last, each with an atomic os.replace."""
     for suffix in (".nod.xml", ".edg.xml", ".net.xml"):
@@ -327,10 +338,7 @@ def build_straight(length: float, out: Path, *, speed: float = 50.0) -> Path:
     _check("length", length, *LENGTH_RANGE, "m")
     _check("speed", speed, *SPEED_RANGE, "m/s")
     out = Path(out)
-    stem = _stem(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out.parent, prefix=f".{stem}.") as tmp:
-        work = Path(tmp)
+    with _workspace(out) as (work, stem):
         _write_straight_sources(work, stem, float(length), float(speed))
         _netconvert(work, stem)
         got = straight_geometry(work / f"{stem}.net.xml").length
@@ -382,10 +390,7 @@ def build_ring(circumference: float, out: Path, *, n_edges: int = 4, speed: floa
     _check("speed", speed, *SPEED_RANGE, "m/s")
     _check("tol", tol, *TOL_RANGE, "m")
     out = Path(out)
-    stem = _stem(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out.parent, prefix=f".{stem}.") as tmp:
-        work = Path(tmp)
+    with _workspace(out) as (work, stem):
 
         def residual(radius: float) -> float:
             _write_ring_sources(work, stem, radius, n_edges, float(speed))
