@@ -23,7 +23,6 @@ import json
 import os
 import platform
 import shutil
-import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -215,6 +214,3 @@ def read_trajectories(path: Path) -> dict[str, np.ndarray]:
 
 __all__ = ["COLUMNS", "atomic_write", "output_folder", "write_trajectories", "write_summary", "summary",
            "read_trajectories", "versions"]
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit("use run_scenario.py")
