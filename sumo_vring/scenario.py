@@ -275,7 +275,10 @@ def parse_value(text: str) -> Any:
 
 
 def apply_override(raw: dict[str, Any], item: str) -> None:
-    """Apply one ``KEY=VALUE``: KEY is a top-level key, ``table.key`` or ``<vehicle id>.<parameter>``."""
+    """Apply one ``KEY=VALUE``: KEY is a top-level key, ``table.key`` or ``<vehicle id>.<parameter>``.
+
+    ``lead.accel``, ``lead.sine_amplitude`` and ``lead.sine_omega`` set the [lead] table; another
+    ``lead.<key>`` (e.g. ``lead.replay``) sets the vehicle whose id is "lead"."""
     if "=" not in item:
         raise ScenarioError(f"--set {item!r}: must be KEY=VALUE")
     key, text = (part.strip() for part in item.split("=", 1))
@@ -289,10 +292,12 @@ def set_path(raw: dict[str, Any], key: str, value: Any) -> None:
     if len(parts) == 1 and head in TOP_KEYS and head not in TABLE_KEYS + ("vehicles",):
         raw[head] = value
         return
-    if len(parts) == 2 and head in TABLE_KEYS:
+    entries = [e for e in raw.get("vehicles", []) if e.get("id") == head]
+    lead_keys = [f.name for f in dataclasses.fields(LeadProfile)]
+    lead_vehicle_key = head == "lead" and entries and parts[-1] not in lead_keys   # e.g. lead.replay
+    if len(parts) == 2 and head in TABLE_KEYS and not lead_vehicle_key:
         raw.setdefault(head, {})[parts[1]] = value
         return
-    entries = [e for e in raw.get("vehicles", []) if e.get("id") == head]
     if len(parts) == 2 and entries:
         entries[0][parts[1]] = value
         return

@@ -57,3 +57,9 @@ def test_bad_references(tmp_path):
         load_scenario(text)
     with pytest.raises(ScenarioError, match=r"unknown scenario 'fig9'"):
         load_scenario("fig9")
+
+
+def test_lead_overrides_reach_the_table_or_the_lead_vehicle():
+    sc = load_scenario("fig1a", ["lead.sine_amplitude=0.1", "lead.length=4.5"])
+    assert sc.lead.sine_amplitude == 0.1           # [lead] table key
+    assert sc.vehicles[0].body.length == 4.5       # any other key: the vehicle with id "lead"
