@@ -64,7 +64,7 @@ def cosim(sc: Scenario, steps: int, api) -> float:
         for k in range(steps):
             s, v = eng.read()
             h = chain.headways(s)
-            u = chain.decide(s, v)
+            u = chain.decide(h, v)
             delay.push(u)
             a = saturate(delay.delayed(), chain.a_min, chain.a_max)
             if lead is not None:

@@ -167,10 +167,9 @@ class BatchChain(Chain):
             groups.append(LawGroup(law, m, ahead, rows))
         return tuple(groups)
 
-    def decide(self, s: np.ndarray, v: np.ndarray, behind_speeds=None) -> np.ndarray:
-        """Commanded accelerations u [runs, n] from one snapshot; 0 for the prescribed lead."""
-        h = self.headways(s)
-        u = np.zeros(s.shape)
+    def decide(self, h: np.ndarray, v: np.ndarray, behind_speeds=None) -> np.ndarray:
+        """Commanded accelerations u [runs, n] from one snapshot (h, v); 0 for the prescribed lead."""
+        u = np.zeros(h.shape)
         for g in self.groups:
             va = [v[:, row] for row in g.ahead]
             vb = [v[:, row] if row.ndim == 1 else np.take_along_axis(v, row, axis=1) for row in g.behind]
@@ -361,7 +360,7 @@ def _run(scenarios: tuple[Scenario, ...], chain: BatchChain, s: np.ndarray, v: n
     with np.errstate(all="ignore"):  # ghosts and finished runs may run off; nothing reads them
         for k in range(rows):
             h = chain.headways(s)
-            u = chain.decide(s, v)
+            u = chain.decide(h, v)
             delay.push(u)
             a = saturate(delay.delayed(), chain.a_min, chain.a_max)
             if lead_a is not None:

@@ -4,7 +4,7 @@ Vehicles are indexed from the lead backwards (index 0 = the first vehicle listed
 rear-bumper odometer coordinate [m]; the headway is h_n = s_{n+1} - s_n - l_n (vehicle n+1 is ahead of n, i.e.
 index j-1 ahead of index j). On a ring the vehicle ahead of index 0 is the last one, one lap further on.
 
-:meth:`Chain.decide` turns one snapshot (s, v) into every vehicle's commanded acceleration u_n(t). It
+:meth:`Chain.decide` turns one snapshot (h, v) into every vehicle's commanded acceleration u_n(t). It
 calls each distinct law once with the arrays of all its vehicles, so the order of vehicles never matters
 and a 1000-vehicle ring costs two law calls per step. It works on arrays of shape ``batch + (n,)``.
 """
@@ -75,14 +75,14 @@ class Chain:
             h[..., 0] = np.nan
         return h
 
-    def decide(self, s: np.ndarray, v: np.ndarray, behind_speeds=None) -> np.ndarray:
-        """Commanded accelerations u_n(t) from one snapshot; 0 for the prescribed lead.
+    def decide(self, h: np.ndarray, v: np.ndarray, behind_speeds=None) -> np.ndarray:
+        """Commanded accelerations u_n(t) from one snapshot, the headways h = :meth:`headways` (s) and the
+        speeds v; 0 for the prescribed lead.
 
         ``behind_speeds`` optionally replaces the true speeds of connected vehicles (a V2X link model): a
         callable ``(group_index, true_speeds[n_behind, ..., k]) -> received speeds``.
         """
-        h = self.headways(s)
-        u = np.zeros(np.broadcast(s, v).shape)
+        u = np.zeros(np.broadcast(h, v).shape)
         for g_idx, g in enumerate(self.groups):
             va = [v[..., row] for row in g.ahead]
             vb = [v[..., row] for row in g.behind]

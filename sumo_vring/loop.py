@@ -131,10 +131,10 @@ def _run(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResult:
             if k == 0:
                 v2x.start(s, v)
             v2x.observe(k, s, v)
-            u = chain.decide(s, v, behind_speeds=v2x.behind_speeds)
+            u = chain.decide(h, v, behind_speeds=v2x.behind_speeds)
             v2x.override(u, h, v)
         else:
-            u = chain.decide(s, v)
+            u = chain.decide(h, v)
         delay.push(u)
         a = saturate(delay.delayed(), chain.a_min, chain.a_max)
         if lead_a is not None:

@@ -75,7 +75,6 @@ class SumoEngine:
         self.ids = list(scenario.ids)
         self.s_start = np.zeros(chain.n)
         self.odo_start = np.zeros(chain.n)
-        self.t0 = 0.0
         self._open = False
         c = api.constants
         self._vars = (c.VAR_SPEED, c.VAR_DISTANCE)
@@ -144,7 +143,6 @@ class SumoEngine:
                 api.vehicle.setLaneChangeMode(vid, 0)
             if self.subscribe:
                 api.vehicle.subscribe(vid, self._vars)
-        self.t0 = api.simulation.getTime()
         self.s_start = np.zeros(len(self.ids))
         self.odo_start = self.read()[0]
         self.s_start = np.array(s0, dtype=float)
