@@ -15,13 +15,13 @@ For each size, side by side in one process run and repeated ``--repeats`` times 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 
-import numpy as np
 
 from sumo_vring.chain import Chain
-from sumo_vring.dynamics import DelayLine, ballistic_step, saturate
+from sumo_vring.loop import run_steps
 from sumo_vring.roads import resolve_road
 from sumo_vring.scenario import Scenario, load_scenario
 from sumo_vring.sumo_engine import SumoEngine
@@ -52,28 +52,15 @@ def plain_sumo(sc: Scenario, steps: int) -> float:
 
 
 def cosim(sc: Scenario, steps: int, api) -> float:
-    """The loop of sumo_vring.loop._run, step for step (recording included)."""
+    """sumo_vring.loop.run_steps itself (decide, delay, apply, record, collision check, energy) per step."""
+    sc = dataclasses.replace(sc, duration=steps * sc.step)
     eng, chain, s0, v0 = _setup(sc, api)
+    v_star = chain.ring_speed() if chain.ring else sc.v_star
     eng.start(s0, v0)
     try:
-        dt = sc.step
-        delay = DelayLine(np.where(chain.controlled, chain.delays, dt), dt, (chain.n,))
-        lead = sc.lead.accel_series(steps, dt) if chain.has_lead else None
-        record = np.zeros((steps, 6, chain.n))
         t = time.perf_counter()
-        for k in range(steps):
-            s, v = eng.read()
-            h = chain.headways(s)
-            u = chain.decide(h, v)
-            delay.push(u)
-            a = saturate(delay.delayed(), chain.a_min, chain.a_max)
-            if lead is not None:
-                u[0] = a[0] = lead[k]
-            s_next, v_next, a_real = ballistic_step(s, v, a, dt)
-            record[k] = (s, v, u, a_real, h, v)
-            np.flatnonzero(np.nan_to_num(h, nan=1.0) <= 0.0)
-            eng.advance(s_next, v_next)
-        return (time.perf_counter() - t) / steps
+        run_steps(sc, chain, eng, v_star)
+        return (time.perf_counter() - t) / (steps + 1)
     finally:
         eng.close()
 

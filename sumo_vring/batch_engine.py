@@ -1,10 +1,9 @@
 """The batch engine: many runs of one scenario structure at once, every array of shape [runs, vehicles].
 
 It is the loop of :mod:`sumo_vring.loop` (observe -> decide -> delay -> apply -> step -> record) with a run
-axis in front: the same laws from ``controllers/`` (called once per law class and step with arrays of all
-runs and members), the same :class:`~sumo_vring.dynamics.DelayLine`, :func:`~sumo_vring.dynamics.saturate`,
-:func:`~sumo_vring.dynamics.ballistic_step`, lead profile and :class:`~sumo_vring.energy.EnergyModel`, and
-the initial state of :meth:`Chain.initial_state <sumo_vring.chain.Chain.initial_state>`. Every operation is
+axis in front: every step is the same :class:`~sumo_vring.loop.StepModel` (the laws from ``controllers/``,
+called once per law class and step with arrays of all runs and members, the delay lines, saturation, lead
+profile and ballistic update), with the same :class:`~sumo_vring.energy.EnergyModel` and the initial state of :meth:`Chain.initial_state <sumo_vring.chain.Chain.initial_state>`. Every operation is
 elementwise over runs, so a run's numbers do not depend on which other runs share its batch: they equal the
 single-run array engine's bit for bit, and SUMO's to its 1e-12 m.
 
@@ -32,8 +31,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from sumo_vring.chain import Chain, LawGroup
-from sumo_vring.dynamics import DelayLine, ballistic_step, saturate
-from sumo_vring.loop import RunResult
+
+from sumo_vring.loop import RunResult, StepModel
 from sumo_vring.roads import Road, check_fits, resolve_road
 from sumo_vring.scenario import Scenario
 
@@ -346,7 +345,7 @@ def _run(scenarios: tuple[Scenario, ...], chain: BatchChain, s: np.ndarray, v: n
     ids = [sc.ids for sc in scenarios]
     lead_a = _lead_series(scenarios, rows, dt) if chain.has_lead else None
     energy = stack_params([[sc.energy] for sc in scenarios])
-    delay = DelayLine(np.where(chain.controlled, chain.delays, dt), dt, (R, n))
+    model = StepModel(chain, dt, lead_a, (R, n))
     real = None if chain.real.all() else chain.real
     w = np.zeros((R, n))
     min_v = np.full((R, n), np.inf)
@@ -359,13 +358,7 @@ def _run(scenarios: tuple[Scenario, ...], chain: BatchChain, s: np.ndarray, v: n
     out = {k: np.full((rows, R, n), np.nan) for k in ("s", "v", "u", "a", "h", "w")} if record else None
     with np.errstate(all="ignore"):  # ghosts and finished runs may run off; nothing reads them
         for k in range(rows):
-            h = chain.headways(s)
-            u = chain.decide(h, v)
-            delay.push(u)
-            a = saturate(delay.delayed(), chain.a_min, chain.a_max)
-            if lead_a is not None:
-                u[:, 0] = a[:, 0] = lead_a[k]
-            s_next, v_next, a_real = ballistic_step(s, v, a, dt)
+            h, u, a_real, s_next, v_next = model.step(k, s, v)
             if all_alive:
                 np.minimum(min_v, v, out=min_v)
                 np.minimum(min_h, h, out=min_h)

@@ -105,7 +105,7 @@ def simulate(scenario: Scenario, engine: str = "sumo", *, gui: bool = False, fcd
     started = _time.perf_counter()
     eng.start(s0, v0)
     try:
-        result = _run(scenario, chain, eng, v_star)
+        result = run_steps(scenario, chain, eng, v_star)
     finally:
         eng.close()
     result.wall_time = _time.perf_counter() - started
@@ -113,35 +113,56 @@ def simulate(scenario: Scenario, engine: str = "sumo", *, gui: bool = False, fcd
     return result
 
 
-def _run(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResult:
+class StepModel:
+    """The model of one step, shared by every loop: snapshot (s, v) at t_k -> what moves the vehicles.
+
+    headways -> commanded accelerations u(t_k) (through the V2X links, if any) -> delay lines ->
+    a_k = sat(u(t_k - tau)) -> the prescribed lead and replayed vehicles -> eq. (dyn) over one step.
+    Works on arrays of shape ``batch + (n,)``; ``lead_accel`` is [steps] or [steps, runs].
+    """
+
+    def __init__(self, chain: Chain, dt: float, lead_accel: np.ndarray | None, shape: tuple[int, ...],
+                 v2x: V2X | None = None, replays: tuple[tuple[int, np.ndarray], ...] = ()):
+        self.chain, self.dt, self.lead_accel, self.v2x, self.replays = chain, dt, lead_accel, v2x, replays
+        self.delay = DelayLine(np.where(chain.controlled, chain.delays, dt), dt, shape)
+
+    def step(self, k: int, s: np.ndarray, v: np.ndarray):
+        """(h, u, a_realised, s_next, v_next) of step k."""
+        chain = self.chain
+        h = chain.headways(s)
+        if self.v2x is not None:
+            if k == 0:
+                self.v2x.start(s, v)
+            self.v2x.observe(k, s, v)
+            u = chain.decide(h, v, behind_speeds=self.v2x.behind_speeds)
+            self.v2x.override(u, h, v)
+        else:
+            u = chain.decide(h, v)
+        self.delay.push(u)
+        a = saturate(self.delay.delayed(), chain.a_min, chain.a_max)
+        if self.lead_accel is not None:
+            u[..., 0] = a[..., 0] = self.lead_accel[k]
+        for i, v_rec in self.replays:   # follow the recording exactly: v_{k+1} = v_rec(t_{k+1})
+            u[..., i] = a[..., i] = (v_rec[k + 1] - v[..., i]) / self.dt
+        s_next, v_next, a_real = ballistic_step(s, v, a, self.dt)
+        return h, u, a_real, s_next, v_next
+
+
+def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResult:
+    """Step a started engine through the scenario (see the module docstring) and collect the result."""
     n, K, dt = chain.n, sc.n_steps, sc.step
     rows = K + 1
     out = {k: np.full((rows, n), np.nan) for k in ("s", "v", "u", "a", "h", "w")}
-    lead_a = sc.lead.accel_series(rows, dt) if chain.has_lead else None
-    delay = DelayLine(np.where(chain.controlled, chain.delays, dt), dt, (n,))
+    v2x = V2X(sc, chain, dt) if any(x.law is not None and x.law.n_behind for x in sc.vehicles) else None
+    replays = tuple((i, x.replay.speed_series(rows + 1, dt)) for i, x in enumerate(sc.vehicles)
+                    if x.replay is not None)
+    model = StepModel(chain, dt, sc.lead.accel_series(rows, dt) if chain.has_lead else None, (n,), v2x, replays)
     w = np.zeros(n)
     status, collisions = "ok", []
     last = K
-    v2x = V2X(sc, chain, dt) if any(x.law is not None and x.law.n_behind for x in sc.vehicles) else None
-    replays = [(i, x.replay.speed_series(rows + 1, dt)) for i, x in enumerate(sc.vehicles) if x.replay is not None]
     for k in range(rows):
         s, v = eng.read()
-        h = chain.headways(s)
-        if v2x is not None:
-            if k == 0:
-                v2x.start(s, v)
-            v2x.observe(k, s, v)
-            u = chain.decide(h, v, behind_speeds=v2x.behind_speeds)
-            v2x.override(u, h, v)
-        else:
-            u = chain.decide(h, v)
-        delay.push(u)
-        a = saturate(delay.delayed(), chain.a_min, chain.a_max)
-        if lead_a is not None:
-            u[0] = a[0] = lead_a[k]
-        for i, v_rec in replays:   # follow the recording exactly: v_{k+1} = v_rec(t_{k+1})
-            u[i] = a[i] = (v_rec[k + 1] - v[i]) / dt
-        s_next, v_next, a_real = ballistic_step(s, v, a, dt)
+        h, u, a_real, s_next, v_next = model.step(k, s, v)
         for key, val in (("s", s), ("v", v), ("u", u), ("a", a_real), ("h", h), ("w", w)):
             out[key][k] = val
         bad = np.flatnonzero(np.nan_to_num(h, nan=1.0) <= 0.0)
