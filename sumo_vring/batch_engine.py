@@ -3,8 +3,9 @@
 It is the loop of :mod:`sumo_vring.loop` (observe -> decide -> delay -> apply -> step -> record) with a run
 axis in front: every step is the same :class:`~sumo_vring.loop.StepModel` (the laws from ``controllers/``,
 called once per law class and step with arrays of all runs and members, the delay lines, saturation, lead
-profile and ballistic update), with the same :class:`~sumo_vring.energy.EnergyModel` and the initial state of :meth:`Chain.initial_state <sumo_vring.chain.Chain.initial_state>`. Every operation is
-elementwise over runs, so a run's numbers do not depend on which other runs share its batch: they equal the
+profile and ballistic update), with the same :class:`~sumo_vring.energy.EnergyModel` and the initial
+state of :meth:`Chain.initial_state <sumo_vring.chain.Chain.initial_state>`. Every operation is elementwise
+over runs, so a run's numbers do not depend on which other runs share its batch: they equal the
 single-run array engine's bit for bit, and SUMO's to its 1e-12 m.
 
 Per-run parameters. Runs batch together when they have the same *structure*: step and duration, road kind,
