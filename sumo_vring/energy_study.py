@@ -25,6 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
+from sumo_vring.atomic import atomic_write, replacing
 from sumo_vring.scenario import ScenarioError, load_scenario
 from sumo_vring.sweep import Axis, SweepError, dask_executor, run_sweep
 
@@ -128,24 +129,26 @@ def _num(x: float) -> str:
 
 def write_map_csv(m: EnergyMap, path: Path) -> None:
     """Columns beta, beta_b [1/s], ego_energy [J/kg], ego_min_headway [m]; one row per grid point."""
-    with Path(path).open("w", newline="") as fh:
+    def write(fh) -> None:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(["beta", "beta_b", "ego_energy", "ego_min_headway"])
         for i, b in enumerate(m.beta):
             for j, bb in enumerate(m.beta_b):
                 w.writerow([_num(b), _num(bb), _num(m.ego_energy[i, j]), _num(m.ego_min_headway[i, j])])
+    atomic_write(path, write)
 
 
 def write_savings_csv(s: Savings, path: Path) -> None:
     """Columns N, ego/chv energies [J/kg] for ACC and ATC, and the savings [%]."""
     cols = (s.ego_energy_acc, s.ego_energy_atc, s.chv_energy_acc, s.chv_energy_atc, s.ego_saving_pct,
             s.chv_saving_pct)
-    with Path(path).open("w", newline="") as fh:
+    def write(fh) -> None:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(["N", "ego_energy_acc", "ego_energy_atc", "chv_energy_acc", "chv_energy_atc",
                     "ego_saving_pct", "chv_saving_pct"])
         for i, n in enumerate(s.n):
             w.writerow([str(int(n))] + [_num(c[i]) for c in cols])
+    atomic_write(path, write)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -193,7 +196,8 @@ def plot_savings(s: Savings, ax=None):
 
 def _save(fig, path: Path) -> None:
     fig.tight_layout()
-    fig.savefig(path, dpi=150)
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=150)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -18,45 +18,23 @@ Ctrl-C never leaves a half-written file; :func:`output_folder` does the same for
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import os
 import platform
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
 import numpy as np
 
 import sumo_vring
+from sumo_vring.atomic import atomic_write, current_umask
 from sumo_vring.loop import RunResult
 
 COLUMNS = ("time", "id", "role", "position", "speed", "accel_cmd", "accel", "headway", "energy", "mode")
 #: significant digits written: 1e-6 m resolution on roads up to 1e7 m
 DIGITS = 13
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write(path: Path, write: Callable[[io.TextIOBase], None]) -> Path:
-    """Write a text file through ``write(handle)`` into a temp file, then rename it to ``path``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as handle:
-            write(handle)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return path
 
 
 @contextlib.contextmanager
@@ -67,7 +45,7 @@ def output_folder(final: Path) -> Iterator[Path]:
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
     try:
         yield tmp
-        os.chmod(tmp, 0o777 & ~_umask())
+        os.chmod(tmp, 0o777 & ~current_umask())
         if final.exists():
             shutil.rmtree(final)
         os.replace(tmp, final)

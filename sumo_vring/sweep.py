@@ -36,6 +36,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from sumo_vring.atomic import atomic_write
 from sumo_vring.loop import ENGINES
 from sumo_vring.scenario import Scenario, ScenarioError, parse_value, read_raw, set_path
 
@@ -336,7 +337,7 @@ def _open_store(plan: Plan, engine: str, out: Path) -> dict[str, dict[str, Any]]
             raise SweepError(f"--out {out}: holds a different sweep ({old.get('scenario')!r}, engine "
                              f"{old.get('engine')!r}, grid {', '.join(old.get('grid', {}))}): use another folder")
     else:
-        meta_path.write_text(json.dumps(meta, indent=1) + "\n")
+        atomic_write(meta_path, lambda fh: fh.write(json.dumps(meta, indent=1) + "\n"))
     done: dict[str, dict[str, Any]] = {}
     if not csv_path.exists():
         with csv_path.open("w", newline="") as fh:
@@ -371,15 +372,14 @@ def _line(plan: Plan, point: Mapping[str, Any], row: Mapping[str, Any]) -> list[
 
 def _rewrite(path: Path, plan: Plan, done: Mapping[str, Mapping[str, Any]]) -> None:
     """Write the finished rows in grid order (atomic replace)."""
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as fh:
+    def write(fh) -> None:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(plan.columns)
         for point in plan.points:
             row = done.get(point_key(point))
             if row is not None:
                 w.writerow(_line(plan, point, row))
-    os.replace(tmp, path)
+    atomic_write(path, write)
 
 
 def _tasks(plan: Plan, todo: Sequence[int], engine: str, workers: int, chunk_size: int | None):

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from sumo_vring.analysis.errors import AnalysisError
+from sumo_vring.atomic import atomic_write
 from sumo_vring.analysis.params import CONTROLLERS, OMEGA_MAX, PARAM_NAMES, ChainParams, check_controller, check_n
 
 EXIT_BAD_INPUT = 2
@@ -188,7 +189,7 @@ def _preset_points(pre, params: ChainParams, out: Path):
                                                   "string_stable", "low_frequency_index")}}
         drawn.append((pt, point_curves(pn.controller, p, pn.n)))
     path = out / f"{pre.name}_points.json"
-    path.write_text(json.dumps(report, indent=1) + "\n")
+    atomic_write(path, lambda fh: fh.write(json.dumps(report, indent=1) + "\n"))
     return [str(path)], drawn
 
 

@@ -27,6 +27,7 @@ from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.params import OMEGA_MAX, ChainParams, check_n, check_param, forced
 from sumo_vring.analysis.stability import LOWFREQ_STEP, check_omega_range
 from sumo_vring.analysis.transfer import chain_parts, ego_coefficients
+from sumo_vring.atomic import replacing
 
 STRING_POINTS = 400      #: linear frequency points on (0, omega_max] for |G| [-]
 LOW_POINTS = 12          #: extra log-spaced points on [1e-3, first linear point] [-]
@@ -53,16 +54,18 @@ class ChartGrid:
 
     def to_npz(self, path) -> None:
         extra = {} if self.paper_classes is None else {"paper_classes": self.paper_classes}
-        np.savez_compressed(path, x=self.x, y=self.y, classes=self.classes, max_gain=self.max_gain,
-                            unstable_roots=self.unstable_roots, n=self.n, controller=self.controller,
-                            plane=np.array(self.plane), **extra)
+        with replacing(path) as tmp:
+            np.savez_compressed(tmp, x=self.x, y=self.y, classes=self.classes, max_gain=self.max_gain,
+                                unstable_roots=self.unstable_roots, n=self.n, controller=self.controller,
+                                plane=np.array(self.plane), **extra)
 
     def to_csv(self, path) -> None:
         xx, yy = np.meshgrid(self.x, self.y)
         rows = np.column_stack([xx.ravel(), yy.ravel(), self.classes.ravel(), self.max_gain.ravel(),
                                 self.unstable_roots.ravel()])
-        np.savetxt(path, rows, delimiter=",", fmt=["%.10g", "%.10g", "%d", "%.10g", "%d"],
-                   header=f"{self.plane[0]},{self.plane[1]},class,max_gain,unstable_roots", comments="")
+        with replacing(path) as tmp:
+            np.savetxt(tmp, rows, delimiter=",", fmt=["%.10g", "%.10g", "%d", "%.10g", "%d"],
+                       header=f"{self.plane[0]},{self.plane[1]},class,max_gain,unstable_roots", comments="")
 
 
 def _grid_params(p: ChainParams, plane, xs, ys) -> ChainParams:

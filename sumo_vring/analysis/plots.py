@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from sumo_vring.analysis.boundaries import Curve  # noqa: E402
 from sumo_vring.analysis.charts import STRING_STABLE, STRING_UNSTABLE, ChartGrid  # noqa: E402
+from sumo_vring.atomic import replacing  # noqa: E402
 
 LIGHT, DARK = "0.85", "0.55"
 LABELS = {"alpha": r"$\alpha$ [1/s]", "beta": r"$\beta$ [1/s]", "beta_b": r"$\beta_B$ [1/s]",
@@ -149,6 +150,7 @@ def chart_figure(rows: list[list[tuple[ChartGrid, list[Curve]]]]):
 def save(fig, path_stem) -> list[str]:
     out = [f"{path_stem}.png", f"{path_stem}.pdf"]
     for p in out:
-        fig.savefig(p, dpi=150)
+        with replacing(p) as tmp:
+            fig.savefig(tmp, dpi=150)
     plt.close(fig)
     return out

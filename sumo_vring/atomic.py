@@ -1,0 +1,45 @@
+"""Atomic file output: write beside the target under a temporary name, then rename into place.
+
+An error or Ctrl-C therefore never leaves a half-written file behind (standard library only, so the
+analysis package can use it without importing the simulation side).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable, Iterator
+
+
+def current_umask() -> int:
+    """The process umask (read without changing it)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@contextlib.contextmanager
+def replacing(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` with the same suffix (so savefig / np.savez pick the same
+    format); on success it replaces ``path``, on any error it is removed."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~current_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write(path: str | Path, write: Callable[[io.TextIOBase], None]) -> Path:
+    """Write a text file through ``write(handle)``, atomically (see :func:`replacing`)."""
+    with replacing(path) as tmp, open(tmp, "w", newline="") as handle:
+        write(handle)
+    return Path(path)
