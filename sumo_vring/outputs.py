@@ -1,0 +1,166 @@
+"""Output locations: checked before anything is computed, written only inside the folder the user named.
+
+* :func:`check_identifier`: a name that becomes a file or folder name is an identifier
+  (``[A-Za-z0-9][A-Za-z0-9._-]*``, at most 100 characters), never a path.
+* :func:`check_out`: ``--out`` must be (or be creatable as) a writable folder, and none of the entries that
+  will be written into it may exist as the wrong kind (a file where a run folder goes, ...). Nothing is
+  created: a refused ``--out`` leaves the disk as it was.
+* :class:`OutputRoot`: creates ``--out`` (and missing parents) on first use and removes what it created if
+  the command ends without writing anything into it (bad input, Ctrl-C), so no empty ``--out`` is left.
+* :func:`run_folder`: a run folder ``OUT/<name>`` is built under a temporary name inside ``OUT`` and swapped
+  into place at the end; an old folder of the same name is moved aside first and then deleted. Several
+  processes writing the same ``OUT/<name>`` at once never fail: the last one to finish wins.
+
+Every path this module deletes or replaces is ``OUT/<identifier>`` or a temporary entry it created inside
+``OUT`` (``.<name>.tmp-*``, ``.<name>.old-*``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from sumo_vring.atomic import current_umask
+from sumo_vring.errors import OutputError
+
+IDENTIFIER = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+IDENTIFIER_MAX = 100
+#: how often a run folder swap is retried when another process swaps the same folder at the same time
+SWAP_ATTEMPTS = 100
+
+
+def is_identifier(value: object) -> bool:
+    return isinstance(value, str) and len(value) <= IDENTIFIER_MAX and IDENTIFIER.fullmatch(value) is not None
+
+
+def check_identifier(where: str, value: object, error: type[ValueError] = OutputError) -> str:
+    """``value`` if it is an identifier (see the module docstring), else ``error`` naming ``where``."""
+    if not is_identifier(value):
+        raise error(f"{where} = {value!r}: must be an identifier [A-Za-z0-9][A-Za-z0-9._-]* of at most "
+                    f"{IDENTIFIER_MAX} characters (a name, not a path)")
+    return str(value)
+
+
+def _nearest_existing(path: Path) -> Path:
+    probe = path
+    while not probe.exists() and not probe.is_symlink():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    return probe
+
+
+def check_out(out: str | Path, *, folders: Iterable[str] = (), files: Iterable[str] = (),
+              flag: str = "--out") -> Path:
+    """Check that ``out`` can receive the sub-folders ``folders`` and files ``files``; create nothing.
+
+    Raises :class:`OutputError` (one line) when ``out`` is an existing file, lies under a file, is not
+    writable, or when an entry that must be a folder (a file) exists as a file (a folder)."""
+    out = Path(out)
+    if str(out) == "":
+        raise OutputError(f"{flag} '': must name a folder")
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{flag} {str(out)!r}: is an existing file, not a folder")
+    probe = _nearest_existing(out.absolute())
+    if not probe.is_dir():
+        raise OutputError(f"{flag} {str(out)!r}: {str(probe)!r} is a file, so no folder can be made under it")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise OutputError(f"{flag} {str(out)!r}: {str(probe)!r} is not writable")
+    if out.is_dir():
+        for name in folders:
+            entry = out / name
+            if (entry.exists() or entry.is_symlink()) and (entry.is_symlink() or not entry.is_dir()):
+                raise OutputError(f"{flag} {str(out)!r}: {str(entry)!r} exists and is not a folder: a run "
+                                  f"folder must go there")
+            if entry.is_dir() and not os.access(entry, os.W_OK | os.X_OK):
+                raise OutputError(f"{flag} {str(out)!r}: {str(entry)!r} is not writable")
+        for name in files:
+            entry = out / name
+            if entry.is_dir() or entry.is_symlink():
+                raise OutputError(f"{flag} {str(out)!r}: {str(entry)!r} exists and is not a regular file")
+    return out
+
+
+class OutputRoot:
+    """The ``--out`` folder of one command (see the module docstring).
+
+    ``with OutputRoot(out) as root: root.ensure()`` creates it when first needed; on leaving, the folders it
+    created are removed again if they are still empty."""
+
+    def __init__(self, out: str | Path):
+        self.path = Path(out)
+        self._created: list[Path] = []
+
+    def ensure(self) -> Path:
+        if not self.path.is_dir():
+            missing = []
+            probe = self.path.absolute()
+            while not probe.exists():
+                missing.append(probe)
+                probe = probe.parent
+            for folder in reversed(missing):
+                try:
+                    folder.mkdir()
+                    self._created.append(folder)
+                except FileExistsError:   # another process made it meanwhile
+                    pass
+        return self.path
+
+    def __enter__(self) -> "OutputRoot":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for folder in reversed(self._created):
+            with contextlib.suppress(OSError):   # not empty (something was written): keep it
+                folder.rmdir()
+        self._created.clear()
+
+
+def _swap_into_place(tmp: Path, final: Path) -> None:
+    """Replace ``final`` (a folder or nothing) by the folder ``tmp``, both inside one parent."""
+    parent = final.parent
+    for _ in range(SWAP_ATTEMPTS):
+        old = None
+        if final.is_dir() and not final.is_symlink():
+            old = Path(tempfile.mkdtemp(prefix=f".{final.name}.old-", dir=parent))
+            try:
+                os.replace(final, old)        # replaces the empty placeholder atomically
+            except FileNotFoundError:        # another process moved it first
+                old.rmdir()
+                old = None
+        try:
+            os.rename(tmp, final)
+        except OSError as exc:
+            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                raise
+            continue                          # another process put its folder there meanwhile: again
+        finally:
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        return
+    raise OutputError(f"{str(final)!r}: could not be replaced: other processes keep writing it")
+
+
+@contextlib.contextmanager
+def run_folder(root: OutputRoot, name: str) -> Iterator[Path]:
+    """Yield a temporary folder inside ``root``; on success it becomes ``root/<name>`` (see the module
+    docstring), on any error or interruption it is removed and ``root/<name>`` stays as it was."""
+    check_identifier("run folder name", name)
+    parent = root.ensure()
+    final = parent / name
+    if final.is_symlink() or (final.exists() and not final.is_dir()):
+        raise OutputError(f"{str(final)!r} exists and is not a folder: a run folder must go there")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=parent))
+    try:
+        yield tmp
+        os.chmod(tmp, 0o777 & ~current_umask())
+        _swap_into_place(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
