@@ -20,9 +20,8 @@ import statistics
 import time
 
 
-from sumo_vring.chain import Chain
 from sumo_vring.loop import run_steps
-from sumo_vring.roads import resolve_road
+from sumo_vring.prepare import prepare_run
 from sumo_vring.scenario import Scenario, load_scenario
 from sumo_vring.sumo_engine import SumoEngine
 
@@ -31,11 +30,8 @@ RING_1000 = {"name": "ring-1000", "network": {"kind": "ring"}, "perturbation": {
 
 
 def _setup(sc: Scenario, api):
-    road = resolve_road(sc)
-    chain = Chain(sc, lap_length=road.length if road.ring else None)
-    v_star = chain.ring_speed() if road.ring else sc.v_star
-    s0, v0 = chain.initial_state(v_star)
-    return SumoEngine(sc, road, chain, api=api), chain, s0, v0
+    run = prepare_run(sc)
+    return SumoEngine(run, api=api), run.chain, run.s0, run.v0
 
 
 def plain_sumo(sc: Scenario, steps: int) -> float:

@@ -16,7 +16,7 @@ from typing import Literal, Sequence
 
 import numpy as np
 
-from controllers._validate import check_gains, check_range
+from controllers.validate import check_gains, check_limit
 from controllers.base import AutomatedLaw, need, speed_feedback
 from controllers.policies import AV_POLICY, RangePolicy, speed_policy
 
@@ -25,8 +25,8 @@ Reference = Literal["ahead", "constant"]
 
 def _check_av(owner: str, alpha: float | None, sigma: float) -> None:
     if alpha is not None:
-        check_range(owner, "alpha", alpha, 0.0, None, unit="1/s")
-    check_range(owner, "sigma", sigma, 0.0, None, lo_open=True, unit="s")
+        check_limit(owner, "alpha", alpha)
+    check_limit(owner, "sigma", sigma)
 
 
 @dataclass(frozen=True)
@@ -43,8 +43,8 @@ class CC(AutomatedLaw):
 
     def __post_init__(self) -> None:
         _check_av("CC", None, self.sigma)
-        check_range("CC", "beta", self.beta, 0.0, None, unit="1/s")
-        check_range("CC", "v_ref", self.v_ref, 0.0, self.policy.v_max, unit="m/s")
+        check_limit("CC", "beta", self.beta)
+        check_limit("CC", "v_ref", self.v_ref, hi=self.policy.v_max)
         if self.reference not in ("ahead", "constant"):
             raise ValueError(f"CC.reference = {self.reference!r}: must be 'ahead' or 'constant'")
 
@@ -80,7 +80,7 @@ class ACC(AutomatedLaw):
 
     def __post_init__(self) -> None:
         _check_av("ACC", self.alpha, self.sigma)
-        check_range("ACC", "beta", self.beta, 0.0, None, unit="1/s")
+        check_limit("ACC", "beta", self.beta)
 
     def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
         """u_0 = alpha (V(h_0) - v_0) + beta (W(v_1) - v_0) [m/s^2], eq. (ACC)."""

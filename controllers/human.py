@@ -11,7 +11,7 @@ from typing import Sequence
 
 import numpy as np
 
-from controllers._validate import check_range
+from controllers.validate import check_limit
 from controllers.base import need
 from controllers.policies import HUMAN_POLICY, RangePolicy
 
@@ -29,9 +29,9 @@ class OVM:
     n_behind = 0
 
     def __post_init__(self) -> None:
-        check_range("OVM", "alpha", self.alpha, 0.0, None, unit="1/s")
-        check_range("OVM", "beta", self.beta, 0.0, None, unit="1/s")
-        check_range("OVM", "tau", self.tau, 0.0, None, lo_open=True, unit="s")
+        check_limit("OVM", "alpha", self.alpha)
+        check_limit("OVM", "beta", self.beta)
+        check_limit("OVM", "tau", self.tau)
 
     @property
     def delay(self) -> float:

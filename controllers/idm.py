@@ -24,7 +24,7 @@ from typing import Sequence
 
 import numpy as np
 
-from controllers._validate import check_range
+from controllers.validate import check_limit
 from controllers.base import need
 from controllers.policies import HUMAN_POLICY, RangePolicy
 
@@ -47,12 +47,12 @@ class IDM:
     POLICY_KEYS = ("v_max",)
 
     def __post_init__(self) -> None:
-        check_range("IDM", "a", self.a, 0.0, None, lo_open=True, unit="m/s^2")
-        check_range("IDM", "b", self.b, 0.0, None, lo_open=True, unit="m/s^2")
-        check_range("IDM", "T", self.T, 0.0, None, unit="s")
-        check_range("IDM", "s0", self.s0, 0.0, None, unit="m")
-        check_range("IDM", "delta", self.delta, 0.0, None, lo_open=True)
-        check_range("IDM", "tau", self.tau, 0.0, None, lo_open=True, unit="s")
+        check_limit("IDM", "a", self.a)
+        check_limit("IDM", "b", self.b)
+        check_limit("IDM", "T", self.T)
+        check_limit("IDM", "s0", self.s0)
+        check_limit("IDM", "delta", self.delta)
+        check_limit("IDM", "tau", self.tau)
 
     @property
     def delay(self) -> float:

@@ -18,7 +18,7 @@ from typing import Literal
 
 import numpy as np
 
-from controllers._validate import check_range
+from controllers.validate import check_limit
 
 Shape = Literal["linear", "quadratic"]
 SHAPES: tuple[str, ...] = ("linear", "quadratic")
@@ -34,9 +34,9 @@ class RangePolicy:
     shape: Shape = "linear"
 
     def __post_init__(self) -> None:
-        check_range("RangePolicy", "h_st", self.h_st, 0.0, None, unit="m")
-        check_range("RangePolicy", "h_go", self.h_go, self.h_st, None, lo_open=True, unit="m")
-        check_range("RangePolicy", "v_max", self.v_max, 0.0, None, lo_open=True, unit="m/s")
+        check_limit("RangePolicy", "h_st", self.h_st)
+        check_limit("RangePolicy", "h_go", self.h_go, lo=self.h_st)
+        check_limit("RangePolicy", "v_max", self.v_max)
         if self.shape not in SHAPES:
             raise ValueError(f"RangePolicy.shape = {self.shape!r}: must be one of {', '.join(SHAPES)}")
 

@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
-from controllers._validate import check_gains, check_range
+from controllers.validate import check_gains, check_limit
 from controllers.base import AutomatedLaw, need, speed_feedback
 from controllers.cruise import CC, Reference, _check_av
 from controllers.policies import AV_POLICY, RangePolicy
@@ -79,14 +79,14 @@ class ATC(AutomatedLaw):
 
     def __post_init__(self) -> None:
         _check_av("ATC", self.alpha, self.sigma)
-        check_range("ATC", "beta", self.beta, 0.0, None, unit="1/s")
+        check_limit("ATC", "beta", self.beta)
         if isinstance(self.beta_b, (list, tuple)):
             object.__setattr__(self, "beta_b", tuple(self.beta_b))
             check_gains("ATC", "beta_b", self.beta_b)
             if not self.beta_b:
                 raise ValueError("ATC.beta_b = []: must name at least one connected vehicle behind")
         else:
-            check_range("ATC", "beta_b", self.beta_b, 0.0, None, unit="1/s")
+            check_limit("ATC", "beta_b", self.beta_b)
 
     @property
     def gains_behind(self) -> tuple[float, ...]:

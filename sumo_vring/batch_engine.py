@@ -34,7 +34,8 @@ import numpy as np
 from sumo_vring.chain import Chain, LawGroup
 
 from sumo_vring.loop import RunResult, StepModel
-from sumo_vring.roads import Road, check_fits, resolve_road
+from sumo_vring.prepare import prepare_run
+from sumo_vring.roads import Road
 from sumo_vring.scenario import Scenario
 
 ENGINE = "batch"
@@ -215,22 +216,13 @@ class BatchResult:
 _ROADS: dict[Any, Road] = {}
 
 
-def _road(sc: Scenario) -> Road:
-    key = (sc.network, sc.vehicles, sc.v_star)
-    if key not in _ROADS:
-        _ROADS[key] = resolve_road(sc)
-    return _ROADS[key]
-
-
 def _initial(sc: Scenario) -> tuple[np.ndarray, np.ndarray, float, Road]:
-    """The state the SUMO loop starts from: equilibrium plus perturbation, same checks."""
-    road = _road(sc)
-    chain = Chain(sc, lap_length=road.length if road.ring else None)
-    v_star = chain.ring_speed() if road.ring else sc.v_star
-    s0, v0 = chain.initial_state(v_star)
-    if not road.ring:
-        check_fits(sc, road)
-    return s0, v0, v_star, road
+    """The state the SUMO loop starts from, with the same checks (:func:`sumo_vring.prepare.prepare_run`);
+    roads are resolved once per distinct network."""
+    key = (sc.network, sc.vehicles, sc.v_star)
+    run = prepare_run(sc, _ROADS.get(key))
+    _ROADS[key] = run.road
+    return run.s0, run.v0, run.v_star, run.road
 
 
 def unsupported(scenario: Scenario) -> str:
@@ -380,7 +372,7 @@ def _run(scenarios: tuple[Scenario, ...], chain: BatchChain, s: np.ndarray, v: n
                     collisions[r] = [{"time": round(k * dt, 10), "vehicle": ids[r][i],
                                       "leader": ids[r][chain.leader[i]], "headway": float(h[r, i])}
                                      for i in np.flatnonzero(bad[r])]
-            finite = np.isfinite(s) & np.isfinite(v)
+            finite = np.isfinite(s) & np.isfinite(v) & np.isfinite(u)   # u: an overflowing law
             if not finite.all():
                 if real is not None:
                     finite |= ~real

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from sumo_vring.scenario import Scenario, ScenarioError
+from sumo_vring.errors import ScenarioError
+from sumo_vring.scenario import Scenario
 
 
 @dataclass(frozen=True)

@@ -12,30 +12,31 @@ collision or went unstable (the others still ran), 2 bad input.
 from __future__ import annotations
 
 import argparse
-import sys
+import os
+import shutil
 from pathlib import Path
 from typing import Sequence
 
-from sumo_vring.scenario import Scenario, ScenarioError, load_scenario, preset_names
+from sumo_vring.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_command
+from sumo_vring.errors import ScenarioError
+from sumo_vring.outputs import OutputRoot, check_out, run_folder
+from sumo_vring.prepare import PreparedRun, prepare_run
+from sumo_vring.roads import cache_dir
+from sumo_vring.scenario import load_scenario, preset_names
 
 DEFAULT_SCENARIOS = ("fig5-acc", "fig5-atc")
-EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, exit 2
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+PROG = "run_scenario.py"
 
 
 def parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="run_scenario.py", description="Co-simulate CAV traffic control in SUMO.",
-                epilog=f"presets: {', '.join(preset_names())}")
+    p = OneLineParser(prog=PROG, description="Co-simulate CAV traffic control in SUMO.",
+                      epilog=f"presets: {', '.join(preset_names())}")
     p.add_argument("scenarios", nargs="*", metavar="SCENARIO",
                    help=f"preset name or TOML file (default: {' '.join(DEFAULT_SCENARIOS)})")
     p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder (default: out)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario parameter, e.g. cav.beta_b=0.1, duration=30, human.tau=0.9")
-    p.add_argument("--fcd", action="store_true", help="also write SUMO's own FCD output (fcd.xml)")
+    p.add_argument("--fcd", action="store_true", help="also write SUMO's own FCD output (fcd.xml; SUMO engine)")
     p.add_argument("--gui", action="store_true", help="run sumo-gui (through TraCI) instead of headless sumo")
     p.add_argument("--engine", choices=("sumo", "batch"), default="sumo",
                    help="sumo (default) or the numpy array engine")
@@ -43,46 +44,66 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def run_one(scenario: Scenario, out: Path, *, engine: str, fcd: bool, gui: bool, plots: bool) -> str:
-    """Run one scenario into out/<name>/ and return its status."""
+def check_flags(args: argparse.Namespace) -> None:
+    """Flag combinations that would silently do nothing, or hang, are refused up front."""
+    if args.fcd and args.engine != "sumo":
+        raise ScenarioError(f"--fcd: SUMO's FCD output needs --engine sumo (got --engine {args.engine})")
+    if args.gui and args.engine != "sumo":
+        raise ScenarioError(f"--gui: sumo-gui needs --engine sumo (got --engine {args.engine})")
+    if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ScenarioError("--gui: no display (DISPLAY is not set): run headless without --gui, or under xvfb-run")
+
+
+def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: bool, plots: bool) -> str:
+    """Run one prepared scenario into OUT/<name>/ and return its status."""
     from sumo_vring import export
     from sumo_vring.loop import simulate
 
-    final = out / scenario.name
-    with export.output_folder(final) as folder:
+    scenario = run.scenario
+    with run_folder(root, scenario.name) as folder:
         fcd_file = folder / "fcd.xml" if fcd and engine == "sumo" else None
-        result = simulate(scenario, engine, gui=gui, fcd_file=fcd_file)
+        result = simulate(scenario, engine, gui=gui, fcd_file=fcd_file, prepared=run)
+        if Path(run.road.net_file).parent == cache_dir():   # a generated network: keep it with the run
+            shutil.copyfile(run.road.net_file, folder / "network.net.xml")
+            result.net_file = "network.net.xml"
         export.write_trajectories(result, folder / "trajectories.csv")
         export.write_summary(result, folder / "summary.json")
         if plots:
             from sumo_vring.plots import save_run_figures
             save_run_figures(result, folder)
     note = "" if result.status == "ok" else f"  ** {result.status.upper()} at t = {result.time[-1]:.2f} s **"
-    print(f"{scenario.name}: {result.status}, {result.time.size - 1} steps in {result.wall_time:.2f} s -> {final}{note}")
+    print(f"{scenario.name}: {result.status}, {result.time.size - 1} steps in {result.wall_time:.2f} s -> "
+          f"{root.path / scenario.name}{note}", flush=True)
     return result.status
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    names = args.scenarios or list(DEFAULT_SCENARIOS)
-    try:
+    done: list[str] = []
+
+    def body() -> int:
+        check_flags(args)
+        names = args.scenarios or list(DEFAULT_SCENARIOS)
         scenarios = [load_scenario(name, args.overrides) for name in names]
-    except ScenarioError as exc:
-        print(f"run_scenario.py: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    seen = set()
-    for sc in scenarios:
-        if sc.name in seen:
-            print(f"run_scenario.py: error: scenario {sc.name!r} given twice", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        seen.add(sc.name)
-    failed = False
-    for sc in scenarios:
-        try:
-            status = run_one(sc, args.out, engine=args.engine, fcd=args.fcd, gui=args.gui, plots=not args.no_plots)
-        except ScenarioError as exc:  # found only once the road is known (e.g. too short)
-            print(f"run_scenario.py: error: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        failed |= status != "ok"
-    print(f"output in {args.out.resolve()}")
-    return EXIT_RUN_FAILED if failed else EXIT_OK
+        seen: set[str] = set()
+        for sc in scenarios:
+            if sc.name in seen:
+                raise ScenarioError(f"scenario {sc.name!r} given twice")
+            seen.add(sc.name)
+        check_out(args.out, folders=[sc.name for sc in scenarios])
+        runs = [prepare_run(sc) for sc in scenarios]     # every check before the first run starts
+        failed = False
+        with OutputRoot(args.out) as root:
+            for run in runs:
+                status = run_one(run, root, engine=args.engine, fcd=args.fcd, gui=args.gui,
+                                 plots=not args.no_plots)
+                done.append(run.scenario.name)
+                failed |= status != "ok"
+        print(f"output in {args.out.resolve()}")
+        return EXIT_RUN_FAILED if failed else EXIT_OK
+
+    def kept() -> str:
+        return (f"{len(done)} finished run(s) kept in {args.out}: {', '.join(done)}" if done
+                else "nothing written")
+
+    return run_command(PROG, body, kept=kept)

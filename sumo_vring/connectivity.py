@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from controllers import LAWS
-from controllers._validate import check_range
+from controllers.validate import check_limit
 
 if TYPE_CHECKING:
     from sumo_vring.chain import Chain
@@ -62,10 +62,10 @@ class LinkSpec:
     def __post_init__(self) -> None:
         if not (isinstance(self.range, (int, float)) and not isinstance(self.range, bool) and self.range > 0):
             raise ValueError(f"link.range = {self.range!r}: must be a number > 0 m (inf: unlimited)")
-        check_range("link", "loss", self.loss, 0.0, 1.0)
-        check_range("link", "delay", self.delay, 0.0, None, unit="s")
-        check_range("link", "period", self.period, 0.0, None, unit="s")
-        check_range("link", "timeout", self.timeout, 0.0, None, unit="s")
+        check_limit("link", "loss", self.loss)
+        check_limit("link", "delay", self.delay)
+        check_limit("link", "period", self.period)
+        check_limit("link", "timeout", self.timeout)
         for name in ("seed", "max_behind"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:

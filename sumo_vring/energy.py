@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers._validate import check_range
+from controllers.validate import check_limit
 
 
 @dataclass(frozen=True)
@@ -23,8 +23,8 @@ class EnergyModel:
     c_r: float = 0.0003   #: quadratic (air drag) resistance [1/m]
 
     def __post_init__(self) -> None:
-        check_range("energy", "a_r", self.a_r, 0.0, None, unit="m/s^2")
-        check_range("energy", "c_r", self.c_r, 0.0, None, unit="1/m")
+        check_limit("energy", "a_r", self.a_r)
+        check_limit("energy", "c_r", self.c_r)
 
     def power(self, v, a):
         """Power per unit mass v g(a + p(v)) [W/kg = m^2/s^3]."""

@@ -20,7 +20,8 @@ import numpy as np
 from sumo_vring.chain import Chain
 from sumo_vring.connectivity import V2X
 from sumo_vring.dynamics import DelayLine, ballistic_step, saturate
-from sumo_vring.roads import Road, check_fits, resolve_road
+from sumo_vring.prepare import PreparedRun, prepare_run
+from sumo_vring.roads import Road
 from sumo_vring.scenario import Scenario
 
 ENGINES = ("sumo", "batch")
@@ -84,32 +85,26 @@ class RunResult:
 
 
 def simulate(scenario: Scenario, engine: str = "sumo", *, gui: bool = False, fcd_file=None,
-             api: Any = None, road: Road | None = None) -> RunResult:
-    """Run one scenario on the SUMO engine (default) or the array engine and return its trajectories."""
+             api: Any = None, road: Road | None = None, prepared: PreparedRun | None = None) -> RunResult:
+    """Run one scenario on the SUMO engine (default) or the array engine and return its trajectories.
+
+    ``prepared`` is the scenario's :func:`sumo_vring.prepare.prepare_run` (made here if not given)."""
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r}: must be one of {', '.join(ENGINES)}")
-    road = road or resolve_road(scenario)
-    chain = Chain(scenario, lap_length=road.length if road.ring else None)
-    v_star = chain.ring_speed() if road.ring else scenario.v_star
-    s0, v0 = chain.initial_state(v_star)
-    for i, veh in enumerate(scenario.vehicles):   # a replayed vehicle starts at its recording's speed
-        if veh.replay is not None:
-            v0[i] = float(veh.replay.speeds_at(0.0))
-    if not road.ring:
-        check_fits(scenario, road)
+    run = prepared or prepare_run(scenario, road)
     if engine == "sumo":
         from sumo_vring.sumo_engine import SumoEngine
-        eng: Engine = SumoEngine(scenario, road, chain, api=api, gui=gui, fcd_file=fcd_file)
+        eng: Engine = SumoEngine(run, api=api, gui=gui, fcd_file=fcd_file)
     else:
         eng = ArrayEngine()
     started = _time.perf_counter()
-    eng.start(s0, v0)
+    eng.start(run.s0, run.v0)
     try:
-        result = run_steps(scenario, chain, eng, v_star)
+        result = run_steps(scenario, run.chain, eng, run.v_star)
     finally:
         eng.close()
     result.wall_time = _time.perf_counter() - started
-    result.road_length, result.net_file, result.engine = road.length, str(road.net_file), engine
+    result.road_length, result.net_file, result.engine = run.road.length, str(run.road.net_file), engine
     return result
 
 
@@ -162,7 +157,8 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResu
     last = K
     for k in range(rows):
         s, v = eng.read()
-        h, u, a_real, s_next, v_next = model.step(k, s, v)
+        with np.errstate(over="ignore", invalid="ignore"):   # an overflow is reported as "unstable"
+            h, u, a_real, s_next, v_next = model.step(k, s, v)
         for key, val in (("s", s), ("v", v), ("u", u), ("a", a_real), ("h", h), ("w", w)):
             out[key][k] = val
         bad = np.flatnonzero(np.nan_to_num(h, nan=1.0) <= 0.0)
@@ -171,7 +167,8 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResu
             collisions = [{"time": round(k * dt, 10), "vehicle": sc.ids[i], "leader": sc.ids[chain.leader[i]],
                            "headway": float(h[i])} for i in bad]
             break
-        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(v))):
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(v)) and np.all(np.isfinite(u))
+                and np.all(np.isfinite(s_next)) and np.all(np.isfinite(v_next))):
             status, last = "unstable", k
             break
         if k == K:

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sumo_vring.scenario import ScenarioError
+from sumo_vring.errors import ScenarioError
 
 TIME, SPEED, POSITION = "time", "speed", "position"
 

@@ -16,9 +16,12 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from sumo_vring import networks
 from sumo_vring.chain import Chain
-from sumo_vring.scenario import Scenario, ScenarioError
+from sumo_vring.errors import ScenarioError
+from sumo_vring.scenario import Scenario
 
 NETWORK_DIR = Path(__file__).resolve().parent.parent / "networks"
 SHIPPED = {"straight": NETWORK_DIR / "straight.net.xml", "ring": NETWORK_DIR / "ring.net.xml"}
@@ -42,18 +45,32 @@ class Road:
         return g.lap_length if self.ring else g.length
 
 
+_PROCESS_CACHE: tempfile.TemporaryDirectory | None = None
+
+
 def cache_dir() -> Path:
-    """Folder for generated networks (``SUMO_VRING_CACHE`` or the system temp folder)."""
-    path = Path(os.environ.get("SUMO_VRING_CACHE", Path(tempfile.gettempdir()) / "sumo-vring-networks"))
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    """Folder for generated networks: ``SUMO_VRING_CACHE`` if set (kept across runs), else a private
+    temporary folder of this process, removed when it exits (nothing is left outside ``--out``)."""
+    global _PROCESS_CACHE
+    if os.environ.get("SUMO_VRING_CACHE"):
+        path = Path(os.environ["SUMO_VRING_CACHE"])
+        path.mkdir(parents=True, exist_ok=True)
+        return path
+    if _PROCESS_CACHE is None:
+        _PROCESS_CACHE = tempfile.TemporaryDirectory(prefix="sumo-vring-networks-")
+    return Path(_PROCESS_CACHE.name)
 
 
 def _cached(kind: str, size: float, speed: float, build) -> Path:
     key = hashlib.sha1(f"{kind}:{size:.6f}:{speed:.3f}".encode()).hexdigest()[:12]
     out = cache_dir() / f"{kind}_{size:.3f}_{key}.net.xml"
     if not out.exists():
-        build(out)
+        tmp = out.with_name(f".{out.name[:-len('.net.xml')]}.{os.getpid()}.net.xml")
+        try:   # built under a private name: concurrent builders of one network never see half a file
+            build(tmp)
+            os.replace(tmp, out)
+        finally:
+            tmp.unlink(missing_ok=True)
     return out
 
 
@@ -101,3 +118,39 @@ def check_fits(scenario: Scenario, road: Road) -> None:
     if needed > road.length:
         raise ScenarioError(f"network.length = {road.length:.1f} m: too short for {len(scenario.vehicles)} vehicles "
                             f"over {scenario.duration:g} s at up to v_max: must be >= {needed:.0f} m")
+
+
+#: how far a ring vehicle's front must stay from an internal lane when inserted [m]
+INSERT_CLEARANCE = 0.05
+
+
+def insertion_shift(road: Road, s0: np.ndarray, lengths: np.ndarray) -> float:
+    """A rotation of a whole ring that keeps every vehicle's front off the junction-internal lanes at
+    insertion (SUMO inserts on normal edges only) [m]; 0 on a straight road."""
+    if not road.ring:
+        return 0.0
+    g = road.geometry
+    internal, start = [], 0.0
+    for lane, length in zip(g.lanes, g.lane_lengths):
+        if lane.startswith(":"):
+            internal.append((start - INSERT_CLEARANCE, start + length + INSERT_CLEARANCE))
+        start += length
+    for shift in np.linspace(0.0, g.lap_length, 20001)[:-1]:
+        fronts = (s0 + lengths + shift) % g.lap_length
+        if not any(np.any((fronts > a) & (fronts < b)) for a, b in internal):
+            return float(shift)
+    raise ScenarioError("network: cannot place the vehicles on the ring without one starting on a junction")
+
+
+def locate(road: Road, coordinate: float, vehicle: str = "") -> tuple[int, float]:
+    """(index into geometry.edges, position on that edge [m]) of a front-bumper coordinate along the road."""
+    g = road.geometry
+    start = 0.0
+    for lane, length in zip(g.lanes, g.lane_lengths):
+        if start <= coordinate <= start + length and not lane.startswith(":"):
+            edge = lane.rsplit("_", 1)[0]
+            return g.edges.index(edge), coordinate - start
+        start += length
+    who = f"vehicles[{vehicle}]: " if vehicle else ""
+    raise ScenarioError(f"{who}its front at {coordinate:.2f} m is not on a normal edge of the road "
+                        f"(0 to {road.length:.1f} m, junctions excluded)")

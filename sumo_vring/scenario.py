@@ -58,8 +58,10 @@ from typing import Any, Iterable, Literal, Mapping
 import numpy as np
 
 from controllers import LAWS, RangePolicy
-from controllers._validate import check_range
+from controllers.validate import LIMITS, VEHICLES_MAX, check_limit, check_range
 from sumo_vring.energy import EnergyModel
+from sumo_vring.errors import ScenarioError
+from sumo_vring.outputs import check_identifier
 
 Role = Literal["lead", "HV", "CHV", "AV", "CAV"]
 ROLES: tuple[str, ...] = ("lead", "HV", "CHV", "AV", "CAV")
@@ -82,10 +84,10 @@ ENTRY_KEYS = ("id", "role", "law", "count", "connected", "link", "replay")
 AUTO = "auto"
 
 PRESET_PACKAGE = "sumo_vring.presets"
-
-
-class ScenarioError(ValueError):
-    """Invalid scenario: the message names the field and the allowed values, in one line."""
+#: longest ring lap a scenario may ask for [m] (a straight road: LIMITS["network.length"])
+RING_LENGTH_MAX = 100_000.0
+#: highest speed any vehicle may be given or reach [m/s]: the max speed of the SUMO vehicle types
+LANE_SPEED_MAX = 100.0
 
 
 @dataclass(frozen=True)
@@ -97,9 +99,8 @@ class Body:
     a_max: float = 3.0    #: acceleration limit [m/s^2]
 
     def __post_init__(self) -> None:
-        check_range("vehicle", "length", self.length, 0.0, None, lo_open=True, unit="m")
-        check_range("vehicle", "a_min", self.a_min, 0.0, None, lo_open=True, unit="m/s^2")
-        check_range("vehicle", "a_max", self.a_max, 0.0, None, lo_open=True, unit="m/s^2")
+        for name in ("length", "a_min", "a_max"):
+            check_limit("vehicle", name, getattr(self, name))
 
 
 @dataclass(frozen=True)
@@ -124,8 +125,25 @@ class LeadProfile:
         times = [t for t, _ in pieces]
         if any(b <= a for a, b in zip(times, times[1:])) or any(not np.isfinite(x) for p in pieces for x in p):
             raise ScenarioError(f"lead.accel = {list(map(list, pieces))}: start times must be finite and increasing")
-        check_range("lead", "sine_amplitude", self.sine_amplitude, 0.0, None, unit="m/s")
-        check_range("lead", "sine_omega", self.sine_omega, 0.0, None, unit="rad/s")
+        bound = LIMITS["lead.accel"]
+        for i, (_, a) in enumerate(pieces):
+            check_range("lead", f"accel[{i}][1]", a, bound.lo, bound.hi, unit=bound.unit)
+        check_limit("lead", "sine_amplitude", self.sine_amplitude)
+        check_limit("lead", "sine_omega", self.sine_omega)
+
+    def speed_range(self, v0: float, duration: float) -> tuple[float, float]:
+        """Bounds of the lead's prescribed speed over [0, duration] starting from v0 [m/s] (the
+        sinusoid adds at most its amplitude either way; a lead that brakes to 0 stops there)."""
+        v, lo, hi = v0, v0, v0
+        bounds = [t for t, _ in self.accel if 0.0 < t < duration] + [duration]
+        t_prev, a_prev = 0.0, 0.0
+        for t_end in bounds:
+            a_prev = next((a for t0, a in reversed(self.accel) if t0 <= t_prev + 1e-12), 0.0)
+            v = max(0.0, v + a_prev * (t_end - t_prev))
+            lo, hi = min(lo, v), max(hi, v)
+            t_prev = t_end
+        amp = self.sine_amplitude if self.sine_omega > 0.0 else 0.0
+        return lo - amp, hi + amp
 
     def accel_series(self, n_steps: int, dt: float) -> np.ndarray:
         """a_1 applied over [t_k, t_k + dt) for k = 0..n_steps-1 [m/s^2]."""
@@ -151,8 +169,8 @@ class Network:
         if self.kind not in ("straight", "ring"):
             raise ScenarioError(f"network.kind = {self.kind!r}: must be 'straight' or 'ring'")
         if self.size != "auto":
-            check_range("network", "length", self.size, 0.0, None, lo_open=True, unit="m")
-        check_range("network", "speed", self.speed, 0.0, None, lo_open=True, unit="m/s")
+            check_limit("network", "length", self.size, hi=RING_LENGTH_MAX if self.kind == "ring" else None)
+        check_limit("network", "speed", self.speed)
 
     @property
     def is_ring(self) -> bool:
@@ -166,6 +184,12 @@ class Perturbation:
     vehicle: str = ""        #: vehicle id; "" = none
     speed: float = 0.0       #: added to v* at t = 0 [m/s]
     position: float = 0.0    #: added to s*(0) [m] (positive = forward)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.vehicle, str):
+            raise ScenarioError(f"perturbation.vehicle = {self.vehicle!r}: must be a vehicle id")
+        check_limit("perturbation", "speed", self.speed)
+        check_limit("perturbation", "position", self.position)
 
 
 @dataclass(frozen=True)
@@ -243,7 +267,10 @@ def read_raw(name_or_path: str | Path) -> tuple[dict[str, Any], Path | None]:
     if path.suffix == ".toml" or path.exists():
         if not path.is_file():
             raise ScenarioError(f"scenario file {str(path)!r} does not exist")
-        text, base = path.read_text(), path.resolve().parent
+        try:
+            text, base = path.read_text(encoding="utf-8"), path.resolve().parent
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"scenario file {str(path)!r}: cannot be read as UTF-8 TOML: {exc}") from None
     else:
         names = preset_names()
         if str(name_or_path) not in names:
@@ -321,10 +348,11 @@ def _reject_unknown(where: str, table: Mapping[str, Any], allowed: Iterable[str]
             raise ScenarioError(f"{where}: unknown key {key!r}: allowed keys are {', '.join(allowed)}")
 
 
-def _number(where: str, value: Any, lo: float, hi: float | None = None, *, lo_open: bool = True,
-            unit: str = "") -> float:
+def _number(where: str, value: Any) -> float:
+    """A top-level number checked against its LIMITS entry (``where`` = "scenario.<key>")."""
+    owner, name = where.rsplit(".", 1)
     try:
-        check_range(where.rsplit(".", 1)[0], where.rsplit(".", 1)[-1], value, lo, hi, lo_open=lo_open, unit=unit)
+        check_limit(owner, name, value)
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
     return float(value)
@@ -348,8 +376,9 @@ def _make(cls, where: str, kwargs: dict[str, Any]):
         raise ScenarioError(f"{where}: {exc}") from None
 
 
-def _law(where: str, role: str, params: dict[str, Any]):
-    """Build the law of one vehicle from its merged parameters (law fields + policy fields)."""
+def _law(where: str, role: str, params: dict[str, Any], group: str = "", group_keys: Iterable[str] = ()):
+    """Build the law of one vehicle from its merged parameters (law fields + policy fields); a key that
+    came from the ``[human]`` / ``[automated]`` table (``group_keys``) is reported there."""
     name = params.pop("law", DEFAULT_LAW[role])
     if name not in ROLE_LAWS[role]:
         raise ScenarioError(f"{where}.law = {name!r}: a {role} may use {', '.join(ROLE_LAWS[role])}")
@@ -359,7 +388,10 @@ def _law(where: str, role: str, params: dict[str, Any]):
     law_fields = [f.name for f in dataclasses.fields(cls) if f.name != "policy"]
     policy_keys = tuple(getattr(cls, "POLICY_KEYS", POLICY_KEYS))   # IDM reads only v_max (= v0)
     policy_kw = {k: params.pop(k) for k in list(params) if k in policy_keys}
-    _reject_unknown(f"{where} ({name})", params, law_fields + list(policy_keys) + list(BODY_KEYS) + list(ENTRY_KEYS))
+    allowed = law_fields + list(policy_keys) + list(BODY_KEYS) + list(ENTRY_KEYS)
+    from_group = {k: v for k, v in params.items() if k in set(group_keys)}
+    _reject_unknown(f"{group} (law {name} of {where})", from_group, allowed)
+    _reject_unknown(f"{where} ({name})", params, allowed)
     default_policy = next(f.default for f in dataclasses.fields(cls) if f.name == "policy")
     policy = dataclasses.replace(default_policy, **policy_kw) if policy_kw else default_policy
     for key in ("betas", "betas_behind"):
@@ -385,26 +417,30 @@ def _expand(raw: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
         if not isinstance(entry, dict):
             raise ScenarioError(f"vehicles[{i}]: must be a table")
         where = f"vehicles[{entry.get('id', i)}]"
-        if "id" not in entry or not isinstance(entry["id"], str) or not entry["id"]:
-            raise ScenarioError(f"vehicles[{i}].id: must be a non-empty string")
+        if "id" not in entry:
+            raise ScenarioError(f"vehicles[{i}].id: missing: every [[vehicles]] entry needs an id")
+        check_identifier(f"vehicles[{i}].id", entry["id"], ScenarioError)
         if "count" in entry:
             count = entry["count"]
-            if isinstance(count, bool) or not isinstance(count, int) or count < 0:
-                raise ScenarioError(f"{where}.count = {count!r}: must be an integer >= 0")
+            if isinstance(count, bool) or not isinstance(count, int) or not 0 <= count <= VEHICLES_MAX - len(out):
+                raise ScenarioError(f"{where}.count = {count!r}: must be an integer in [0, {VEHICLES_MAX - len(out)}] "
+                                    f"(at most {VEHICLES_MAX} vehicles in a scenario)")
             for k in range(1, count + 1):
                 item = {key: val for key, val in entry.items() if key != "count"}
                 item["id"] = f"{entry['id']}{k}"
                 out.append((f"vehicles[{item['id']}]", item))
         else:
             out.append((where, dict(entry)))
+        if len(out) > VEHICLES_MAX:
+            raise ScenarioError(f"vehicles: {len(out)} vehicles: a scenario may have at most {VEHICLES_MAX}")
     return out
 
 
 def _apply_n_behind(raw: dict[str, Any]) -> None:
     """n_behind = N: resize the one counted group between the CAV and its connected vehicle to N - 1."""
     n = raw.pop("n_behind")
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ScenarioError(f"n_behind = {n!r}: must be an integer >= 1")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= VEHICLES_MAX:
+        raise ScenarioError(f"n_behind = {n!r}: must be an integer in [1, {VEHICLES_MAX}]")
     entries = raw.get("vehicles", [])
     cav = [i for i, e in enumerate(entries) if e.get("role") == "CAV" and e.get("connected")]
     if len(cav) != 1 or len(entries[cav[0]]["connected"]) != 1:
@@ -424,9 +460,10 @@ def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
     if "n_behind" in raw:
         _apply_n_behind(raw)
     name = str(raw.get("name", "scenario"))
-    duration = _number("scenario.duration", raw.get("duration", 60.0), 0.0, unit="s")
-    step = _number("scenario.step", raw.get("step", 0.01), 0.0, 1.0, unit="s")
-    v_star = _number("scenario.v_star", raw.get("v_star", 20.0), 0.0, unit="m/s")
+    name = check_identifier("scenario.name", name, ScenarioError)
+    duration = _number("scenario.duration", raw.get("duration", 60.0))
+    step = _number("scenario.step", raw.get("step", 0.01))
+    v_star = _number("scenario.v_star", raw.get("v_star", 20.0))
 
     net_raw = _table(raw, "network")
     _reject_unknown("network", net_raw, ("kind", "length", "file", "speed"))
@@ -435,6 +472,8 @@ def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
         net_file = str((base_dir / net_file).resolve())
     if net_file and not Path(net_file).is_file():
         raise ScenarioError(f"network.file = {net_file!r}: file does not exist")
+    if net_file:
+        _check_network_file(net_file, net_raw.get("kind", "straight"))
     network = _make(Network, "network", {"kind": net_raw.get("kind", "straight"),
                                          "size": net_raw.get("length", "auto"), "file": net_file,
                                          **({"speed": net_raw["speed"]} if "speed" in net_raw else {})})
@@ -459,6 +498,10 @@ def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
             connected = [connected]
         if not isinstance(connected, list) or not all(isinstance(c, str) for c in connected):
             raise ScenarioError(f"{where}.connected = {connected!r}: must be a vehicle id, a list of ids or 'auto'")
+        if len(set(connected)) != len(connected):
+            dup = next(c for c in connected if connected.count(c) > 1)
+            raise ScenarioError(f"{where}.connected = {connected!r}: {dup!r} is listed twice: each connected "
+                                f"vehicle is one distinct vehicle behind")
         link = _link(where, entry.pop("link", None), step)
         replay = _replay(where, entry.pop("replay", None), base_dir, duration, step)
         if role == "lead":
@@ -471,7 +514,8 @@ def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
             params = {**{k: v for k, v in group.items() if k not in BODY_KEYS},
                       **{k: v for k, v in entry.items() if k not in ("id", "role")}}
             body_kw = {**{k: v for k, v in group.items() if k in BODY_KEYS}, **body_kw}
-            law = _law(where, role, params)
+            law = _law(where, role, params, "human" if role in HUMAN_ROLES else "automated",
+                       [k for k in group if k not in entry])
         if link is not None and (law is None or law.n_behind == 0):
             raise ScenarioError(f"{where}.link: law {type(law).__name__} reads no vehicle behind: a link needs "
                                 f"tc, atc or ctc")
@@ -543,10 +587,13 @@ def _resolve_auto(vehicles: list[VehicleSpec], ring: bool) -> list[VehicleSpec]:
     out = []
     n = len(vehicles)
     for i, veh in enumerate(vehicles):
+        where = f"vehicles[{veh.id}]"
         if AUTO not in veh.connected:
+            if veh.link is not None and veh.link.max_behind:
+                raise ScenarioError(f"{where}.link.max_behind = {veh.link.max_behind}: only used with "
+                                    f"connected = 'auto'; with the ids {list(veh.connected)} it would be ignored")
             out.append(veh)
             continue
-        where = f"vehicles[{veh.id}]"
         if veh.connected != (AUTO,):
             raise ScenarioError(f"{where}.connected = {list(veh.connected)}: 'auto' stands alone")
         if veh.law is None or veh.law.n_behind != 1:
@@ -563,6 +610,55 @@ def _resolve_auto(vehicles: list[VehicleSpec], ring: bool) -> list[VehicleSpec]:
                                 f"vehicle(s) behind it")
         out.append(dataclasses.replace(veh, connected=(cands[-1],), candidates=cands))
     return out
+
+
+def _check_network_file(net_file: str, kind: Any) -> None:
+    """A given .net.xml must be a readable SUMO network of the stated kind (one lane per edge)."""
+    from sumo_vring import networks
+    reader = networks.ring_geometry if kind == "ring" else networks.straight_geometry
+    try:
+        reader(net_file)
+    except networks.NetworkError as exc:
+        raise ScenarioError(f"network.file: {exc}") from None
+    except Exception as exc:  # sumolib's XML parser: not a network at all
+        raise ScenarioError(f"network.file = {net_file!r}: not a readable SUMO network "
+                            f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'parse error'})") from None
+
+
+def _check_speeds(sc: Scenario) -> None:
+    """Every stated speed is one the laws and SUMO can hold: v* <= each v_max (IDM: v* < v0), the lane
+    limit above every speed a vehicle may reach, and the perturbed and the lead's speeds in range."""
+    laws = [(v.id, v.law) for v in sc.vehicles if v.law is not None]
+    for vid, law in laws:
+        v_max = law.policy.v_max
+        idm = type(law).__name__ == "IDM"
+        if sc.v_star > v_max or (idm and sc.v_star >= v_max):
+            raise ScenarioError(f"scenario.v_star = {sc.v_star:g}: must be {'<' if idm else '<='} v_max = "
+                                f"{v_max:g} m/s of vehicles[{vid}] (no equilibrium headway above it)")
+    top = max([law.policy.v_max for _, law in laws] + [sc.v_star])
+    if sc.network.speed < top:
+        raise ScenarioError(f"network.speed = {sc.network.speed:g}: must be >= {top:g} m/s (v_star and every "
+                            f"v_max): SUMO would clip the commanded speeds at the lane's limit")
+    limit = LANE_SPEED_MAX
+    if sc.perturbation.vehicle:
+        v0 = sc.v_star + sc.perturbation.speed
+        if not 0.0 <= v0 <= limit:
+            raise ScenarioError(f"perturbation.speed = {sc.perturbation.speed:g}: v_star + speed = {v0:g} m/s "
+                                f"must be in [0, {limit:g}] m/s")
+    if any(v.is_lead for v in sc.vehicles) and not sc.network.is_ring:
+        lo, hi = sc.lead.speed_range(sc.v_star, sc.duration)
+        if hi > min(limit, sc.network.speed):
+            raise ScenarioError(f"lead: its prescribed speed reaches {hi:.3g} m/s: must stay <= "
+                                f"{min(limit, sc.network.speed):g} m/s (network.speed)")
+        if sc.lead.sine_amplitude > 0.0 and lo < 0.0:
+            raise ScenarioError(f"lead.sine_amplitude = {sc.lead.sine_amplitude:g}: the lead's speed would go "
+                                f"below 0 m/s (min {lo:.3g}): must be <= its lowest speed without the sinusoid")
+    for veh in sc.vehicles:
+        if veh.replay is not None:
+            top_rec = float(np.max(veh.replay.speed))
+            if top_rec > min(limit, sc.network.speed):
+                raise ScenarioError(f"vehicles[{veh.id}].replay = {veh.replay.file!r}: speed {top_rec:.4g} m/s "
+                                    f"above the lane limit {min(limit, sc.network.speed):g} m/s (network.speed)")
 
 
 def _check_structure(sc: Scenario) -> None:
@@ -583,6 +679,7 @@ def _check_structure(sc: Scenario) -> None:
         raise ScenarioError(f"perturbation.vehicle = {sc.perturbation.vehicle!r}: must be one of {', '.join(ids)}")
     if sc.duration < sc.step:
         raise ScenarioError(f"scenario.duration = {sc.duration:g}: must be at least one step ({sc.step:g} s)")
+    _check_speeds(sc)
     for i, veh in enumerate(sc.vehicles):
         if veh.law is None:
             if veh.connected:

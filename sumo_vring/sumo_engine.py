@@ -22,23 +22,21 @@ SUMO quirks absorbed here:
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sumo_vring.chain import Chain
-from sumo_vring.roads import Road
-from sumo_vring.scenario import Scenario, ScenarioError
+from sumo_vring.errors import ScenarioError
+from sumo_vring.prepare import PreparedRun
+from sumo_vring.roads import locate
+from sumo_vring.scenario import LANE_SPEED_MAX
 
 ROLE_COLOURS = {"lead": (0, 0, 0, 255), "HV": (150, 150, 150, 255), "CHV": (220, 30, 30, 255),
                 "AV": (40, 170, 60, 255), "CAV": (30, 80, 220, 255)}
 #: speed cap written into the vehicle types so SUMO never clips our commands [m/s]
-TYPE_MAX_SPEED = 100.0
-#: how far a ring vehicle's front must stay from an internal lane when inserted [m]
-INSERT_CLEARANCE = 0.05
+TYPE_MAX_SPEED = LANE_SPEED_MAX
 
 
 def sumo_binary(gui: bool = False) -> str:
@@ -63,18 +61,19 @@ def sumo_version() -> str:
 class SumoEngine:
     """Moves the chain in SUMO. ``api`` is the libsumo module (default) or traci (for --gui / comparison)."""
 
-    def __init__(self, scenario: Scenario, road: Road, chain: Chain, *, api: Any = None, gui: bool = False,
+    def __init__(self, run: PreparedRun, *, api: Any = None, gui: bool = False,
                  fcd_file: Path | None = None, extra_args: tuple[str, ...] = ()):
         if api is None:
             import traci
             import libsumo
             api = traci if gui else libsumo
         self.api = api
-        self.sc, self.road, self.chain = scenario, road, chain
+        self.run = run
+        self.sc, self.road, self.chain = run.scenario, run.road, run.chain
         self.gui, self.fcd_file, self.extra_args = gui, fcd_file, extra_args
-        self.ids = list(scenario.ids)
-        self.s_start = np.zeros(chain.n)
-        self.odo_start = np.zeros(chain.n)
+        self.ids = list(run.scenario.ids)
+        self.s_start = np.zeros(run.chain.n)
+        self.odo_start = np.zeros(run.chain.n)
         self._open = False
         c = api.constants
         self._vars = (c.VAR_SPEED, c.VAR_DISTANCE)
@@ -103,18 +102,14 @@ class SumoEngine:
         self.api.start(self.command())
         self._open = True
         api, ring = self.api, self.road.ring
-        shift = self._ring_shift(s0) if ring else 0.0
-        geometry = self.road.geometry
-        edges = list(geometry.edges)
-        laps = 0
-        if ring:
-            v_max = max([v.law.policy.v_max for v in self.sc.vehicles if v.law is not None] + [self.sc.v_star])
-            laps = int(math.ceil(self.sc.duration * v_max / self.road.length)) + 2
+        shift = self.run.insert_shift
+        edges = list(self.road.geometry.edges)
+        laps = self.run.ring_laps()
         for i, (veh, s, v) in enumerate(zip(self.sc.vehicles, s0, v0)):
             front = s + veh.body.length + shift
             if ring:
                 front %= self.road.length
-            edge_index, pos = self._locate(front)
+            edge_index, pos = locate(self.road, front, veh.id)
             route = edges[edge_index:] + (edges[:edge_index] + edges[edge_index:]) * laps if ring else edges
             if ring:
                 route = route + edges[:edge_index]
@@ -146,33 +141,6 @@ class SumoEngine:
         self.s_start = np.zeros(len(self.ids))
         self.odo_start = self.read()[0]
         self.s_start = np.array(s0, dtype=float)
-
-    def _ring_shift(self, s0: np.ndarray) -> float:
-        """A rotation of the whole ring that keeps every front off the internal lanes at insertion."""
-        g = self.road.geometry
-        lengths = self.chain.lengths
-        internal = []
-        start = 0.0
-        for lane, length in zip(g.lanes, g.lane_lengths):
-            if lane.startswith(":"):
-                internal.append((start - INSERT_CLEARANCE, start + length + INSERT_CLEARANCE))
-            start += length
-        for shift in np.linspace(0.0, g.lap_length, 20001)[:-1]:
-            fronts = (s0 + lengths + shift) % g.lap_length
-            if not any(np.any((fronts > a) & (fronts < b)) for a, b in internal):
-                return float(shift)
-        raise ScenarioError("network: cannot place the vehicles on the ring without starting on a junction")
-
-    def _locate(self, coordinate: float) -> tuple[int, float]:
-        """(index into geometry.edges, position on that edge) of a coordinate along the road."""
-        g = self.road.geometry
-        start = 0.0
-        for lane, length in zip(g.lanes, g.lane_lengths):
-            if start <= coordinate <= start + length and not lane.startswith(":"):
-                edge = lane.rsplit("_", 1)[0]
-                return g.edges.index(edge), coordinate - start
-            start += length
-        raise ScenarioError(f"network: position {coordinate:.2f} m is not on a normal edge of the road")
 
     # ------------------------------------------------------------------------------------------------------
     def read(self) -> tuple[np.ndarray, np.ndarray]:

@@ -48,7 +48,7 @@ def test_default_run_writes_fig5_and_figures(tmp_path):
 
 @pytest.mark.parametrize("args, match", [
     (["fig9"], "unknown scenario 'fig9'"),
-    (["fig1c", "--set", "cav.beta_b=-0.2"], r"ATC.beta_b = -0.2: must be in \[0, inf\]"),
+    (["fig1c", "--set", "cav.beta_b=-0.2"], r"ATC.beta_b = -0.2: must be in \[0, 10\] 1/s"),
     (["fig1c", "--set", "cav.beta_b=abc"], r"ATC.beta_b = 'abc': must be a finite number"),
     (["fig1c", "--set", "cav.typo=1"], "unknown key 'typo'"),
     (["fig1c", "--set", "cav.connected=['nobody']"], "'nobody' is not in the scenario"),

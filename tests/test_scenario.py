@@ -27,11 +27,11 @@ def test_overrides_and_n_behind():
 
 
 @pytest.mark.parametrize("overrides, match", [
-    (["cav.beta=-1"], r"ATC.beta = -1: must be in \[0, inf\]"),
+    (["cav.beta=-1"], r"ATC.beta = -1: must be in \[0, 10\] 1/s"),
     (["cav.beta=fast"], r"ATC.beta = 'fast': must be a finite number"),
     (["cav.gain=1"], r"unknown key 'gain'"),
     (["nonsense=1"], r"unknown key 'nonsense'"),
-    (["duration=-3"], r"scenario.duration = -3: must be in \(0, inf\] s"),
+    (["duration=-3"], r"scenario.duration = -3: must be in \(0, 1e\+06\] s"),
     (["human.tau=0.001"], r"delay 0.001 s is shorter than the step 0.01 s"),
     (["cav.law=ovm"], r"a CAV may use cc, acc, ccc, tc, atc, ctc"),
     (["network.kind=circle"], r"network.kind = 'circle'"),

@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sumo_vring.chain import Chain
 from sumo_vring.loop import simulate
-from sumo_vring.roads import resolve_road
+from sumo_vring.prepare import prepare_run
 from sumo_vring.scenario import load_scenario
 from sumo_vring.sumo_engine import SumoEngine
 
@@ -136,17 +135,15 @@ def test_ring_headway_equals_sumo_leader_gap_and_odometer_lap():
     from sumo_vring.networks import lane_offset
 
     sc = load_scenario("ring-human", ["perturbation.speed=0.0"])
-    road = resolve_road(sc)
-    chain = Chain(sc, lap_length=road.length)
-    v_star = chain.ring_speed()
+    run = prepare_run(sc)
+    road, chain, v_star, s0, v0 = run.road, run.chain, run.v_star, run.s0, run.v0
     assert v_star == pytest.approx(20.0, abs=1e-4)      # the shipped ring is built for 20 m/s
-    s0, v0 = chain.initial_state(v_star)
-    eng = SumoEngine(sc, road, chain)
+    eng = SumoEngine(run)
     eng.start(s0, v0)
     try:
         min_gap = libsumo.vehicletype.getMinGap("t_hv1")
         lap_steps = int(round(road.length / v_star / DT))
-        shift = eng._ring_shift(s0)
+        shift = run.insert_shift
         for k in range(lap_steps + 1):
             s, v = eng.read()
             h = chain.headways(s)

@@ -1,0 +1,124 @@
+"""Field validation shared by every parameter dataclass, and the physical bounds of every parameter.
+
+:data:`LIMITS` is the one table of what a simulated parameter may be (``owner.field`` -> :class:`Bound`):
+wide enough for every study the paper and its field experiments run, narrow enough that no accepted input
+ends in an overflow, an absurd allocation or a vehicle SUMO cannot drive. ``docs/limits.md`` is generated
+from it (``python tools/make_limits.py``). The linear analysis does not go through these checks: a
+linearisation may take negative gains or zero delays.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from numbers import Real
+
+import numpy as np
+
+GAIN_MAX = 10.0        #: feedback gains [1/s] (the paper's charts span 0..2)
+DELAY_MAX = 5.0        #: reaction / actuator delays [s]
+SPEED_MAX = 60.0       #: speeds and speed limits of vehicles [m/s] (216 km/h)
+HEADWAY_MAX = 1000.0   #: distances of range policies [m]
+ACCEL_MAX = 20.0       #: acceleration limits [m/s^2] (2 g)
+
+
+@dataclass(frozen=True)
+class Bound:
+    """lo <= value <= hi (lo < value if ``lo_open``), in ``unit``."""
+
+    lo: float | None
+    hi: float | None
+    lo_open: bool = False
+    unit: str = ""
+    note: str = ""
+
+    def text(self) -> str:
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        return f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}]" + (f" {self.unit}" if self.unit else "")
+
+
+_GAIN = Bound(0.0, GAIN_MAX, unit="1/s")
+_DELAY = Bound(0.0, DELAY_MAX, lo_open=True, unit="s", note="and >= the step")
+
+LIMITS: dict[str, Bound] = {
+    # laws (controllers/)
+    "OVM.alpha": _GAIN, "OVM.beta": _GAIN, "OVM.tau": _DELAY,
+    "IDM.a": Bound(0.0, ACCEL_MAX, lo_open=True, unit="m/s^2"),
+    "IDM.b": Bound(0.0, ACCEL_MAX, lo_open=True, unit="m/s^2"),
+    "IDM.T": Bound(0.0, 10.0, unit="s"), "IDM.s0": Bound(0.0, 100.0, unit="m"),
+    "IDM.delta": Bound(0.0, 20.0, lo_open=True), "IDM.tau": _DELAY,
+    "CC.beta": _GAIN, "CC.sigma": _DELAY, "CC.v_ref": Bound(0.0, SPEED_MAX, unit="m/s", note="and <= v_max"),
+    "ACC.alpha": _GAIN, "ACC.beta": _GAIN, "ACC.sigma": _DELAY,
+    "CCC.alpha": _GAIN, "CCC.betas": Bound(0.0, GAIN_MAX, unit="1/s", note="each entry"), "CCC.sigma": _DELAY,
+    "TC.betas_behind": Bound(0.0, GAIN_MAX, unit="1/s", note="each entry"), 
+    "ATC.alpha": _GAIN, "ATC.beta": _GAIN, "ATC.beta_b": Bound(0.0, GAIN_MAX, unit="1/s", note="or each entry"),
+    "ATC.sigma": _DELAY,
+    "CTC.alpha": _GAIN, "CTC.betas": Bound(0.0, GAIN_MAX, unit="1/s", note="each entry"),
+    "CTC.betas_behind": Bound(0.0, GAIN_MAX, unit="1/s", note="each entry"), "CTC.sigma": _DELAY,
+    "RangePolicy.h_st": Bound(0.0, HEADWAY_MAX, unit="m"),
+    "RangePolicy.h_go": Bound(0.0, HEADWAY_MAX, lo_open=True, unit="m", note="and > h_st"),
+    "RangePolicy.v_max": Bound(0.0, SPEED_MAX, lo_open=True, unit="m/s", note="and >= v_star"),
+    # scenarios (sumo_vring/scenario.py and the tables it reads)
+    "scenario.duration": Bound(0.0, 1e6, lo_open=True, unit="s",
+                               note="and the recorded trajectories must fit in memory (see below)"),
+    "scenario.step": Bound(0.0, 1.0, lo_open=True, unit="s"),
+    "scenario.v_star": Bound(0.0, SPEED_MAX, lo_open=True, unit="m/s", note="and <= every v_max"),
+    "vehicle.length": Bound(0.0, 50.0, lo_open=True, unit="m"),
+    "vehicle.a_min": Bound(0.0, ACCEL_MAX, lo_open=True, unit="m/s^2"),
+    "vehicle.a_max": Bound(0.0, ACCEL_MAX, lo_open=True, unit="m/s^2"),
+    "lead.sine_amplitude": Bound(0.0, SPEED_MAX, unit="m/s", note="and the lead's speed stays in [0, 100] m/s"),
+    "lead.sine_omega": Bound(0.0, 100.0, unit="rad/s"),
+    "lead.accel": Bound(-ACCEL_MAX, ACCEL_MAX, unit="m/s^2", note="each piece"),
+    "network.length": Bound(0.0, 200_000.0, lo_open=True, unit="m", note="straight; a ring: at most 100000 m"),
+    "network.speed": Bound(0.0, 100.0, lo_open=True, unit="m/s", note="and >= v_star and every v_max"),
+    "perturbation.speed": Bound(-SPEED_MAX, SPEED_MAX, unit="m/s", note="v_star + speed in [0, 100] m/s"),
+    "perturbation.position": Bound(-HEADWAY_MAX, HEADWAY_MAX, unit="m", note="no overlap at t = 0"),
+    "energy.a_r": Bound(0.0, 10.0, unit="m/s^2"),
+    "energy.c_r": Bound(0.0, 1.0, unit="1/m"),
+    "link.loss": Bound(0.0, 1.0),
+    "link.delay": Bound(0.0, 60.0, unit="s"),
+    "link.period": Bound(0.0, 60.0, unit="s", note="0 or >= the step"),
+    "link.timeout": Bound(0.0, 3600.0, unit="s", note="and >= delay + period"),
+}
+#: largest vehicle count of one scenario (count groups, n_behind and compositions included)
+VEHICLES_MAX = 10_000
+#: largest recorded trajectory size of one run: steps x vehicles (7 float64 arrays: about 3.4 GiB at this size)
+RECORD_CELLS_MAX = 60_000_000
+
+
+def check_range(owner: str, name: str, value: object, lo: float | None = None,
+                hi: float | None = None, *, lo_open: bool = False, unit: str = "") -> None:
+    """Raise ``ValueError`` unless ``lo <= value <= hi`` (``lo < value`` if ``lo_open``).
+
+    The message names ``owner.name``, the offending value and the allowed range, in one line.
+    """
+    if isinstance(value, np.ndarray):  # batch engines pass one value per run
+        for item in value.ravel():
+            check_range(owner, name, float(item), lo, hi, lo_open=lo_open, unit=unit)
+        return
+    allowed = Bound(lo, hi, lo_open, unit).text()
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(float(value)):
+        raise ValueError(f"{owner}.{name} = {value!r}: must be a finite number in {allowed}")
+    v = float(value)
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        raise ValueError(f"{owner}.{name} = {value!r}: must be in {allowed}")
+    if hi is not None and v > hi:
+        raise ValueError(f"{owner}.{name} = {value!r}: must be in {allowed}")
+
+
+def check_limit(owner: str, name: str, value: object, *, lo: float | None = None, hi: float | None = None) -> None:
+    """Check ``value`` against ``LIMITS[owner.name]``; ``lo``/``hi`` tighten the bound (e.g. h_go > h_st)."""
+    b = LIMITS[f"{owner}.{name}"]
+    lo_, lo_open = (b.lo, b.lo_open) if lo is None or (b.lo is not None and b.lo > lo) else (lo, True)
+    hi_ = b.hi if hi is None or (b.hi is not None and b.hi < hi) else hi
+    check_range(owner, name, value, lo_, hi_, lo_open=lo_open, unit=b.unit)
+
+
+def check_gains(owner: str, name: str, gains: tuple, unit: str = "1/s") -> None:
+    """Every entry of a gain vector must lie in ``LIMITS[owner.name]`` (default [0, GAIN_MAX])."""
+    if not isinstance(gains, tuple):
+        raise ValueError(f"{owner}.{name} = {gains!r}: must be a list of gains >= 0 {unit}")
+    b = LIMITS.get(f"{owner}.{name}", _GAIN)
+    for i, g in enumerate(gains):
+        check_range(owner, f"{name}[{i}]", g, b.lo, b.hi, unit=b.unit)
