@@ -43,6 +43,26 @@ class Law(Protocol):
     def equilibrium_headway(self, v: ArrayLike) -> np.ndarray: ...
 
 
+@runtime_checkable
+class StatefulLaw(Law, Protocol):
+    """A law with memory (e.g. a PI controller's speed history). The engines carry its state, one array
+    ``batch + (k,) + state_shape`` per group of k vehicles sharing the law object:
+
+    * ``init_state(h, v, v_ahead, dt)``: the state at t = 0 from the initial snapshot (equilibrium), for
+      steps of dt [s];
+    * ``accel(h, v, v_ahead, v_behind, state=state)``: u from the snapshot and the state at t_k;
+    * ``update(state, h, v, v_ahead, u, dt)``: the state at t_{k+1}, after the command u(t_k) (it may
+      update ``state`` in place and return it).
+
+    The linearisation (:mod:`sumo_vring.analysis.linearise`) holds the state at its equilibrium value.
+    """
+
+    def init_state(self, h: ArrayLike, v: ArrayLike, v_ahead: Sequence[ArrayLike], dt: float) -> np.ndarray: ...
+
+    def update(self, state: np.ndarray, h: ArrayLike, v: ArrayLike, v_ahead: Sequence[ArrayLike],
+               u: ArrayLike, dt: float) -> np.ndarray: ...
+
+
 class AutomatedLaw:
     """Mixin of the automated laws (CC, ACC, CCC, TC, ATC, CTC): their delay is ``sigma`` and their
     equilibrium headway is h*(v) of their range policy V (CC and TC hold any headway; the scenario spaces

@@ -19,6 +19,7 @@ import numpy as np
 from controllers.validate import check_gains, check_limit
 from controllers.base import AutomatedLaw, need, speed_feedback
 from controllers.policies import AV_POLICY, RangePolicy, speed_policy
+from controllers.registry import register
 
 Reference = Literal["ahead", "constant"]
 
@@ -29,6 +30,7 @@ def _check_av(owner: str, alpha: float | None, sigma: float) -> None:
     check_limit(owner, "sigma", sigma)
 
 
+@register("cc", roles=("AV", "CAV"), equation="CC")
 @dataclass(frozen=True)
 class CC(AutomatedLaw):
     """Cruise control, eq. (CC): u = beta (v_ref - v)."""
@@ -66,6 +68,7 @@ class CC(AutomatedLaw):
 
 
 
+@register("acc", roles=("AV", "CAV"), default_for=("AV", "CAV"), equation="ACC")
 @dataclass(frozen=True)
 class ACC(AutomatedLaw):
     """Adaptive cruise control, eq. (ACC): u = alpha (V(h) - v) + beta (W(v_1) - v)."""
@@ -90,6 +93,7 @@ class ACC(AutomatedLaw):
 
 
 
+@register("ccc", roles=("AV", "CAV"), equation="CCC")
 @dataclass(frozen=True)
 class CCC(AutomatedLaw):
     """Connected cruise control, eq. (CCC): gains beta_1..beta_M on the speeds of M vehicles ahead."""

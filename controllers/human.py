@@ -14,8 +14,10 @@ import numpy as np
 from controllers.validate import check_limit
 from controllers.base import need
 from controllers.policies import HUMAN_POLICY, RangePolicy
+from controllers.registry import register
 
 
+@register("ovm", roles=("HV", "CHV"), default_for=("HV", "CHV"), equation="OVM")
 @dataclass(frozen=True)
 class OVM:
     """Optimal velocity model, eq. (OVM): u = alpha_H (V_H(h) - v) + beta_H (v_1 - v)."""

@@ -27,8 +27,10 @@ import numpy as np
 from controllers.validate import check_limit
 from controllers.base import need
 from controllers.policies import HUMAN_POLICY, RangePolicy
+from controllers.registry import register
 
 
+@register("idm", roles=("HV", "CHV"), equation="IDM (Treiber et al. 2000)")
 @dataclass(frozen=True)
 class IDM:
     """Intelligent driver model with reaction delay; v0 is ``policy.v_max`` (so W and road checks see it)."""

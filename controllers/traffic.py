@@ -12,7 +12,7 @@ order of its gain vector. Defaults are the Appendix table (beta_B = 0.2 1/s).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
@@ -21,8 +21,10 @@ from controllers.validate import check_gains, check_limit
 from controllers.base import AutomatedLaw, need, speed_feedback
 from controllers.cruise import CC, Reference, _check_av
 from controllers.policies import AV_POLICY, RangePolicy
+from controllers.registry import register
 
 
+@register("tc", roles=("CAV",), fallback="cc", equation="TC_multi")
 @dataclass(frozen=True)
 class TC(AutomatedLaw):
     """Traffic control, eq. (TC_multi): CC plus speed feedback from connected vehicles behind."""
@@ -48,6 +50,10 @@ class TC(AutomatedLaw):
     def n_ahead(self) -> int:
         return self._cc.n_ahead
 
+    def mask_behind(self, live: tuple[bool, ...]) -> "TC":
+        """TC with the gains of the connected vehicles that are not live at 0 (none live: exactly CC)."""
+        return replace(self, betas_behind=tuple(g if ok else 0.0 for g, ok in zip(self.betas_behind, live)))
+
     @property
     def n_behind(self) -> int:
         return len(self.betas_behind)
@@ -60,6 +66,7 @@ class TC(AutomatedLaw):
 
 
 
+@register("atc", roles=("CAV",), fallback="acc", equation="ATC, ATC_multi")
 @dataclass(frozen=True)
 class ATC(AutomatedLaw):
     """Adaptive traffic control, eq. (ATC) with one connected vehicle behind, eq. (ATC_multi) with several.
@@ -93,6 +100,12 @@ class ATC(AutomatedLaw):
         """beta_{-1..-N} as a tuple (one entry for the single-gain eq. ATC) [1/s]."""
         return self.beta_b if isinstance(self.beta_b, tuple) else (self.beta_b,)
 
+    def mask_behind(self, live: tuple[bool, ...]) -> "ATC":
+        """ATC with the gains of the connected vehicles that are not live at 0 (none live: exactly ACC)."""
+        if isinstance(self.beta_b, tuple):
+            return replace(self, beta_b=tuple(g if ok else 0.0 for g, ok in zip(self.beta_b, live)))
+        return replace(self, beta_b=self.beta_b if live[0] else 0.0)
+
     @property
     def n_behind(self) -> int:
         return len(self.gains_behind)
@@ -108,6 +121,7 @@ class ATC(AutomatedLaw):
 
 
 
+@register("ctc", roles=("CAV",), fallback="ccc", equation="CTC_multi")
 @dataclass(frozen=True)
 class CTC(AutomatedLaw):
     """Connected traffic control, eq. (CTC_multi); also eq. (ATC_multi) with a single gain ahead."""
@@ -130,6 +144,10 @@ class CTC(AutomatedLaw):
     @property
     def n_ahead(self) -> int:
         return len(self.betas)
+
+    def mask_behind(self, live: tuple[bool, ...]) -> "CTC":
+        """CTC with the gains of the connected vehicles that are not live at 0 (none live: exactly CCC)."""
+        return replace(self, betas_behind=tuple(g if ok else 0.0 for g, ok in zip(self.betas_behind, live)))
 
     @property
     def n_behind(self) -> int:

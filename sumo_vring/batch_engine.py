@@ -168,14 +168,11 @@ class BatchChain(Chain):
             groups.append(LawGroup(law, m, ahead, rows))
         return tuple(groups)
 
-    def decide(self, h: np.ndarray, v: np.ndarray, behind_speeds=None) -> np.ndarray:
-        """Commanded accelerations u [runs, n] from one snapshot (h, v); 0 for the prescribed lead."""
-        u = np.zeros(h.shape)
-        for g in self.groups:
-            va = [v[:, row] for row in g.ahead]
-            vb = [v[:, row] if row.ndim == 1 else np.take_along_axis(v, row, axis=1) for row in g.behind]
-            u[:, g.members] = g.law.accel(h[:, g.members], v[:, g.members], va, vb)
-        return u
+    def neighbours(self, v: np.ndarray, g: LawGroup) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """As :meth:`Chain.neighbours`, gathering per run where a connected vehicle's index differs."""
+        va = [v[:, row] for row in g.ahead]
+        vb = [v[:, row] if row.ndim == 1 else np.take_along_axis(v, row, axis=1) for row in g.behind]
+        return va, vb
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from controllers import registry
 from sumo_vring.errors import ScenarioError
 from sumo_vring.scenario import Scenario
 
@@ -54,19 +55,26 @@ class Chain:
         self.groups = self._group_laws()
 
     def _group_laws(self) -> tuple[LawGroup, ...]:
+        """Vehicles sharing one law object form a group (one law call per step); a vehicle that reads
+        connected vehicles behind is a group of its own, so its V2X terms can be masked alone."""
         ids = self.scenario.ids
         by_law: dict[object, list[int]] = {}
         for i, v in enumerate(self.scenario.vehicles):
             if v.law is not None:
-                key = (v.law, v.connected) if v.law.n_behind else (v.law, ())
+                key = (v.law, v.connected, i) if v.law.n_behind else (v.law, (), -1)
                 by_law.setdefault(key, []).append(i)
         groups = []
-        for (law, _), members in by_law.items():
+        for (law, _, _), members in by_law.items():
             m = np.array(members)
             ahead = np.array([(m - k) % self.n for k in range(1, law.n_ahead + 1)]).reshape(law.n_ahead, m.size)
             behind = np.array([[ids.index(c) for c in self.scenario.vehicles[i].connected] for i in members])
             groups.append(LawGroup(law, m, ahead, behind.T.reshape(law.n_behind, m.size)))
         return tuple(groups)
+
+    @property
+    def stateful(self) -> bool:
+        """Whether any law carries a state (:class:`controllers.base.StatefulLaw`)."""
+        return any(registry.info(g.law).stateful for g in self.groups)
 
     # ------------------------------------------------------------------------------------------------------
     def headways(self, s: np.ndarray) -> np.ndarray:
@@ -76,21 +84,45 @@ class Chain:
             h[..., 0] = np.nan
         return h
 
-    def decide(self, h: np.ndarray, v: np.ndarray, behind_speeds=None) -> np.ndarray:
-        """Commanded accelerations u_n(t) from one snapshot, the headways h = :meth:`headways` (s) and the
-        speeds v; 0 for the prescribed lead.
+    def neighbours(self, v: np.ndarray, g: LawGroup) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Speeds of the vehicles ahead (nearest first) and of the connected vehicles behind of group g."""
+        return [v[..., row] for row in g.ahead], [v[..., row] for row in g.behind]
 
-        ``behind_speeds`` optionally replaces the true speeds of connected vehicles (a V2X link model): a
-        callable ``(group_index, true_speeds[n_behind, ..., k]) -> received speeds``.
+    def decide(self, h: np.ndarray, v: np.ndarray, links=None, states: list | None = None) -> np.ndarray:
+        """Commanded accelerations u_n(t) from one snapshot, the headways h = :meth:`headways` (s) and the
+        speeds v; 0 for the prescribed lead. Each group's law is called once.
+
+        ``links`` optionally models the V2X links (:class:`sumo_vring.connectivity.V2X`): its
+        ``received(group_index, true_speeds, v_members)`` gives the speeds the group receives, and
+        ``law_for(group_index, law)`` the law with the terms that are not live dropped. ``states`` are the
+        groups' states (:meth:`init_states`), None for a group whose law has none.
         """
         u = np.zeros(np.broadcast(h, v).shape)
         for g_idx, g in enumerate(self.groups):
-            va = [v[..., row] for row in g.ahead]
-            vb = [v[..., row] for row in g.behind]
-            if behind_speeds is not None and vb:
-                vb = list(behind_speeds(g_idx, np.stack(vb)))
-            u[..., g.members] = g.law.accel(h[..., g.members], v[..., g.members], va, vb)
+            va, vb = self.neighbours(v, g)
+            law = g.law
+            if links is not None and vb:
+                vb = list(links.received(g_idx, np.stack(vb), v[..., g.members]))
+                law = links.law_for(g_idx, law)
+            kw = {} if states is None or states[g_idx] is None else {"state": states[g_idx]}
+            u[..., g.members] = law.accel(h[..., g.members], v[..., g.members], va, vb, **kw)
         return u
+
+    def init_states(self, h: np.ndarray, v: np.ndarray, dt: float) -> list:
+        """The state of every group at t = 0, for steps of dt [s] (None for a law without one)."""
+        out = []
+        for g in self.groups:
+            if registry.info(g.law).stateful:
+                out.append(g.law.init_state(h[..., g.members], v[..., g.members], self.neighbours(v, g)[0], dt))
+            else:
+                out.append(None)
+        return out
+
+    def update_states(self, states: list, h: np.ndarray, v: np.ndarray, u: np.ndarray, dt: float) -> list:
+        """The groups' states at t_{k+1}, after the commands u(t_k)."""
+        return [st if st is None else g.law.update(st, h[..., g.members], v[..., g.members],
+                                                     self.neighbours(v, g)[0], u[..., g.members], dt)
+                for g, st in zip(self.groups, states)]
 
     # ------------------------------------------------------------------------------------------------------
     def equilibrium_headways(self, v_star: float) -> np.ndarray:
@@ -103,7 +135,11 @@ class Chain:
         def excess(v: float) -> float:
             return float(np.sum(self.lengths + self.equilibrium_headways(v)) - self.lap)
         v_max = min(x.law.policy.v_max for x in self.scenario.vehicles)
-        lo, hi = 1e-9, v_max * (1 - 1e-12)
+        lo, hi = 1e-9, v_max
+        if not np.isfinite(excess(hi)):       # no equilibrium at v_max itself (IDM: h*(v0) = inf)
+            hi = v_max * (1 - 1e-12)
+        if abs(excess(hi)) <= 1e-9:           # in equilibrium at the top speed (e.g. v* = v_max)
+            return hi
         if excess(lo) > 0 or excess(hi) < 0:
             raise ScenarioError(f"network.length = {self.lap:.3f} m: a ring of {self.n} vehicles has an "
                                 f"equilibrium only for laps in [{excess(lo) + self.lap:.1f}, "

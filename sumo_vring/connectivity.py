@@ -28,21 +28,18 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from controllers import LAWS
+from controllers import registry
 from controllers.validate import check_limit
 
 if TYPE_CHECKING:
     from sumo_vring.chain import Chain
     from sumo_vring.scenario import Scenario
 
-#: the law each traffic controller becomes when its feedback from behind is missing
-FALLBACK = {"atc": "acc", "tc": "cc", "ctc": "ccc"}
-LAW_NAMES = {cls: name for name, cls in LAWS.items()}
 FULL, PARTIAL, MISSING = 0, 1, 2
 _EPS = 1e-9
 
@@ -81,15 +78,6 @@ class LinkSpec:
                              f"(else the feedback would count as missing between two good messages)")
 
 
-def without_behind(law, live: tuple[bool, ...]):
-    """The law with the gains of the vehicles behind that are not live set to 0 (exact ACC/CC/CCC if none)."""
-    if hasattr(law, "beta_b"):
-        if isinstance(law.beta_b, tuple):
-            return replace(law, beta_b=tuple(g if ok else 0.0 for g, ok in zip(law.beta_b, live)))
-        return replace(law, beta_b=law.beta_b if live[0] else 0.0)
-    return replace(law, betas_behind=tuple(g if ok else 0.0 for g, ok in zip(law.betas_behind, live)))
-
-
 class _Channel:
     """Messages from one connected vehicle (index ``source``) to one CAV."""
 
@@ -115,15 +103,15 @@ class _Feedback:
 
     def __init__(self, index: int, law, terms: list[list[_Channel]], auto: bool, ahead: list[int]):
         self.index, self.law, self.terms, self.auto, self.ahead = index, law, terms, auto, ahead
-        name = LAW_NAMES.get(type(law), type(law).__name__.lower())
-        self.names = (name, "partial", FALLBACK.get(name, name))
+        declared = registry.info(law)
+        self.names = (declared.name, "partial", declared.fallback or declared.name)
         self.received = [math.nan] * len(terms)
         self.live = (True,) * len(terms)
         self.laws: dict[tuple[bool, ...], object] = {}
 
     def masked_law(self):
         if self.live not in self.laws:
-            self.laws[self.live] = without_behind(self.law, self.live)
+            self.laws[self.live] = registry.mask_behind(self.law, self.live)
         return self.laws[self.live]
 
 
@@ -186,24 +174,22 @@ class V2X:
             fb.live, fb.received = tuple(live), received
             self.codes[f_idx].append(FULL if all(live) else MISSING if not any(live) else PARTIAL)
 
-    def behind_speeds(self, g_idx: int, true_speeds: np.ndarray) -> np.ndarray:
-        """Chain.decide hook: the received speeds in place of the true ones for linked CAVs."""
-        group = self.chain.groups[g_idx]
+    def received(self, g_idx: int, true_speeds: np.ndarray, v_members: np.ndarray) -> np.ndarray:
+        """Chain.decide hook: the speeds a linked CAV (a group of its own) received, its own speed in place
+        of a term that is not live (that term's gain is 0 in :meth:`law_for`)."""
+        member = int(self.chain.groups[g_idx].members[0])
+        fb = self.by_index.get(member)
+        if fb is None:
+            return true_speeds
         out = np.array(true_speeds, dtype=float, copy=True)
-        for j, member in enumerate(group.members.tolist()):
-            fb = self.by_index.get(member)
-            if fb is not None and all(fb.live):
-                out[:, j] = fb.received
+        for t, (value, ok) in enumerate(zip(fb.received, fb.live)):
+            out[t, ..., 0] = value if ok else v_members[..., 0]
         return out
 
-    def override(self, u: np.ndarray, h: np.ndarray, v: np.ndarray) -> None:
-        """Recompute u for every CAV with a missing term, with that term's gain at 0."""
-        for fb in self.feedback:
-            if all(fb.live):
-                continue
-            i = fb.index
-            vb = [r if ok else float(v[i]) for r, ok in zip(fb.received, fb.live)]
-            u[i] = float(fb.masked_law().accel(h[i], v[i], [v[a] for a in fb.ahead], vb))
+    def law_for(self, g_idx: int, law):
+        """Chain.decide hook: the group's law with the terms that are not live dropped."""
+        fb = self.by_index.get(int(self.chain.groups[g_idx].members[0]))
+        return law if fb is None or all(fb.live) else fb.masked_law()
 
     def results(self, rows: int, ids: tuple[str, ...]) -> tuple[dict[str, np.ndarray], dict[str, float]]:
         """(mode per step, feedback_missing_s) per linked CAV id, for the first ``rows`` steps."""

@@ -29,6 +29,7 @@ from typing import Any, Iterator
 import numpy as np
 
 import sumo_vring
+from controllers import registry
 from sumo_vring.atomic import atomic_write, current_umask
 from sumo_vring.loop import RunResult
 
@@ -76,7 +77,7 @@ def modes(result: RunResult) -> list[np.ndarray | str]:
         elif veh.law is None or getattr(veh, "replay", None):
             out.append("prescribed")
         else:
-            out.append(type(veh.law).__name__.lower())
+            out.append(registry.name_of(veh.law))
     return out
 
 
@@ -124,7 +125,7 @@ def summary(result: RunResult) -> dict[str, Any]:
     vehicles = []
     for i, veh in enumerate(sc.vehicles):
         vehicles.append({"id": veh.id, "role": veh.role,
-                         "law": None if veh.law is None else type(veh.law).__name__.lower(),
+                         "law": None if veh.law is None else registry.name_of(veh.law),
                          "min_speed": _min(result.speed[:, i]), "min_headway": _min(result.headway[:, i]),
                          "energy": float(result.energy[-1, i])})
     for veh in vehicles:
@@ -156,7 +157,7 @@ def summary(result: RunResult) -> dict[str, Any]:
 def _law_dict(veh) -> dict[str, Any]:
     import dataclasses
     law = dataclasses.asdict(veh.law)
-    law["law"] = type(veh.law).__name__.lower()
+    law["law"] = registry.name_of(veh.law)
     law.update(dataclasses.asdict(veh.body))
     law["connected"] = list(veh.connected)
     return law

@@ -120,6 +120,8 @@ class StepModel:
                  v2x: V2X | None = None, replays: tuple[tuple[int, np.ndarray], ...] = ()):
         self.chain, self.dt, self.lead_accel, self.v2x, self.replays = chain, dt, lead_accel, v2x, replays
         self.delay = DelayLine(np.where(chain.controlled, chain.delays, dt), dt, shape)
+        self.stateful = chain.stateful
+        self.states: list | None = None
 
     def step(self, k: int, s: np.ndarray, v: np.ndarray):
         """(h, u, a_realised, s_next, v_next) of step k."""
@@ -129,10 +131,11 @@ class StepModel:
             if k == 0:
                 self.v2x.start(s, v)
             self.v2x.observe(k, s, v)
-            u = chain.decide(h, v, behind_speeds=self.v2x.behind_speeds)
-            self.v2x.override(u, h, v)
-        else:
-            u = chain.decide(h, v)
+        if self.stateful and k == 0:
+            self.states = chain.init_states(h, v, self.dt)
+        u = chain.decide(h, v, links=self.v2x, states=self.states)
+        if self.stateful:
+            self.states = chain.update_states(self.states, h, v, u, self.dt)
         self.delay.push(u)
         a = saturate(self.delay.delayed(), chain.a_min, chain.a_max)
         if self.lead_accel is not None:

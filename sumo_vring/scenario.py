@@ -57,7 +57,7 @@ from typing import Any, Iterable, Literal, Mapping
 
 import numpy as np
 
-from controllers import LAWS, RangePolicy
+from controllers import RangePolicy, registry
 from controllers.validate import LIMITS, VEHICLES_MAX, check_limit, check_range
 from sumo_vring.energy import EnergyModel
 from sumo_vring.errors import ScenarioError
@@ -67,17 +67,10 @@ Role = Literal["lead", "HV", "CHV", "AV", "CAV"]
 ROLES: tuple[str, ...] = ("lead", "HV", "CHV", "AV", "CAV")
 HUMAN_ROLES = ("HV", "CHV")
 AUTOMATED_ROLES = ("AV", "CAV")
-#: laws each role may use (traffic control needs connectivity and automation: CAV only)
-ROLE_LAWS: dict[str, tuple[str, ...]] = {
-    "HV": ("ovm", "idm"), "CHV": ("ovm", "idm"),
-    "AV": ("cc", "acc", "ccc"), "CAV": ("cc", "acc", "ccc", "tc", "atc", "ctc"),
-}
-DEFAULT_LAW = {"HV": "ovm", "CHV": "ovm", "AV": "acc", "CAV": "acc"}
 
 TOP_KEYS = ("name", "description", "duration", "step", "v_star", "n_behind",
             "network", "lead", "human", "automated", "perturbation", "energy", "vehicles", "composition")
 TABLE_KEYS = ("network", "lead", "human", "automated", "perturbation", "energy", "composition")
-POLICY_KEYS = tuple(f.name for f in dataclasses.fields(RangePolicy))
 BODY_KEYS = ("length", "a_min", "a_max")
 ENTRY_KEYS = ("id", "role", "law", "count", "connected", "link", "replay")
 #: ``connected = "auto"``: the farthest live CHV/CAV among link.max_behind vehicles behind (sumo_vring.connectivity)
@@ -379,30 +372,19 @@ def _make(cls, where: str, kwargs: dict[str, Any]):
 def _law(where: str, role: str, params: dict[str, Any], group: str = "", group_keys: Iterable[str] = ()):
     """Build the law of one vehicle from its merged parameters (law fields + policy fields); a key that
     came from the ``[human]`` / ``[automated]`` table (``group_keys``) is reported there."""
-    name = params.pop("law", DEFAULT_LAW[role])
-    if name not in ROLE_LAWS[role]:
-        raise ScenarioError(f"{where}.law = {name!r}: a {role} may use {', '.join(ROLE_LAWS[role])}")
-    if name not in LAWS:
-        raise ScenarioError(f"{where}.law = {name!r}: not available; known laws are {', '.join(LAWS)}")
-    cls = LAWS[name]
-    law_fields = [f.name for f in dataclasses.fields(cls) if f.name != "policy"]
-    policy_keys = tuple(getattr(cls, "POLICY_KEYS", POLICY_KEYS))   # IDM reads only v_max (= v0)
+    name = params.pop("law", registry.default_for(role))
+    allowed_laws = registry.laws_for(role)
+    if name not in allowed_laws:
+        raise ScenarioError(f"{where}.law = {name!r}: a {role} may use {', '.join(allowed_laws)}")
+    law = registry.get(name)
+    policy_keys = law.policy_keys()
     policy_kw = {k: params.pop(k) for k in list(params) if k in policy_keys}
-    allowed = law_fields + list(policy_keys) + list(BODY_KEYS) + list(ENTRY_KEYS)
+    allowed = list(law.parameters) + list(policy_keys) + list(BODY_KEYS) + list(ENTRY_KEYS)
     from_group = {k: v for k, v in params.items() if k in set(group_keys)}
     _reject_unknown(f"{group} (law {name} of {where})", from_group, allowed)
     _reject_unknown(f"{where} ({name})", params, allowed)
-    default_policy = next(f.default for f in dataclasses.fields(cls) if f.name == "policy")
-    policy = dataclasses.replace(default_policy, **policy_kw) if policy_kw else default_policy
-    for key in ("betas", "betas_behind"):
-        if key in params and not isinstance(params[key], (list, tuple)):
-            raise ScenarioError(f"{where}.{key} = {params[key]!r}: must be a list of gains >= 0 1/s")
-        if key in params:
-            params[key] = tuple(params[key])
-    if isinstance(params.get("beta_b"), list):   # ATC with several connected vehicles, eq. (ATC_multi)
-        params["beta_b"] = tuple(params["beta_b"])
     try:
-        return cls(policy=policy, **{k: params[k] for k in law_fields if k in params})
+        return registry.build(name, {k: params[k] for k in law.parameters if k in params}, policy_kw)
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"{where}: {exc}") from None
 
@@ -517,8 +499,9 @@ def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
             law = _law(where, role, params, "human" if role in HUMAN_ROLES else "automated",
                        [k for k in group if k not in entry])
         if link is not None and (law is None or law.n_behind == 0):
-            raise ScenarioError(f"{where}.link: law {type(law).__name__} reads no vehicle behind: a link needs "
-                                f"tc, atc or ctc")
+            readers = [n for n, i in registry.laws().items() if i.fallback]
+            raise ScenarioError(f"{where}.link: law {registry.name_of(law) if law else None!r} reads no vehicle "
+                                f"behind: a link needs one of {', '.join(readers)}")
         vehicles.append(VehicleSpec(id=entry["id"], role=role, law=law, body=_make(Body, where, body_kw),
                                     connected=tuple(connected), link=link, replay=replay))
     vehicles = _resolve_auto(vehicles, network.is_ring)
@@ -539,7 +522,7 @@ def _apply_composition(raw: dict[str, Any]) -> dict[str, Any]:
     if "vehicles" in raw:
         raise ScenarioError("composition: give either [composition] or [[vehicles]], not both")
     ring = _table(raw, "network").get("kind", "straight") == "ring"
-    law = _table(raw, "automated").get("law", DEFAULT_LAW["CAV"])
+    law = _table(raw, "automated").get("law", registry.default_for("CAV"))
     entries, record = expand(table, ring=ring, automated_law=law)
     del raw["composition"]
     raw["vehicles"] = entries
@@ -631,10 +614,9 @@ def _check_speeds(sc: Scenario) -> None:
     laws = [(v.id, v.law) for v in sc.vehicles if v.law is not None]
     for vid, law in laws:
         v_max = law.policy.v_max
-        idm = type(law).__name__ == "IDM"
-        if sc.v_star > v_max or (idm and sc.v_star >= v_max):
-            raise ScenarioError(f"scenario.v_star = {sc.v_star:g}: must be {'<' if idm else '<='} v_max = "
-                                f"{v_max:g} m/s of vehicles[{vid}] (no equilibrium headway above it)")
+        if sc.v_star > v_max or not np.isfinite(law.equilibrium_headway(sc.v_star)):
+            raise ScenarioError(f"scenario.v_star = {sc.v_star:g}: vehicles[{vid}] ({registry.name_of(law)}, "
+                                f"v_max = {v_max:g} m/s) has no equilibrium headway at it: must be below v_max")
     top = max([law.policy.v_max for _, law in laws] + [sc.v_star])
     if sc.network.speed < top:
         raise ScenarioError(f"network.speed = {sc.network.speed:g}: must be >= {top:g} m/s (v_star and every "
@@ -689,11 +671,11 @@ def _check_structure(sc: Scenario) -> None:
             raise ScenarioError(f"vehicles[{veh.id}]: delay {veh.law.delay:g} s is shorter than the step "
                                 f"{sc.step:g} s: must be >= step")
         if not sc.network.is_ring and veh.law.n_ahead > i:
-            raise ScenarioError(f"vehicles[{veh.id}]: law {type(veh.law).__name__} reads {veh.law.n_ahead} "
+            raise ScenarioError(f"vehicles[{veh.id}]: law {registry.name_of(veh.law)} reads {veh.law.n_ahead} "
                                 f"vehicle(s) ahead but only {i} are ahead of it")
         if len(veh.connected) != veh.law.n_behind:
             raise ScenarioError(f"vehicles[{veh.id}].connected = {list(veh.connected)}: law "
-                                f"{type(veh.law).__name__} needs exactly {veh.law.n_behind} connected vehicle id(s)")
+                                f"{registry.name_of(veh.law)} needs exactly {veh.law.n_behind} connected vehicle id(s)")
         for cid in veh.connected:
             if cid not in ids:
                 raise ScenarioError(f"vehicles[{veh.id}].connected: {cid!r} is not in the scenario; "

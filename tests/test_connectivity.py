@@ -152,5 +152,5 @@ def test_auto_without_candidates_or_max_behind():
     cav["link"] = {"max_behind": 3}   # the CHV is 10 behind
     with pytest.raises(ScenarioError, match=r"no CHV or CAV among the 3 vehicle\(s\) behind it"):
         Scenario.from_dict(raw)
-    with pytest.raises(ScenarioError, match=r"vehicles\[av1\].link: law ACC reads no vehicle behind"):
+    with pytest.raises(ScenarioError, match=r"vehicles\[av1\].link: law 'acc' reads no vehicle behind"):
         load_scenario("fig1b", ["av1.link.loss=0.1"])

@@ -140,10 +140,10 @@ def test_several_cavs_each_follow_their_own_law():
 
 # --------------------------------------------------------------------------------------------- bad input
 def test_gain_vector_must_match_the_connected_vehicles():
-    with pytest.raises(ScenarioError, match=r"vehicles\[cav\].connected = \['chv5', 'chv10'\]: law TC needs "
+    with pytest.raises(ScenarioError, match=r"vehicles\[cav\].connected = \['chv5', 'chv10'\]: law tc needs "
                                             r"exactly 3 connected"):
         load_scenario("tc", ["cav.betas_behind=[0.1, 0.1, 0.1]"])
-    with pytest.raises(ScenarioError, match=r"vehicles\[cav\]: law CCC reads 5 vehicle\(s\) ahead but only 4"):
+    with pytest.raises(ScenarioError, match=r"vehicles\[cav\]: law ccc reads 5 vehicle\(s\) ahead but only 4"):
         load_scenario("ccc", ["cav.betas=[0.1, 0.1, 0.1, 0.1, 0.1]"])
 
 

@@ -3,13 +3,14 @@ regression (each car-following model around a circle; pass condition: zero colli
 
 12 vehicles on a ring built for the 20 m/s equilibrium, one human driver perturbed by -2 m/s at t = 0.
 Human laws (OVM, IDM) drive every vehicle; every other law drives one CAV among 10 HVs and one CHV (the
-CHV is the connected vehicle of the traffic controllers, 11 vehicles behind on the ring). A law added to
-``controllers.LAWS`` without a case here fails ``test_every_law_has_a_ring_case``.
+CHV is the connected vehicle of the traffic controllers, 11 vehicles behind on the ring). Every registered
+law runs: a law that needs more than its defaults (gains of a vector, connected vehicles) has an entry in
+``CASES``, and a registered law with vehicles behind but no entry fails ``test_every_law_has_a_ring_case``.
 """
 import numpy as np
 import pytest
 
-from controllers import LAWS
+from controllers import registry
 from sumo_vring.loop import simulate
 from sumo_vring.scenario import Scenario
 
@@ -23,13 +24,18 @@ CASES = {
     "atc": {"connected": ["chv"]},
     "atc-multi": {"law": "atc", "beta_b": [0.1, 0.1], "connected": ["hv5", "chv"], "hv5_connected": True},
     "ctc": {"betas": [0.3, 0.2], "connected": ["chv"]},
+    # the published envelopes (4.5-6 m) are for the ~7 m/s field ring; widened for 20 m/s as in its preset
+    "followerstopper": {"v_max": 20.0, "dx1": 20.0, "dx2": 26.0, "dx3": 32.0},
 }
 
 
+ALL_CASES = sorted(set(CASES) | set(registry.laws()))
+
+
 def ring_scenario(case: str) -> Scenario:
-    extra = dict(CASES[case])
+    extra = dict(CASES.get(case, {}))
     law = extra.pop("law", case)
-    if law in ("ovm", "idm"):
+    if "CAV" not in registry.get(law).roles:
         vehicles = [{"id": "hv", "role": "HV", "law": law, "count": N_VEHICLES}]
     elif extra.pop("hv5_connected", False):   # eq. (ATC_multi): two connected vehicles behind
         vehicles = [{"id": "x", "role": "CAV", "law": law, **extra}, {"id": "hv", "role": "HV", "count": 4},
@@ -44,10 +50,11 @@ def ring_scenario(case: str) -> Scenario:
 
 
 def test_every_law_has_a_ring_case():
-    assert set(LAWS) <= set(CASES)
+    readers_behind = {name for name, law in registry.laws().items() if law.fallback}
+    assert readers_behind <= set(CASES)
 
 
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("case", ALL_CASES)
 def test_law_drives_in_circles_without_collision(case):
     sc = ring_scenario(case)
     r = simulate(sc)
