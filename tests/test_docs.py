@@ -156,7 +156,8 @@ def _same(doc, code) -> bool:
     if isinstance(doc, str):
         return doc == code
     if isinstance(doc, tuple):
-        return isinstance(code, tuple) and len(doc) == len(code) and all(float(a) == float(b) for a, b in zip(doc, code))
+        return (isinstance(code, tuple) and len(doc) == len(code)
+                and all(float(a) == float(b) for a, b in zip(doc, code)))
     return not isinstance(code, (str, tuple)) and float(code) == doc
 
 

@@ -37,6 +37,8 @@ AMPLITUDE = 0.1           #: m/s of the sinusoidal lead speed (no saturation, sm
 #: at every place, the paper's every-fourth vehicle and the widest spread
 PLACEMENTS = ((1, 2, 3), (1, 6, 11), (9, 10, 11))
 FOLLOWERS = 11
+#: how "around 2-3 %" (ego) and "around 6-8 %" (CHV) are read: half a percentage point more either way
+AROUND_EGO, AROUND_CHV = (1.5, 3.5), (5.5, 8.5)
 N_MAX = 20                #: the longest chain of the savings study (n_behind = 1..20)
 SUMO_CHECKED = ("fig5-acc", "fig5-atc")   #: presets also run on SUMO, compared step by step
 
@@ -74,7 +76,8 @@ def _min_speeds(result) -> list[float]:
 def _summary(r) -> dict[str, Any]:
     h = r.headway
     with np.errstate(invalid="ignore"):
-        lo, hi = np.nanmin(np.where(np.isnan(h), np.inf, h), axis=0), np.nanmax(np.where(np.isnan(h), -np.inf, h), axis=0)
+        lo = np.min(np.where(np.isnan(h), np.inf, h), axis=0)
+        hi = np.max(np.where(np.isnan(h), -np.inf, h), axis=0)
     return {"ids": list(r.ids), "roles": list(r.roles), "status": r.status, "collisions": r.collisions,
             "min_speed": _min_speeds(r), "energy": [float(x) for x in r.energy[-1]],
             "min_headway": [float(x) if np.isfinite(x) else math.nan for x in lo],
@@ -192,7 +195,8 @@ def _steady_amplitude(t, v, omega, window):
     return float(np.hypot(coef[1], coef[2]))
 
 
-ACC_ALONE = {"name": "acc-alone", "vehicles": [{"id": "lead", "role": "lead"}, {"id": "av", "role": "AV", "law": "acc"}]}
+ACC_ALONE = {"name": "acc-alone",
+             "vehicles": [{"id": "lead", "role": "lead"}, {"id": "av", "role": "AV", "law": "acc"}]}
 #: (label, scenario, omega [rad/s], duration [s]) of the SUMO-vs-analysis amplitude runs
 AMPLITUDE_CASES = (
     ("ACC alone (N = 0)", ACC_ALONE, 0.3, 150.0),
@@ -371,7 +375,8 @@ def _table(head: list[str], rows: list[list[str]]) -> list[str]:
 
 
 def _claims(rows: list[tuple[str, str, str, bool]]) -> list[str]:
-    return _table(["claim", "statement (the paper's; ours where marked)", "we measure", "verdict"], [[a, b, c, verdict(ok)] for a, b, c, ok in rows])
+    return _table(["claim", "statement (the paper's; ours where marked)", "we measure", "verdict"],
+                  [[a, b, c, verdict(ok)] for a, b, c, ok in rows])
 
 
 def section_simulations(r: dict[str, Any]) -> list[str]:
@@ -423,16 +428,18 @@ def section_simulations(r: dict[str, Any]) -> list[str]:
         ("Fig. 1(b): 25 % ACC vehicles", "the tail vehicle brakes as much as the lead vehicle and not more",
          f"tail minimum {g(b['min_speed'][-1])} m/s, {g(b['min_speed'][0] - b['min_speed'][-1], 3)} m/s below "
          f"the lead", b["min_speed"][-1] >= b["min_speed"][0] - 0.05),
-        ("Fig. 1(b), other placements of the three AVs (ours)", "(the paper automates every fourth vehicle)",
-         f"best of {len(pl)} placements (below): followers {', '.join(map(str, best['places']))}, tail minimum "
-         f"{g(best['tail_min'])} m/s against the lead's {g(best['lead_min'])}: no placement tried lets the tail "
-         "brake only as much as the lead", best["tail_min"] < best["lead_min"] - 0.05 and all_ok),
+        ("Fig. 1(b), other placements of the three AVs (ours)", "no placement of the three ACC vehicles lets the "
+         "tail brake only as much as the lead",
+         f"best of the {len(pl)} placements below: followers {', '.join(map(str, best['places']))}, tail minimum "
+         f"{g(best['tail_min'])} m/s against the lead's {g(best['lead_min'])}",
+         best["tail_min"] < best["lead_min"] - 0.05 and all_ok),
         ("Fig. 1(c): ATC, N = 10", "each vehicle including the CHV brakes less than the lead vehicle",
          f"{len(below)} of {len(c['ids']) - 1} followers brake below the lead's {g(c['min_speed'][0])} m/s; "
          f"the CHV to {g(c['min_speed'][-1])} m/s", not below),
         ("Fig. 5: ATC against ACC", "ATC results in less speed reduction for the whole vehicle chain",
          f"every follower's minimum speed is higher with ATC, by {g(min(diff), 3)} to {g(max(diff), 3)} m/s"
-         if min(diff) > 0 else f"the minimum speed of some follower is lower with ATC (by up to {g(-min(diff), 3)} m/s)",
+         if min(diff) > 0 else
+         f"the minimum speed of some follower is lower with ATC (by up to {g(-min(diff), 3)} m/s)",
          min(diff) > 0),
         ("Fig. 5: the CAV's headway", "the headway of the CAV executing ATC fluctuates more than that for ACC",
          f"headway range (max - min) {g(atc['headway_range'][i], 3)} m with ATC, {g(acc['headway_range'][i], 3)} m "
@@ -442,7 +449,8 @@ def section_simulations(r: dict[str, Any]) -> list[str]:
          f"criterion: above the standstill headway h_st = {g(h_st, 1)} m", min(atc["min_headway"][i],
                                                                               acc["min_headway"][i]) > h_st),
         ("Fig. 5: energy of the ego CAV, N = 10", "ATC saves around 2-3 % energy for the ego CAV (N ≥ 5)",
-         f"w_0(t_f) = {g(w_acc)} J/kg (ACC), {g(w_atc)} J/kg (ATC): {pct(saving)} % less", 2.0 <= saving <= 3.0),
+         f"w_0(t_f) = {g(w_acc)} J/kg (ACC), {g(w_atc)} J/kg (ATC): {pct(saving)} % less; criterion for "
+         f"\"around 2-3 %\": {AROUND_EGO[0]}-{AROUND_EGO[1]} %", AROUND_EGO[0] <= saving <= AROUND_EGO[1]),
     ]
     out += _claims(rows)
     out += ["", f"Fig. 1(b) with the three ACC vehicles at other places (followers counted from 1 behind the lead). "
@@ -463,7 +471,8 @@ def section_ring(r: dict[str, Any]) -> list[str]:
            f"{x['n']} OVM drivers on the {g(x['lap'], 5)} m ring at the v* = {g(x['v_star'])} m/s equilibrium, "
            f"batch engine, {g(RING_DURATION, 3)} s.", ""]
     rows = [
-        ("ring instability, eq. (ring_chareq)", "human drivers that are string unstable make the ring unstable",
+        ("ring instability (ours), eq. (ring_chareq)", f"{x['n']} string-unstable human drivers on a ring are "
+         "unstable: the rightmost root of G(s) = 1 has Re s > 0",
          f"rightmost ring root {g(re_)} ± {g(im_)}i 1/s", re_ > 0),
         ("linear growth (ours)", "a small perturbation grows at the rate Re(s) of the rightmost ring root",
          f"{g(GROWTH_PERTURBATION, 2)} m/s perturbation: rms speed deviation grows at {g(x['rate'])} 1/s over "
@@ -530,19 +539,21 @@ def section_energy(r: dict[str, Any]) -> list[str]:
     out += _table(["N"] + [str(k) for k in n],
                   [["ego [%]"] + [pct(x) for x in ego], ["CHV [%]"] + [pct(x) for x in chv]])
     ego5 = (n >= 5) & np.isfinite(ego)
-    off_ego = [int(k) for k in n[ego5] if not 1.5 <= ego[n == k][0] <= 3.5]
+    off_ego = [int(k) for k in n[ego5] if not AROUND_EGO[0] <= ego[n == k][0] <= AROUND_EGO[1]]
     chv14 = (n >= 14) & np.isfinite(chv)
-    off_chv = [int(k) for k in n[chv14] if not 5.0 <= chv[n == k][0] <= 9.0]
+    off_chv = [int(k) for k in n[chv14] if not AROUND_CHV[0] <= chv[n == k][0] <= AROUND_CHV[1]]
     fin = np.isfinite(chv)
     trend = bool(np.all(np.diff(chv[fin]) > 0))
     n20a, n20b = r["presets"]["n20-acc"], r["presets"]["n20-atc"]
     crash = n20a["collisions"][0] if n20a["collisions"] else None
     rows = [
         ("ego CAV", "ATC consistently saves around 2-3 % energy for the ego CAV if N ≥ 5",
-         f"{pct(np.nanmin(ego[ego5]))} to {pct(np.nanmax(ego[ego5]))} % for N ≥ 5; outside 1.5-3.5 % at N = "
+         f"{pct(np.nanmin(ego[ego5]))} to {pct(np.nanmax(ego[ego5]))} % for N ≥ 5; "
+         f"outside {AROUND_EGO[0]}-{AROUND_EGO[1]} % at N = "
          f"{', '.join(map(str, off_ego)) or 'none'}", not off_ego),
         ("CHV", "the CHV saves around 6-8 % if N ≥ 14",
-         f"{pct(np.nanmin(chv[chv14]))} to {pct(np.nanmax(chv[chv14]))} % for N ≥ 14; outside 5-9 % at N = "
+         f"{pct(np.nanmin(chv[chv14]))} to {pct(np.nanmax(chv[chv14]))} % for N ≥ 14; "
+         f"outside {AROUND_CHV[0]}-{AROUND_CHV[1]} % at N = "
          f"{', '.join(map(str, off_chv)) or 'none'}", not off_chv),
         ("CHV trend", "the farther the CHV is from the CAV, the more energy it saves",
          "the CHV saving rises with N at every step" if trend else "the CHV saving does not rise monotonically "
