@@ -6,12 +6,17 @@ integers) or ``KEY=V1,V2,...``; KEY is any ``--set`` key of :func:`sumo_vring.sc
 product, the first axis varying slowest. Values are taken as decimals (``0:1:0.05`` gives exactly the
 floats 0.05, 0.1, 0.15, ... that ``--set cav.beta=0.15`` would).
 
-Every grid point is validated before anything runs (:class:`SweepError`, one line). The result is a tidy
+Every grid point is validated before anything runs (:class:`SweepError`, one line). The number of points is
+counted from the axis specs before any value is made (a range's count from its decimal bounds), and a sweep
+of more than :data:`MAX_POINTS` points is refused unless ``max_points`` (``--max-points``) allows it: every
+point's scenario is built and held in memory (about 0.7 ms and 8 kB per point). The result is a tidy
 table, one row per run: the swept values, ``status`` ("ok", "collision", "unstable" or "error: ..."),
 ``collision``, ``collision_time`` [s], and per vehicle ``energy_<id>`` (w(t_f) [J/kg]), ``min_speed_<id>``
 [m/s] and ``min_headway_<id>`` [m]. With ``out`` the rows are appended to ``out/sweep.csv`` as runs
 finish; re-running the same sweep skips the points already there, and a finished sweep rewrites the file
-in grid order, so identical inputs give a byte-identical file.
+in grid order, so identical inputs give a byte-identical file. ``sweep.json`` and ``sweep.csv`` are read and
+checked (a different sweep, a corrupt file) before anything is written, and are created only when the first
+run finishes: an interrupted or refused sweep leaves no new files.
 
 Work is handed to any :class:`concurrent.futures.Executor` (default: a local process pool over all cores;
 one SUMO per worker process, as libsumo allows one instance per process). The batch engine sends chunks of
@@ -21,32 +26,47 @@ runs of one structure (:func:`sumo_vring.batch_engine.plan_batches`); the SUMO e
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import csv
+import decimal
+import io
 import itertools
 import json
 import math
 import os
+import signal
 import sys
+import tempfile
+import threading
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from sumo_vring.atomic import atomic_write
+from sumo_vring.atomic import atomic_write, replacing
+from sumo_vring.cli_common import OneLineParser, run_command
+from sumo_vring.errors import OutputError, ScenarioError, SweepError
 from sumo_vring.loop import ENGINES
-from sumo_vring.scenario import Scenario, ScenarioError, parse_value, read_raw, set_path
+from sumo_vring.outputs import OutputRoot, check_out
+from sumo_vring.scenario import Scenario, parse_value, read_raw, set_path
+
+__all__ = ["Axis", "Plan", "SweepResult", "SweepError", "InlineExecutor", "MAX_POINTS", "parse_axis",
+           "grid_points", "prepare", "run_sweep", "dask_client", "dask_executor", "main"]
 
 CSV_NAME = "sweep.csv"
 META_NAME = "sweep.json"
+PARQUET_NAME = "sweep.parquet"
 FIXED_COLUMNS = ("status", "collision", "collision_time")
-
-
-class SweepError(ValueError):
-    """Invalid sweep: the message says which grid axis or point and why, in one line."""
+#: the most grid points a sweep may have unless ``max_points`` / ``--max-points`` says otherwise
+MAX_POINTS = 100_000
+#: how long ``--scheduler`` may take to connect [s]
+SCHEDULER_TIMEOUT = 5.0
+#: local worker processes allowed per core (``--workers``)
+WORKERS_PER_CORE = 4
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -77,8 +97,27 @@ def _is_int(text: str) -> bool:
     return t.isdigit()
 
 
-def parse_axis(spec: str) -> Axis:
-    """``KEY=START:STOP[:STEP]`` or ``KEY=V1,V2,...`` -> :class:`Axis` (SweepError on bad input)."""
+def _too_many(what: str, count: int | Decimal, max_points: int) -> SweepError:
+    text = str(count) if count < 10 ** 15 else f"about {Decimal(count):.3E}"
+    return SweepError(f"{what}: {text} points, more than the limit of {max_points} (--max-points N allows "
+                      f"more; every point is built and held in memory)")
+
+
+def range_count(spec: str, start: Decimal, stop: Decimal, step: Decimal) -> Decimal:
+    """How many values START:STOP:STEP has, from the decimal bounds, without making any of them."""
+    with decimal.localcontext() as ctx:
+        ctx.prec = 60
+        ctx.traps[decimal.Inexact] = False
+        try:
+            return ((stop - start) / step).to_integral_value(rounding=decimal.ROUND_FLOOR) + 1
+        except decimal.DecimalException:
+            raise SweepError(f"--grid {spec}: the range has too many points to count") from None
+
+
+def parse_axis(spec: str, *, max_points: int = MAX_POINTS) -> Axis:
+    """``KEY=START:STOP[:STEP]`` or ``KEY=V1,V2,...`` -> :class:`Axis` (SweepError on bad input).
+
+    A range longer than ``max_points`` is refused before any of its values is made."""
     if "=" not in spec:
         raise SweepError(f"--grid {spec!r}: must be KEY=START:STOP[:STEP] or KEY=V1,V2,...")
     key, text = (p.strip() for p in spec.split("=", 1))
@@ -96,15 +135,24 @@ def parse_axis(spec: str) -> Axis:
             raise SweepError(f"--grid {spec}: step {step} must be > 0")
         if stop < start:
             raise SweepError(f"--grid {spec}: empty range (stop {stop} < start {start})")
-        count = int((stop - start) / step) + 1
+        count = range_count(spec, start, stop, step)
+        if count > max_points:
+            raise _too_many(f"--grid {spec}", count, max_points)
         as_int = all(_is_int(p) for p in parts)
-        values = tuple(int(start + i * step) if as_int else float(start + i * step) for i in range(count))
+        values = tuple(int(start + i * step) if as_int else float(start + i * step) for i in range(int(count)))
     else:
         items = [t.strip() for t in text.split(",")]
         if any(not t for t in items):
             raise SweepError(f"--grid {spec}: empty value in the list")
+        if len(items) > max_points:
+            raise _too_many(f"--grid {spec[:60]}...", len(items), max_points)
         values = tuple(parse_value(t) for t in items)
     return Axis(key, values)
+
+
+def count_points(axes: Sequence[Axis]) -> int:
+    """The number of grid points: the product of the axis lengths."""
+    return math.prod(len(a) for a in axes)
 
 
 def grid_points(axes: Sequence[Axis]) -> list[dict[str, Any]]:
@@ -157,17 +205,30 @@ def build_point(raw: Mapping[str, Any], base_dir: Path | None, point: Mapping[st
     return Scenario.from_dict(r, base_dir=base_dir)
 
 
-def prepare(scenario: str | Path, axes: Sequence[Axis | str], overrides: Iterable[str] = ()) -> Plan:
-    """Parse and validate a sweep: every axis value alone, then every point (SweepError, one line)."""
-    from sumo_vring.scenario import apply_override
-    axes = tuple(parse_axis(a) if isinstance(a, str) else a for a in axes)
+def _bar(progress: bool | None, **kw):
+    """A tqdm bar on stderr; ``progress`` True: always, None: only when stderr is a terminal, False: never."""
+    from tqdm import tqdm
+    return tqdm(file=sys.stderr, disable=None if progress is None else not progress, dynamic_ncols=True, **kw)
+
+
+def parse_grid(specs: Sequence[Axis | str], *, max_points: int = MAX_POINTS) -> tuple[Axis, ...]:
+    """Parse the axes and check their number, duplicates and point count (SweepError, one line)."""
+    axes = tuple(parse_axis(a, max_points=max_points) if isinstance(a, str) else a for a in specs)
     if not axes:
         raise SweepError("sweep: give at least one --grid KEY=START:STOP[:STEP]")
     keys = [a.key for a in axes]
     dup = next((k for k in keys if keys.count(k) > 1), None)
     if dup:
         raise SweepError(f"--grid {dup}: swept twice")
-    overrides = tuple(overrides)
+    n = count_points(axes)
+    if n > max_points:
+        raise _too_many(f"--grid {' x '.join(str(len(a)) for a in axes)}", n, max_points)
+    return axes
+
+
+def read_base(scenario: str | Path, overrides: Iterable[str] = ()) -> tuple[dict[str, Any], Path | None]:
+    """The raw scenario with the fixed ``--set`` overrides applied, validated (SweepError, one line)."""
+    from sumo_vring.scenario import apply_override
     try:
         raw, base_dir = read_raw(scenario)
         for item in overrides:
@@ -175,19 +236,40 @@ def prepare(scenario: str | Path, axes: Sequence[Axis | str], overrides: Iterabl
         Scenario.from_dict(raw, base_dir=base_dir)
     except ScenarioError as exc:
         raise SweepError(f"scenario {str(scenario)!r}: {exc}") from None
-    for axis in axes:                       # blame the axis: each value on its own
-        for value in axis.values:
-            try:
-                build_point(raw, base_dir, {axis.key: value})
-            except ScenarioError as exc:
-                raise SweepError(f"--grid {axis.key}={canonical(value)}: {exc}") from None
-    points = grid_points(axes)
-    scenarios = []
-    for point in points:
-        try:
-            scenarios.append(build_point(raw, base_dir, point))
-        except ScenarioError as exc:
-            raise SweepError(f"grid point {point_key(point)}: {exc}") from None
+    return raw, base_dir
+
+
+def prepare(scenario: str | Path, axes: Sequence[Axis | str], overrides: Iterable[str] = (), *,
+            max_points: int = MAX_POINTS, progress: bool | None = False) -> Plan:
+    """Parse and validate a sweep: every axis value alone, then every point (SweepError, one line).
+
+    The points are counted first (:func:`parse_grid`); ``progress`` shows a bar while they are validated
+    (it appears only if that takes more than a second)."""
+    axes = parse_grid(axes, max_points=max_points)
+    overrides = tuple(overrides)
+    raw, base_dir = read_base(scenario, overrides)
+    n = count_points(axes)
+    single = len(axes) == 1                 # the axis values are the points: build each once
+    total = n if single else n + sum(len(a) for a in axes)
+    scenarios: list[Scenario] = []
+    with _bar(progress, total=total, unit="point", desc="validating", delay=1.0, leave=False) as bar:
+        for axis in axes:                   # blame the axis: each value on its own
+            for value in axis.values:
+                try:
+                    sc = build_point(raw, base_dir, {axis.key: value})
+                except ScenarioError as exc:
+                    raise SweepError(f"--grid {axis.key}={canonical(value)}: {exc}") from None
+                if single:
+                    scenarios.append(sc)
+                bar.update()
+        points = grid_points(axes)
+        if not single:
+            for point in points:
+                try:
+                    scenarios.append(build_point(raw, base_dir, point))
+                except ScenarioError as exc:
+                    raise SweepError(f"grid point {point_key(point)}: {exc}") from None
+                bar.update()
     ids: list[str] = []
     for sc in sorted(scenarios, key=lambda s: -len(s.vehicles)):
         ids.extend(i for i in sc.ids if i not in ids)
@@ -285,6 +367,70 @@ class InlineExecutor(Executor):
         return fut
 
 
+HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_pending_signal: list[int] = []      # what signals_deferred() received (forked workers inherit a copy)
+
+
+@contextlib.contextmanager
+def signals_deferred(*, deliver: bool = True) -> Iterator[None]:
+    """SIGINT and SIGTERM received inside are acted on only when leaving (main thread only).
+
+    For steps that must not be cut in the middle: renames that belong together, and the forks of pool
+    workers (a KeyboardInterrupt raised inside Python's at-fork handlers is printed and lost, and one
+    raised between two forks leaves a worker the pool does not know). The handlers are replaced by one that
+    only records the signal (blocking the signal would not do: numpy's BLAS threads would still take it).
+    On leaving, the recorded signal's previous handler is called (``deliver=False``: it is dropped)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {signum: signal.getsignal(signum) for signum in HELD_SIGNALS}
+
+    def record(signum, frame) -> None:
+        if not _pending_signal:
+            _pending_signal.append(signum)
+
+    for signum in HELD_SIGNALS:
+        signal.signal(signum, record)
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        received = _pending_signal.pop() if _pending_signal else None
+        if received is not None and deliver:
+            handler = previous[received]
+            if callable(handler):
+                handler(received, None)              # raises KeyboardInterrupt / Terminated
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), received)
+
+
+def _worker_init() -> None:
+    """Pool workers leave Ctrl-C to the main process (which stops them) and die quietly on SIGTERM.
+
+    A worker is forked inside :func:`signals_deferred`: a SIGTERM it got before this ran is acted on now."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if signal.SIGTERM in _pending_signal:
+        os.kill(os.getpid(), signal.SIGTERM)
+    _pending_signal.clear()
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Interrupted: drop the queued tasks and end the running ones now instead of waiting for them.
+
+    The futures are not cancelled from here: Python 3.11's pool manager thread would then mark them
+    broken after they were cancelled and print an InvalidStateError traceback."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())   # shutdown() forgets them
+    manager = getattr(pool, "_executor_manager_thread", None)
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    if manager is not None:          # it winds the pool up; left running, it races the exit handlers
+        manager.join(timeout=30)
+
+
 def _cell(value: Any) -> str:
     if isinstance(value, float) and math.isnan(value):
         return ""
@@ -295,8 +441,13 @@ def _parse_cell(column: str, text: str) -> Any:
     if column == "status":
         return text
     if column == "collision":
+        if text not in ("true", "false"):
+            raise ValueError(f"collision = {text!r} is not true or false")
         return text == "true"
-    return float(text) if text else math.nan
+    try:
+        return float(text) if text else math.nan
+    except ValueError:
+        raise ValueError(f"{column} = {text[:40]!r} is not a number") from None
 
 
 @dataclass(frozen=True)
@@ -321,48 +472,94 @@ class SweepResult:
             return np.array(vals, dtype=object)
 
 
+OUT_FILES = (META_NAME, CSV_NAME, PARQUET_NAME)
+
+
+def check_sweep_out(out: str | Path) -> Path:
+    """``out`` can hold a sweep's files (OutputError, one line, nothing created; see outputs.check_out)."""
+    if isinstance(out, str) and not out.strip():
+        raise OutputError(f"--out {out!r}: must name a folder")   # Path("") would be the current folder
+    return check_out(out, files=OUT_FILES)
+
+
+def sweep_meta(scenario: str | Path, overrides: Iterable[str], axes: Sequence[Axis],
+               engine: str) -> dict[str, Any]:
+    """What ``sweep.json`` records: a folder holds one sweep, and only the same one resumes there."""
+    return {"scenario": str(scenario), "overrides": list(overrides), "engine": engine,
+            "grid": {a.key: [canonical(v) for v in a.values] for a in axes}}
+
+
 def _meta(plan: Plan, engine: str) -> dict[str, Any]:
-    return {"scenario": plan.scenario, "overrides": list(plan.overrides), "engine": engine,
-            "grid": {a.key: [canonical(v) for v in a.values] for a in plan.axes}}
+    return sweep_meta(plan.scenario, plan.overrides, plan.axes, engine)
 
 
-def _open_store(plan: Plan, engine: str, out: Path) -> dict[str, dict[str, Any]]:
-    """Create out/ or check that it holds this same sweep; return the finished rows by point key."""
-    out.mkdir(parents=True, exist_ok=True)
-    meta_path, csv_path = out / META_NAME, out / CSV_NAME
-    meta = _meta(plan, engine)
-    if meta_path.exists():
-        old = json.loads(meta_path.read_text())
-        if old != meta:
-            raise SweepError(f"--out {out}: holds a different sweep ({old.get('scenario')!r}, engine "
-                             f"{old.get('engine')!r}, grid {', '.join(old.get('grid', {}))}): use another folder")
-    else:
-        atomic_write(meta_path, lambda fh: fh.write(json.dumps(meta, indent=1) + "\n"))
+def _corrupt(path: Path, why: str) -> SweepError:
+    return SweepError(f"{str(path)!r} is corrupt ({why}): it was left as it is; move it away or use another "
+                      f"--out folder")
+
+
+def check_meta(out: str | Path, meta: Mapping[str, Any]) -> None:
+    """Refuse (SweepError, one line, nothing written) an ``out`` whose ``sweep.json`` is corrupt or records
+    another sweep; an absent file is fine."""
+    path = Path(out) / META_NAME
+    if not path.exists():
+        return
+    try:
+        old = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise SweepError(f"{str(path)!r}: cannot be read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise _corrupt(path, f"not UTF-8 text at byte {exc.start}") from None
+    except json.JSONDecodeError as exc:
+        raise _corrupt(path, f"invalid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    if not isinstance(old, dict) or not isinstance(old.get("grid"), dict):
+        raise _corrupt(path, "not a sweep record: no 'grid' table")
+    if old != dict(meta):
+        raise SweepError(f"--out {str(out)!r}: holds a different sweep ({old.get('scenario')!r}, engine "
+                         f"{old.get('engine')!r}, grid {', '.join(map(str, old['grid']))}): use another folder")
+
+
+def read_rows(path: Path, plan: Plan) -> tuple[dict[str, dict[str, Any]], bool]:
+    """The finished rows of ``sweep.csv`` by point key, and whether the file must be rewritten before rows
+    are appended (its last line was cut by an interruption). Reads only; SweepError if it is corrupt."""
+    if not path.exists():
+        return {}, False
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise SweepError(f"{str(path)!r}: cannot be read: {exc.strerror}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise _corrupt(path, f"not UTF-8 text at byte {exc.start}") from None
+    repair = not text.endswith("\n")
+    text = text[: text.rfind("\n") + 1]        # drop a last line cut short by an interruption
+    keys = [a.key for a in plan.axes]
+    wanted = {point_key(p) for p in plan.points}
     done: dict[str, dict[str, Any]] = {}
-    if not csv_path.exists():
-        with csv_path.open("w", newline="") as fh:
-            csv.writer(fh, lineterminator="\n").writerow(plan.columns)
-        return done
-    with csv_path.open(newline="") as fh:
-        reader = csv.reader(fh)
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
         header = next(reader, None)
-        if header is not None and tuple(header) != plan.columns:
-            raise SweepError(f"--out {out}: {CSV_NAME} has other columns than this sweep: use another folder")
-        keys = [a.key for a in plan.axes]
+        if header is None:
+            return done, True
+        if tuple(header) != plan.columns:
+            raise SweepError(f"{str(path)!r}: its header has other columns than this sweep "
+                             f"({', '.join(header)[:80]}...): it was left as it is; use another --out folder")
         for cells in reader:
+            where = f"line {reader.line_num}"
             if len(cells) != len(plan.columns):
-                continue                      # a line cut short by an interruption: recompute it
+                raise _corrupt(path, f"{where} has {len(cells)} cells, the header {len(plan.columns)}")
             row = dict(zip(plan.columns, cells))
             key = ";".join(f"{k}={row[k]}" for k in keys)
-            done[key] = {c: _parse_cell(c, t) for c, t in row.items() if c not in keys}
-    if header is None or _truncated(csv_path):
-        _rewrite(csv_path, plan, done)
-    return done
-
-
-def _truncated(path: Path) -> bool:
-    data = path.read_bytes()
-    return bool(data) and not data.endswith(b"\n")
+            if key not in wanted:
+                raise _corrupt(path, f"{where}: {key[:80]} is not a point of this sweep")
+            try:
+                done[key] = {c: _parse_cell(c, t) for c, t in row.items() if c not in keys}
+            except ValueError as exc:
+                raise _corrupt(path, f"{where}: {exc}") from None
+    except csv.Error as exc:
+        raise _corrupt(path, f"line {reader.line_num}: {exc}") from None
+    return done, repair
 
 
 def _line(plan: Plan, point: Mapping[str, Any], row: Mapping[str, Any]) -> list[str]:
@@ -382,6 +579,68 @@ def _rewrite(path: Path, plan: Plan, done: Mapping[str, Mapping[str, Any]]) -> N
     atomic_write(path, write)
 
 
+class _Store:
+    """``out/sweep.json`` and ``out/sweep.csv`` of one sweep.
+
+    Constructing it only reads and checks (SweepError for another sweep or a corrupt file). The folder is
+    made by :meth:`open` (before the first run, so an unusable location fails before any computing); the
+    files are written from the first finished task on, so nothing new is left if no run finishes."""
+
+    def __init__(self, out: Path, plan: Plan, engine: str):
+        self.out, self.plan = out, plan
+        self.meta = _meta(plan, engine)
+        self.meta_path, self.csv_path = out / META_NAME, out / CSV_NAME
+        check_sweep_out(out)
+        check_meta(out, self.meta)
+        self.done, self._repair = read_rows(self.csv_path, plan)
+        self._fh = None
+        self._writer = None
+
+    def open(self, root: OutputRoot) -> None:
+        """Create ``out`` if needed and check that files can be made in it (nothing is left in it)."""
+        try:
+            root.ensure()
+            tempfile.TemporaryFile(dir=self.out).close()
+        except OSError as exc:
+            raise OutputError(f"--out {str(self.out)!r}: cannot write there: {exc.strerror or exc}") from None
+
+    def append(self, plan: Plan, items: Sequence[tuple[int, Mapping[str, Any]]]) -> None:
+        if self._fh is None:
+            if not self.meta_path.exists():
+                atomic_write(self.meta_path, lambda fh: fh.write(json.dumps(self.meta, indent=1) + "\n"))
+            if self._repair or not self.csv_path.exists():
+                _rewrite(self.csv_path, plan, self.done)
+            self._fh = self.csv_path.open("a", newline="")
+            self._writer = csv.writer(self._fh, lineterminator="\n")
+        for index, row in items:
+            self._writer.writerow(_line(plan, plan.points[index], row))
+        self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def finish(self, done: Mapping[str, Mapping[str, Any]]) -> None:
+        """All runs done: the CSV in grid order (and sweep.parquet with pyarrow)."""
+        self.close()
+        if not self.meta_path.exists():
+            atomic_write(self.meta_path, lambda fh: fh.write(json.dumps(self.meta, indent=1) + "\n"))
+        _rewrite(self.csv_path, self.plan, done)
+        _write_parquet(self.csv_path)
+
+
+def kept_rows(out: str | Path) -> int | None:
+    """How many finished runs ``out/sweep.csv`` holds (None: there is no such file)."""
+    path = Path(out) / CSV_NAME
+    try:
+        with path.open("rb") as fh:
+            complete = sum(1 for line in fh if line.endswith(b"\n"))
+    except OSError:
+        return None
+    return max(0, complete - 1)
+
+
 def _tasks(plan: Plan, todo: Sequence[int], engine: str, workers: int, chunk_size: int | None):
     """Work units: one point (SUMO), or chunks of points of one structure (batch)."""
     if engine == "sumo":
@@ -397,81 +656,143 @@ def _tasks(plan: Plan, todo: Sequence[int], engine: str, workers: int, chunk_siz
 
 def run_sweep(scenario: str | Path | Plan, grid: Sequence[Axis | str] = (), *, overrides: Iterable[str] = (),
               engine: str = "batch", executor: Executor | None = None, workers: int | None = None,
-              out: str | Path | None = None, chunk_size: int | None = None, progress: bool = True) -> SweepResult:
-    """Run a sweep (see the module docstring); ``scenario`` may be a :class:`Plan` from :func:`prepare`."""
+              out: str | Path | None = None, chunk_size: int | None = None, progress: bool | None = True,
+              max_points: int = MAX_POINTS) -> SweepResult:
+    """Run a sweep (see the module docstring); ``scenario`` may be a :class:`Plan` from :func:`prepare`.
+
+    ``progress``: True shows a bar on stderr, None only when stderr is a terminal, False never. With
+    ``out``, the folder is checked before anything runs (see :class:`_Store`); an interruption keeps the
+    finished rows (re-run to resume) and stops the default process pool at once."""
     if engine not in ENGINES:
         raise SweepError(f"engine = {engine!r}: must be one of {', '.join(ENGINES)}")
-    plan = scenario if isinstance(scenario, Plan) else prepare(scenario, grid, overrides)
+    if out is not None:
+        check_sweep_out(out)
+    if isinstance(scenario, Plan):
+        plan = scenario
+    else:
+        axes = parse_grid(grid, max_points=max_points)
+        if out is not None:
+            check_meta(out, sweep_meta(scenario, overrides, axes, engine))
+        plan = prepare(scenario, axes, overrides, max_points=max_points, progress=progress)
     keys = [point_key(p) for p in plan.points]
-    done = _open_store(plan, engine, Path(out)) if out is not None else {}
-    csv_path = Path(out) / CSV_NAME if out is not None else None
+    store = _Store(Path(out), plan, engine) if out is not None else None
+    done = dict(store.done) if store is not None else {}
     todo = [i for i, k in enumerate(keys) if k not in done]
     workers = workers or os.cpu_count() or 1
-    own = executor is None and bool(todo)
-    if own:
-        executor = InlineExecutor() if workers == 1 else ProcessPoolExecutor(max_workers=workers)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=len(keys), initial=len(keys) - len(todo), unit="run", desc=Path(str(plan.scenario)).stem,
-                   dynamic_ncols=True)
-    fh = csv_path.open("a", newline="") if csv_path is not None else None
-    futures: list[Future] = []
-    try:
-        writer = csv.writer(fh, lineterminator="\n") if fh is not None else None
-        futures = [executor.submit(run_points, plan.raw, plan.base_dir,
-                                   [(i, plan.points[i]) for i in task], engine)
-                   for task in _tasks(plan, todo, engine, workers, chunk_size)]
-        for fut in as_completed(futures):
-            for index, row in fut.result():
-                done[keys[index]] = row
-                if writer is not None:
-                    writer.writerow(_line(plan, plan.points[index], row))
-            if fh is not None:
-                fh.flush()
-            if bar is not None:
-                bar.update(len(fut.result()))
-    except BaseException:
-        for fut in futures:
-            fut.cancel()
-        raise
-    finally:
-        if fh is not None:
-            fh.close()
-        if bar is not None:
-            bar.close()
+    tasks = _tasks(plan, todo, engine, workers, chunk_size)
+    with OutputRoot(out if out is not None else ".") as root:
+        if store is not None:
+            store.open(root)
+        own = executor is None and bool(tasks)
         if own:
-            executor.shutdown(wait=True, cancel_futures=True)
-    if csv_path is not None:
-        _rewrite(csv_path, plan, done)
-        _write_parquet(csv_path)
+            executor = (InlineExecutor() if workers == 1 else
+                        ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_worker_init))
+        futures: list[Future] = []
+        try:
+            with _bar(progress, total=len(keys), initial=len(keys) - len(todo), unit="run",
+                      desc=Path(str(plan.scenario)).stem) as bar:
+                # a pool forks its workers while tasks are submitted: no interruption meanwhile
+                with signals_deferred() if isinstance(executor, ProcessPoolExecutor) else contextlib.nullcontext():
+                    futures = [executor.submit(run_points, plan.raw, plan.base_dir,
+                                               [(i, plan.points[i]) for i in task], engine) for task in tasks]
+                for fut in as_completed(futures):
+                    rows = fut.result()
+                    for index, row in rows:
+                        done[keys[index]] = row
+                    if store is not None:
+                        store.append(plan, rows)
+                    bar.update(len(rows))
+        except BaseException:
+            if own and isinstance(executor, ProcessPoolExecutor):
+                with signals_deferred(deliver=False):   # a second Ctrl-C must not stop the stopping
+                    _stop_pool(executor)                # (its manager thread cancels the queued tasks)
+            else:
+                for fut in futures:
+                    fut.cancel()
+            raise
+        finally:
+            if store is not None:
+                store.close()
+            if own:
+                executor.shutdown(wait=True, cancel_futures=True)
+        if store is not None:
+            store.finish(done)
     rows = tuple({**plan.points[i], **done[k]} for i, k in enumerate(keys))
-    return SweepResult(plan, rows, computed=len(todo), csv_path=csv_path)
+    return SweepResult(plan, rows, computed=len(todo), csv_path=store.csv_path if store is not None else None)
 
 
 def _write_parquet(csv_path: Path) -> None:
-    """Also write sweep.parquet when pyarrow is installed."""
+    """Also write sweep.parquet when pyarrow is installed (atomically)."""
     try:
         import pyarrow.csv as pacsv
         import pyarrow.parquet as pq
     except ImportError:
         return
-    pq.write_table(pacsv.read_csv(csv_path), csv_path.with_suffix(".parquet"))
+    with replacing(csv_path.with_suffix(".parquet")) as tmp:
+        pq.write_table(pacsv.read_csv(csv_path), tmp)
 
 
-def dask_executor(address: str) -> Executor:
-    """A concurrent.futures executor on the dask.distributed scheduler at ``address``."""
+def dask_client(address: str, *, timeout: float = SCHEDULER_TIMEOUT):
+    """A dask.distributed Client of the scheduler at ``address`` (SweepError, one line, if it cannot be
+    reached within ``timeout`` seconds)."""
     try:
         from dask.distributed import Client
     except ImportError:
         raise SweepError("--scheduler: needs dask.distributed (pip install 'sumo-vring[dask]')") from None
-    return Client(address).get_executor()
+    import logging
+    quiet = [logging.getLogger(name) for name in ("distributed", "distributed.client", "distributed.comm.core")]
+    levels = [log.level for log in quiet]
+    for log in quiet:
+        log.setLevel(logging.CRITICAL)
+    try:
+        return Client(address, timeout=timeout)
+    except Exception as exc:  # noqa: BLE001 - OSError (timeout), ValueError (address), AssertionError (port)
+        why = " ".join(str(exc).split()) or type(exc).__name__
+        raise SweepError(f"--scheduler {address!r}: cannot connect within {timeout:g} s: {why}") from None
+    finally:
+        for log, level in zip(quiet, levels):
+            log.setLevel(level)
+
+
+def dask_executor(address: str) -> Executor:
+    """A concurrent.futures executor on the dask.distributed scheduler at ``address``."""
+    return dask_client(address).get_executor()
+
+
+def check_workers(flag: str, value: int | None, *, local: bool = True) -> None:
+    """``--workers`` / ``--chunk-size``: >= 1; local worker processes at most WORKERS_PER_CORE per core."""
+    if value is None:
+        return
+    if value < 1:
+        raise SweepError(f"{flag} {value}: must be >= 1")
+    if local and flag == "--workers":
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        if value > WORKERS_PER_CORE * cores:
+            raise SweepError(f"{flag} {value}: at most {WORKERS_PER_CORE} local processes per core "
+                             f"({WORKERS_PER_CORE * cores} on this machine's {cores} cores)")
+
+
+@contextlib.contextmanager
+def scheduler_executor(address: str | None):
+    """The dask executor of ``--scheduler`` (None: yield None, the local pool), closed on leaving."""
+    if address is None:
+        yield None
+        return
+    client = dask_client(address)
+    try:
+        yield client.get_executor()
+    finally:
+        with contextlib.suppress(Exception):
+            client.close(timeout=SCHEDULER_TIMEOUT)
 
 
 # ----------------------------------------------------------------------------------------------------------
+PROG = "sumo_vring.sweep"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m sumo_vring.sweep",
-                                description="Sweep scenario parameters over a grid; one CSV row per run.")
+    p = OneLineParser(prog="python -m sumo_vring.sweep",
+                      description="Sweep scenario parameters over a grid; one CSV row per run.")
     p.add_argument("scenario", help="preset name or scenario TOML file")
     p.add_argument("--grid", action="append", default=[], metavar="KEY=START:STOP[:STEP]|KEY=V1,V2",
                    help="a swept parameter (repeatable; Cartesian product, first slowest)")
@@ -479,38 +800,51 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a fixed override applied before the grid (repeatable)")
     p.add_argument("--engine", choices=ENGINES, default="batch")
     p.add_argument("--out", required=True, help="output folder (sweep.csv, sweep.json); re-run to resume")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--workers", type=int, default=None,
+                   help=f"local worker processes (default: all cores; at most {WORKERS_PER_CORE} per core)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="run on a dask.distributed scheduler, e.g. tcp://10.0.0.5:8786")
+                   help=f"run on a dask.distributed scheduler, e.g. tcp://10.0.0.5:8786 (connects within "
+                        f"{SCHEDULER_TIMEOUT:g} s or fails)")
     p.add_argument("--chunk-size", type=int, default=None, help="batch engine: runs per task")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--max-points", type=int, default=MAX_POINTS, metavar="N",
+                   help=f"refuse grids of more than N points (default {MAX_POINTS})")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bars (by default they show when stderr is a terminal)")
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    prog = "sumo_vring.sweep"
-    try:
-        if args.workers is not None and args.workers < 1:
-            raise SweepError(f"--workers {args.workers}: must be >= 1")
-        if args.chunk_size is not None and args.chunk_size < 1:
-            raise SweepError(f"--chunk-size {args.chunk_size}: must be >= 1")
-        plan = prepare(args.scenario, args.grid, args.overrides)
-        executor = dask_executor(args.scheduler) if args.scheduler else None
+def _body(args: argparse.Namespace) -> int:
+    check_workers("--workers", args.workers, local=args.scheduler is None)
+    check_workers("--chunk-size", args.chunk_size)
+    if args.max_points < 1:
+        raise SweepError(f"--max-points {args.max_points}: must be >= 1")
+    progress = False if args.no_progress else None
+    axes = parse_grid(args.grid, max_points=args.max_points)
+    check_sweep_out(args.out)
+    check_meta(args.out, sweep_meta(args.scenario, args.overrides, axes, args.engine))
+    plan = prepare(args.scenario, axes, args.overrides, max_points=args.max_points, progress=progress)
+    with scheduler_executor(args.scheduler) as executor:
         result = run_sweep(plan, engine=args.engine, executor=executor, workers=args.workers, out=args.out,
-                           chunk_size=args.chunk_size, progress=not args.no_progress)
-    except (SweepError, ScenarioError) as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted; finished runs are in {args.out}: re-run the same command to resume",
-              file=sys.stderr)
-        return 130
+                           chunk_size=args.chunk_size, progress=progress)
     n = len(result.rows)
     bad = sum(1 for r in result.rows if r["status"] != "ok")
     print(f"{n} runs ({result.computed} computed, {n - result.computed} resumed, {bad} not ok) -> "
           f"{result.csv_path}")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line (see the module docstring): exit 0 done, 2 bad input (one line, nothing written),
+    130 / 143 interrupted (the finished runs are kept; re-run the same command to resume)."""
+    args = build_parser().parse_args(argv)
+
+    def kept() -> str:
+        n = kept_rows(args.out)
+        if n is None:
+            return "nothing written"
+        return f"{n} finished run{'' if n == 1 else 's'} kept in {args.out}: re-run the same command to resume"
+
+    return run_command(PROG, lambda: _body(args), kept=kept)
 
 
 if __name__ == "__main__":

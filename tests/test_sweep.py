@@ -1,10 +1,14 @@
 """Sweeps: grid parsing, validation before any run, the tidy CSV, resume, determinism, executors."""
 
 import csv
+import json
 import math
+import os
+import signal
 import subprocess
 import sys
 import threading
+import time
 from concurrent.futures import Future, ProcessPoolExecutor
 
 import numpy as np
@@ -13,8 +17,9 @@ from numpy.testing import assert_allclose
 
 from sumo_vring.loop import simulate
 from sumo_vring.scenario import load_scenario
-from sumo_vring.sweep import (CSV_NAME, InlineExecutor, SweepError, grid_points, main, parse_axis, prepare,
-                              run_sweep)
+from sumo_vring import errors
+from sumo_vring.sweep import (CSV_NAME, MAX_POINTS, META_NAME, InlineExecutor, SweepError, grid_points, main,
+                              parse_axis, parse_grid, prepare, run_sweep, signals_deferred)
 
 SMALL = ["cav.beta=0.4:0.6:0.1", "cav.beta_b=0,0.2"]
 
@@ -38,6 +43,32 @@ def test_ranges_are_inclusive_decimal_grids():
     assert pts == [{"a": 1, "b": 5}, {"a": 1, "b": 6}, {"a": 2, "b": 5}, {"a": 2, "b": 6}]  # first slowest
 
 
+def test_sweep_error_is_the_shared_input_error():
+    # one error module (sumo_vring.errors); the old import path keeps working
+    assert SweepError is errors.SweepError and issubclass(SweepError, errors.InputError)
+
+
+def test_points_are_counted_before_any_value_is_made():
+    # floor((stop - start) / step) + 1 in decimal arithmetic: 0:1e12:1e-12 has 1e24 + 1 values
+    t0 = time.perf_counter()
+    with pytest.raises(SweepError, match=r"--grid cav.beta=0:1e12:1e-12: about 1.000E\+24 points, more than "
+                                         r"the limit of 100000 \(--max-points N allows more"):
+        parse_axis("cav.beta=0:1e12:1e-12")
+    with pytest.raises(SweepError, match="too many points to count"):
+        parse_axis("cav.beta=0:1e999999:1e-999999")        # the count itself overflows the decimal context
+    # three axes of 1000: 1e9 points, refused from the product of the lengths without making the points
+    with pytest.raises(SweepError, match=r"--grid 1000 x 1000 x 1000: 1000000000 points, more than the limit"):
+        parse_grid(["a=1:1000", "b=1:1000", "c=1:1000"])
+    assert time.perf_counter() - t0 < 1.0
+    assert MAX_POINTS == 100_000
+    assert len(parse_axis("cav.beta=1:100000")) == 100_000                 # the limit itself is allowed
+    assert len(parse_axis("cav.beta=0:1:0.1", max_points=11)) == 11
+    with pytest.raises(SweepError, match="11 points, more than the limit of 10"):
+        parse_axis("cav.beta=0:1:0.1", max_points=10)
+    with pytest.raises(SweepError, match="6 points, more than the limit of 5"):
+        prepare("fig5-atc", ["cav.beta=0.4,0.5,0.6", "cav.beta_b=0,0.2"], max_points=5)
+
+
 @pytest.mark.parametrize("grid, message", [
     ("cav.beta=0:x:0.05", r"--grid cav.beta=0:x:0.05: 'x' is not a number"),
     ("cav.beta=1:0:0.05", r"empty range \(stop 0 < start 1\)"),
@@ -48,9 +79,10 @@ def test_ranges_are_inclusive_decimal_grids():
     ("cav.beta=1,,2", r"empty value"),
     ("cav.bta=0:1:0.5", r"--grid cav.bta=0.0: .*unknown key 'bta'"),
     ("nosuch.beta=0:1", r"unknown key 'nosuch.beta'"),
-    ("cav.beta=-1:1:0.5", r"--grid cav.beta=-1.0: .*ATC.beta = -1.0: must be in \[0, inf\] 1/s"),
-    ("n_behind=0:3", r"n_behind = 0: must be an integer >= 1"),
-    ("n_behind=1:3:0.5", r"--grid n_behind=1.0: n_behind = 1.0: must be an integer >= 1"),
+    # the bounds themselves are scenario.py's: only that the axis and the field are named is checked here
+    ("cav.beta=-1:1:0.5", r"--grid cav.beta=-1.0: vehicles\[cav\]: ATC.beta = -1.0: must be in \[0, "),
+    ("n_behind=0:3", r"--grid n_behind=0: n_behind = 0: must be an integer"),
+    ("n_behind=1:3:0.5", r"--grid n_behind=1.0: n_behind = 1.0: must be an integer"),
 ])
 def test_bad_grids_are_one_clear_error(grid, message):
     with pytest.raises(SweepError, match=message):
@@ -202,3 +234,74 @@ def test_dask_local_cluster(tmp_path):
     assert (tmp_path / "batch" / CSV_NAME).read_bytes() == (ref / CSV_NAME).read_bytes()
     assert [r["status"] for r in sumo.rows] == ["ok", "ok"]
     assert not math.isnan(sumo.column("energy_chv")[1])
+
+
+# ----------------------------------------------------------------------------------------------------------
+# the --out folder: read and checked before anything is written
+def test_a_last_line_cut_inside_its_last_cell_is_recomputed(tmp_path):
+    # a cut inside the last cell leaves the right number of cells but a wrong number: the line has no
+    # newline, so it is the one an interruption cut, and it is recomputed
+    run_sweep("fig5-atc", SMALL, executor=InlineExecutor(), out=tmp_path, progress=False)
+    reference = (tmp_path / CSV_NAME).read_bytes()
+    (tmp_path / CSV_NAME).write_bytes(reference[:-3])
+    res = run_sweep("fig5-atc", SMALL, executor=InlineExecutor(), out=tmp_path, progress=False)
+    assert res.computed == 1 and (tmp_path / CSV_NAME).read_bytes() == reference
+
+
+@pytest.mark.parametrize("name, content, message", [
+    (META_NAME, b"\xff\xfe\x00garbage", r"sweep.json' is corrupt \(not UTF-8 text at byte 0\)"),
+    (META_NAME, b'{"scenario": "fig5-atc", "grid": {', r"sweep.json' is corrupt \(invalid JSON: .* line 1"),
+    (META_NAME, b"[1, 2]", r"sweep.json' is corrupt \(not a sweep record"),
+    (CSV_NAME, b"\x89PNG\r\n\x1a\n\x00\x00", r"sweep.csv' is corrupt \(not UTF-8 text at byte 0\)"),
+    (CSV_NAME, b"a,b,c\n1,2,3\n", r"sweep.csv': its header has other columns than this sweep"),
+])
+def test_a_corrupt_store_is_one_error_and_left_untouched(tmp_path, name, content, message):
+    run_sweep("fig5-atc", ["cav.beta=0.5"], executor=InlineExecutor(), out=tmp_path, progress=False)
+    (tmp_path / name).write_bytes(content)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    with pytest.raises(SweepError, match=message):
+        run_sweep("fig5-atc", ["cav.beta=0.5"], executor=InlineExecutor(), out=tmp_path, progress=False)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+
+
+def test_corrupt_rows_are_refused_not_skipped(tmp_path):
+    run_sweep("fig5-atc", SMALL, executor=InlineExecutor(), out=tmp_path, progress=False)
+    lines = (tmp_path / CSV_NAME).read_text().splitlines(keepends=True)
+    for bad, message in ((lines[2].replace(",ok,", ",ok,x,", 1), r"line 3 has \d+ cells, the header \d+"),
+                         (lines[2].replace(",false,", ",maybe,", 1), r"line 3: collision = 'maybe'"),
+                         ("0.9" + lines[2][3:], r"line 3: cav.beta=0.9;cav.beta_b=0.2 is not a point"),
+                         (lines[2][:-20] + "\0" + lines[2][-19:], r"line 3: min_headway_hv9 = .* not a number")):
+        (tmp_path / CSV_NAME).write_text("".join(lines[:2] + [bad] + lines[3:]))
+        with pytest.raises(SweepError, match=message):
+            run_sweep("fig5-atc", SMALL, executor=InlineExecutor(), out=tmp_path, progress=False)
+
+
+def test_a_refused_folder_gets_nothing_written(tmp_path):
+    # a folder with another sweep's CSV but no sweep.json: refused, and no sweep.json appears in it
+    (tmp_path / CSV_NAME).write_text("x,y\n1,2\n")
+    with pytest.raises(SweepError, match="header has other columns"):
+        run_sweep("fig5-atc", ["cav.beta=0.5"], executor=InlineExecutor(), out=tmp_path, progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [CSV_NAME]
+    meta = tmp_path / "other"
+    run_sweep("fig5-atc", ["cav.beta=0.5"], executor=InlineExecutor(), out=meta, progress=False)
+    assert json.loads((meta / META_NAME).read_text())["grid"] == {"cav.beta": ["0.5"]}
+
+
+def test_no_finished_run_leaves_no_folder(tmp_path):
+    out = tmp_path / "a" / "b"
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep("fig5-atc", SMALL, executor=_InterruptAfter(0), out=out, chunk_size=1, progress=False)
+    assert list(tmp_path.iterdir()) == []            # not even the folders it made for --out
+
+
+def test_signals_are_deferred_to_the_end_of_the_block():
+    with pytest.raises(KeyboardInterrupt):
+        with signals_deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)                           # the handler runs meanwhile and only records it
+            reached = True
+    assert reached
+    with signals_deferred(deliver=False):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
