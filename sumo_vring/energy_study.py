@@ -9,25 +9,33 @@
 
 Both are sweeps (:mod:`sumo_vring.sweep`) on either engine. Computation returns data objects; the plot
 functions take them plus an optional matplotlib ``ax`` and return the artists.
-``python -m sumo_vring.energy --out DIR [--engine batch|sumo]`` regenerates everything (:func:`main`).
+``python -m sumo_vring.energy_study --out DIR [--engine batch|sumo]`` (or ``python -m sumo_vring.energy``)
+regenerates everything (:func:`main`). Its four files are written all or nothing: ``--out`` is checked before
+anything is computed, every file is written under a temporary name and the four are renamed into place
+together at the end, so an error or Ctrl-C never leaves a partial (or mixed old and new) file set.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import math
-import sys
+import os
+import tempfile
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from sumo_vring.atomic import atomic_write, replacing
-from sumo_vring.scenario import ScenarioError, load_scenario
-from sumo_vring.sweep import Axis, SweepError, dask_executor, run_sweep
+from sumo_vring.atomic import atomic_write, current_umask, replacing
+from sumo_vring.cli_common import OneLineParser, run_command
+from sumo_vring.errors import OutputError
+from sumo_vring.outputs import OutputRoot, check_out
+from sumo_vring.scenario import load_scenario
+from sumo_vring.sweep import Axis, check_workers, run_sweep, scheduler_executor, signals_deferred
 
 ACC_PRESET, ATC_PRESET = "fig5-acc", "fig5-atc"
 EGO, CHV = "cav", "chv"
@@ -35,6 +43,9 @@ EGO, CHV = "cav", "chv"
 BETA_GRID = "cav.beta=0:1:0.05"
 BETA_B_GRID = "cav.beta_b=0:0.3:0.01"
 N_GRID = "n_behind=1:20"
+#: what the command line writes into --out, all or nothing
+OUTPUT_FILES = ("energy_map.csv", "savings.csv", "energy_map.png", "savings.png")
+PROG = "sumo_vring.energy_study"
 
 
 def point_gains(preset: str) -> tuple[float, float]:
@@ -200,38 +211,88 @@ def _save(fig, path: Path) -> None:
         fig.savefig(tmp, dpi=150)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sumo_vring.energy",
-                                description="Regenerate the Fig. 6 energy study (energy map and savings).")
-    p.add_argument("--out", required=True, help="output folder")
+def write_all(out: Path, writers: Mapping[str, Callable[[Path], None]], *,
+              on_written: Callable[[], None] = lambda: None) -> None:
+    """Write ``out/<name>`` through ``writers[name](tmp_path)`` for every name, all or nothing.
+
+    Every file is written under a hidden temporary name in ``out`` first; only when all are written are
+    they renamed into place, one after another with Ctrl-C / SIGTERM deferred, and ``on_written`` is
+    called. An error or interruption before that removes the temporary files and leaves ``out`` as it was."""
+    temps: dict[str, Path] = {}
+    try:
+        for name, write in writers.items():
+            stem, suffix = os.path.splitext(name)
+            fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=suffix, dir=out)
+            os.close(fd)
+            temps[name] = Path(tmp)
+            write(Path(tmp))
+        mode = 0o666 & ~current_umask()
+        with signals_deferred():
+            for tmp in temps.values():
+                os.chmod(tmp, mode)
+            for name in list(temps):
+                os.replace(temps[name], out / name)
+                del temps[name]
+            on_written()
+    finally:
+        for tmp in temps.values():
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+
+
+def write_study(out: Path, m: EnergyMap, s: Savings, *, on_written: Callable[[], None] = lambda: None) -> None:
+    """The four files of the study in ``out`` (:data:`OUTPUT_FILES`), all or nothing (:func:`write_all`)."""
+    from matplotlib.figure import Figure
+
+    def map_png(path: Path) -> None:
+        fig = Figure(figsize=(11, 4.2))
+        plot_energy_map(m, fig.add_subplot(1, 2, 1))
+        plot_energy_map(m, fig.add_subplot(1, 2, 2), quantity="ego_min_headway")
+        _save(fig, path)
+
+    def savings_png(path: Path) -> None:
+        fig = Figure(figsize=(5.5, 4.2))
+        plot_savings(s, fig.add_subplot())
+        _save(fig, path)
+
+    write_all(out, {"energy_map.csv": lambda path: write_map_csv(m, path),
+                    "savings.csv": lambda path: write_savings_csv(s, path),
+                    "energy_map.png": map_png, "savings.png": savings_png}, on_written=on_written)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = OneLineParser(prog="python -m sumo_vring.energy_study",
+                      description="Regenerate the Fig. 6 energy study (energy map and savings).")
+    p.add_argument("--out", required=True, help=f"output folder ({', '.join(OUTPUT_FILES)})")
     p.add_argument("--engine", choices=("batch", "sumo"), default="batch")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="dask.distributed scheduler address")
-    p.add_argument("--no-progress", action="store_true")
-    args = p.parse_args(argv)
-    prog = "sumo_vring.energy"
-    try:
-        if args.workers is not None and args.workers < 1:
-            raise SweepError(f"--workers {args.workers}: must be >= 1")
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        executor = dask_executor(args.scheduler) if args.scheduler else None
-        kw = dict(executor=executor, workers=args.workers, progress=not args.no_progress)
-        m = energy_map(args.engine, **kw)
-        s = savings(args.engine, **kw)
-    except (SweepError, ScenarioError) as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
-    write_map_csv(m, out / "energy_map.csv")
-    write_savings_csv(s, out / "savings.csv")
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(11, 4.2))
-    plot_energy_map(m, fig.add_subplot(1, 2, 1))
-    plot_energy_map(m, fig.add_subplot(1, 2, 2), quantity="ego_min_headway")
-    _save(fig, out / "energy_map.png")
-    fig = Figure(figsize=(5.5, 4.2))
-    plot_savings(s, fig.add_subplot())
-    _save(fig, out / "savings.png")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bars (by default they show when stderr is a terminal)")
+    return p
+
+
+def _body(args: argparse.Namespace, state: dict[str, str]) -> int:
+    check_workers("--workers", args.workers, local=args.scheduler is None)
+    if not args.out.strip():
+        raise OutputError(f"--out {args.out!r}: must name a folder")
+    out = check_out(args.out, files=OUTPUT_FILES)
+    with OutputRoot(out) as root:
+        try:                    # make --out now, so an unusable location fails before the study runs
+            root.ensure()
+            tempfile.TemporaryFile(dir=out).close()
+        except OSError as exc:
+            raise OutputError(f"--out {str(out)!r}: cannot write there: {exc.strerror or exc}") from None
+        with scheduler_executor(args.scheduler) as executor:
+            kw = dict(executor=executor, workers=args.workers, progress=False if args.no_progress else None)
+            m = energy_map(args.engine, **kw)
+            s = savings(args.engine, **kw)
+        check_out(out, files=OUTPUT_FILES)      # still usable after the long computation?
+        try:
+            write_study(out, m, s, on_written=lambda: state.update(kept=f"the complete study was already "
+                                                                         f"written to {out}"))
+        except OSError as exc:                  # e.g. --out removed while the study ran
+            raise OutputError(f"--out {str(out)!r}: cannot write the study: {exc.strerror or exc}") from None
     bad = int(np.sum(m.status != "ok"))
     ego5, chv14 = s.ego_saving_pct[s.n >= 5], s.chv_saving_pct[s.n >= 14]
     print(f"energy map: {m.status.size} runs ({bad} not ok); ego w_0(t_f) in "
@@ -245,5 +306,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if missing:
         print(f"savings: no value for N = {', '.join(map(str, missing))}: a run collided or went unstable "
               f"(empty cells in savings.csv)")
-    print(f"-> {out}/energy_map.csv, savings.csv, energy_map.png, savings.png")
+    print(f"-> {out}/{', '.join(OUTPUT_FILES)}")
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line: exit 0 done, 2 bad input (one line, nothing written), 130 / 143 interrupted
+    (nothing written: the files appear only all together at the end)."""
+    args = build_parser().parse_args(argv)
+    state = {"kept": "nothing written"}
+    return run_command(PROG, lambda: _body(args, state), kept=lambda: state["kept"])
+
+
+if __name__ == "__main__":
+    from sumo_vring.energy_study import main as _main  # run under the importable name (pickling, dask)
+    raise SystemExit(_main())

@@ -109,3 +109,27 @@ def test_measured_values_documented_in_docs(study):
     assert sav[20]["ego_energy_acc"] == "" and sav[20]["chv_saving_pct"] == ""
     chv = [float(sav[n]["chv_saving_pct"]) for n in range(14, 20)]
     assert max(chv) > 10 and min(chv) < 3                               # paper: about 6-8 % for N >= 14
+
+
+# ----------------------------------------------------------------------------------------------------------
+def test_the_files_are_written_all_or_nothing(tmp_path):
+    old = {name: f"old {name}".encode() for name in es.OUTPUT_FILES}
+    for name, data in old.items():
+        (tmp_path / name).write_bytes(data)
+
+    def new(path):
+        path.write_text("new")
+
+    def interrupted(path):
+        path.write_text("half")
+        raise KeyboardInterrupt
+
+    done = []
+    with pytest.raises(KeyboardInterrupt):      # Ctrl-C while the third file is being written
+        es.write_all(tmp_path, {"energy_map.csv": new, "savings.csv": new, "energy_map.png": interrupted,
+                                "savings.png": new}, on_written=lambda: done.append(1))
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == old     # no new file, no temporary one
+    assert done == []
+    es.write_all(tmp_path, dict.fromkeys(es.OUTPUT_FILES, new), on_written=lambda: done.append(1))
+    assert {p.name: p.read_text() for p in tmp_path.iterdir()} == dict.fromkeys(es.OUTPUT_FILES, "new")
+    assert done == [1]
