@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sumo_vring.analysis.errors import AnalysisError
-from sumo_vring.analysis.params import OMEGA_MAX, ChainParams, check_n, check_param, forced
+from sumo_vring.analysis.params import (OMEGA_MAX, SIZE_MAX, ChainParams, check_n, check_param, forced,
+                                        has_headway_term)
 from sumo_vring.analysis.stability import LOWFREQ_STEP, check_omega_range
 from sumo_vring.analysis.transfer import chain_parts, ego_coefficients
 from sumo_vring.atomic import replacing
@@ -35,6 +36,9 @@ WIND_STEP = 0.25         #: frequency step of the phase accumulation beyond omeg
 GAIN_REFINE = 0.9        #: pixels whose grid max |G| exceeds this get a refined peak [-]
 GOLDEN_ITER = 40
 CHUNK = 3_000_000        #: complex values per chunk (memory bound)
+PHASE_STEP = np.pi / 4   #: a phase increment of R between grid points above this is resolved further [rad]
+REFINE_SPLIT = 8         #: parts an unresolved frequency interval is split into
+REFINE_DEPTH = 5         #: levels of splitting (8^5 = 32768 times finer); still unresolved: a root on the axis
 
 PLANT_UNSTABLE, STRING_UNSTABLE, STRING_STABLE = 0, 1, 2
 
@@ -53,23 +57,49 @@ class ChartGrid:
     paper_classes: np.ndarray | None = None   #: same with the paper's decomposition (plant part)
 
     def to_npz(self, path) -> None:
-        extra = {} if self.paper_classes is None else {"paper_classes": self.paper_classes}
+        """Keys x, y, classes, max_gain, unstable_roots, n, controller, plane (written atomically)."""
         with replacing(path) as tmp:
-            np.savez_compressed(tmp, x=self.x, y=self.y, classes=self.classes, max_gain=self.max_gain,
-                                unstable_roots=self.unstable_roots, n=self.n, controller=self.controller,
-                                plane=np.array(self.plane), **extra)
+            self.write_npz(tmp)
 
     def to_csv(self, path) -> None:
+        """Columns x, y, class, max_gain, unstable_roots, one row per pixel (written atomically)."""
+        with replacing(path) as tmp:
+            self.write_csv(tmp)
+
+    def write_npz(self, path) -> None:
+        """:meth:`to_npz` without the temporary file (``path`` must end in .npz)."""
+        extra = {} if self.paper_classes is None else {"paper_classes": self.paper_classes}
+        np.savez_compressed(path, x=self.x, y=self.y, classes=self.classes, max_gain=self.max_gain,
+                            unstable_roots=self.unstable_roots, n=self.n, controller=self.controller,
+                            plane=np.array(self.plane), **extra)
+
+    def write_csv(self, path) -> None:
+        """:meth:`to_csv` without the temporary file."""
         xx, yy = np.meshgrid(self.x, self.y)
         rows = np.column_stack([xx.ravel(), yy.ravel(), self.classes.ravel(), self.max_gain.ravel(),
                                 self.unstable_roots.ravel()])
-        with replacing(path) as tmp:
-            np.savetxt(tmp, rows, delimiter=",", fmt=["%.10g", "%.10g", "%d", "%.10g", "%d"],
-                       header=f"{self.plane[0]},{self.plane[1]},class,max_gain,unstable_roots", comments="")
+        np.savetxt(path, rows, delimiter=",", fmt=["%.10g", "%.10g", "%d", "%.10g", "%d"],
+                   header=f"{self.plane[0]},{self.plane[1]},class,max_gain,unstable_roots", comments="")
+
+
+NAMES = ("alpha", "beta", "beta_b", "sigma", "kappa", "alpha_h", "beta_h", "tau", "kappa_h")
+HUMAN_NAMES = ("alpha_h", "beta_h", "tau", "kappa_h")
 
 
 def _grid_params(p: ChainParams, plane, xs, ys) -> ChainParams:
     return p.with_(**{plane[0]: xs, plane[1]: ys})
+
+
+def _take(p: ChainParams, index, names=NAMES) -> ChainParams:
+    """The parameters of some pixels: 2-d (grid) fields indexed by ``index``, scalars kept."""
+    return p.with_(**{k: np.asarray(getattr(p, k))[index] if np.ndim(getattr(p, k)) == 2 else getattr(p, k)
+                      for k in names})
+
+
+def _expand(p: ChainParams, names=NAMES) -> ChainParams:
+    """Array fields get a trailing frequency axis."""
+    return p.with_(**{k: np.asarray(getattr(p, k))[..., None] if np.ndim(getattr(p, k)) else getattr(p, k)
+                      for k in names})
 
 
 def _omega_end(controller: str, p: ChainParams, n: int) -> float:
@@ -80,24 +110,67 @@ def _omega_end(controller: str, p: ChainParams, n: int) -> float:
     return max(2.0 * OMEGA_MAX, 2.0 * (b + np.sqrt(b * b + 4 * c)) + 1.0)
 
 
-def _winding(r0, r, w_end, degree):
-    """Z = deg/2 - Delta arg R / pi from R(0) (r0) and R on the grid (last axis)."""
-    dphi = np.angle(r[..., 0] * np.conj(r0)) + np.sum(np.angle(r[..., 1:] * np.conj(r[..., :-1])), axis=-1)
+def _phase_sum(r_at, ra, rb, wa, wb, depth=0):
+    """Sum of the phase increments of R over the intervals [wa, wb] (last axis), each resolved: an increment
+    above PHASE_STEP is split in REFINE_SPLIT parts (R from ``r_at(index, w)``, index into the leading axes),
+    down to REFINE_DEPTH levels. Returns (phase sum over the last axis, unresolved flag per leading index)."""
+    d = np.angle(rb * np.conj(ra))
+    bad = ~(np.abs(d) <= PHASE_STEP)          # NaN counts as bad
+    lead = d.shape[:-1]
+    unresolved = np.zeros(lead, bool)
+    if bad.any():
+        if depth == REFINE_DEPTH:
+            unresolved = bad.any(axis=-1)
+        else:
+            where = np.nonzero(bad)
+            t = np.linspace(0.0, 1.0, REFINE_SPLIT + 1)
+            a, b = wa[where], wb[where]
+            ww = a[:, None] + (b - a)[:, None] * t
+            pix = where[:-1]
+            inner = r_at(pix, ww[:, 1:-1])
+            rr = np.concatenate([ra[where][:, None], inner, rb[where][:, None]], axis=-1)
+            sub, sub_bad = _phase_sum(lambda i, w: r_at(tuple(q[i[0]] for q in pix), w), rr[:, :-1], rr[:, 1:],
+                                      ww[:, :-1], ww[:, 1:], depth + 1)
+            d = d.copy()
+            d[where] = sub
+            if pix:
+                np.logical_or.at(unresolved, pix, sub_bad)
+            else:
+                unresolved = unresolved | sub_bad.any()
+    return d.sum(axis=-1), unresolved
+
+
+def _count_rhp(r_at, r0, w, w_end, degree, r=None):
+    """Roots of R with Re s > 0 by the argument principle (module docstring): Z = deg/2 - Delta arg R / pi on
+    the grid 0, w[0], ..., w[-1] = w_end, every increment resolved (:func:`_phase_sum`). ``r_at(index, w)``
+    gives R at the frequencies ``w`` (last axis) for the pixels ``index``; ``r``: R on ``w`` if already known.
+    Returns (Z, unresolved)."""
+    lead = np.shape(r0)
+    wa = np.broadcast_to(np.concatenate([[0.0], w[:-1]]), lead + (w.size,))
+    wb = np.broadcast_to(w, lead + (w.size,))
+    if r is None:
+        r = np.broadcast_to(r_at(tuple(np.indices(lead)), w), wb.shape)
+    ra = np.concatenate([np.asarray(r0)[..., None], r[..., :-1]], axis=-1)
+    dphi, unresolved = _phase_sum(r_at, ra, r, wa, wb)
     dphi -= np.angle(r[..., -1] / (1j * w_end) ** degree)
-    return np.rint(degree / 2.0 - dphi / np.pi).astype(int)
+    return np.rint(degree / 2.0 - dphi / np.pi).astype(int), unresolved
 
 
-def _human_unstable(p: ChainParams, shape) -> np.ndarray:
-    """Z_H: unstable roots of one human driver's D_H(s) (broadcast to ``shape``)."""
-    hp = ChainParams(alpha_h=p.alpha_h, beta_h=p.beta_h, tau=p.tau, kappa_h=p.kappa_h)
+def _human_unstable(p: ChainParams, shape, index=None) -> np.ndarray:
+    """Z_H: unstable roots of one human driver's D_H(s) (for the pixels ``index`` of the grid, or all)."""
+    hp = ChainParams(**{k: getattr(p, k) for k in HUMAN_NAMES})
+    if index is not None:
+        hp = _take(hp, index, HUMAN_NAMES)
     wend = _omega_end("human", hp, 0)
-    w = np.concatenate([np.linspace(1e-3, wend, int(wend / (WIND_STEP / 2)) + 2)])
-    s0 = np.zeros(1, complex)
-    expand = lambda q: q.with_(**{k: np.asarray(getattr(q, k))[..., None] for k in ("alpha_h", "beta_h", "tau", "kappa_h")})
-    _, r, deg = chain_parts("human", expand(hp), 0, 1j * w)
-    _, r0, _ = chain_parts("human", expand(hp), 0, s0)
-    z = _winding(r0[..., 0], r, wend, 2)
-    z = np.where(np.abs(r0[..., 0]) > 1e-12, z, 1)
+    w = np.linspace(1e-3, wend, int(wend / (WIND_STEP / 2)) + 2)
+
+    def r_at(i, ww):
+        q = _expand(_take(hp, i, HUMAN_NAMES), HUMAN_NAMES)
+        return chain_parts("human", q, 0, 1j * ww)[1]
+
+    r0 = chain_parts("human", hp, 0, np.zeros(np.shape(hp.alpha_h), complex))[1]
+    z, unresolved = _count_rhp(r_at, np.asarray(r0, complex), w, wend, 2)
+    z = np.where((np.abs(r0) > 1e-12) & ~unresolved, z, 1)     # a root on the axis: not stable
     return np.broadcast_to(z, shape)
 
 
@@ -125,7 +198,11 @@ def _g(controller, p, n, s):
 
 def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: ChainParams = ChainParams(),
              omega_max: float = OMEGA_MAX, paper_decomposition: bool = False) -> ChartGrid:
-    """Classify the grid x (plane[0]) by y (plane[1]) for the controller followed by N humans."""
+    """Classify the grid x (plane[0]) by y (plane[1]) for the controller followed by N humans.
+
+    Convention at alpha = 0 (see :mod:`sumo_vring.analysis.params`): a pixel where the ego (ACC, ATC, human)
+    or the humans have a zero headway coefficient (alpha kappa = 0, alpha_H kappa_H = 0) is on the s = 0
+    plant boundary: plant unstable (class 0)."""
     n = check_n(n)
     if len(plane) != 2 or plane[0] == plane[1]:
         raise AnalysisError(f"plane = {plane!r}: must name two different parameters")
@@ -134,8 +211,15 @@ def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: Chai
     check_omega_range(0.0, omega_max)
     x = np.asarray(x, float)
     y = np.asarray(y, float)
-    if x.ndim != 1 or y.ndim != 1 or x.size < 2 or y.size < 2:
-        raise AnalysisError("grid: x and y must be 1-d with at least 2 values each")
+    if x.ndim != 1 or y.ndim != 1 or not (2 <= x.size <= SIZE_MAX and 2 <= y.size <= SIZE_MAX):
+        raise AnalysisError(f"grid: x and y must be 1-d with 2 to {SIZE_MAX} values each")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise AnalysisError("grid: x and y must be finite")
+    with np.errstate(all="ignore"):       # overflow of |G| = |T| |T_H|^N at large N is inf, not a warning
+        return _classify(controller, tuple(plane), x, y, n, params, omega_max, paper_decomposition)
+
+
+def _classify(controller, plane, x, y, n, params, omega_max, paper_decomposition) -> ChartGrid:
     shape = (y.size, x.size)
     xs, ys = np.broadcast_to(x[None, :], shape), np.broadcast_to(y[:, None], shape)
     p = forced(controller, _grid_params(params, plane, xs, ys))
@@ -148,36 +232,48 @@ def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: Chai
     rows = max(1, int(CHUNK // (x.size * w.size)))
     z = np.zeros(shape, int)
     zd = np.zeros(shape, int) if paper_decomposition else None
+    zh = np.zeros(shape, int)
     gmax = np.zeros(shape)
     kmax = np.zeros(shape, int)
     r0_ok = np.zeros(shape, bool)
-    names = [f for f in ("alpha", "beta", "beta_b", "sigma", "kappa", "alpha_h", "beta_h", "tau", "kappa_h")]
+    human_grid = any(np.ndim(getattr(p, k)) == 2 for k in HUMAN_NAMES)
+    if n > 0 and not human_grid:
+        zh[:] = _human_unstable(p, ())
     for i0 in range(0, y.size, rows):
         sl = slice(i0, min(y.size, i0 + rows))
-        pc = p.with_(**{k: np.asarray(getattr(p, k))[sl][..., None] if np.ndim(getattr(p, k)) == 2
-                        else getattr(p, k) for k in names})
-        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            num, r, deg = chain_parts(controller, pc, n, 1j * w)
-            _, r0, _ = chain_parts(controller, pc, n, np.zeros(1, complex))
-            ratio = np.abs(num[..., in_str]) / np.abs(r[..., in_str])
-        deg = np.broadcast_to(deg, r0.shape)[..., 0]
-        r0 = r0[..., 0]
-        z[sl] = _winding(r0, r, w_end, deg)
-        r0_ok[sl] = np.abs(r0) > 1e-12
+        pc = _take(p, sl)
+
+        def r_at(i, ww, pc=pc):
+            return chain_parts(controller, _expand(_take(pc, i)), n, 1j * ww)[1]
+
+        num, r, _ = chain_parts(controller, _expand(pc), n, 1j * w)
+        _, r0, deg = chain_parts(controller, pc, n, np.zeros(1, complex))
+        ratio = np.abs(num[..., in_str]) / np.abs(r[..., in_str])
+        r0 = np.broadcast_to(r0, (sl.stop - sl.start, x.size))
+        deg = np.broadcast_to(deg, r0.shape)
+        z[sl], unresolved = _count_rhp(r_at, r0, w, w_end, deg, np.broadcast_to(r, r0.shape + w.shape))
+        r0_ok[sl] = (np.abs(r0) > 1e-12) & ~unresolved
         gmax[sl] = ratio.max(axis=-1)
         kmax[sl] = ratio.argmax(axis=-1)
+        if n > 0 and human_grid:
+            zh[sl] = _human_unstable(p, (sl.stop - sl.start, x.size), sl)
         if paper_decomposition:
             c_h, c_v, c_a, c_b, delay = ego_coefficients(controller, pc)
             ego = ChainParams(alpha_h=c_h, beta_h=-c_v - c_h, kappa_h=1.0, tau=delay)  # D of T_B as a "human"
             ego = ego.with_(alpha_h=np.where(np.asarray(c_h) != 0, c_h, 0.0))
-            _, rd, degd = chain_parts("human", ego, 0, 1j * w)
-            _, rd0, _ = chain_parts("human", ego, 0, np.zeros(1, complex))
-            zd[sl] = _winding(rd0[..., 0], rd, w_end, 2)
-    zh = _human_unstable(p, shape) if n > 0 else np.zeros(shape, int)
+
+            def rd_at(i, ww, ego=ego):
+                return chain_parts("human", _expand(_take(ego, i, HUMAN_NAMES), HUMAN_NAMES), 0, 1j * ww)[1]
+
+            rd0 = chain_parts("human", ego, 0, np.zeros(1, complex))[1]
+            zd[sl] = _count_rhp(rd_at, np.broadcast_to(rd0, r0.shape), w, w_end, 2)[0]
     unstable = z + n * zh
     plant = (unstable == 0) & r0_ok
-    if controller in ("acc", "atc"):   # alpha = 0 is the s = 0 boundary (ATC_plant_1), not CC
-        plant &= np.asarray(p.alpha) * np.asarray(p.kappa) != 0.0
+    c_h = np.asarray(ego_coefficients(controller, p)[0])
+    if has_headway_term(controller):      # alpha kappa = 0: the s = 0 boundary (ATC_plant_1), not stable
+        plant &= c_h != 0.0
+    if n > 0:                             # alpha_H kappa_H = 0: the humans' s = 0 boundary
+        plant &= np.asarray(p.alpha_h) * np.asarray(p.kappa_h) != 0.0
     # refine the peak of every plant-stable pixel near or above |G| = 1
     w_grid = w[in_str]
     need = plant & (gmax > GAIN_REFINE)
@@ -185,15 +281,11 @@ def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: Chai
         idx = np.nonzero(need)
         k = kmax[idx]
         lo, hi = w_grid[np.maximum(k - 1, 0)], w_grid[np.minimum(k + 1, w_grid.size - 1)]
-        flat = p.with_(**{kk: np.asarray(getattr(p, kk))[idx] if np.ndim(getattr(p, kk)) == 2 else getattr(p, kk)
-                          for kk in names})
-        with np.errstate(invalid="ignore", divide="ignore"):
-            peak, _ = _golden_peak(controller, flat, n, lo, hi)
+        peak, _ = _golden_peak(controller, _take(p, idx), n, lo, hi)
         gmax[idx] = np.maximum(gmax[idx], peak)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        gp = np.real(_g(controller, p, n, np.array(LOWFREQ_STEP + 0j)))
-        gm = np.real(_g(controller, p, n, np.array(-LOWFREQ_STEP + 0j)))
-        lf = (np.log(gp) + np.log(gm)) / LOWFREQ_STEP**2
+    gp = np.real(_g(controller, p, n, np.array(LOWFREQ_STEP + 0j)))
+    gm = np.real(_g(controller, p, n, np.array(-LOWFREQ_STEP + 0j)))
+    lf = (np.log(gp) + np.log(gm)) / LOWFREQ_STEP**2
     string = plant & (lf > 0) & (gmax < 1.0)
     classes = np.where(string, STRING_STABLE, np.where(plant, STRING_UNSTABLE, PLANT_UNSTABLE)).astype(np.int8)
     paper = None

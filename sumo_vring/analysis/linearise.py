@@ -30,11 +30,18 @@ class LinearLink:
     c_ahead: tuple[float, ...] = ()     #: du/dv_m, m = 1.. (nearest ahead first) [1/s]
     c_behind: tuple[float, ...] = ()    #: du/dv_n of the connected vehicles behind [1/s]
     delay: float = 0.0                  #: response delay [s]
+    headway_term: bool = True           #: the law has a headway gain (False: CC, TC)
 
     @property
     def uses_headway(self) -> bool:
-        """False for CC/TC (alpha = 0): the headway state is then dropped (no neutral s = 0 mode)."""
+        """False when c_h = 0: the chain then carries no headway state for this vehicle."""
         return self.c_h != 0.0
+
+    @property
+    def neutral_headway(self) -> bool:
+        """A law with a headway term but c_h = alpha kappa = 0: its headway is a marginal s = 0 mode
+        (the s = 0 plant boundary, see :mod:`sumo_vring.analysis.params`)."""
+        return self.headway_term and self.c_h == 0.0
 
 
 def link_from_gains(alpha: float, beta: float, kappa: float, delay: float,
@@ -78,5 +85,7 @@ def linearise(law, v_star: float) -> LinearLink:
         minus[n] -= DIFF_STEP_V
         c_b.append(d(u(b=plus), u(b=minus), DIFF_STEP_V))
     rnd = lambda x: 0.0 if abs(x) < 1e-9 else x  # exact zeros (CC has no headway term) stay exact
-    return LinearLink(c_h=rnd(c_h), c_v=rnd(c_v), c_ahead=tuple(map(rnd, c_a)), c_behind=tuple(map(rnd, c_b)),
-                      delay=float(law.delay))
+    c_h = rnd(c_h)
+    # a law without a headway gain alpha (CC, TC) has no headway term; IDM has none either but c_h != 0
+    return LinearLink(c_h=c_h, c_v=rnd(c_v), c_ahead=tuple(map(rnd, c_a)), c_behind=tuple(map(rnd, c_b)),
+                      delay=float(law.delay), headway_term=c_h != 0.0 or hasattr(law, "alpha"))

@@ -1,24 +1,53 @@
-"""Rightmost characteristic roots of a linear DDE with several discrete delays.
+"""Rightmost characteristic roots of a linear DDE with several discrete delays, and of chains and rings.
 
-1. Spectral collocation of the infinitesimal generator on Chebyshev nodes of [-tau_max, 0] (Breda, Maset,
-   Vermiglio; as in TRACE-DDE / DDE-BIFTOOL): the eigenvalues of a ((n+1) d) x ((n+1) d) matrix
-   approximate the rightmost roots of det Delta(s) = 0, Delta(s) = s I - A0 - sum_k A_k e^{-s tau_k}.
-2. Newton refinement on the scalar characteristic quasi-polynomial f(s) = det Delta(s), with
-   f'/f = tr(Delta^{-1} Delta') (Jacobi's formula).
-Roots are in 1/s (rad/s for the imaginary part).
+Delta(s) = s I - A0 - sum_k A_k e^{-s tau_k}; roots of det Delta(s) = 0 in 1/s (rad/s for Im s).
+
+1. Structure first: det Delta factors exactly, so every factor is solved on its own.
+
+   * Blocks. The strongly connected components of the state graph (state i reads state j) are the diagonal
+     blocks of a block-triangular Delta: det Delta = prod_B det Delta_B. A chain without feedback from behind
+     has one block per vehicle. Identical blocks (N identical human drivers behind an ACC vehicle, the D_H(s)^N
+     of eq. ACC_plant_stability) give the same roots, with multiplicity: exact, no clustering of eigenvalues.
+   * Rings (eq. periodicBC_linear). When every vehicle carries its headway, sum h is conserved: the row w
+     selecting the headways has w Delta(s) = s w for every s. Taking sum h as a coordinate makes Delta block
+     triangular with the 1 x 1 block s: the trivial root s = 0 (fixed ring length) is removed exactly, leaving
+     a DDE of one state fewer (a second root at s = 0, the ring's stability boundary, stays).
+   * Homogeneous rings: M identical vehicles with identical connections are block circulant; with
+     x_j = omega^j x, omega = e^{2 pi i k / M}, Delta factors per Fourier mode k into M complex DDEs of one or
+     two states, det Delta = prod_k det Delta_k (eq. homogeneous_ring_chareq: T_H(s) = omega_k^{-1} for OVM).
+     Mode 0 carries the trivial root (its headway equation is h' = 0, dropped); modes k and M - k are
+     complex conjugates, so only k <= M/2 are solved.
+
+2. Each factor: spectral collocation of the infinitesimal generator on Chebyshev nodes of [-tau_max, 0]
+   (Breda, Maset, Vermiglio; as in TRACE-DDE / DDE-BIFTOOL), with the history kept of the delayed outputs
+   only (one command per vehicle instead of its two states, :func:`generator_matrix`): its rightmost
+   eigenvalues approximate the rightmost roots.
+3. Each of those eigenvalues is refined on its own by Newton on det Delta_B (f'/f = tr(Delta^{-1} Delta'),
+   Jacobi's formula); one whose iteration does not converge close by is kept unrefined (``verified`` False).
+
+Convention (see :mod:`sumo_vring.analysis.params`): for a :class:`Chain`, every vehicle whose law has a
+headway term but c_h = 0 adds a marginal root s = 0 (its neutral headway; in a ring one such headway is the
+trivial one when no other vehicle carries a headway state). A bare :class:`DDE` has no such knowledge.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 from sumo_vring.analysis.chain import Chain, DDE, chain_dde
 from sumo_vring.analysis.errors import AnalysisError
 
-NODES = 24            #: Chebyshev collocation degree n (nodes n+1) per unit of the default problem
-NEWTON_TOL = 1e-13    #: Newton step tolerance [1/s]
+NODES = 24            #: Chebyshev collocation degree n (nodes n+1) per factor
+NEWTON_TOL = 1e-13    #: Newton step tolerance, relative to max(1, |s|) [1/s]
 NEWTON_MAXIT = 30
-ZERO_TOL = 1e-7       #: |s| below this is the trivial s = 0 root of a ring [1/s]
+NEWTON_MOVE = 1e-3    #: a refined root must stay within this of its eigenvalue, relative to max(1, |s|)
+REFINE_EXTRA = 6      #: rightmost eigenvalues refined per factor: the roots asked for plus this many
+REAL_TOL = 1e-9       #: |Im s| below this is a real root [1/s]
+SAME_ROOT = 1e-9      #: refined roots closer than this (relative to max(1, |s|)) are one root
 
 
 def cheb(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -46,41 +75,53 @@ def _lagrange_row(t: np.ndarray, x: float) -> np.ndarray:
 
 
 def generator_matrix(dde: DDE, n: int = NODES) -> np.ndarray:
-    """Collocation matrix of the infinitesimal generator on n+1 Chebyshev nodes of [-tau_max, 0]."""
-    tau_max = max(dde.delays)
+    """Collocation matrix of the infinitesimal generator, with the history kept only of what is delayed.
+
+    Every nonzero row i of A_k is a delayed output z = A_k[i] x entering x_i' as z(t - tau_k) (for a vehicle:
+    its command u~, eq. dyn). The state is (x(t), z at the Chebyshev nodes theta_1..theta_n of [-tau_max, 0)),
+    z(t + theta_0) = z(t) = C x(t); x' = A0 x + sum z(t - tau_k) (barycentric interpolation of z), and
+    dz/dt = dz/dtheta at the nodes. Solutions e^{lambda t} give lambda x = A0 x + sum_k A_k e^{-lambda tau_k} x,
+    the characteristic equation; the matrix has d + n m rows (m delayed outputs) instead of (n + 1) d."""
+    tau_max = max(dde.delays, default=0.0)
     if tau_max <= 0.0:
         raise AnalysisError("delays: the spectral method needs a delay > 0 s")
     d_cheb, t = cheb(n)
+    d_cheb = d_cheb * (2.0 / tau_max)                     # theta = tau_max (t - 1) / 2, t_0 = 1 is theta = 0
     dim = dde.dim
-    big = np.kron(d_cheb * (2.0 / tau_max), np.eye(dim))     # theta = tau_max (t - 1) / 2
-    row0 = np.zeros((dim, (n + 1) * dim))
-    row0[:, :dim] += dde.a0
-    for tau, ak in zip(dde.delays, dde.a):
-        ell = _lagrange_row(t, 2.0 * (-tau) / tau_max + 1.0)
-        row0 += np.kron(ell[None, :], ak)
-    big[:dim, :] = row0
+    outs = [(k, i) for k, ak in enumerate(dde.a) for i in np.flatnonzero(np.any(ak != 0, axis=1))]
+    m = len(outs)
+    c = np.array([dde.a[k][i] for k, i in outs]).reshape(m, dim)
+    dtype = np.result_type(dde.a0, *dde.a)
+    big = np.zeros((dim + n * m, dim + n * m), dtype)
+    big[:dim, :dim] = dde.a0
+    for out, (k, i) in enumerate(outs):
+        ell = _lagrange_row(t, 2.0 * (-dde.delays[k]) / tau_max + 1.0)
+        big[i, :dim] += ell[0] * c[out]
+        big[i, dim + out::m] += ell[1:]
+    big[dim:, :dim] = np.kron(d_cheb[1:, :1], c)
+    big[dim:, dim:] = np.kron(d_cheb[1:, 1:], np.eye(m))
     return big
 
 
 def spectral_roots(dde: DDE, n: int = NODES) -> np.ndarray:
-    """Eigenvalues of the collocated generator, sorted by decreasing real part (unrefined)."""
-    ev = np.linalg.eigvals(generator_matrix(dde, n))
-    return ev[np.argsort(-ev.real)]
+    """Eigenvalues of the collocated generator (or of A0 if there is no delay), by decreasing real part."""
+    if not any(np.any(ak != 0) for ak in dde.a):
+        ev = np.linalg.eigvals(dde.a0)
+    else:
+        ev = np.linalg.eigvals(generator_matrix(dde, n))
+    return ev[np.argsort(-ev.real, kind="stable")]
 
 
-def newton(dde: DDE, s0: complex, deflate_zero: int = 0) -> tuple[complex, bool]:
-    """Newton on f(s) = det Delta(s) / s^deflate_zero; returns (root, converged)."""
+def newton(dde: DDE, s0: complex) -> tuple[complex, bool]:
+    """Newton on f(s) = det Delta(s) from s0; returns (root, converged)."""
     s = complex(s0)
     for _ in range(NEWTON_MAXIT):
-        m = dde.char_matrix(s)
-        dm = dde.char_matrix_derivative(s)
         try:
-            ratio = np.trace(np.linalg.solve(m, dm))      # f'/f of det Delta
-        except np.linalg.LinAlgError:
+            ratio = complex(np.trace(np.linalg.solve(dde.char_matrix(s), dde.char_matrix_derivative(s))))
+        except np.linalg.LinAlgError:    # Delta(s) exactly singular: s is a root
             return s, True
-        ratio -= deflate_zero / s if deflate_zero and s != 0 else 0.0
         if ratio == 0 or not np.isfinite(ratio):
-            return s, np.isfinite(ratio)
+            return s, bool(np.isfinite(ratio))
         step = 1.0 / ratio
         s -= step
         if abs(step) < NEWTON_TOL * max(1.0, abs(s)):
@@ -88,101 +129,184 @@ def newton(dde: DDE, s0: complex, deflate_zero: int = 0) -> tuple[complex, bool]
     return s, False
 
 
-CLUSTER_RADIUS = 0.1   #: eigenvalues closer than this [1/s] are tried as one multiple root
+@dataclass(frozen=True)
+class Spectrum:
+    """Rightmost roots (Im >= 0 of each conjugate pair), by decreasing real part."""
+
+    roots: np.ndarray       #: complex [1/s]
+    mult: np.ndarray        #: multiplicity of each root
+    verified: np.ndarray    #: Newton converged on det Delta at the root (False: collocation eigenvalue only)
+
+    def head(self, count: int) -> "Spectrum":
+        return Spectrum(self.roots[:count], self.mult[:count], self.verified[:count])
 
 
-def _clusters(ev: np.ndarray, radius: float) -> list[np.ndarray]:
-    """Single-linkage groups of eigenvalues (a multiple root of order m splits by ~eps^(1/m))."""
-    left = list(range(ev.size))
-    groups = []
-    while left:
-        group = [left.pop(0)]
-        grew = True
-        while grew:
-            grew = False
-            for j in list(left):
-                if np.min(np.abs(ev[group] - ev[j])) < radius:
-                    group.append(j)
-                    left.remove(j)
-                    grew = True
-        groups.append(ev[group])
-    return groups
+def _sub_dde(dde: DDE, idx: np.ndarray) -> DDE:
+    """The diagonal block of ``dde`` on the states ``idx`` (delays whose block is zero are dropped)."""
+    a0 = dde.a0[np.ix_(idx, idx)]
+    pairs = [(tau, ak[np.ix_(idx, idx)]) for tau, ak in zip(dde.delays, dde.a)]
+    pairs = [(tau, ak) for tau, ak in pairs if np.any(ak != 0)]
+    zeros = np.zeros(idx.size)
+    return DDE(a0, tuple(t for t, _ in pairs), tuple(a for _, a in pairs), zeros, tuple(zeros for _ in pairs), 0)
 
 
-def _log_derivative(dde: DDE, s: complex, deflate: int) -> complex | None:
-    """f'/f of f(s) = det Delta(s) / s^deflate (Jacobi's formula)."""
-    try:
-        r = complex(np.trace(np.linalg.solve(dde.char_matrix(s), dde.char_matrix_derivative(s))))
-    except np.linalg.LinAlgError:
-        return None
-    if deflate and s != 0:
-        r -= deflate / s
-    return r if np.isfinite(r) else None
+def _blocks(dde: DDE) -> list[tuple[DDE, int]]:
+    """Distinct diagonal blocks of the block-triangular form of ``dde`` with how often each occurs."""
+    pattern = dde.a0 != 0
+    for ak in dde.a:
+        pattern = pattern | (ak != 0)
+    _, labels = connected_components(csr_matrix(pattern), directed=True, connection="strong")
+    found: dict[bytes, list] = {}
+    for lab in np.unique(labels):
+        sub = _sub_dde(dde, np.flatnonzero(labels == lab))
+        key = repr(sub.delays).encode() + b"".join(np.ascontiguousarray(m).tobytes() for m in (sub.a0, *sub.a))
+        key += repr(sub.a0.shape).encode()
+        if key in found:
+            found[key][1] += 1
+        else:
+            found[key] = [sub, 1]
+    return [(sub, m) for sub, m in found.values()]
 
 
-def _multiple_root(dde: DDE, group: np.ndarray, deflate: int) -> complex | None:
-    """Newton with multiplicity m = len(group) from the centroid; None unless it is an m-fold root."""
-    m = group.size
-    s = complex(group.mean())
-    for _ in range(NEWTON_MAXIT):
-        ratio = _log_derivative(dde, s, deflate)
-        if ratio is None or ratio == 0:
-            return None
-        step = m / ratio
-        s -= step
-        if abs(step) < NEWTON_TOL * max(1.0, abs(s)):
-            break
-    else:
-        return None
-    eta = 1e-4 * max(1.0, abs(s))
-    r = _log_derivative(dde, s + eta, deflate)
-    if r is None or abs(eta * r - m) > 0.05 or abs(s - group.mean()) > 2 * CLUSTER_RADIUS:
-        return None
-    return s
-
-
-def rightmost_roots(dde: DDE, count: int = 6, n: int = NODES, ring: bool = False,
-                    with_multiplicity: bool = False):
-    """The ``count`` rightmost distinct roots (Im >= 0 of each pair), spectral + Newton refined.
-
-    Exact multiple roots (e.g. D_H(s)^N of N identical humans behind an ACC vehicle) split in the
-    eigenvalue solver by ~eps^(1/m); they are recognised by a converging multiplicity-m Newton iteration
-    from the cluster's centroid. ``ring``: one trivial root s = 0 (fixed ring length) is removed; a
-    second root at s = 0 (the ring stability boundary) is kept.
-    """
+def _factor_roots(dde: DDE, n: int, keep: int, conjugate_symmetric: bool) -> list[tuple[complex, bool]]:
+    """Refined rightmost roots of one factor: (root, verified) for its ``keep`` rightmost eigenvalues
+    (of the upper half plane only if the factor is real, hence conjugate symmetric)."""
     ev = spectral_roots(dde, n)
-    if ring:
-        ev = np.delete(ev, int(np.argmin(np.abs(ev))))
-    deflate = 1 if ring else 0
-    ev = ev[: max(6 * count, 40)]
-    found: list[tuple[complex, int]] = []
-    for group in _clusters(ev, CLUSTER_RADIUS):
-        if group.mean().imag < -1e-9:
-            continue
-        if ring and np.min(np.abs(group)) < ZERO_TOL:
-            found.append((0j, 1))
-            continue
-        s = _multiple_root(dde, group, deflate) if group.size > 1 else None
-        if s is not None:
-            found.append((s, group.size))
-            continue
-        for s0 in group:
-            if s0.imag < -1e-9:
-                continue
-            s, ok = newton(dde, s0, deflate_zero=deflate)
-            found.append((s if ok and abs(s - s0) < 1e-3 * max(1.0, abs(s0)) else s0, 1))
-    roots = np.array([f[0] for f in found])
-    mult = np.array([f[1] for f in found])
-    roots = np.where(np.abs(roots.imag) < 1e-9, roots.real + 0j, roots)
-    order = np.argsort(-roots.real, kind="stable")
-    roots, mult = roots[order][:count], mult[order][:count]
-    return (roots, mult) if with_multiplicity else roots
+    if conjugate_symmetric:
+        ev = ev[ev.imag >= -REAL_TOL]
+    out = []
+    for s0 in ev[:keep]:
+        s, ok = newton(dde, s0)
+        if ok and abs(s - s0) < NEWTON_MOVE * max(1.0, abs(s0)):
+            out.append((s, True))
+        else:
+            out.append((complex(s0), False))
+    return out
+
+
+def _collect(parts: list[tuple[complex, int, bool]], count: int) -> Spectrum:
+    """Upper-half-plane representatives, equal roots merged (multiplicities added), the ``count`` rightmost."""
+    rep = sorted(((complex(s.real, abs(s.imag)) if abs(s.imag) >= REAL_TOL else complex(s.real, 0.0), m, ok)
+                  for s, m, ok in parts), key=lambda item: -item[0].real)
+    merged: list[list] = []
+    for s, m, ok in rep:
+        tol = SAME_ROOT * max(1.0, abs(s))
+        if len(merged) >= count and s.real < merged[-1][0].real - tol:
+            break
+        for item in merged:
+            if abs(item[0] - s) < tol:
+                item[1] += m
+                item[2] = item[2] or ok
+                break
+        else:
+            merged.append([s, m, ok])
+    merged = merged[:count]
+    return Spectrum(np.array([x[0] for x in merged], complex), np.array([x[1] for x in merged], int),
+                    np.array([x[2] for x in merged], bool))
+
+
+def dde_spectrum(dde: DDE, count: int = 6, n: int = NODES) -> Spectrum:
+    """The ``count`` rightmost distinct roots of a real DDE, blockwise (see the module docstring)."""
+    parts = []
+    keep = count + REFINE_EXTRA
+    for sub, m in _blocks(dde):
+        parts += [(s, m, ok) for s, ok in _factor_roots(sub, n, keep, conjugate_symmetric=True)]
+    return _collect(parts, count)
+
+
+# ---- chains and rings -------------------------------------------------------------------------------------
+
+def _circulant(chain: Chain) -> bool:
+    """A ring of identical vehicles with identical connections (block circulant Delta)."""
+    m = chain.size
+    if not chain.ring or m < 2 or any(l != chain.links[0] for l in chain.links):
+        return False
+    offsets = [tuple((j - k) % m for j in b) for k, b in enumerate(chain.behind)]
+    return all(o == offsets[0] for o in offsets)
+
+
+def _mode_dde(chain: Chain, k: int) -> DDE:
+    """Delta_k of Fourier mode k of a homogeneous ring: states (h, v) or (v); x_j = omega^j x (vehicle j
+    follows j - 1, so the m-th vehicle ahead is a factor omega^{-m}, a vehicle d places behind omega^d)."""
+    m = chain.size
+    link = chain.links[0]
+    omega = np.exp(2j * np.pi * k / m)
+    speed = link.c_v + sum(c * omega ** (-(i + 1)) for i, c in enumerate(link.c_ahead))
+    speed += sum(c * omega ** ((j - 0) % m) for c, j in zip(link.c_behind, chain.behind[0]))
+    if link.uses_headway and k != 0:            # h' = v_ahead - v; mode 0: h' = 0, the trivial root, dropped
+        a0 = np.array([[0.0, omega ** -1 - 1.0], [0.0, 0.0]], complex)
+        a = np.array([[0.0, 0.0], [link.c_h, speed]], complex)
+    else:
+        a0 = np.zeros((1, 1), complex)
+        a = np.array([[speed]], complex)
+    zeros = np.zeros(a0.shape[0])
+    return DDE(a0, (float(link.delay),), (a,), zeros, (zeros,), 0)
+
+
+def _ring_reduced(dde: DDE, chain: Chain) -> DDE:
+    """Remove the trivial root of a ring whose every vehicle carries a headway state (module docstring):
+    coordinates with z = sum h in place of the last headway h_j; the reduced Delta drops row and column j and
+    subtracts column j from the other headway columns."""
+    heads = np.array([i for i in range(dde.dim) if i not in dde.speed_index])
+    j = int(heads[-1])
+    others = heads[heads != j]
+    keep = np.array([i for i in range(dde.dim) if i != j])
+
+    def reduce(mat):
+        mat = mat.copy()
+        mat[:, others] -= mat[:, [j]]
+        return mat[np.ix_(keep, keep)]
+
+    zeros = np.zeros(keep.size)
+    return DDE(reduce(dde.a0), dde.delays, tuple(reduce(a) for a in dde.a), zeros, tuple(zeros for _ in dde.a),
+               0)
+
+
+def _marginal_zeros(chain: Chain) -> int:
+    """How many marginal s = 0 roots the neutral headways add (convention of the module docstring).
+
+    An open chain: one per neutral headway. A ring whose dropped headway states (c_h = 0) are all neutral:
+    one fewer, since the trivial root (fixed ring length) is then one of them and not in the reduced DDE."""
+    neutral = sum(l.neutral_headway for l in chain.links)
+    dropped = [l for l in chain.links if not l.uses_headway]
+    if chain.ring and neutral and all(l.neutral_headway for l in dropped):
+        return neutral - 1
+    return neutral
+
+
+def chain_spectrum(chain: Chain, count: int = 6, n: int = NODES) -> Spectrum:
+    """The ``count`` rightmost distinct roots of a chain (or ring: trivial root removed), see the module
+    docstring; marginal roots s = 0 of neutral headways included."""
+    parts: list[tuple[complex, int, bool]] = []
+    keep = count + REFINE_EXTRA
+    if _circulant(chain):
+        m = chain.size
+        for k in range(m // 2 + 1):
+            real = k == 0 or 2 * k == m
+            parts += [(s, 1, ok) for s, ok in _factor_roots(_mode_dde(chain, k), n, keep, conjugate_symmetric=real)]
+    else:
+        dde = chain_dde(chain)
+        if chain.ring and all(l.uses_headway for l in chain.links):
+            dde = _ring_reduced(dde, chain)
+        for sub, m in _blocks(dde):
+            parts += [(s, m, ok) for s, ok in _factor_roots(sub, n, keep, conjugate_symmetric=True)]
+    zeros = _marginal_zeros(chain)
+    if zeros:
+        parts.append((0j, zeros, True))
+    return _collect(parts, count)
+
+
+def rightmost_roots(system: Chain | DDE, count: int = 6, n: int = NODES, with_multiplicity: bool = False):
+    """The ``count`` rightmost distinct roots (Im >= 0 of each pair) of a chain / ring or a DDE, by
+    decreasing real part (see :func:`chain_spectrum`, :func:`dde_spectrum`); with their multiplicities if
+    ``with_multiplicity``."""
+    spec = chain_spectrum(system, count, n) if isinstance(system, Chain) else dde_spectrum(system, count, n)
+    return (spec.roots, spec.mult) if with_multiplicity else spec.roots
 
 
 def chain_rightmost_root(chain: Chain, n: int = NODES) -> complex:
     """Rightmost characteristic root of the whole chain DDE (or ring if ``chain.ring``) [1/s], Im >= 0."""
-    dde = chain_dde(chain)
-    return complex(rightmost_roots(dde, 1, n, ring=chain.ring)[0])
+    return complex(chain_spectrum(chain, 1, n).roots[0])
 
 
 def ring_rightmost_root(laws, v_star: float = 20.0, n: int = NODES, behind=None) -> complex:

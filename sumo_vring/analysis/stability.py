@@ -8,12 +8,17 @@
   together with the omega -> 0 condition P(0) > 0, eq. (string_stability_limit0), evaluated as
   (ln G)''(0) > 0 (|G(i omega)|^2 = 1 - (ln G)''(0) omega^2 + O(omega^4), G real on the real axis);
 * ring stability, eq. (ring_chareq): roots of G(s) = 1 other than the trivial s = 0.
+
+Convention at alpha = 0 (see :mod:`sumo_vring.analysis.params`): a headway gain of zero (alpha = 0 for ACC/ATC,
+alpha_H = 0 for a human driver, or kappa = 0) is a marginal root s = 0, the s = 0 plant boundary: such a
+point is not plant stable, and its rightmost root is s = 0 unless another root lies further right.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, replace
+import math
+from dataclasses import asdict, dataclass
 from typing import Callable, Sequence
 
 import numpy as np
@@ -22,9 +27,9 @@ from scipy.optimize import minimize_scalar
 from sumo_vring.analysis.chain import Chain, DDE, chain_dde
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import LinearLink
-from sumo_vring.analysis.params import OMEGA_MAX, ChainParams, check_controller, check_n
-from sumo_vring.analysis.roots import NODES, newton, rightmost_roots
-from sumo_vring.analysis.transfer import chain_tf, ego_coefficients
+from sumo_vring.analysis.params import OMEGA_MAX, ChainParams, check_controller, check_n, has_headway_term
+from sumo_vring.analysis.roots import NODES, chain_spectrum, rightmost_roots
+from sumo_vring.analysis.transfer import chain_tf, ego_coefficients, head_to_tail
 
 OMEGA_MIN = 1e-4          #: lower end of the string-stability frequency grid [rad/s]
 GRID_LOG = 200            #: log-spaced points on [OMEGA_MIN, OMEGA_SPLIT]
@@ -107,33 +112,49 @@ class PointResult:
             return STRING_STABLE
         return STRING_UNSTABLE_OMEGA0 if self.low_frequency_index < 0.0 else STRING_UNSTABLE_OMEGA
 
+    def to_dict(self) -> dict:
+        """Plain JSON types; non-finite numbers (a ring has no G, hence no max_gain) become None."""
+        return _finite_or_none(asdict(self))
+
     def to_json(self, **kw) -> str:
-        d = asdict(self)
-        d["rightmost_root"] = list(self.rightmost_root)
-        d["roots"] = [list(r) for r in self.roots]
-        d["gain"] = list(self.gain)
-        return json.dumps(d, **kw)
+        """Strict JSON (no NaN / Infinity tokens: they are null)."""
+        return json.dumps(self.to_dict(), allow_nan=False, **kw)
+
+
+def _finite_or_none(x):
+    if isinstance(x, dict):
+        return {k: _finite_or_none(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite_or_none(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
 
 
 def analyse_chain(chain: Chain, omegas: Sequence[float] = (), omega_max: float = OMEGA_MAX,
-                  omega_min: float = 0.0, nodes: int = NODES, count: int = 6) -> PointResult:
-    """Plant and string stability of a chain following a lead (or ring stability if ``chain.ring``)."""
+                  omega_min: float = 0.0, nodes: int = NODES, count: int = 6,
+                  g: Callable | None = None) -> PointResult:
+    """Plant and string stability of a chain following a lead (or ring stability if ``chain.ring``).
+
+    ``g``: G(s) in closed form if known (the same function as :func:`chain_tf` of the chain, cheaper)."""
     check_omega_range(omega_min, omega_max)
-    dde = chain_dde(chain)
-    roots = rightmost_roots(dde, count, nodes, ring=chain.ring)
+    roots = chain_spectrum(chain, count, nodes).roots
     lam = roots[0]
     plant = bool(lam.real < 0.0)
+    tup = tuple((float(r.real), float(r.imag)) for r in roots)
     if chain.ring:
-        return PointResult(float("nan"), float("nan"), (), (float(lam.real), float(abs(lam.imag))), plant, plant,
-                           float("nan"), tuple((float(r.real), float(r.imag)) for r in roots))
-    g = lambda s: chain_tf(dde, s)
+        nan = float("nan")
+        return PointResult(nan, nan, (), (float(lam.real), float(abs(lam.imag))), plant, plant, nan, tup)
+    if g is None:
+        dde = chain_dde(chain)
+        g = lambda s: chain_tf(dde, s)
     near = [r for r in roots if r.real > -SEED_RE and r.imag > 0]
     peak, w_peak = sup_gain(g, omega_min, omega_max, [r.imag for r in near], [abs(r.real) for r in near])
     gains = tuple(float(x) for x in np.abs(g(1j * np.asarray(omegas, dtype=float)))) if len(omegas) else ()
     lf = low_frequency_index(g)
     string = plant and lf > 0.0 and peak < 1.0
     return PointResult(float(peak), float(w_peak), gains, (float(lam.real), float(abs(lam.imag))), plant, string,
-                       lf, tuple((float(r.real), float(r.imag)) for r in roots))
+                       lf, tup)
 
 
 @dataclass(frozen=True)
@@ -146,42 +167,31 @@ class PointCurves:
 
 
 def chain_curves(chain: Chain, omega_min: float = 0.0, omega_max: float = OMEGA_MAX,
-                 count: int = ROOTS_PLOTTED, nodes: int = NODES) -> PointCurves:
-    """The ``count`` rightmost roots of the chain and |G(i omega)| on :func:`frequency_grid` (omega_min, omega_max]."""
+                 count: int = ROOTS_PLOTTED, nodes: int = NODES, g: Callable | None = None) -> PointCurves:
+    """The ``count`` rightmost roots of the chain and |G(i omega)| on :func:`frequency_grid` (omega_min, omega_max].
+
+    Only roots that Newton confirms on det Delta are kept (the deep collocation eigenvalues are not roots),
+    and the rightmost one."""
     check_omega_range(omega_min, omega_max)
-    dde = chain_dde(chain)
-    roots = np.asarray(rightmost_roots(dde, count, nodes, ring=chain.ring), dtype=complex)
-    # deep eigenvalues of the collocation are not roots (Newton left them unrefined): keep verified ones
-    keep = [k for k, r in enumerate(roots) if k == 0 or _is_root(dde, r, chain.ring)]
-    roots = roots[keep]
+    spec = chain_spectrum(chain, count, nodes)
+    keep = spec.verified.copy()
+    keep[:1] = True
+    roots = spec.roots[keep]
     if chain.ring:
         return PointCurves(roots, np.empty(0), np.empty(0))
+    if g is None:
+        dde = chain_dde(chain)
+        g = lambda s: chain_tf(dde, s)
     w = frequency_grid(omega_min, omega_max)
-    return PointCurves(roots, w, np.abs(chain_tf(dde, 1j * w)))
-
-
-def _is_root(dde: DDE, s0: complex, ring: bool) -> bool:
-    """Newton from s0 stays at s0: s0 is a characteristic root, not a collocation artefact."""
-    if ring and s0 == 0:
-        return True
-    s, ok = newton(dde, s0, deflate_zero=1 if ring else 0)
-    return bool(ok and abs(s - s0) < 1e-8 * max(1.0, abs(s0)))
-
-
-def _neutral_headway(controller: str, p: ChainParams) -> bool:
-    """alpha kappa = 0 for ACC/ATC: the s = 0 plant boundary of eq. (ATC_plant_1), a neutral headway mode
-    that the chain (which drops the headway state when c_h = 0) does not carry."""
-    return controller in ("acc", "atc") and float(p.alpha) * float(p.kappa) == 0.0
+    return PointCurves(roots, w, np.abs(g(1j * w)))
 
 
 def point_curves(controller: str, p: ChainParams, n: int, omega_min: float = 0.0, omega_max: float = OMEGA_MAX,
                  count: int = ROOTS_PLOTTED, nodes: int = NODES) -> PointCurves:
-    """:func:`chain_curves` of :func:`params_chain`, with the neutral s = 0 root where :func:`analyse_point` has it."""
+    """:func:`chain_curves` of :func:`params_chain` (G in closed form)."""
     check_controller(controller)
-    c = chain_curves(params_chain(controller, p, n), omega_min, omega_max, count, nodes)
-    if _neutral_headway(controller, p):
-        c = replace(c, roots=np.concatenate([[0j], c.roots])[:count])
-    return c
+    return chain_curves(params_chain(controller, p, n), omega_min, omega_max, count, nodes,
+                        g=lambda s: head_to_tail(controller, p, n, s))
 
 
 def params_chain(controller: str, p: ChainParams, n: int, ring: bool = False) -> Chain:
@@ -189,25 +199,29 @@ def params_chain(controller: str, p: ChainParams, n: int, ring: bool = False) ->
     feedback term beta_B (v_0 - v_0) vanishes, so G = T, eq. Special cases)."""
     n = check_n(n)
     c_h, c_v, c_a, c_b, delay = (float(np.asarray(x)) for x in ego_coefficients(controller, p))
+    term = has_headway_term(controller)
     if n == 0 or c_b == 0.0:
-        ego = LinearLink(c_h, c_v + c_b if n == 0 else c_v, (c_a,), (), delay)
+        ego = LinearLink(c_h, c_v + c_b if n == 0 else c_v, (c_a,), (), delay, term)
     else:
-        ego = LinearLink(c_h, c_v, (c_a,), (c_b,), delay)
-    a_h, b_h = float(p.alpha_h), float(p.beta_h)
-    human = LinearLink(a_h * float(p.kappa_h), -(a_h + b_h), (b_h,), (), float(p.tau))
-    links = (ego,) + (human,) * n
+        ego = LinearLink(c_h, c_v, (c_a,), (c_b,), delay, term)
+    links = (ego,) + (_human(p),) * n
     behind = ((n,) if ego.c_behind else (),) + ((),) * n
     return Chain(links, behind, ring)
 
 
+def _human(p: ChainParams) -> LinearLink:
+    """eq. (HV_matrices)."""
+    a_h, b_h = float(p.alpha_h), float(p.beta_h)
+    return LinearLink(a_h * float(p.kappa_h), -(a_h + b_h), (b_h,), (), float(p.tau))
+
+
 def analyse_point(controller: str, p: ChainParams, n: int, omegas: Sequence[float] = (),
                   omega_max: float = OMEGA_MAX, omega_min: float = 0.0, nodes: int = NODES) -> PointResult:
-    """:func:`analyse_chain` of :func:`params_chain` (what ``python -m sumo_vring.analysis point`` prints)."""
+    """:func:`analyse_chain` of :func:`params_chain` (what ``python -m sumo_vring.analysis point`` prints);
+    G(s) from its closed form, eq. (ATC_H2TTF)."""
     check_controller(controller)
-    res = analyse_chain(params_chain(controller, p, n), omegas, omega_max, omega_min, nodes)
-    if _neutral_headway(controller, p):
-        res = replace(res, rightmost_root=(0.0, 0.0), plant_stable=False, string_stable=False)
-    return res
+    return analyse_chain(params_chain(controller, p, n), omegas, omega_max, omega_min, nodes,
+                         g=lambda s: head_to_tail(controller, p, n, s))
 
 
 @dataclass(frozen=True)
@@ -225,11 +239,10 @@ class Decomposition:
 def decomposition(controller: str, p: ChainParams, n: int, nodes: int = NODES) -> Decomposition:
     n = check_n(n)
     c_h, c_v, c_a, c_b, delay = (float(np.asarray(x)) for x in ego_coefficients(controller, p))
-    ego_alone = Chain((LinearLink(c_h, c_v, (c_a,), (), delay),))
-    a_h, b_h = float(p.alpha_h), float(p.beta_h)
-    human = Chain((LinearLink(a_h * float(p.kappa_h), -(a_h + b_h), (b_h,), (), float(p.tau)),))
+    ego_alone = Chain((LinearLink(c_h, c_v, (c_a,), (), delay, has_headway_term(controller)),))
+    human = Chain((_human(p),))
     full = params_chain(controller, p, n)
-    pick = lambda c: complex(rightmost_roots(chain_dde(c), 1, nodes)[0])
+    pick = lambda c: complex(rightmost_roots(c, 1, nodes)[0])
     ego_r, hum_r, chain_r = pick(ego_alone), pick(human), pick(full)
     # the virtual ring 1 - T_B Gamma = 0 has the same roots as the whole chain when beta_B != 0
     ring_r = chain_r if (c_b != 0.0 and n > 0) else complex(-np.inf)

@@ -104,12 +104,21 @@ def head_to_tail(controller: str, p: ChainParams, n: int, s) -> ArrayC:
         return num / r
 
 
+CHAIN_TF_CELLS = 4_000_000   #: complex matrix entries per batched solve of :func:`chain_tf` (memory bound)
+
+
 def chain_tf(chain: Chain | DDE, s) -> ArrayC:
-    """Head-to-tail G(s) = V_tail / V_lead of any chain (batched solve of Delta(s) X = B(s))."""
+    """Head-to-tail G(s) = V_tail / V_lead of any chain (batched solve of Delta(s) X = B(s), in chunks)."""
     dde = chain if isinstance(chain, DDE) else chain_dde(chain)
     s = np.asarray(s, dtype=complex)
-    x = np.linalg.solve(dde.char_matrix(s), dde.input_vector(s)[..., None])[..., 0]
-    return x[..., dde.out]
+    flat = s.reshape(-1)
+    out = np.empty(flat.shape, complex)
+    step = max(1, CHAIN_TF_CELLS // (dde.dim * dde.dim))
+    for i in range(0, flat.size, step):
+        part = flat[i:i + step]
+        x = np.linalg.solve(dde.char_matrix(part), dde.input_vector(part)[..., None])[..., 0]
+        out[i:i + step] = x[..., dde.out]
+    return out.reshape(s.shape)
 
 
 def amplification(g: Callable | Chain | DDE | np.ndarray, omega) -> np.ndarray:

@@ -7,6 +7,7 @@ from numpy.testing import assert_allclose
 from sumo_vring.analysis import ChainParams, chain_dde
 from sumo_vring.analysis.roots import ring_rightmost_root, rightmost_roots, spectral_roots
 from sumo_vring.analysis.stability import decomposition, params_chain
+from sumo_vring.analysis.transfer import t_atc, t_h
 
 P = ChainParams()
 
@@ -66,7 +67,18 @@ def test_homogeneous_ring_matches_eq_homogeneous_ring_chareq():
     assert_allclose(th**6, 1.0, atol=1e-8)
 
 
-def test_decomposition_is_conservative_but_same_ring_root():
-    # eq. (ATC_plant_stability_decomposition): the virtual-ring roots are the chain's roots
-    d = decomposition("atc", P, 4)
-    assert d.ring_root == d.chain_root and d.paper_plant_stable == d.chain_plant_stable
+def test_decomposition_roots_are_roots_of_their_factors():
+    # eq. (ATC_plant_stability_decomposition), each factor in closed form (eqs. ATC_TF, HV_TF), not the DDE:
+    # the chain's rightmost root solves the virtual ring 1 - T_B(s) Gamma(s) = 0, the ego's root
+    # D_FB(s) = s^2 e^{s sigma} + (alpha + beta + beta_B) s + alpha kappa = 0, the human's D_H(s) = 0
+    n = 4
+    d = decomposition("atc", P, n)
+    lam = complex(*d.chain_root)
+    _, tb = t_atc(lam, P.alpha, P.beta, P.beta_b, P.kappa, P.sigma)
+    assert abs(1 - tb * t_h(lam, P.alpha_h, P.beta_h, P.kappa_h, P.tau) ** n) < 1e-9
+    ego = complex(*d.ego_root)
+    assert abs(ego**2 * np.exp(ego * P.sigma) + (P.alpha + P.beta + P.beta_b) * ego + P.alpha * P.kappa) < 1e-9
+    hum = complex(*d.human_root)
+    assert abs(hum**2 * np.exp(hum * P.tau) + (P.alpha_h + P.beta_h) * hum + P.alpha_h * P.kappa_h) < 1e-9
+    # the paper's condition (ego, human and ring stable) and the whole chain agree at the table's point
+    assert d.paper_plant_stable == d.chain_plant_stable

@@ -44,10 +44,19 @@ def test_general_chain_solve_equals_closed_form(controller):
     assert_allclose(g_chain, g_closed, rtol=1e-10)
 
 
+def test_atc_tf_matches_paper_formula():
+    # eq. (ATC_TF) written out literally: T_F = (beta s + alpha kappa) / D, T_B = beta_B s / D with
+    # D = s^2 e^{s sigma} + (alpha + beta + beta_B) s + alpha kappa
+    s = S
+    d = s**2 * np.exp(s * P.sigma) + (P.alpha + P.beta + P.beta_b) * s + P.alpha * P.kappa
+    tf, tb = t_atc(s, P.alpha, P.beta, P.beta_b, P.kappa, P.sigma)
+    assert_allclose(tf, (P.beta * s + P.alpha * P.kappa) / d, rtol=1e-13)
+    assert_allclose(tb, P.beta_b * s / d, rtol=1e-13)
+
+
 def test_atc_relates_to_acc():
-    # Example 4: T(s) = T_F(s) / (1 - T_B(s))
+    # Example 4: T(s) = T_F(s) / (1 - T_B(s)), T the ACC link TF of eq. (ACC_TF) with the same alpha, beta
     tf, tb = t_atc(S, P.alpha, P.beta, P.beta_b, P.kappa, P.sigma)
-    assert_allclose(tf / (1 - tb), t_acc(S, P.alpha, P.beta + P.beta_b, P.kappa, P.sigma) * 0 + tf / (1 - tb))
     t = t_acc(S, P.alpha, P.beta, P.kappa, P.sigma)
     assert_allclose(tf / (1 - tb), t, rtol=1e-13)
 
