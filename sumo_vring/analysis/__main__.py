@@ -1,8 +1,19 @@
-"""CLI: ``python -m sumo_vring.analysis {chart,point,preset} ...`` (bad input: one stderr line, exit 2).
+"""CLI: ``python -m sumo_vring.analysis {chart,point,preset} ...``
 
-  chart  --controller acc --plane beta,alpha --N 0 1 2 3 4 [--scenario FILE] --out DIR
+  chart  --controller acc --plane beta,alpha --N 0 1 2 3 4 [--scenario FILE] [--size 201] --out DIR
   point  --controller atc --alpha 0.4 --beta 0.5 --beta-b 0.2 --N 10 [--omega W ...] [--plot DIR]  -> JSON
-  preset fig7|fig8 --out DIR
+  preset fig7|fig8 --out DIR [--size 201]
+
+Exit codes (:mod:`sumo_vring.cli_common`): 0 ok; 2 bad input: one line on stderr naming the flag and the
+allowed values, checked before anything is computed, nothing written; 130 Ctrl-C, 143 SIGTERM: one line,
+nothing written (a command's files are renamed into place together at the very end, see
+:mod:`sumo_vring.analysis.output`).
+
+Input checked (bounds in :mod:`sumo_vring.analysis.params`): every number finite and within its bound; a
+parameter flag the controller does not have (``--beta-b`` with ACC, ``--alpha`` with TC/CC, ``--beta`` with
+a human ego ...) or that is an axis of the chart is an error; N in [0, 100]; at most 20 values of N per
+chart; --size in [2, 1001]; frequencies in (0, 100] rad/s; at most 1000 --omega values; a --scenario of at
+most 101 vehicles besides the lead; --out / --plot must be (or be creatable as) a writable folder.
 """
 
 from __future__ import annotations
@@ -12,168 +23,239 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from sumo_vring.analysis.errors import AnalysisError
-from sumo_vring.atomic import atomic_write
-from sumo_vring.analysis.params import CONTROLLERS, OMEGA_MAX, PARAM_NAMES, ChainParams, check_controller, check_n
+from sumo_vring.analysis.params import (BOUNDS, CONTROLLERS, N_MAX, N_VALUES_MAX, OMEGA_BOUND, OMEGA_MAX,
+                                        OMEGAS_MAX, PARAM_NAMES, SIZE_MAX, USES, Bound, ChainParams,
+                                        check_controller, check_n, check_param, check_uses, check_value)
+from sumo_vring.cli_common import run_command
 
-EXIT_BAD_INPUT = 2
+PROG = "python -m sumo_vring.analysis"
+_FREQ = Bound(0.0, OMEGA_BOUND, lo_open=True, unit="rad/s")
+_FREQ_MIN = Bound(0.0, OMEGA_BOUND, unit="rad/s")
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, exit 2
-        raise AnalysisError(f"{self.prog}: {message}")
+    def error(self, message: str):  # one line, exit 2 (through run_command)
+        sub = self.prog[len(PROG):].strip()
+        raise AnalysisError(f"{sub + ': ' if sub else ''}{message}")
 
 
-def _number(field: str, text: str) -> float:
+def flag(name: str) -> str:
+    return f"--{name.replace('_', '-')}"
+
+
+def _given(args) -> dict[str, str]:
+    """The chain parameters given on the command line (name -> text)."""
+    return {name: getattr(args, name) for name in PARAM_NAMES if getattr(args, name, None) is not None}
+
+
+def _values(args) -> dict[str, float]:
+    """The given chain parameters, each checked against its bound."""
+    return {name: check_value(flag(name), text, BOUNDS[name]) for name, text in _given(args).items()}
+
+
+def _n(text, field: str = "--N") -> int:
     try:
         v = float(text)
-    except ValueError:
-        raise AnalysisError(f"{field} = {text!r}: must be a number") from None
-    if not np.isfinite(v):
-        raise AnalysisError(f"{field} = {text!r}: must be finite")
-    return v
-
-
-def _params(args) -> ChainParams:
-    p = ChainParams()
-    if getattr(args, "scenario", None):
-        from sumo_vring.analysis.scenario_link import load, scenario_params
-        _, p, _ = scenario_params(load(args.scenario))
-    for name in PARAM_NAMES:
-        val = getattr(args, name, None)
-        if val is not None:
-            p = p.with_(**{name: _number(f"--{name.replace('_', '-')}", val)})
-    return p
-
-
-def _add_params(ap: argparse.ArgumentParser) -> None:
-    for name in PARAM_NAMES:
-        ap.add_argument(f"--{name.replace('_', '-')}", dest=name, default=None,
-                        help=f"{name} (default: Appendix table)")
+        return check_n(v, field)
+    except (TypeError, ValueError):      # AnalysisError is a ValueError
+        raise AnalysisError(f"{field} = {text!r}: must be an integer in [0, {N_MAX}]") from None
 
 
 def _ns(values: list[str]) -> list[int]:
-    out = []
-    for v in values:
-        try:
-            f = float(v)
-        except ValueError:
-            raise AnalysisError(f"N = {v!r}: must be a non-negative integer") from None
-        out.append(check_n(f if f != int(f) else int(f)))
-    return out
+    if len(values) > N_VALUES_MAX:
+        raise AnalysisError(f"--N: {len(values)} values; at most {N_VALUES_MAX} per chart")
+    ns = [_n(v) for v in values]
+    for n in ns:
+        if ns.count(n) > 1:
+            raise AnalysisError(f"--N = {n}: given twice")
+    return ns
 
 
 def _size(text) -> int:
-    v = _number("--size", str(text))
-    if v != int(v) or v < 2:
-        raise AnalysisError(f"--size = {text!r}: must be an integer >= 2")
+    try:
+        v = float(text)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not (v == v and v == int(v) and 2 <= v <= SIZE_MAX):
+        raise AnalysisError(f"--size = {text!r}: must be an integer in [2, {SIZE_MAX}]")
     return int(v)
 
 
-def _overrides(args) -> dict[str, float]:
-    """The chart parameters given on the command line (name -> value)."""
-    return {name: _number(f"--{name.replace('_', '-')}", getattr(args, name)) for name in PARAM_NAMES
-            if getattr(args, name, None) is not None}
+def _scenario(path: str):
+    from sumo_vring.analysis.scenario_link import load
+    sc = load(path)
+    count = sum(1 for v in sc.vehicles if v.role != "lead")
+    if count > N_MAX + 1:
+        raise AnalysisError(f"--scenario {path}: {count} vehicles to analyse; at most {N_MAX + 1} (besides the lead)")
+    return sc
 
 
-def _plot_dir(text: str) -> Path:
-    out = Path(text)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise AnalysisError(f"--plot {text}: cannot create the directory ({exc.strerror})") from None
-    return out
+def _chart_params(controller: str, args, base: ChainParams, plane=()) -> ChainParams:
+    """``base`` with the given parameters, which must be ones the controller has and not chart axes."""
+    values = _values(args)
+    check_uses(controller, values, flag)
+    for name in values:
+        if name in plane:
+            raise AnalysisError(f"{flag(name)}: {name} is an axis of the chart (--plane {','.join(plane)}); "
+                                f"give only the other parameters")
+    return base.with_(**values)
 
 
-def cmd_point(args) -> int:
-    from sumo_vring.analysis.stability import analyse_chain, analyse_point, chain_curves, point_curves
-    omegas = [_number("--omega", w) for w in args.omega]
-    wmin = _number("--omega-min", args.omega_min)
-    wmax = _number("--omega-max", args.omega_max)
-    for w in omegas:
-        if w <= 0:
-            raise AnalysisError(f"--omega = {w!r}: must be > 0 rad/s")
-    plot_dir = _plot_dir(args.plot) if args.plot else None
+# ---- point ------------------------------------------------------------------------------------------------
+
+def cmd_point(args):
+    from sumo_vring.analysis.stability import (analyse_chain, analyse_point, chain_curves, check_omega_range,
+                                               point_curves)
+    if len(args.omega) > OMEGAS_MAX:
+        raise AnalysisError(f"--omega: {len(args.omega)} values; at most {OMEGAS_MAX}")
+    omegas = [check_value("--omega", w, _FREQ) for w in args.omega]
+    wmin = check_value("--omega-min", args.omega_min, _FREQ_MIN)
+    wmax = check_value("--omega-max", args.omega_max, _FREQ)
+    check_omega_range(wmin, wmax)
+    files = None
+    if args.plot is not None:
+        from sumo_vring.analysis.output import FileSet
+        from sumo_vring.analysis.plots import FORMATS
+        names = [f"{stem}.{ext}" for stem in ("roots", "gain") for ext in FORMATS]
+        files = FileSet(args.plot, names, "--plot")
     if args.scenario and args.controller is None:
-        from sumo_vring.analysis.scenario_link import load, scenario_chain
-        chain = scenario_chain(load(args.scenario), _overrides(args))
-        res = analyse_chain(chain, omegas, wmax, wmin)
+        from sumo_vring.analysis.scenario_link import scenario_chain
+        sc = _scenario(args.scenario)
+        chain = scenario_chain(sc, _values(args))
+        if chain.ring and files is not None:     # no G: roots only
+            files = type(files)(files.out, [nm for nm in files.names if nm.startswith("roots.")], "--plot")
+        compute = lambda: analyse_chain(chain, omegas, wmax, wmin)
         curves = lambda: chain_curves(chain, wmin, wmax)
         title = Path(args.scenario).stem
     else:
         controller = check_controller(args.controller or "atc")
-        (n,) = _ns([args.N])
-        p = _params(args)
-        res = analyse_point(controller, p, n, omegas, wmax, wmin)
+        n = _n(args.N)
+        base = ChainParams()
+        if args.scenario:
+            from sumo_vring.analysis.scenario_link import scenario_params
+            _, base, _ = scenario_params(_scenario(args.scenario))
+        p = _chart_params(controller, args, base)
+        compute = lambda: analyse_point(controller, p, n, omegas, wmax, wmin)
         curves = lambda: point_curves(controller, p, n, wmin, wmax)
         title = f"{controller.upper()}, N = {n}"
-    if plot_dir is not None:
+    return files, compute, curves, title
+
+
+def run_point(args, state) -> int:
+    files, compute, curves, title = cmd_point(args)
+    state["files"] = files
+    res = compute()
+    if files is not None:
         from sumo_vring.analysis import plots
-        plots.point_figures(curves(), plot_dir, title)
-    d = json.loads(res.to_json())
+        figs = plots.point_figures(curves(), title)
+        try:
+            files.write({name: (lambda tmp, fig=figs[name.split(".")[0]]: plots.write_figure(fig, tmp))
+                         for name in files.names})
+        finally:
+            for fig in figs.values():
+                plots.close(fig)
+    d = res.to_dict()
     print(json.dumps({k: d[k] for k in ("max_gain", "omega_peak", "gain", "rightmost_root", "plant_stable",
-                                        "string_stable", "low_frequency_index")}))
+                                        "string_stable", "low_frequency_index")}, allow_nan=False))
     return 0
 
 
-def _chart_set(panels, params: ChainParams, size: int, out: Path, stem: str, omega_max: float):
-    """Classify every panel (rows of presets.Panel); write npz/csv per panel; returns (files, rows of
-    (grid, curves))."""
+# ---- chart and preset -------------------------------------------------------------------------------------
+
+def _tag(stem: str, pn) -> str:
+    return f"{stem}_{pn.controller}_{pn.plane[0]}-{pn.plane[1]}_N{pn.n}"
+
+
+def _compute_panels(panels, params_for, size: int, omega_max: float):
+    """Classify every panel; returns rows of (panel, grid, curves)."""
+    import numpy as np
     from sumo_vring.analysis.boundaries import boundaries
     from sumo_vring.analysis.charts import classify
-    out.mkdir(parents=True, exist_ok=True)
-    rows, files = [], []
+    rows = []
     for row in panels:
         drawn = []
         for pn in row:
-            p = params.with_(**dict(pn.fixed))
+            p = params_for(pn)
             xlim, ylim = pn.limits()
             grid = classify(pn.controller, pn.plane, np.linspace(*xlim, size), np.linspace(*ylim, size), pn.n, p,
                             omega_max)
-            tag = f"{stem}_{pn.controller}_{pn.plane[0]}-{pn.plane[1]}_N{pn.n}"
-            grid.to_npz(out / f"{tag}.npz")
-            grid.to_csv(out / f"{tag}.csv")
-            files += [str(out / f"{tag}.npz"), str(out / f"{tag}.csv")]
-            drawn.append((grid, boundaries(pn.controller, pn.plane, p, pn.n, xlim, ylim, omega_max)))
+            drawn.append((pn, grid, boundaries(pn.controller, pn.plane, p, pn.n, xlim, ylim, omega_max)))
         rows.append(drawn)
-    return files, rows
+    return rows
 
 
-def cmd_chart(args) -> int:
-    from sumo_vring.analysis.params import check_param
-    controller = args.controller
-    params = _params(args)
+def _grid_writers(rows, stem: str) -> dict:
+    out = {}
+    for row in rows:
+        for pn, grid, _ in row:
+            out[f"{_tag(stem, pn)}.npz"] = grid.write_npz
+            out[f"{_tag(stem, pn)}.csv"] = grid.write_csv
+    return out
+
+
+def _figure_writers(fig, stem: str) -> dict:
+    from sumo_vring.analysis import plots
+    return {f"{stem}.{ext}": (lambda tmp: plots.write_figure(fig, tmp)) for ext in plots.FORMATS}
+
+
+def _write(files, writers, figures) -> list[str]:
+    from sumo_vring.analysis import plots
+    try:
+        return files.write(writers)
+    finally:
+        for fig in figures:
+            plots.close(fig)
+
+
+def cmd_chart(args, state) -> int:
+    from sumo_vring.analysis.output import FileSet
+    from sumo_vring.analysis.presets import Panel
+    controller, base = args.controller, ChainParams()
     if args.scenario:
-        from sumo_vring.analysis.scenario_link import load, scenario_params
-        sc_controller, _, sc_n = scenario_params(load(args.scenario))
+        from sumo_vring.analysis.scenario_link import scenario_params
+        sc_controller, base, sc_n = scenario_params(_scenario(args.scenario))
         controller = controller or sc_controller
-        ns = _ns(args.N) if args.N else [sc_n]
+        ns = _ns(args.N) if args.N else [check_n(sc_n, "--scenario: N")]
     else:
         ns = _ns(args.N or ["0"])
     controller = check_controller(controller or "acc")
     plane = tuple(s.strip() for s in args.plane.split(","))
-    if len(plane) != 2:
-        raise AnalysisError(f"--plane = {args.plane!r}: must be two parameter names 'x,y'")
+    if len(plane) != 2 or plane[0] == plane[1]:
+        raise AnalysisError(f"--plane = {args.plane!r}: must be two different parameter names 'x,y' of "
+                            f"{', '.join(USES[controller])}")
     for name in plane:
         check_param(controller, name)
-    wmax = _number("--omega-max", args.omega_max)
-    if wmax <= 0:
-        raise AnalysisError(f"--omega-max = {wmax!r}: must be > 0 rad/s")
+    params = _chart_params(controller, args, base, plane)
+    wmax = check_value("--omega-max", args.omega_max, _FREQ)
     size = _size(args.size)
+    panels = [[Panel(controller, plane, n) for n in ns]]
+    from sumo_vring.analysis.plots import FORMATS
+    names = [f"{_tag('chart', pn)}.{ext}" for pn in panels[0] for ext in ("npz", "csv")]
+    files = FileSet(args.out, names + [f"chart.{ext}" for ext in FORMATS])
+    state["files"] = files
+    rows = _compute_panels(panels, lambda pn: params, size, wmax)
     from sumo_vring.analysis import plots
-    from sumo_vring.analysis.presets import Panel
-    out = Path(args.out)
-    files, rows = _chart_set([[Panel(controller, plane, n) for n in ns]], params, size, out, "chart", wmax)
-    files += plots.save(plots.chart_figure(rows), out / "chart")
-    print("\n".join(files))
+    fig = plots.chart_figure([[(g, c) for _, g, c in row] for row in rows])
+    written = _write(files, {**_grid_writers(rows, "chart"), **_figure_writers(fig, "chart")}, [fig])
+    print("\n".join(written))
     return 0
 
 
-def _preset_points(pre, params: ChainParams, out: Path):
-    """Analyse the preset's marked points (on its first panel); writes ``<name>_points.json``.
-    Returns (files, [(ChartPoint, PointCurves)])."""
+def _preset_params(pre, args) -> dict:
+    """Panel -> parameters: a given parameter applies to every panel whose controller has it and where it is
+    neither an axis nor fixed by the preset; one that applies to no panel is an error."""
+    values = _values(args)
+    for name in values:
+        if not any(name in USES[pn.controller] and name not in pn.plane and name not in dict(pn.fixed)
+                   for row in pre.rows for pn in row):
+            raise AnalysisError(f"{flag(name)}: applies to no panel of preset {pre.name} (each panel's "
+                                f"controller lacks it, has it as an axis or fixes it)")
+    return values
+
+
+def _preset_points(pre, params: ChainParams):
+    """The preset's marked points (on its first panel): (report, [(ChartPoint, PointCurves)])."""
     from sumo_vring.analysis.stability import analyse_point, point_curves
     pn = pre.rows[0][0]
     report, drawn = {}, []
@@ -183,75 +265,115 @@ def _preset_points(pre, params: ChainParams, out: Path):
         if res.regime != pt.regime:   # only with parameters changed on the command line
             print(f"warning: point {pt.letter} is {res.regime!r}, not {pt.regime!r} as in the paper",
                   file=sys.stderr)
-        d = json.loads(res.to_json())
+        d = res.to_dict()
         report[pt.letter] = {pn.plane[0]: pt.x, pn.plane[1]: pt.y, "regime": res.regime, "expected": pt.regime,
                              **{k: d[k] for k in ("max_gain", "omega_peak", "rightmost_root", "plant_stable",
                                                   "string_stable", "low_frequency_index")}}
         drawn.append((pt, point_curves(pn.controller, p, pn.n)))
-    path = out / f"{pre.name}_points.json"
-    atomic_write(path, lambda fh: fh.write(json.dumps(report, indent=1) + "\n"))
-    return [str(path)], drawn
+    return report, drawn
 
 
-def cmd_preset(args) -> int:
+def cmd_preset(args, state) -> int:
     from sumo_vring.analysis import plots
+    from sumo_vring.analysis.output import FileSet
     from sumo_vring.analysis.presets import GRID, PRESETS
     if args.name not in PRESETS:
         raise AnalysisError(f"preset = {args.name!r}: must be one of {', '.join(PRESETS)}")
     pre = PRESETS[args.name]
     size = _size(args.size) if args.size is not None else GRID
-    out = Path(args.out)
-    params = _params(args)
-    files, rows = _chart_set(pre.rows, params, size, out, pre.name, OMEGA_MAX)
+    values = _preset_params(pre, args)
+
+    def params_for(pn) -> ChainParams:
+        mine = {k: v for k, v in values.items() if k in USES[pn.controller] and k not in pn.plane}
+        return ChainParams().with_(**mine).with_(**dict(pn.fixed))
+
+    names = [f"{_tag(pre.name, pn)}.{ext}" for row in pre.rows for pn in row for ext in ("npz", "csv")]
+    names += [f"{pre.name}.{ext}" for ext in plots.FORMATS]
     if pre.points:
-        more, drawn = _preset_points(pre, params, out)
-        files += more + plots.save(plots.fig7_figure(*rows[0][0], drawn), out / pre.name)
+        names.append(f"{pre.name}_points.json")
+    files = FileSet(args.out, names)
+    state["files"] = files
+    rows = _compute_panels(pre.rows, params_for, size, OMEGA_MAX)
+    writers = _grid_writers(rows, pre.name)
+    if pre.points:
+        report, drawn = _preset_points(pre, params_for(pre.rows[0][0]))
+        _, grid, curves = rows[0][0]
+        fig = plots.fig7_figure(grid, curves, drawn)
+        text = json.dumps(report, indent=1, allow_nan=False) + "\n"
+        writers[f"{pre.name}_points.json"] = lambda tmp: Path(tmp).write_text(text)
     else:
-        files += plots.save(plots.chart_figure(rows), out / pre.name)
-    print("\n".join(files))
+        fig = plots.chart_figure([[(g, c) for _, g, c in row] for row in rows])
+    written = _write(files, {**writers, **_figure_writers(fig, pre.name)}, [fig])
+    print("\n".join(written))
     return 0
 
 
+# ---- parser -----------------------------------------------------------------------------------------------
+
+def _add_params(ap: argparse.ArgumentParser) -> None:
+    for name in PARAM_NAMES:
+        ap.add_argument(flag(name), dest=name, default=None, metavar="X",
+                        help=f"{name} in {BOUNDS[name].text()} (default: Appendix table)")
+
+
+LIMITS_HELP = (f"Limits: N in [0, {N_MAX}]; gains in {BOUNDS['alpha'].text()}, delays in {BOUNDS['tau'].text()}, "
+               f"kappa, kappa_h in {BOUNDS['kappa'].text()}; frequencies in {_FREQ.text()}. "
+               f"Bad input: one line, exit 2, nothing written. Ctrl-C: exit 130, SIGTERM: 143, nothing written.")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="python -m sumo_vring.analysis", description=__doc__.splitlines()[0])
+    ap = _Parser(prog=PROG, description=__doc__.splitlines()[0], epilog=LIMITS_HELP)
     sub = ap.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
-    ch = sub.add_parser("chart", help="classification grid + PNG/PDF for each N")
-    ch.add_argument("--controller", choices=None, default=None, help=f"one of {', '.join(CONTROLLERS)}")
-    ch.add_argument("--plane", default="beta,alpha")
-    ch.add_argument("--N", nargs="+", default=None)
-    ch.add_argument("--scenario", default=None)
-    ch.add_argument("--out", required=True)
-    ch.add_argument("--size", default=201)
-    ch.add_argument("--omega-max", dest="omega_max", default=str(OMEGA_MAX))
+    uses = "; ".join(f"{c}: {', '.join(USES[c])}" for c in CONTROLLERS)
+    ch = sub.add_parser("chart", help="classification grid + PNG/PDF for each N", epilog=LIMITS_HELP)
+    ch.add_argument("--controller", default=None, help=f"one of {', '.join(CONTROLLERS)} (default acc); "
+                                                        f"parameters each has: {uses}")
+    ch.add_argument("--plane", default="beta,alpha", help="the two axes 'x,y' (default beta,alpha)")
+    ch.add_argument("--N", nargs="+", default=None, help=f"humans behind the ego, in [0, {N_MAX}], "
+                                                          f"at most {N_VALUES_MAX} values (default 0)")
+    ch.add_argument("--scenario", default=None, help="chart parameters from a scenario (preset name or TOML)")
+    ch.add_argument("--out", required=True, metavar="DIR", help="folder of the chart files (created if needed)")
+    ch.add_argument("--size", default="201", help=f"points per axis, in [2, {SIZE_MAX}] (default 201)")
+    ch.add_argument("--omega-max", dest="omega_max", default=repr(OMEGA_MAX), metavar="W",
+                    help=f"string stability on (0, W] rad/s, W in {_FREQ.text()} (default 2 pi)")
     _add_params(ch)
-    ch.set_defaults(func=cmd_chart)
-    pt = sub.add_parser("point", help="JSON stability report of one parameter point")
-    pt.add_argument("--controller", default=None, help=f"one of {', '.join(CONTROLLERS)}")
-    pt.add_argument("--N", default="0")
-    pt.add_argument("--omega", nargs="*", default=[])
-    pt.add_argument("--omega-min", dest="omega_min", default="0")
-    pt.add_argument("--omega-max", dest="omega_max", default=str(OMEGA_MAX))
-    pt.add_argument("--scenario", default=None)
+    pt = sub.add_parser("point", help="JSON stability report of one parameter point", epilog=LIMITS_HELP)
+    pt.add_argument("--controller", default=None, help=f"one of {', '.join(CONTROLLERS)} (default atc); "
+                                                        f"parameters each has: {uses}")
+    pt.add_argument("--N", default="0", help=f"humans behind the ego, in [0, {N_MAX}] (default 0)")
+    pt.add_argument("--omega", nargs="*", default=[], metavar="W",
+                    help=f"report |G(i W)| at these frequencies [rad/s], at most {OMEGAS_MAX}")
+    pt.add_argument("--omega-min", dest="omega_min", default="0", metavar="W")
+    pt.add_argument("--omega-max", dest="omega_max", default=repr(OMEGA_MAX), metavar="W",
+                    help=f"string stability on (omega_min, omega_max] rad/s, within {_FREQ_MIN.text()}")
+    pt.add_argument("--scenario", default=None,
+                    help=f"analyse a scenario's own chain (preset name or TOML; at most {N_MAX + 1} vehicles)")
     pt.add_argument("--plot", default=None, metavar="DIR",
                     help="also write DIR/roots.png|pdf (rightmost roots) and DIR/gain.png|pdf (|G(i w)|)")
     _add_params(pt)
-    pt.set_defaults(func=cmd_point)
-    pr = sub.add_parser("preset", help="regenerate a paper figure")
+    pr = sub.add_parser("preset", help="regenerate a paper figure (fig7, fig8)", epilog=LIMITS_HELP)
     pr.add_argument("name")
-    pr.add_argument("--out", required=True)
-    pr.add_argument("--size", default=None)
+    pr.add_argument("--out", required=True, metavar="DIR")
+    pr.add_argument("--size", default=None, help=f"points per axis, in [2, {SIZE_MAX}] (default 201)")
     _add_params(pr)
+    ap.set_defaults(func=None)
+    ch.set_defaults(func=cmd_chart)
+    pt.set_defaults(func=run_point)
     pr.set_defaults(func=cmd_preset)
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    try:
+    state: dict = {"files": None}
+
+    def body() -> int:
         args = build_parser().parse_args(argv)
-        return args.func(args)
-    except AnalysisError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return args.func(args, state)
+
+    def kept() -> str:
+        return state["files"].kept() if state["files"] is not None else "nothing written"
+
+    return run_command(PROG, body, kept=kept)
 
 
 if __name__ == "__main__":

@@ -96,21 +96,19 @@ def mark_points(points, ax=None):
     return ax
 
 
-def point_figures(curves, out_dir, title: str = "") -> list[str]:
-    """``out_dir/roots.{png,pdf}`` and, unless the chain is a ring, ``out_dir/gain.{png,pdf}``."""
-    from pathlib import Path
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+def point_figures(curves, title: str = "") -> dict:
+    """The ``--plot`` figures: ``{"roots": fig}`` and, unless the chain is a ring, ``"gain": fig``."""
+    figs = {}
     fig, ax = plt.subplots(figsize=(4.0, 3.4))
     draw_roots(curves.roots, ax, title=title or "characteristic roots")
     fig.tight_layout()
-    files = save(fig, out_dir / "roots")
+    figs["roots"] = fig
     if len(curves.omega):
         fig, ax = plt.subplots(figsize=(4.0, 3.0))
         draw_gain(curves.omega, curves.gain, ax, title=title or r"$|G(i\omega)|$")
         fig.tight_layout()
-        files += save(fig, out_dir / "gain")
-    return files
+        figs["gain"] = fig
+    return figs
 
 
 def fig7_figure(grid: ChartGrid, curves: list[Curve], points):
@@ -147,10 +145,24 @@ def chart_figure(rows: list[list[tuple[ChartGrid, list[Curve]]]]):
     return fig
 
 
+FORMATS = ("png", "pdf")   #: every figure is written in these formats
+DPI = 150
+
+
+def write_figure(fig, path) -> None:
+    """``fig`` to ``path`` as it is (the format from the suffix); no temporary file."""
+    fig.savefig(path, dpi=DPI)
+
+
+def close(fig) -> None:
+    plt.close(fig)
+
+
 def save(fig, path_stem) -> list[str]:
-    out = [f"{path_stem}.png", f"{path_stem}.pdf"]
+    """``path_stem.png`` and ``.pdf``, each written atomically; closes the figure."""
+    out = [f"{path_stem}.{ext}" for ext in FORMATS]
     for p in out:
         with replacing(p) as tmp:
-            fig.savefig(tmp, dpi=150)
+            write_figure(fig, tmp)
     plt.close(fig)
     return out
