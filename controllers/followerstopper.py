@@ -14,8 +14,8 @@ three envelopes that widen with the closing speed Δv_- = min(v_1 - v, 0):
 
 U is the desired speed, here the range policy's ``v_max``. The vehicle's cruise control tracks the command
 as a first-order lag, u = k_v (v_cmd - v), behind the actuator delay sigma like every automated law (eq. dyn).
-Equilibrium: at v < U only h* = Δx°_2 holds v_cmd = v (at v = U every h >= Δx°_2 does; the scenario places
-it at Δx°_2).
+Equilibrium: at v < U only h* = Δx°_2 holds v_cmd = v; at v = U every h >= Δx°_2 does, and the scenario
+places it at Δx°_3.
 """
 
 from __future__ import annotations
@@ -77,6 +77,8 @@ class FollowerStopper(AutomatedLaw):
         return self.k_v * (self.command(h, v, v_ahead[0]) - np.asarray(v, dtype=float))
 
     def equilibrium_headway(self, v):
-        """h* = Δx°_2 for 0 <= v <= U (v_cmd = v there); no equilibrium above U (inf) [m]."""
+        """h* = Δx°_2 for v < U (the only gap with v_cmd = v); at v = U every h >= Δx°_2 holds U and the
+        vehicle is placed at Δx°_3, inside that plateau (off the kink at Δx°_2); none above U (inf) [m]."""
         v = np.asarray(v, dtype=float)
-        return np.where(v <= self.policy.v_max, self.dx2, np.inf)
+        U = self.policy.v_max
+        return np.where(v < U, self.dx2, np.where(v == U, self.dx3, np.inf))

@@ -28,6 +28,7 @@ import importlib
 import pkgutil
 import typing
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
 
 ROLES: tuple[str, ...] = ("lead", "HV", "CHV", "AV", "CAV")
@@ -43,6 +44,12 @@ class LawInfo:
     default_for: tuple[str, ...] = ()
     fallback: str | None = None
     equation: str = ""
+
+    @property
+    def reads_behind(self) -> bool:
+        """Whether the law reads connected vehicles behind (such a law declares the fallback it reduces to
+        when their V2X terms are missing)."""
+        return self.fallback is not None
 
     @property
     def stateful(self) -> bool:
@@ -88,11 +95,11 @@ def register(name: str, *, roles: tuple[str, ...], default_for: tuple[str, ...] 
 
 
 def load_all() -> None:
-    """Import every module of the ``controllers`` package, so that each registers its laws."""
-    import controllers
-    for module in pkgutil.iter_modules(controllers.__path__):
+    """Import every module of the ``controllers`` package (this file's folder), so that each registers
+    its laws."""
+    for module in pkgutil.iter_modules([str(Path(__file__).resolve().parent)]):
         if not module.name.startswith("_"):
-            importlib.import_module(f"controllers.{module.name}")
+            importlib.import_module(f"{__package__}.{module.name}")
 
 
 def laws() -> dict[str, LawInfo]:

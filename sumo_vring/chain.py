@@ -12,13 +12,19 @@ and a 1000-vehicle ring costs two law calls per step. It works on arrays of shap
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import brentq
 
 from controllers import registry
 from sumo_vring.errors import ScenarioError
-from sumo_vring.scenario import Scenario
+
+if TYPE_CHECKING:
+    from sumo_vring.scenario import Scenario
+
+#: a ring's lap matches the requested one to this many metres (netconvert rounds to 0.01 m; see roads.py)
+RING_LAP_TOLERANCE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -138,8 +144,8 @@ class Chain:
         lo, hi = 1e-9, v_max
         if not np.isfinite(excess(hi)):       # no equilibrium at v_max itself (IDM: h*(v0) = inf)
             hi = v_max * (1 - 1e-12)
-        if abs(excess(hi)) <= 1e-9:           # in equilibrium at the top speed (e.g. v* = v_max)
-            return hi
+        if abs(excess(hi)) <= RING_LAP_TOLERANCE:   # in equilibrium at the top speed (e.g. v* = U of a
+            return hi                               # FollowerStopper), to the lap's build tolerance
         if excess(lo) > 0 or excess(hi) < 0:
             raise ScenarioError(f"network.length = {self.lap:.3f} m: a ring of {self.n} vehicles has an "
                                 f"equilibrium only for laps in [{excess(lo) + self.lap:.1f}, "

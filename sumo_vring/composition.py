@@ -31,6 +31,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from controllers import registry
 from sumo_vring.errors import ScenarioError
 
 KEYS = ("count", "seed", "av", "cav", "chv", "positions", "human", "link", "av_law", "cav_law")
@@ -109,7 +110,8 @@ def expand(table: Mapping[str, Any], *, ring: bool, automated_law: str) -> tuple
     for role, law in laws.items():
         if not isinstance(law, str):
             raise ScenarioError(f"composition.{role.lower()}_law = {law!r}: must be a law name")
-    needs_behind = laws.get("CAV", automated_law) in ("tc", "atc", "ctc")
+    cav_law = laws.get("CAV", automated_law)
+    needs_behind = cav_law in registry.laws() and registry.get(cav_law).reads_behind
 
     entries: list[dict] = [] if ring else [{"id": "lead", "role": "lead"}]
     for place, role in enumerate(roles, start=1):

@@ -19,16 +19,15 @@ from pathlib import Path
 import numpy as np
 
 from sumo_vring import networks
-from sumo_vring.chain import Chain
+from sumo_vring.chain import RING_LAP_TOLERANCE, Chain
 from sumo_vring.errors import ScenarioError
 from sumo_vring.scenario import Scenario
+from sumo_vring.scenario.validate import required_length
 
 NETWORK_DIR = Path(__file__).resolve().parent.parent / "networks"
 SHIPPED = {"straight": NETWORK_DIR / "straight.net.xml", "ring": NETWORK_DIR / "ring.net.xml"}
 #: rings built for an equilibrium lap must match it to this many metres (netconvert rounds to 0.01 m)
-RING_TOLERANCE = 1e-3
-#: margin kept between the lead's front and the end of a straight road after the run [m]
-ROAD_END_MARGIN = 50.0
+RING_TOLERANCE = RING_LAP_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -74,14 +73,6 @@ def _cached(kind: str, size: float, speed: float, build) -> Path:
     return out
 
 
-def required_length(scenario: Scenario) -> float:
-    """Road length a straight-road scenario needs: the chain at equilibrium plus t_f at up to v_max [m]."""
-    chain = Chain(scenario)
-    s0, _ = chain.initial_state(scenario.v_star)
-    v_max = max([v.law.policy.v_max for v in scenario.vehicles if v.law is not None] + [scenario.v_star])
-    return float(s0[0] + chain.lengths[0]) + scenario.duration * v_max + ROAD_END_MARGIN
-
-
 def resolve_road(scenario: Scenario) -> Road:
     """The road of a scenario, generating the network if needed."""
     net = scenario.network
@@ -90,8 +81,8 @@ def resolve_road(scenario: Scenario) -> Road:
         geometry = networks.ring_geometry(path) if net.is_ring else networks.straight_geometry(path)
         return Road(path, geometry, net.is_ring)
     if net.is_ring:
-        lap = (Chain(scenario, lap_length=1.0).ring_lap_for(scenario.v_star) if net.size == "auto"
-               else float(net.size))
+        lap = (Chain(scenario, lap_length=1.0).ring_lap_for(scenario.v_star) if net.length == "auto"
+               else float(net.length))
         shipped = networks.ring_geometry(SHIPPED["ring"])
         if abs(shipped.lap_length - lap) <= RING_TOLERANCE and net.speed == 50.0:
             return Road(SHIPPED["ring"], shipped, True)
@@ -99,7 +90,7 @@ def resolve_road(scenario: Scenario) -> Road:
                        lambda out: networks.build_ring(lap, out, speed=net.speed, tol=RING_TOLERANCE))
         return Road(path, networks.ring_geometry(path), True)
     shipped = networks.straight_geometry(SHIPPED["straight"])
-    size = float(net.size) if net.size != "auto" else max(shipped.length, math.ceil(required_length(scenario) / 1000) * 1000)
+    size = float(net.length) if net.length != "auto" else max(shipped.length, math.ceil(required_length(scenario) / 1000) * 1000)
     if abs(size - shipped.length) < 1e-6 and net.speed == 50.0:
         road = Road(SHIPPED["straight"], shipped, False)
     else:

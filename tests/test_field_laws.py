@@ -39,6 +39,7 @@ def test_followerstopper_command_regions():
     # tracking: u = k_v (v_cmd - v)
     assert fs.accel(5.25, 5.0, [6.0]) == pytest.approx(fs.k_v * 1.0)
     assert fs.equilibrium_headway(6.0) == pytest.approx(5.25)
+    assert fs.equilibrium_headway(8.0) == pytest.approx(6.0) and fs.equilibrium_headway(8.5) == np.inf
 
 
 def test_pi_saturation_average_and_command():

@@ -50,7 +50,7 @@ def ring_scenario(case: str) -> Scenario:
 
 
 def test_every_law_has_a_ring_case():
-    readers_behind = {name for name, law in registry.laws().items() if law.fallback}
+    readers_behind = {name for name, law in registry.laws().items() if law.reads_behind}
     assert readers_behind <= set(CASES)
 
 

@@ -34,9 +34,3 @@ class EnergyModel:
     def step_energy(self, v0, v1, a, dt: float):
         """Trapezoid-rule energy over one step [J/kg] with constant acceleration ``a`` from v0 to v1."""
         return 0.5 * dt * (self.power(v0, a) + self.power(v1, a))
-
-
-if __name__ == "__main__":  # python -m sumo_vring.energy: the Fig. 6 study (sumo_vring.energy_study)
-    from sumo_vring.energy_study import main
-
-    raise SystemExit(main())

@@ -1,339 +1,41 @@
-"""Scenarios: frozen dataclasses, TOML loading with validation, ``--set`` overrides and the shipped presets.
+"""Validation of scenarios: every check that can be made before anything runs.
 
-A scenario file (TOML) lists the vehicles from the lead backwards::
-
-    name = "fig5-atc"
-    duration = 60.0        # s
-    step = 0.01            # s
-    v_star = 20.0          # equilibrium speed, m/s
-    n_behind = 10          # optional: resize the chain between the CAV and its connected vehicle
-
-    [network]
-    kind = "straight"      # or "ring"
-    length = 6000.0        # straight: road length, m;  ring: circumference = number | "auto"
-
-    [lead]                 # prescribed acceleration of the lead vehicle (no delay, no saturation)
-    accel = [[0.0, -1.0], [10.0, 0.5], [30.0, 0.0]]   # [t_start s, a m/s^2] pieces
-    sine_amplitude = 0.0   # optional speed sinusoid on top, m/s
-    sine_omega = 0.0       # its angular frequency, rad/s
-
-    [human]                # defaults for every HV/CHV entry
-    law = "ovm"
-    tau = 0.8
-
-    [automated]            # defaults for every AV/CAV entry
-    law = "acc"
-
-    [[vehicles]]
-    id = "lead"
-    role = "lead"
-    [[vehicles]]
-    id = "cav"
-    role = "CAV"
-    law = "atc"
-    connected = ["chv"]
-    [[vehicles]]
-    id = "hv"              # with ``count`` the ids are hv1, hv2, ...
-    role = "HV"
-    count = 9
-    [[vehicles]]
-    id = "chv"
-    role = "CHV"
-
-Each vehicle entry takes its law's parameters (e.g. alpha, beta, beta_b, sigma or tau), the range-policy
-parameters (h_st, h_go, v_max, shape) and the vehicle parameters (length, a_min, a_max). Unknown keys,
-values out of range and inconsistent references are :class:`ScenarioError` with a one-line message.
+:func:`fields` turns a raw TOML-shaped dict into the validated fields of a Scenario (unknown keys, bounds,
+laws, links, recordings, compositions); :func:`check` makes the cross-field checks of the built scenario
+(ids, the lead, connectivity, delays versus the step, speeds versus the policies and the lane, overlaps at
+t = 0, a ring's equilibrium and a straight road's length). What needs the built network (insertion off the
+junctions) is checked by :func:`sumo_vring.prepare.prepare_run`, still before the first run.
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-import tomllib
-from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Iterable, Literal, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 
-from controllers import RangePolicy, registry
-from controllers.validate import LIMITS, VEHICLES_MAX, check_limit, check_range
+from controllers import registry
+from controllers.validate import LIMITS, VEHICLES_MAX, check_limit
+from sumo_vring import networks
+from sumo_vring.chain import Chain
+from sumo_vring.composition import expand
+from sumo_vring.connectivity import LinkSpec
 from sumo_vring.energy import EnergyModel
 from sumo_vring.errors import ScenarioError
 from sumo_vring.outputs import check_identifier
+from sumo_vring.replay import check_covers, load_recording
+from sumo_vring.scenario.parts import (AUTO, BODY_KEYS, ENTRY_KEYS, HUMAN_ROLES, LANE_SPEED_MAX, PRESET_PACKAGE,
+                                       ROLES, TOP_KEYS, Body, LeadProfile, Network, Perturbation, VehicleSpec)
 
-Role = Literal["lead", "HV", "CHV", "AV", "CAV"]
-ROLES: tuple[str, ...] = ("lead", "HV", "CHV", "AV", "CAV")
-HUMAN_ROLES = ("HV", "CHV")
-AUTOMATED_ROLES = ("AV", "CAV")
+if TYPE_CHECKING:
+    from sumo_vring.scenario.model import Scenario
 
-TOP_KEYS = ("name", "description", "duration", "step", "v_star", "n_behind",
-            "network", "lead", "human", "automated", "perturbation", "energy", "vehicles", "composition")
-TABLE_KEYS = ("network", "lead", "human", "automated", "perturbation", "energy", "composition")
-BODY_KEYS = ("length", "a_min", "a_max")
-ENTRY_KEYS = ("id", "role", "law", "count", "connected", "link", "replay")
-#: ``connected = "auto"``: the farthest live CHV/CAV among link.max_behind vehicles behind (sumo_vring.connectivity)
-AUTO = "auto"
-
-PRESET_PACKAGE = "sumo_vring.presets"
-#: longest ring lap a scenario may ask for [m] (a straight road: LIMITS["network.length"])
-RING_LENGTH_MAX = 100_000.0
-#: highest speed any vehicle may be given or reach [m/s]: the max speed of the SUMO vehicle types
-LANE_SPEED_MAX = 100.0
+#: margin kept between the lead's front and the end of a straight road after the run [m]
+ROAD_END_MARGIN = 50.0
 
 
-@dataclass(frozen=True)
-class Body:
-    """Vehicle properties of the Appendix table."""
-
-    length: float = 5.0   #: l [m]
-    a_min: float = 7.0    #: braking limit [m/s^2] (sat lower bound is -a_min)
-    a_max: float = 3.0    #: acceleration limit [m/s^2]
-
-    def __post_init__(self) -> None:
-        for name in ("length", "a_min", "a_max"):
-            check_limit("vehicle", name, getattr(self, name))
-
-
-@dataclass(frozen=True)
-class LeadProfile:
-    """Prescribed lead acceleration: piecewise constant pieces plus an optional speed sinusoid.
-
-    a_1(t_k) = accel of the last piece with t_start <= t_k (0 before the first), plus the exact speed
-    increment of v(t) = A sin(omega t) over the step. The paper's default brakes at -1 m/s^2 for
-    t < 10 s, accelerates at 0.5 m/s^2 for 10 <= t < 30 s, then cruises.
-    """
-
-    accel: tuple[tuple[float, float], ...] = ((0.0, -1.0), (10.0, 0.5), (30.0, 0.0))
-    sine_amplitude: float = 0.0   #: A [m/s]
-    sine_omega: float = 0.0       #: omega [rad/s]
-
-    def __post_init__(self) -> None:
-        try:
-            pieces = tuple((float(t), float(a)) for t, a in self.accel)
-        except (TypeError, ValueError):
-            raise ScenarioError(f"lead.accel = {self.accel!r}: must be a list of [t_start s, accel m/s^2] pairs")
-        object.__setattr__(self, "accel", pieces)
-        times = [t for t, _ in pieces]
-        if any(b <= a for a, b in zip(times, times[1:])) or any(not np.isfinite(x) for p in pieces for x in p):
-            raise ScenarioError(f"lead.accel = {list(map(list, pieces))}: start times must be finite and increasing")
-        bound = LIMITS["lead.accel"]
-        for i, (_, a) in enumerate(pieces):
-            check_range("lead", f"accel[{i}][1]", a, bound.lo, bound.hi, unit=bound.unit)
-        check_limit("lead", "sine_amplitude", self.sine_amplitude)
-        check_limit("lead", "sine_omega", self.sine_omega)
-
-    def speed_range(self, v0: float, duration: float) -> tuple[float, float]:
-        """Bounds of the lead's prescribed speed over [0, duration] starting from v0 [m/s] (the
-        sinusoid adds at most its amplitude either way; a lead that brakes to 0 stops there)."""
-        v, lo, hi = v0, v0, v0
-        bounds = [t for t, _ in self.accel if 0.0 < t < duration] + [duration]
-        t_prev, a_prev = 0.0, 0.0
-        for t_end in bounds:
-            a_prev = next((a for t0, a in reversed(self.accel) if t0 <= t_prev + 1e-12), 0.0)
-            v = max(0.0, v + a_prev * (t_end - t_prev))
-            lo, hi = min(lo, v), max(hi, v)
-            t_prev = t_end
-        amp = self.sine_amplitude if self.sine_omega > 0.0 else 0.0
-        return lo - amp, hi + amp
-
-    def accel_series(self, n_steps: int, dt: float) -> np.ndarray:
-        """a_1 applied over [t_k, t_k + dt) for k = 0..n_steps-1 [m/s^2]."""
-        t = np.arange(n_steps) * dt
-        a = np.zeros(n_steps)
-        for t0, a0 in self.accel:
-            a[t >= t0 - 1e-9 * dt] = a0
-        if self.sine_amplitude > 0.0 and self.sine_omega > 0.0:
-            a += self.sine_amplitude * (np.sin(self.sine_omega * (t + dt)) - np.sin(self.sine_omega * t)) / dt
-        return a
-
-
-@dataclass(frozen=True)
-class Network:
-    """Road: a single-lane straight road or ring. ``size`` is the length [m] (ring: the driven lap)."""
-
-    kind: Literal["straight", "ring"] = "straight"
-    size: float | Literal["auto"] = "auto"
-    file: str = ""   #: a .net.xml to use instead of generating one (relative to the scenario file)
-    speed: float = 50.0  #: lane speed limit written into generated networks [m/s]; our laws ignore it
-
-    def __post_init__(self) -> None:
-        if self.kind not in ("straight", "ring"):
-            raise ScenarioError(f"network.kind = {self.kind!r}: must be 'straight' or 'ring'")
-        if self.size != "auto":
-            check_limit("network", "length", self.size, hi=RING_LENGTH_MAX if self.kind == "ring" else None)
-        check_limit("network", "speed", self.speed)
-
-    @property
-    def is_ring(self) -> bool:
-        return self.kind == "ring"
-
-
-@dataclass(frozen=True)
-class Perturbation:
-    """Initial deviation of one vehicle from the equilibrium (rings start here)."""
-
-    vehicle: str = ""        #: vehicle id; "" = none
-    speed: float = 0.0       #: added to v* at t = 0 [m/s]
-    position: float = 0.0    #: added to s*(0) [m] (positive = forward)
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.vehicle, str):
-            raise ScenarioError(f"perturbation.vehicle = {self.vehicle!r}: must be a vehicle id")
-        check_limit("perturbation", "speed", self.speed)
-        check_limit("perturbation", "position", self.position)
-
-
-@dataclass(frozen=True)
-class VehicleSpec:
-    """One vehicle: its id, role, law (None only for the prescribed lead), body and connected ids."""
-
-    id: str
-    role: Role
-    law: Any = None
-    body: Body = field(default_factory=Body)
-    connected: tuple[str, ...] = ()  #: ids of the connected vehicles behind, in the order of the gains
-    link: Any = None                 #: connectivity.LinkSpec of its V2X links (None: ideal links)
-    candidates: tuple[str, ...] = ()  #: connected = "auto": the CHV/CAV ids it may listen to, nearest first
-    replay: Any = field(default=None, compare=False)  #: replay.Recording driving this vehicle (None: its law)
-
-    @property
-    def is_lead(self) -> bool:
-        return self.role == "lead"
-
-    @property
-    def delay(self) -> float:
-        return 0.0 if self.law is None else float(self.law.delay)
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A validated scenario; build it with :func:`load_scenario` or :meth:`from_dict`."""
-
-    name: str
-    vehicles: tuple[VehicleSpec, ...]
-    network: Network = field(default_factory=Network)
-    lead: LeadProfile = field(default_factory=LeadProfile)
-    perturbation: Perturbation = field(default_factory=Perturbation)
-    energy: EnergyModel = field(default_factory=EnergyModel)
-    duration: float = 60.0   #: t_f [s]
-    step: float = 0.01       #: dt [s]
-    v_star: float = 20.0     #: equilibrium speed [m/s]
-    description: str = ""
-    source: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
-    #: a drawn ``[composition]``: {"input": table, "seed", "roles", "vehicles": expanded entries}; {} otherwise
-    composition: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
-
-    @property
-    def n_steps(self) -> int:
-        return int(round(self.duration / self.step))
-
-    @property
-    def ids(self) -> tuple[str, ...]:
-        return tuple(v.id for v in self.vehicles)
-
-    def index(self, vehicle_id: str) -> int:
-        return self.ids.index(vehicle_id)
-
-    @classmethod
-    def from_dict(cls, raw: Mapping[str, Any], *, base_dir: Path | None = None) -> "Scenario":
-        """Validate a raw (TOML-shaped) dict; every error is one ScenarioError line."""
-        try:
-            return _build(copy.deepcopy(dict(raw)), base_dir)
-        except ScenarioError:
-            raise
-        except ValueError as exc:  # a dataclass range check
-            raise ScenarioError(str(exc)) from None
-
-
-# ----------------------------------------------------------------------------------------------------------
-# loading
-def preset_names() -> list[str]:
-    """Names of the shipped presets (TOML files in sumo_vring/presets)."""
-    return sorted(p.name[:-5] for p in resources.files(PRESET_PACKAGE).iterdir() if p.name.endswith(".toml"))
-
-
-def read_raw(name_or_path: str | Path) -> tuple[dict[str, Any], Path | None]:
-    """The raw dict of a preset name or a TOML path, and the directory relative paths resolve against."""
-    path = Path(name_or_path)
-    if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
-        try:
-            text, base = path.read_text(encoding="utf-8"), path.resolve().parent
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ScenarioError(f"scenario file {str(path)!r}: cannot be read as UTF-8 TOML: {exc}") from None
-    else:
-        names = preset_names()
-        if str(name_or_path) not in names:
-            raise ScenarioError(f"unknown scenario {str(name_or_path)!r}: must be a TOML file or one of "
-                                f"{', '.join(names)}")
-        text, base = resources.files(PRESET_PACKAGE).joinpath(f"{name_or_path}.toml").read_text(), None
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario {str(name_or_path)!r}: invalid TOML: {exc}") from None
-    raw.setdefault("name", path.stem if base is not None and path.suffix == ".toml" else str(name_or_path))
-    return raw, base
-
-
-def load_scenario(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Scenario:
-    """Load a preset or a TOML file, apply ``KEY=VALUE`` overrides, validate."""
-    raw, base = read_raw(name_or_path)
-    for item in overrides:
-        apply_override(raw, item)
-    return Scenario.from_dict(raw, base_dir=base)
-
-
-def parse_value(text: str) -> Any:
-    """A --set value as TOML (numbers, booleans, arrays, quoted strings), else the bare string."""
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-
-
-def apply_override(raw: dict[str, Any], item: str) -> None:
-    """Apply one ``KEY=VALUE``: KEY is a top-level key, ``table.key`` or ``<vehicle id>.<parameter>``.
-
-    ``lead.accel``, ``lead.sine_amplitude`` and ``lead.sine_omega`` set the [lead] table; another
-    ``lead.<key>`` (e.g. ``lead.replay``) sets the vehicle whose id is "lead"."""
-    if "=" not in item:
-        raise ScenarioError(f"--set {item!r}: must be KEY=VALUE")
-    key, text = (part.strip() for part in item.split("=", 1))
-    set_path(raw, key, parse_value(text))
-
-
-def set_path(raw: dict[str, Any], key: str, value: Any) -> None:
-    """Set a dotted key (see :func:`apply_override`) in the raw scenario dict."""
-    parts = key.split(".")
-    head = parts[0]
-    if len(parts) == 1 and head in TOP_KEYS and head not in TABLE_KEYS + ("vehicles",):
-        raw[head] = value
-        return
-    entries = [e for e in raw.get("vehicles", []) if e.get("id") == head]
-    lead_keys = [f.name for f in dataclasses.fields(LeadProfile)]
-    lead_vehicle_key = head == "lead" and entries and parts[-1] not in lead_keys   # e.g. lead.replay
-    if len(parts) == 2 and head in TABLE_KEYS and not lead_vehicle_key:
-        raw.setdefault(head, {})[parts[1]] = value
-        return
-    if len(parts) == 2 and entries:
-        entries[0][parts[1]] = value
-        return
-    if len(parts) == 3 and entries and parts[1] == "link":
-        link = entries[0].setdefault("link", {})
-        if isinstance(link, dict):
-            link[parts[2]] = value
-            return
-    ids = [str(e.get("id")) for e in raw.get("vehicles", [])]
-    raise ScenarioError(f"unknown key {key!r}: must be one of {', '.join(k for k in TOP_KEYS if k not in TABLE_KEYS + ('vehicles',))}, "
-                        f"<table>.<key> with table in {', '.join(TABLE_KEYS)}, or <vehicle id>.<parameter> "
-                        f"with id in {', '.join(ids)}")
-
-
-# ----------------------------------------------------------------------------------------------------------
-# validation
 def _reject_unknown(where: str, table: Mapping[str, Any], allowed: Iterable[str]) -> None:
     allowed = tuple(allowed)
     for key in table:
@@ -436,7 +138,8 @@ def _apply_n_behind(raw: dict[str, Any]) -> None:
     entries[groups[0]]["count"] = n - 1
 
 
-def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
+def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
+    """The validated fields of a :class:`~sumo_vring.scenario.model.Scenario` from a raw dict (consumed)."""
     _reject_unknown("scenario", raw, TOP_KEYS)
     composition = _apply_composition(raw)
     if "n_behind" in raw:
@@ -457,7 +160,7 @@ def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
     if net_file:
         _check_network_file(net_file, net_raw.get("kind", "straight"))
     network = _make(Network, "network", {"kind": net_raw.get("kind", "straight"),
-                                         "size": net_raw.get("length", "auto"), "file": net_file,
+                                         "length": net_raw.get("length", "auto"), "file": net_file,
                                          **({"speed": net_raw["speed"]} if "speed" in net_raw else {})})
 
     lead = _make(LeadProfile, "lead", _table(raw, "lead"))
@@ -499,25 +202,21 @@ def _build(raw: dict[str, Any], base_dir: Path | None) -> Scenario:
             law = _law(where, role, params, "human" if role in HUMAN_ROLES else "automated",
                        [k for k in group if k not in entry])
         if link is not None and (law is None or law.n_behind == 0):
-            readers = [n for n, i in registry.laws().items() if i.fallback]
+            readers = [n for n, i in registry.laws().items() if i.reads_behind]
             raise ScenarioError(f"{where}.link: law {registry.name_of(law) if law else None!r} reads no vehicle "
                                 f"behind: a link needs one of {', '.join(readers)}")
         vehicles.append(VehicleSpec(id=entry["id"], role=role, law=law, body=_make(Body, where, body_kw),
                                     connected=tuple(connected), link=link, replay=replay))
     vehicles = _resolve_auto(vehicles, network.is_ring)
-    scenario = Scenario(name=name, vehicles=tuple(vehicles), network=network, lead=lead,
-                        perturbation=perturbation, energy=energy, duration=duration, step=step,
-                        v_star=v_star, description=str(raw.get("description", "")), source=raw,
-                        composition=composition)
-    _check_structure(scenario)
-    return scenario
+    return dict(name=name, vehicles=tuple(vehicles), network=network, lead=lead, perturbation=perturbation,
+                energy=energy, duration=duration, step=step, v_star=v_star,
+                description=str(raw.get("description", "")), source=raw, composition=composition)
 
 
 def _apply_composition(raw: dict[str, Any]) -> dict[str, Any]:
     """Expand ``[composition]`` into ``vehicles`` in place (see sumo_vring.composition); the drawn record."""
     if "composition" not in raw:
         return {}
-    from sumo_vring.composition import expand
     table = _table(raw, "composition")
     if "vehicles" in raw:
         raise ScenarioError("composition: give either [composition] or [[vehicles]], not both")
@@ -533,7 +232,6 @@ def _link(where: str, table: Any, step: float):
     """The LinkSpec of a vehicle's ``link`` table (None without one)."""
     if table is None:
         return None
-    from sumo_vring.connectivity import LinkSpec
     if not isinstance(table, dict):
         raise ScenarioError(f"{where}.link = {table!r}: must be a table like {{ loss = 0.1, period = 0.1 }}")
     spec = _make(LinkSpec, f"{where}.link", dict(table))
@@ -549,7 +247,6 @@ def _replay(where: str, file: Any, base_dir: Path | None, duration: float, step:
     for presets the preset folder."""
     if file is None:
         return None
-    from sumo_vring.replay import check_covers, load_recording
     if not isinstance(file, str) or not file:
         raise ScenarioError(f"{where}.replay = {file!r}: must be the path of a CSV recording")
     path = Path(file)
@@ -597,7 +294,6 @@ def _resolve_auto(vehicles: list[VehicleSpec], ring: bool) -> list[VehicleSpec]:
 
 def _check_network_file(net_file: str, kind: Any) -> None:
     """A given .net.xml must be a readable SUMO network of the stated kind (one lane per edge)."""
-    from sumo_vring import networks
     reader = networks.ring_geometry if kind == "ring" else networks.straight_geometry
     try:
         reader(net_file)
@@ -643,6 +339,45 @@ def _check_speeds(sc: Scenario) -> None:
                                     f"above the lane limit {min(limit, sc.network.speed):g} m/s (network.speed)")
 
 
+def check(sc: Scenario) -> None:
+    """Cross-field checks of a built scenario: structure, speeds, and whether its road holds it."""
+    _check_structure(sc)
+    _check_speeds(sc)
+    _check_road(sc)
+
+
+def _check_road(sc: Scenario) -> None:
+    """No overlap at t = 0; a ring of stated length has an equilibrium; a straight road of stated length
+    (or a given network file) holds the chain for the whole run at up to v_max."""
+    net = sc.network
+    if net.is_ring:
+        lap = net.length if net.length != "auto" else Chain(sc, lap_length=1.0).ring_lap_for(sc.v_star)
+        chain = Chain(sc, lap_length=float(lap))
+        chain.initial_state(chain.ring_speed())
+        return
+    Chain(sc).initial_state(sc.v_star)
+    length = None
+    if net.file:
+        length = networks.straight_geometry(net.file).length
+    elif net.length != "auto":
+        length = float(net.length)
+    needed = required_length(sc)
+    if length is not None and needed > length:
+        raise ScenarioError(f"network.length = {length:.1f} m: too short for {len(sc.vehicles)} vehicles "
+                            f"over {sc.duration:g} s at up to v_max: must be >= {needed:.0f} m")
+    if needed > LIMITS["network.length"].hi:
+        raise ScenarioError(f"scenario.duration = {sc.duration:g}: a straight road for it would be {needed:.0f} m, "
+                            f"longer than the {LIMITS['network.length'].hi:g} m limit: shorten the run")
+
+
+def required_length(sc: Scenario) -> float:
+    """Road length a straight-road scenario needs: the chain at equilibrium plus t_f at up to v_max [m]."""
+    chain = Chain(sc)
+    s0, _ = chain.initial_state(sc.v_star)
+    v_max = max([v.law.policy.v_max for v in sc.vehicles if v.law is not None] + [sc.v_star])
+    return float(s0[0] + chain.lengths[0]) + sc.duration * v_max + ROAD_END_MARGIN
+
+
 def _check_structure(sc: Scenario) -> None:
     """Cross-field checks: ids, the lead, connectivity, delays versus the step."""
     ids = sc.ids
@@ -661,7 +396,6 @@ def _check_structure(sc: Scenario) -> None:
         raise ScenarioError(f"perturbation.vehicle = {sc.perturbation.vehicle!r}: must be one of {', '.join(ids)}")
     if sc.duration < sc.step:
         raise ScenarioError(f"scenario.duration = {sc.duration:g}: must be at least one step ({sc.step:g} s)")
-    _check_speeds(sc)
     for i, veh in enumerate(sc.vehicles):
         if veh.law is None:
             if veh.connected:

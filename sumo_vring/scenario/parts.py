@@ -1,0 +1,162 @@
+"""The pieces of a scenario: vehicle bodies, the lead's profile, the road, the perturbation, one vehicle.
+
+Frozen dataclasses with the paper's defaults (Appendix table), each validating its own fields against
+:data:`controllers.validate.LIMITS` with one-line messages; :mod:`sumo_vring.scenario.validate` assembles
+them from a TOML-shaped dict.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from controllers.validate import LIMITS, check_limit, check_range
+from sumo_vring.errors import ScenarioError
+
+Role = Literal["lead", "HV", "CHV", "AV", "CAV"]
+ROLES: tuple[str, ...] = ("lead", "HV", "CHV", "AV", "CAV")
+HUMAN_ROLES = ("HV", "CHV")
+AUTOMATED_ROLES = ("AV", "CAV")
+
+TOP_KEYS = ("name", "description", "duration", "step", "v_star", "n_behind",
+            "network", "lead", "human", "automated", "perturbation", "energy", "vehicles", "composition")
+TABLE_KEYS = ("network", "lead", "human", "automated", "perturbation", "energy", "composition")
+BODY_KEYS = ("length", "a_min", "a_max")
+ENTRY_KEYS = ("id", "role", "law", "count", "connected", "link", "replay")
+#: ``connected = "auto"``: the farthest live CHV/CAV among link.max_behind vehicles behind (sumo_vring.connectivity)
+AUTO = "auto"
+
+PRESET_PACKAGE = "sumo_vring.presets"
+#: longest ring lap a scenario may ask for [m] (a straight road: LIMITS["network.length"])
+RING_LENGTH_MAX = 100_000.0
+#: highest speed any vehicle may be given or reach [m/s]: the max speed of the SUMO vehicle types
+LANE_SPEED_MAX = 100.0
+
+
+
+@dataclass(frozen=True)
+class Body:
+    """Vehicle properties of the Appendix table."""
+
+    length: float = 5.0   #: l [m]
+    a_min: float = 7.0    #: braking limit [m/s^2] (sat lower bound is -a_min)
+    a_max: float = 3.0    #: acceleration limit [m/s^2]
+
+    def __post_init__(self) -> None:
+        for name in ("length", "a_min", "a_max"):
+            check_limit("vehicle", name, getattr(self, name))
+
+
+@dataclass(frozen=True)
+class LeadProfile:
+    """Prescribed lead acceleration: piecewise constant pieces plus an optional speed sinusoid.
+
+    a_1(t_k) = accel of the last piece with t_start <= t_k (0 before the first), plus the exact speed
+    increment of v(t) = A sin(omega t) over the step. The paper's default brakes at -1 m/s^2 for
+    t < 10 s, accelerates at 0.5 m/s^2 for 10 <= t < 30 s, then cruises.
+    """
+
+    accel: tuple[tuple[float, float], ...] = ((0.0, -1.0), (10.0, 0.5), (30.0, 0.0))
+    sine_amplitude: float = 0.0   #: A [m/s]
+    sine_omega: float = 0.0       #: omega [rad/s]
+
+    def __post_init__(self) -> None:
+        try:
+            pieces = tuple((float(t), float(a)) for t, a in self.accel)
+        except (TypeError, ValueError):
+            raise ScenarioError(f"lead.accel = {self.accel!r}: must be a list of [t_start s, accel m/s^2] pairs")
+        object.__setattr__(self, "accel", pieces)
+        times = [t for t, _ in pieces]
+        if any(b <= a for a, b in zip(times, times[1:])) or any(not np.isfinite(x) for p in pieces for x in p):
+            raise ScenarioError(f"lead.accel = {list(map(list, pieces))}: start times must be finite and increasing")
+        bound = LIMITS["lead.accel"]
+        for i, (_, a) in enumerate(pieces):
+            check_range("lead", f"accel[{i}][1]", a, bound.lo, bound.hi, unit=bound.unit)
+        check_limit("lead", "sine_amplitude", self.sine_amplitude)
+        check_limit("lead", "sine_omega", self.sine_omega)
+
+    def speed_range(self, v0: float, duration: float) -> tuple[float, float]:
+        """Bounds of the lead's prescribed speed over [0, duration] starting from v0 [m/s] (the
+        sinusoid adds at most its amplitude either way; a lead that brakes to 0 stops there)."""
+        v, lo, hi = v0, v0, v0
+        bounds = [t for t, _ in self.accel if 0.0 < t < duration] + [duration]
+        t_prev, a_prev = 0.0, 0.0
+        for t_end in bounds:
+            a_prev = next((a for t0, a in reversed(self.accel) if t0 <= t_prev + 1e-12), 0.0)
+            v = max(0.0, v + a_prev * (t_end - t_prev))
+            lo, hi = min(lo, v), max(hi, v)
+            t_prev = t_end
+        amp = self.sine_amplitude if self.sine_omega > 0.0 else 0.0
+        return lo - amp, hi + amp
+
+    def accel_series(self, n_steps: int, dt: float) -> np.ndarray:
+        """a_1 applied over [t_k, t_k + dt) for k = 0..n_steps-1 [m/s^2]."""
+        t = np.arange(n_steps) * dt
+        a = np.zeros(n_steps)
+        for t0, a0 in self.accel:
+            a[t >= t0 - 1e-9 * dt] = a0
+        if self.sine_amplitude > 0.0 and self.sine_omega > 0.0:
+            a += self.sine_amplitude * (np.sin(self.sine_omega * (t + dt)) - np.sin(self.sine_omega * t)) / dt
+        return a
+
+
+@dataclass(frozen=True)
+class Network:
+    """Road: a single-lane straight road or ring. ``length`` is its length [m] (ring: the driven lap)."""
+
+    kind: Literal["straight", "ring"] = "straight"
+    length: float | Literal["auto"] = "auto"
+    file: str = ""   #: a .net.xml to use instead of generating one (relative to the scenario file)
+    speed: float = 50.0  #: lane speed limit written into generated networks [m/s]; our laws ignore it
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("straight", "ring"):
+            raise ScenarioError(f"network.kind = {self.kind!r}: must be 'straight' or 'ring'")
+        if self.length != "auto":
+            check_limit("network", "length", self.length, hi=RING_LENGTH_MAX if self.kind == "ring" else None)
+        check_limit("network", "speed", self.speed)
+
+    @property
+    def is_ring(self) -> bool:
+        return self.kind == "ring"
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """Initial deviation of one vehicle from the equilibrium (rings start here)."""
+
+    vehicle: str = ""        #: vehicle id; "" = none
+    speed: float = 0.0       #: added to v* at t = 0 [m/s]
+    position: float = 0.0    #: added to s*(0) [m] (positive = forward)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.vehicle, str):
+            raise ScenarioError(f"perturbation.vehicle = {self.vehicle!r}: must be a vehicle id")
+        check_limit("perturbation", "speed", self.speed)
+        check_limit("perturbation", "position", self.position)
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """One vehicle: its id, role, law (None only for the prescribed lead), body and connected ids."""
+
+    id: str
+    role: Role
+    law: Any = None
+    body: Body = field(default_factory=Body)
+    connected: tuple[str, ...] = ()  #: ids of the connected vehicles behind, in the order of the gains
+    link: Any = None                 #: connectivity.LinkSpec of its V2X links (None: ideal links)
+    candidates: tuple[str, ...] = ()  #: connected = "auto": the CHV/CAV ids it may listen to, nearest first
+    replay: Any = field(default=None, compare=False)  #: replay.Recording driving this vehicle (None: its law)
+
+    @property
+    def is_lead(self) -> bool:
+        return self.role == "lead"
+
+    @property
+    def delay(self) -> float:
+        return 0.0 if self.law is None else float(self.law.delay)
+
+
