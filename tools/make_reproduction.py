@@ -354,7 +354,12 @@ def run_tasks(workers: int, placements=PLACEMENTS, timings: bool = False) -> dic
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
             futures = {name: pool.submit(_timed, fn, args) for name, fn, args, _ in tasks}
-            done = {name: f.result() for name, f in futures.items()}
+            done = {}
+            for name, future in futures.items():
+                try:
+                    done[name] = future.result()
+                except Exception as exc:   # say which claim broke; the worker's traceback is chained
+                    raise RuntimeError(f"make_reproduction: task {name!r} failed: {exc}") from exc
     if timings:
         for name, (_, (wall, cpu)) in sorted(done.items(), key=lambda kv: -kv[1][1][1]):
             print(f"{wall:7.2f} s wall {cpu:7.2f} s cpu  {name}", file=sys.stderr)
