@@ -20,7 +20,7 @@ import os
 import statistics
 import time
 
-from sumo_vring import batch_engine as be
+from sumo_vring.engines import batch as be
 from sumo_vring import energy_study as es
 from sumo_vring.sweep import prepare, run_sweep
 

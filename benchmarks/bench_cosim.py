@@ -23,7 +23,7 @@ import time
 from sumo_vring.loop import run_steps
 from sumo_vring.prepare import prepare_run
 from sumo_vring.scenario import Scenario, load_scenario
-from sumo_vring.sumo_engine import SumoEngine
+from sumo_vring.engines.sumo import SumoEngine
 
 RING_1000 = {"name": "ring-1000", "network": {"kind": "ring"}, "perturbation": {"vehicle": "hv1", "speed": -0.5},
              "vehicles": [{"id": "av", "role": "AV", "law": "acc"}, {"id": "hv", "role": "HV", "count": 999}]}

@@ -1,7 +1,7 @@
 """``run_scenario.py``: run scenarios in SUMO and write trajectories, a summary and figures.
 
     python run_scenario.py [SCENARIO ...] [--out DIR] [--set KEY=VALUE ...] [--fcd] [--gui]
-                           [--engine sumo|batch] [--no-plots]
+                           [--engine sumo|array] [--no-plots]
 
 SCENARIO is a preset name or a TOML path; without one, ``fig5-acc`` and ``fig5-atc`` run. Every scenario
 is validated before anything runs: bad input prints one line and exits 2 with nothing written. Each run
@@ -14,9 +14,11 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import sys
 from pathlib import Path
 from typing import Sequence
 
+from sumo_vring import engines
 from sumo_vring.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_command
 from sumo_vring.errors import ScenarioError
 from sumo_vring.outputs import OutputRoot, check_out, run_folder
@@ -38,14 +40,18 @@ def parser() -> argparse.ArgumentParser:
                    help="override a scenario parameter, e.g. cav.beta_b=0.1, duration=30, human.tau=0.9")
     p.add_argument("--fcd", action="store_true", help="also write SUMO's own FCD output (fcd.xml; SUMO engine)")
     p.add_argument("--gui", action="store_true", help="run sumo-gui (through TraCI) instead of headless sumo")
-    p.add_argument("--engine", choices=("sumo", "batch"), default="sumo",
-                   help="sumo (default) or the numpy array engine")
+    p.add_argument("--engine", choices=engines.ENGINES + tuple(engines.ALIASES), default="sumo",
+                   help="sumo (default) or array, the numpy engine (batch: its old name, for one release)")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     return p
 
 
 def check_flags(args: argparse.Namespace) -> None:
     """Flag combinations that would silently do nothing, or hang, are refused up front."""
+    if args.engine in engines.ALIASES:
+        print(f"{PROG}: warning: --engine {args.engine} is now called {engines.ALIASES[args.engine]}; "
+              f"the old name goes in the next release", file=sys.stderr)
+        args.engine = engines.ALIASES[args.engine]
     if args.fcd and args.engine != "sumo":
         raise ScenarioError(f"--fcd: SUMO's FCD output needs --engine sumo (got --engine {args.engine})")
     if args.gui and args.engine != "sumo":

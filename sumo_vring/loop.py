@@ -17,37 +17,27 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from sumo_vring import engines
 from sumo_vring.chain import Chain
 from sumo_vring.connectivity import V2X
 from sumo_vring.dynamics import DelayLine, ballistic_step, saturate
+from sumo_vring.engines.array import ArrayEngine
 from sumo_vring.prepare import PreparedRun, prepare_run
+from sumo_vring.recorder import Recorder
 from sumo_vring.roads import Road
 from sumo_vring.scenario import Scenario
 
+#: the engines of sweeps (sumo_vring.sweep): SUMO, or the multi-run batch engine; single runs: engines.ENGINES
 ENGINES = ("sumo", "batch")
 
 
 class Engine(Protocol):
+    """What run_steps needs of an engine: start it, read the snapshot, move it by one step, close it."""
+
     def start(self, s0: np.ndarray, v0: np.ndarray) -> None: ...
     def read(self) -> tuple[np.ndarray, np.ndarray]: ...
     def advance(self, s_next: np.ndarray, v_next: np.ndarray) -> None: ...
     def close(self) -> None: ...
-
-
-class ArrayEngine:
-    """Integrates eq. (dyn) itself: what SUMO does with the ballistic update, without SUMO."""
-
-    def start(self, s0: np.ndarray, v0: np.ndarray) -> None:
-        self.s, self.v = np.array(s0, dtype=float), np.array(v0, dtype=float)
-
-    def read(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.s.copy(), self.v.copy()
-
-    def advance(self, s_next: np.ndarray, v_next: np.ndarray) -> None:
-        self.s, self.v = s_next, v_next
-
-    def close(self) -> None:
-        pass
 
 
 @dataclass
@@ -89,11 +79,10 @@ def simulate(scenario: Scenario, engine: str = "sumo", *, gui: bool = False, fcd
     """Run one scenario on the SUMO engine (default) or the array engine and return its trajectories.
 
     ``prepared`` is the scenario's :func:`sumo_vring.prepare.prepare_run` (made here if not given)."""
-    if engine not in ENGINES:
-        raise ValueError(f"engine = {engine!r}: must be one of {', '.join(ENGINES)}")
+    engine = engines.resolve(engine)
     run = prepared or prepare_run(scenario, road)
     if engine == "sumo":
-        from sumo_vring.sumo_engine import SumoEngine
+        from sumo_vring.engines.sumo import SumoEngine
         eng: Engine = SumoEngine(run, api=api, gui=gui, fcd_file=fcd_file)
     else:
         eng = ArrayEngine()
@@ -150,37 +139,26 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResu
     """Step a started engine through the scenario (see the module docstring) and collect the result."""
     n, K, dt = chain.n, sc.n_steps, sc.step
     rows = K + 1
-    out = {k: np.full((rows, n), np.nan) for k in ("s", "v", "u", "a", "h", "w")}
     v2x = V2X(sc, chain, dt) if any(x.law is not None and x.law.n_behind for x in sc.vehicles) else None
     replays = tuple((i, x.replay.speed_series(rows + 1, dt)) for i, x in enumerate(sc.vehicles)
                     if x.replay is not None)
     model = StepModel(chain, dt, sc.lead.accel_series(rows, dt) if chain.has_lead else None, (n,), v2x, replays)
+    rec = Recorder(rows, 1, n, [sc.ids], chain.leader, dt, minima=False)
     w = np.zeros(n)
-    status, collisions = "ok", []
-    last = K
     for k in range(rows):
         s, v = eng.read()
         with np.errstate(over="ignore", invalid="ignore"):   # an overflow is reported as "unstable"
             h, u, a_real, s_next, v_next = model.step(k, s, v)
-        for key, val in (("s", s), ("v", v), ("u", u), ("a", a_real), ("h", h), ("w", w)):
-            out[key][k] = val
-        bad = np.flatnonzero(np.nan_to_num(h, nan=1.0) <= 0.0)
-        if bad.size:
-            status, last = "collision", k
-            collisions = [{"time": round(k * dt, 10), "vehicle": sc.ids[i], "leader": sc.ids[chain.leader[i]],
-                           "headway": float(h[i])} for i in bad]
-            break
-        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(v)) and np.all(np.isfinite(u))
-                and np.all(np.isfinite(s_next)) and np.all(np.isfinite(v_next))):
-            status, last = "unstable", k
-            break
-        if k == K:
+        rec.record(k, s, v, u, a_real, h, w)
+        rec.check(k, h[None], s, v, u, s_next, v_next)
+        if k == K or not rec.any_alive:
             break
         w = w + sc.energy.step_energy(v, v_next, a_real, dt)
         eng.advance(s_next, v_next)
-    keep = slice(0, last + 1)
+    tr = rec.trajectories(0)
+    last = int(rec.last_step[0])
     modes, missing = v2x.results(last + 1, sc.ids) if v2x is not None else ({}, {})
-    return RunResult(scenario=sc, time=np.arange(last + 1) * dt, position=out["s"][keep], speed=out["v"][keep],
-                     accel_cmd=out["u"][keep], accel=out["a"][keep], headway=out["h"][keep],
-                     energy=out["w"][keep], status=status, collisions=collisions, v_star=v_star,
+    return RunResult(scenario=sc, time=np.arange(last + 1) * dt, position=tr["s"], speed=tr["v"],
+                     accel_cmd=tr["u"], accel=tr["a"], headway=tr["h"], energy=tr["w"],
+                     status=rec.status[0], collisions=rec.collisions[0], v_star=v_star,
                      mode=modes, feedback_missing_s=missing)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from sumo_vring import batch_engine as be
+from sumo_vring.engines import batch as be
 from sumo_vring.loop import simulate
 from sumo_vring.scenario import load_scenario, preset_names
 
@@ -42,7 +42,7 @@ def test_batch_engine_matches_sumo_at_every_step(name):
 @pytest.mark.parametrize("name", STRAIGHT + RING)
 def test_batch_engine_equals_single_run_loop_bitwise(name):
     sc = load_scenario(name)
-    ref, got = simulate(sc, engine="batch"), be.simulate(sc)
+    ref, got = simulate(sc, engine="array"), be.simulate(sc)
     for f in FIELDS:
         assert_array_equal(getattr(got, f), getattr(ref, f), err_msg=f)
 
@@ -52,7 +52,7 @@ def test_link_and_replay_presets_run_one_by_one_in_a_batch():
     scs = [load_scenario("v2x-lossy", ["duration=10", f"cav.link.seed={seed}"]) for seed in (1, 2)]
     batch = be.simulate_batch(scs, record=True)
     for i, sc in enumerate(scs):
-        alone = simulate(sc, engine="batch")
+        alone = simulate(sc, engine="array")
         for f in FIELDS:
             assert_array_equal(getattr(batch.run(i), f), getattr(alone, f), err_msg=f)
         assert batch.energy[i, 1] == alone.energy[-1, 1]
@@ -85,7 +85,7 @@ def test_chains_of_different_length_share_one_batch():
     assert be.plan_batches(scs) == [[0, 1, 2, 3]]
     batch = be.simulate_batch(scs, record=True)
     for i, sc in enumerate(scs):
-        ref = simulate(sc, engine="batch")
+        ref = simulate(sc, engine="array")
         got = batch.run(i)
         for f in FIELDS:
             assert_array_equal(getattr(got, f), getattr(ref, f), err_msg=f"N index {i}: {f}")
@@ -105,7 +105,7 @@ def test_a_collision_ends_only_its_own_run():
     # ACC with a 20-vehicle string-unstable human chain behind it: the tail crashes into hv19 at
     # t = 40.48 s (found by the single-run loop, the reference here); ATC at N = 20 does not crash
     scs = [_fig5(0.5, 0.0, 20), _fig5(0.5, 0.2, 20)]
-    ref = simulate(scs[0], engine="batch")
+    ref = simulate(scs[0], engine="array")
     assert ref.status == "collision" and ref.collisions[0]["vehicle"] == "chv"
     batch = be.simulate_batch(scs, record=True)
     assert batch.status == ["collision", "ok"]
@@ -114,7 +114,7 @@ def test_a_collision_ends_only_its_own_run():
     for f in FIELDS:
         assert_array_equal(getattr(got, f), getattr(ref, f), err_msg=f)
     assert_array_equal(batch.energy[0], ref.energy[-1])
-    assert_array_equal(batch.energy[1], simulate(scs[1], engine="batch").energy[-1])
+    assert_array_equal(batch.energy[1], simulate(scs[1], engine="array").energy[-1])
 
 
 def test_differing_parameters_become_arrays_equal_ones_stay_scalars():
@@ -130,7 +130,7 @@ def test_per_run_body_and_energy_parameters():
            load_scenario("fig1a", ["energy.c_r=0.0005", "hv.length=4.5"])]
     batch = be.simulate_batch(scs, record=True)
     for i, sc in enumerate(scs):
-        ref = simulate(sc, engine="batch")
+        ref = simulate(sc, engine="array")
         for f in FIELDS:
             assert_array_equal(getattr(batch.run(i), f), getattr(ref, f), err_msg=f)
 

@@ -80,3 +80,14 @@ def test_collision_is_recorded_and_the_next_scenario_still_runs(tmp_path):
     traj = read_trajectories(tmp_path / "fig1a/trajectories.csv")
     assert traj["time"][-1, 0] == pytest.approx(s["collisions"][0]["time"])
     assert json.loads((tmp_path / "fig5-atc/summary.json").read_text())["status"] == "ok"
+
+
+def test_engine_batch_is_the_old_name_of_array(tmp_path):
+    args = ["fig1c", "--set", "duration=2", "--no-plots"]
+    old = run(*args, "--engine", "batch", "--out", str(tmp_path / "old"))
+    new = run(*args, "--engine", "array", "--out", str(tmp_path / "new"))
+    assert old.returncode == 0 and new.returncode == 0, old.stderr + new.stderr
+    assert old.stderr.strip() == "run_scenario.py: warning: --engine batch is now called array; the old name goes in the next release"
+    assert new.stderr == ""
+    assert (tmp_path / "old/fig1c/trajectories.csv").read_bytes() == (tmp_path / "new/fig1c/trajectories.csv").read_bytes()
+    assert json.loads((tmp_path / "new/fig1c/summary.json").read_text())["settings"]["engine"] == "array"

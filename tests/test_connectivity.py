@@ -96,13 +96,13 @@ def test_fallback_within_one_timeout_of_leaving_range_and_back():
 def test_lossy_preset_is_seeded_and_reports_missing_feedback():
     sc = load_scenario("v2x-lossy")
     r = simulate(sc)
-    again = simulate(sc, engine="batch")
+    again = simulate(sc, engine="array")
     assert r.status == again.status == "ok"
     assert np.array_equal(r.mode["cav"], again.mode["cav"])      # same seed, same losses
     missing = r.feedback_missing_s["cav"]
     assert missing == pytest.approx(np.count_nonzero(r.mode["cav"] == "acc") * DT, abs=1e-9)
     assert 0.5 < missing < 10.0            # 20 % loss, two in a row needed: about 3 % of the 60 s
-    other = simulate(load_scenario("v2x-lossy", ["cav.link.seed=2"]), engine="batch")
+    other = simulate(load_scenario("v2x-lossy", ["cav.link.seed=2"]), engine="array")
     assert not np.array_equal(other.mode["cav"], r.mode["cav"])
 
 

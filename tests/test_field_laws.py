@@ -11,7 +11,7 @@ from controllers import registry
 from controllers.followerstopper import FollowerStopper
 from controllers.pi_saturation import PISaturation
 from controllers.policies import RangePolicy
-from sumo_vring import batch_engine
+from sumo_vring.engines import batch as batch_engine
 from sumo_vring.loop import simulate
 from sumo_vring.scenario import load_scenario
 
@@ -69,8 +69,8 @@ def test_pi_saturation_average_and_command():
 def test_ring_presets_dissipate_the_wave_in_sumo(preset):
     sc = load_scenario(preset, ["duration=240"])
     human = load_scenario("ring-human", ["duration=240"])
-    r_sumo, r_array = simulate(sc, "sumo"), simulate(sc, "batch")
-    r_human = simulate(human, "batch")
+    r_sumo, r_array = simulate(sc, "sumo"), simulate(sc, "array")
+    r_human = simulate(human, "array")
     assert r_sumo.status == "ok" and r_array.status == "ok"
     # the SUMO engine and the array engine integrate the same model (1e-6 m, as every other law)
     assert_allclose(r_sumo.position, r_array.position, rtol=0, atol=1e-6)

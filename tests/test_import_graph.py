@@ -89,7 +89,7 @@ def find_cycle(g: dict[str, set[str]]) -> list[str]:
 def test_the_walker_sees_lazy_imports_and_cycles():
     g = {"a": {"b"}, "b": {"c"}, "c": {"a"}}
     assert find_cycle(g) == ["a", "b", "c", "a"]
-    assert "sumo_vring.sumo_engine" in graph()["sumo_vring.loop"]   # imported inside simulate()
+    assert "sumo_vring.engines.sumo" in graph()["sumo_vring.loop"]   # imported inside simulate()
 
 
 def test_no_import_cycles():

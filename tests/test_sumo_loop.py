@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 from sumo_vring.loop import simulate
 from sumo_vring.prepare import prepare_run
 from sumo_vring.scenario import load_scenario
-from sumo_vring.sumo_engine import SumoEngine
+from sumo_vring.engines.sumo import SumoEngine
 
 DT = 0.01
 

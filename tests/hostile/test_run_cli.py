@@ -168,8 +168,8 @@ def test_bad_file_name_is_refused(workdir):
 
 
 FLAG_CASES = [
-    ("fcd-with-array-engine", ["fig5-atc", "--fcd", "--engine", "batch"], r"--fcd"),
-    ("gui-with-array-engine", ["fig5-atc", "--gui", "--engine", "batch"], r"--gui"),
+    ("fcd-with-array-engine", ["fig5-atc", "--fcd", "--engine", "array"], r"--fcd"),
+    ("gui-with-array-engine", ["fig5-atc", "--gui", "--engine", "array"], r"--gui"),
     ("unknown-engine", ["fig5-atc", "--engine", "warp"], r"--engine"),
     ("unknown-flag", ["fig5-atc", "--fast"], r"--fast"),
     ("unknown-preset", ["fig99"], r"fig99"),

@@ -1,0 +1,181 @@
+"""The SUMO side of the co-simulation: the only module that imports libsumo (or traci).
+
+SUMO runs headless with the ballistic update, teleporting off and collisions only reported. Each
+controlled vehicle has speed mode 0 and lane-change mode 0, so SUMO's own car following and lane changing
+never act, on internal junction lanes too; every step we set the speed that eq. (dyn) gives,
+v_{k+1} = v_k + a_k dt, and SUMO moves the vehicle by dt (v_k + v_{k+1}) / 2.
+
+Data crosses the boundary once per step in each direction. Through libsumo (an in-process call costs
+well under a microsecond) speeds and odometers are read with the plain getters mapped over all ids, which
+measured cheaper than subscriptions (these also slow down ``simulationStep``); through TraCI (a socket
+round trip per call) one ``getAllSubscriptionResults()`` fetches everything. Speeds go back with one
+``setSpeed`` per vehicle.
+
+SUMO quirks absorbed here:
+
+* ``vehicle.getDistance`` is an odometer (distance driven since insertion); our coordinate is the rear
+  bumper s_n = s_n(0) + odometer, continuous across ring laps and lane changes to internal lanes;
+* SUMO's position is the front bumper; ``departPos`` is therefore s_n(0) + l_n;
+* ``getLeader`` reports the gap minus the follower's ``minGap``; our headway is that gap plus minGap;
+* vehicles added at time 0 appear after the first ``simulationStep``; the co-simulation's t = 0 is then.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sumo_vring.errors import ScenarioError
+from sumo_vring.prepare import PreparedRun
+from sumo_vring.roads import locate
+from sumo_vring.scenario import LANE_SPEED_MAX
+
+ROLE_COLOURS = {"lead": (0, 0, 0, 255), "HV": (150, 150, 150, 255), "CHV": (220, 30, 30, 255),
+                "AV": (40, 170, 60, 255), "CAV": (30, 80, 220, 255)}
+#: speed cap written into the vehicle types so SUMO never clips our commands [m/s]
+TYPE_MAX_SPEED = LANE_SPEED_MAX
+
+
+def sumo_binary(gui: bool = False) -> str:
+    """Path of ``sumo`` / ``sumo-gui`` from the eclipse-sumo wheel (or SUMO_HOME)."""
+    name = "sumo-gui" if gui else "sumo"
+    try:
+        import sumo  # the eclipse-sumo wheel
+        home = sumo.SUMO_HOME
+    except ImportError:
+        home = os.environ.get("SUMO_HOME", "")
+    path = Path(home) / "bin" / name
+    if not path.exists():
+        raise RuntimeError(f"{name} not found under {home!r}: install eclipse-sumo or set SUMO_HOME")
+    return str(path)
+
+
+def sumo_version() -> str:
+    import libsumo
+    return str(libsumo.getVersion()[1]) if hasattr(libsumo, "getVersion") else "unknown"
+
+
+class SumoEngine:
+    """Moves the chain in SUMO. ``api`` is the libsumo module (default) or traci (for --gui / comparison)."""
+
+    def __init__(self, run: PreparedRun, *, api: Any = None, gui: bool = False,
+                 fcd_file: Path | None = None, extra_args: tuple[str, ...] = ()):
+        if api is None:
+            import traci
+            import libsumo
+            api = traci if gui else libsumo
+        self.api = api
+        self.run = run
+        self.sc, self.road, self.chain = run.scenario, run.road, run.chain
+        self.gui, self.fcd_file, self.extra_args = gui, fcd_file, extra_args
+        self.ids = list(run.scenario.ids)
+        self.s_start = np.zeros(run.chain.n)
+        self.odo_start = np.zeros(run.chain.n)
+        self._open = False
+        c = api.constants
+        self._vars = (c.VAR_SPEED, c.VAR_DISTANCE)
+        self.subscribe = getattr(api, "__name__", "") != "libsumo"   # see the module docstring
+
+    # ------------------------------------------------------------------------------------------------------
+    def command(self) -> list[str]:
+        cmd = [sumo_binary(self.gui), "-n", str(self.road.net_file),
+               "--step-length", repr(self.sc.step), "--step-method.ballistic", "true",
+               "--time-to-teleport", "-1", "--collision.action", "warn", "--collision.check-junctions", "true",
+               "--no-step-log", "true", "--seed", "0", "--default.speeddev", "0",
+               "--max-depart-delay", "0", "--insertion-checks", "none"]
+        if not self.gui:
+            cmd += ["--no-warnings", "true"]
+        else:
+            cmd += ["--start", "--quit-on-end", "--delay", "20"]
+        if self.fcd_file is not None:
+            cmd += ["--fcd-output", str(self.fcd_file), "--device.fcd.period", repr(self.sc.step)]
+        return cmd + list(self.extra_args)
+
+    def start(self, s0: np.ndarray, v0: np.ndarray, *, takeover: bool = True) -> None:
+        """Launch SUMO and insert every vehicle at rear position s0 and speed v0.
+
+        ``takeover=False`` leaves the vehicles to SUMO's own car following (for benchmarks only).
+        """
+        self.api.start(self.command())
+        self._open = True
+        api, ring = self.api, self.road.ring
+        shift = self.run.insert_shift
+        edges = list(self.road.geometry.edges)
+        laps = self.run.ring_laps()
+        for i, (veh, s, v) in enumerate(zip(self.sc.vehicles, s0, v0)):
+            front = s + veh.body.length + shift
+            if ring:
+                front %= self.road.length
+            edge_index, pos = locate(self.road, front, veh.id)
+            route = edges[edge_index:] + (edges[:edge_index] + edges[edge_index:]) * laps if ring else edges
+            if ring:
+                route = route + edges[:edge_index]
+            rid, tid = f"r_{veh.id}", f"t_{veh.id}"
+            api.route.add(rid, route)
+            api.vehicletype.copy("DEFAULT_VEHTYPE", tid)
+            api.vehicletype.setLength(tid, veh.body.length)
+            api.vehicletype.setMaxSpeed(tid, TYPE_MAX_SPEED)
+            api.vehicletype.setAccel(tid, max(veh.body.a_max, 0.1))
+            api.vehicletype.setDecel(tid, veh.body.a_min)
+            api.vehicletype.setEmergencyDecel(tid, max(veh.body.a_min, 9.0))
+            api.vehicletype.setImperfection(tid, 0.0)
+            api.vehicletype.setColor(tid, ROLE_COLOURS[veh.role])
+            api.vehicle.add(veh.id, rid, typeID=tid, depart="now", departLane="0",
+                            departPos=repr(float(pos)), departSpeed=repr(float(v)))
+        api.simulationStep()
+        present = set(api.vehicle.getIDList())
+        missing = [i for i in self.ids if i not in present]
+        if missing:
+            self.close()
+            raise ScenarioError(f"vehicles[{missing[0]}]: SUMO could not insert it at its equilibrium position "
+                                f"(insertion refused): check the spacing and the road length")
+        for vid in self.ids:
+            if takeover:
+                api.vehicle.setSpeedMode(vid, 0)
+                api.vehicle.setLaneChangeMode(vid, 0)
+            if self.subscribe:
+                api.vehicle.subscribe(vid, self._vars)
+        self.s_start = np.zeros(len(self.ids))
+        self.odo_start = self.read()[0]
+        self.s_start = np.array(s0, dtype=float)
+
+    # ------------------------------------------------------------------------------------------------------
+    def read(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rear-bumper coordinates s [m] and speeds v [m/s] of every vehicle, in chain order."""
+        n = len(self.ids)
+        try:
+            if self.subscribe:
+                results = self.api.vehicle.getAllSubscriptionResults()
+                k_v, k_d = self._vars
+                rows = [results[i] for i in self.ids]
+                v = np.fromiter((r[k_v] for r in rows), float, n)
+                odo = np.fromiter((r[k_d] for r in rows), float, n)
+            else:
+                v = np.fromiter(map(self.api.vehicle.getSpeed, self.ids), float, n)
+                odo = np.fromiter(map(self.api.vehicle.getDistance, self.ids), float, n)
+        except (KeyError, self._error_types()) as exc:
+            raise RuntimeError(f"a vehicle left the SUMO network: {exc}") from None
+        return self.s_start + (odo - self.odo_start), v
+
+    def _error_types(self):
+        return getattr(self.api, "TraCIException", RuntimeError)
+
+    def advance(self, s_next: np.ndarray, v_next: np.ndarray) -> None:
+        """Command the speeds of the next step and let SUMO move (positions come from SUMO)."""
+        for _ in map(self.api.vehicle.setSpeed, self.ids, v_next.tolist()):
+            pass
+        self.api.simulationStep()
+
+    def collisions(self) -> list[str]:
+        return list(self.api.simulation.getCollidingVehiclesIDList())
+
+    def close(self) -> None:
+        if self._open:
+            self._open = False
+            try:
+                self.api.close()
+            except Exception:  # SUMO already gone (e.g. the GUI window was closed)
+                pass
