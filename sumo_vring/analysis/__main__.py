@@ -84,6 +84,8 @@ def _size(text) -> int:
 
 def _scenario(path: str):
     from sumo_vring.analysis.scenario_link import load
+    if not path.strip():
+        raise AnalysisError(f"--scenario {path!r}: must name a preset or a scenario file")
     sc = load(path)
     count = sum(1 for v in sc.vehicles if v.role != "lead")
     if count > N_MAX + 1:
@@ -119,7 +121,7 @@ def cmd_point(args):
         from sumo_vring.analysis.plots import FORMATS
         names = [f"{stem}.{ext}" for stem in ("roots", "gain") for ext in FORMATS]
         files = FileSet(args.plot, names, "--plot")
-    if args.scenario and args.controller is None:
+    if args.scenario is not None and args.controller is None:
         from sumo_vring.analysis.scenario_link import scenario_chain
         sc = _scenario(args.scenario)
         chain = scenario_chain(sc, _values(args))
@@ -132,7 +134,7 @@ def cmd_point(args):
         controller = check_controller(args.controller or "atc")
         n = _n(args.N)
         base = ChainParams()
-        if args.scenario:
+        if args.scenario is not None:
             from sumo_vring.analysis.scenario_link import scenario_params
             _, base, _ = scenario_params(_scenario(args.scenario))
         p = _chart_params(controller, args, base)
@@ -212,7 +214,7 @@ def cmd_chart(args, state) -> int:
     from sumo_vring.analysis.output import FileSet
     from sumo_vring.analysis.presets import Panel
     controller, base = args.controller, ChainParams()
-    if args.scenario:
+    if args.scenario is not None:
         from sumo_vring.analysis.scenario_link import scenario_params
         sc_controller, base, sc_n = scenario_params(_scenario(args.scenario))
         controller = controller or sc_controller
@@ -225,7 +227,10 @@ def cmd_chart(args, state) -> int:
         raise AnalysisError(f"--plane = {args.plane!r}: must be two different parameter names 'x,y' of "
                             f"{', '.join(USES[controller])}")
     for name in plane:
-        check_param(controller, name)
+        try:
+            check_param(controller, name)
+        except AnalysisError as exc:
+            raise AnalysisError(f"--plane {args.plane}: {exc}") from None
     params = _chart_params(controller, args, base, plane)
     wmax = check_value("--omega-max", args.omega_max, _FREQ)
     size = _size(args.size)

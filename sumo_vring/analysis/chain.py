@@ -37,6 +37,11 @@ class Chain:
         if len(behind) != n:
             raise AnalysisError(f"chain.behind: needs one entry per vehicle ({n}), got {len(behind)}")
         for k, (l, b) in enumerate(zip(links, behind)):
+            coefficients = (l.c_h, l.c_v, *l.c_ahead, *l.c_behind)
+            if not all(np.isfinite(c) for c in coefficients):
+                raise AnalysisError(f"chain vehicle {k}: coefficients {coefficients} must be finite")
+            if not (np.isfinite(l.delay) and l.delay >= 0.0):
+                raise AnalysisError(f"chain vehicle {k}: delay = {l.delay!r}: must be a finite number >= 0 s")
             if len(b) != len(l.c_behind):
                 raise AnalysisError(f"chain vehicle {k}: law reads {len(l.c_behind)} vehicle(s) behind, "
                                     f"behind = {b} names {len(b)}; give 'behind' explicitly")

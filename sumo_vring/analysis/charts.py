@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sumo_vring.analysis.errors import AnalysisError
-from sumo_vring.analysis.params import (OMEGA_MAX, SIZE_MAX, ChainParams, check_n, check_param, forced,
-                                        has_headway_term)
+from sumo_vring.analysis.params import (OMEGA_MAX, SIZE_MAX, ChainParams, check_n, check_param, check_params,
+                                        forced, has_headway_term)
 from sumo_vring.analysis.stability import LOWFREQ_STEP, check_omega_range
 from sumo_vring.analysis.transfer import chain_parts, ego_coefficients
 from sumo_vring.atomic import replacing
@@ -39,6 +39,7 @@ CHUNK = 3_000_000        #: complex values per chunk (memory bound)
 PHASE_STEP = np.pi / 4   #: a phase increment of R between grid points above this is resolved further [rad]
 REFINE_SPLIT = 8         #: parts an unresolved frequency interval is split into
 REFINE_DEPTH = 5         #: levels of splitting (8^5 = 32768 times finer); still unresolved: a root on the axis
+REFINE_BATCH = 100_000   #: intervals refined at once (memory bound)
 
 PLANT_UNSTABLE, STRING_UNSTABLE, STRING_STABLE = 0, 1, 2
 
@@ -52,7 +53,8 @@ class ChartGrid:
     n: int
     classes: np.ndarray              #: (len(y), len(x)) int8, see module docstring
     max_gain: np.ndarray             #: sup |G(i w)| over (0, omega_max] (nan where plant unstable)
-    unstable_roots: np.ndarray       #: number of roots with Re s > 0 of the whole chain
+    unstable_roots: np.ndarray       #: number of roots with Re s > 0 of the whole chain; -1: a root on the
+                                     #: imaginary axis (a plant boundary) or no reliable count
     params: ChainParams = field(default_factory=ChainParams)
     paper_classes: np.ndarray | None = None   #: same with the paper's decomposition (plant part)
 
@@ -113,31 +115,35 @@ def _omega_end(controller: str, p: ChainParams, n: int) -> float:
 def _phase_sum(r_at, ra, rb, wa, wb, depth=0):
     """Sum of the phase increments of R over the intervals [wa, wb] (last axis), each resolved: an increment
     above PHASE_STEP is split in REFINE_SPLIT parts (R from ``r_at(index, w)``, index into the leading axes),
-    down to REFINE_DEPTH levels. Returns (phase sum over the last axis, unresolved flag per leading index)."""
+    down to REFINE_DEPTH levels, in batches of REFINE_BATCH intervals. A non-finite R (overflow of
+    Gamma = T_H^N) or an increment still too large at the last level leaves the pixel unresolved.
+    Returns (phase sum over the last axis, unresolved flag per leading index)."""
     d = np.angle(rb * np.conj(ra))
-    bad = ~(np.abs(d) <= PHASE_STEP)          # NaN counts as bad
+    finite = np.isfinite(d)
+    bad = finite & (np.abs(d) > PHASE_STEP)
     lead = d.shape[:-1]
-    unresolved = np.zeros(lead, bool)
-    if bad.any():
-        if depth == REFINE_DEPTH:
-            unresolved = bad.any(axis=-1)
-        else:
-            where = np.nonzero(bad)
-            t = np.linspace(0.0, 1.0, REFINE_SPLIT + 1)
-            a, b = wa[where], wb[where]
+    unresolved = ~finite.all(axis=-1)
+    if bad.any() and depth == REFINE_DEPTH:
+        unresolved |= bad.any(axis=-1)
+    elif bad.any():
+        d = d.copy()
+        where = np.nonzero(bad)
+        t = np.linspace(0.0, 1.0, REFINE_SPLIT + 1)
+        for i0 in range(0, where[0].size, REFINE_BATCH):
+            part = tuple(q[i0:i0 + REFINE_BATCH] for q in where)
+            a, b = wa[part], wb[part]
             ww = a[:, None] + (b - a)[:, None] * t
-            pix = where[:-1]
-            inner = r_at(pix, ww[:, 1:-1])
-            rr = np.concatenate([ra[where][:, None], inner, rb[where][:, None]], axis=-1)
-            sub, sub_bad = _phase_sum(lambda i, w: r_at(tuple(q[i[0]] for q in pix), w), rr[:, :-1], rr[:, 1:],
-                                      ww[:, :-1], ww[:, 1:], depth + 1)
-            d = d.copy()
-            d[where] = sub
+            pix = part[:-1]
+            rr = np.concatenate([ra[part][:, None], r_at(pix, ww[:, 1:-1]), rb[part][:, None]], axis=-1)
+            sub, sub_bad = _phase_sum(lambda i, w, pix=pix: r_at(tuple(q[i[0]] for q in pix), w), rr[:, :-1],
+                                      rr[:, 1:], ww[:, :-1], ww[:, 1:], depth + 1)
+            d[part] = sub
             if pix:
                 np.logical_or.at(unresolved, pix, sub_bad)
             else:
                 unresolved = unresolved | sub_bad.any()
-    return d.sum(axis=-1), unresolved
+    d = np.where(np.isfinite(d), d, 0.0)
+    return d.sum(axis=-1), unresolved if lead else bool(unresolved)
 
 
 def _count_rhp(r_at, r0, w, w_end, degree, r=None):
@@ -170,7 +176,7 @@ def _human_unstable(p: ChainParams, shape, index=None) -> np.ndarray:
 
     r0 = chain_parts("human", hp, 0, np.zeros(np.shape(hp.alpha_h), complex))[1]
     z, unresolved = _count_rhp(r_at, np.asarray(r0, complex), w, wend, 2)
-    z = np.where((np.abs(r0) > 1e-12) & ~unresolved, z, 1)     # a root on the axis: not stable
+    z = np.where((np.abs(r0) > 1e-12) & ~unresolved, z, -1)    # a root on the axis (or no count): not stable
     return np.broadcast_to(z, shape)
 
 
@@ -215,6 +221,7 @@ def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: Chai
         raise AnalysisError(f"grid: x and y must be 1-d with 2 to {SIZE_MAX} values each")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise AnalysisError("grid: x and y must be finite")
+    check_params(params)      # the fixed (scalar) parameters; the axes are the caller's
     with np.errstate(all="ignore"):       # overflow of |G| = |T| |T_H|^N at large N is inf, not a warning
         return _classify(controller, tuple(plane), x, y, n, params, omega_max, paper_decomposition)
 
@@ -267,7 +274,7 @@ def _classify(controller, plane, x, y, n, params, omega_max, paper_decomposition
 
             rd0 = chain_parts("human", ego, 0, np.zeros(1, complex))[1]
             zd[sl] = _count_rhp(rd_at, np.broadcast_to(rd0, r0.shape), w, w_end, 2)[0]
-    unstable = z + n * zh
+    unstable = np.where(r0_ok & (zh >= 0), z + n * zh, -1)
     plant = (unstable == 0) & r0_ok
     c_h = np.asarray(ego_coefficients(controller, p)[0])
     if has_headway_term(controller):      # alpha kappa = 0: the s = 0 boundary (ATC_plant_1), not stable

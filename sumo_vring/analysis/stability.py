@@ -27,7 +27,8 @@ from scipy.optimize import minimize_scalar
 from sumo_vring.analysis.chain import Chain, DDE, chain_dde
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import LinearLink
-from sumo_vring.analysis.params import OMEGA_MAX, ChainParams, check_controller, check_n, has_headway_term
+from sumo_vring.analysis.params import (OMEGA_MAX, ChainParams, check_controller, check_n, check_params,
+                                        has_headway_term)
 from sumo_vring.analysis.roots import NODES, chain_spectrum, rightmost_roots
 from sumo_vring.analysis.transfer import chain_tf, ego_coefficients, head_to_tail
 
@@ -196,8 +197,10 @@ def point_curves(controller: str, p: ChainParams, n: int, omega_min: float = 0.0
 
 def params_chain(controller: str, p: ChainParams, n: int, ring: bool = False) -> Chain:
     """Ego (controller) followed by N identical humans; ATC/TC connect to vehicle -N (for N = 0 the
-    feedback term beta_B (v_0 - v_0) vanishes, so G = T, eq. Special cases)."""
+    feedback term beta_B (v_0 - v_0) vanishes, so G = T, eq. Special cases). Parameters within
+    :data:`params.BOUNDS`."""
     n = check_n(n)
+    check_params(p)
     c_h, c_v, c_a, c_b, delay = (float(np.asarray(x)) for x in ego_coefficients(controller, p))
     term = has_headway_term(controller)
     if n == 0 or c_b == 0.0:

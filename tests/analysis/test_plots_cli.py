@@ -161,3 +161,12 @@ def test_cli_bad_scenario_and_size_one_line_exit_2(argv, field, capsys):
     assert rc == 2 and out == ""
     lines = err.strip().splitlines()
     assert len(lines) == 1 and field in lines[0], err
+
+
+def test_cli_point_plot_of_a_ring_writes_roots_only(tmp_path, capsys):
+    # a ring has no head-to-tail G: the file set is roots.png|pdf, nothing else, and stdout strict JSON
+    rc, out, err = cli(capsys, "point", "--scenario", "ring-human", "--plot", str(tmp_path / "figs"))
+    assert rc == 0, err
+    d = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-JSON token {c}"))
+    assert d["max_gain"] is None and d["rightmost_root"][0] > 0      # the human ring is unstable
+    assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == ["roots.pdf", "roots.png"]
