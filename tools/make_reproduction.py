@@ -3,7 +3,7 @@
     python tools/make_reproduction.py [--out docs/reproduction.md] [--workers 2]
     python tools/make_reproduction.py --all-placements      # the full Fig. 1(b) check (165 runs, minutes)
 
-Each claim is recomputed by calling the project's code: the batch engine (``sumo_vring.batch_engine``, equal to
+Each claim is recomputed by calling the project's code: the batch engine (``sumo_vring.engines.batch``, equal to
 SUMO to 1e-6 m, checked on this page) for simulations, SUMO (``sumo_vring.loop.simulate``) where the claim is
 about SUMO, and ``sumo_vring.analysis`` for the linear analysis. Numbers are printed with a fixed number of
 significant digits, so the page is a deterministic function of the code; ``tests/test_docs.py`` regenerates
@@ -86,7 +86,7 @@ def _summary(r) -> dict[str, Any]:
 
 def task_presets() -> dict[str, Any]:
     """Figs. 1 and 5 on the batch engine (plus the N = 20 chain of Fig. 6, which shares Fig. 5's batch)."""
-    from sumo_vring import batch_engine as be
+    from sumo_vring.engines import batch as be
     from sumo_vring.scenario import load_scenario
 
     runs = {"fig1a": load_scenario("fig1a"), "fig1b": load_scenario("fig1b"), "fig1c": load_scenario("fig1c"),
@@ -135,7 +135,7 @@ def _placement_scenario(places: tuple[int, ...]):
 
 def task_placements(placements: tuple[tuple[int, ...], ...]) -> dict[str, Any]:
     """Fig. 1(b) with the three ACC vehicles at other places: the tail's minimum speed."""
-    from sumo_vring import batch_engine as be
+    from sumo_vring.engines import batch as be
 
     rows = []
     for places in placements:
@@ -147,7 +147,7 @@ def task_placements(placements: tuple[tuple[int, ...], ...]) -> dict[str, Any]:
 
 def task_ring() -> dict[str, Any]:
     """ring-human: a 0.5 m/s and a 0.01 m/s perturbation side by side; the ring's rightmost root."""
-    from sumo_vring import batch_engine as be
+    from sumo_vring.engines import batch as be
     from sumo_vring.analysis.roots import ring_rightmost_root
     from sumo_vring.scenario import load_scenario
 
@@ -247,7 +247,7 @@ def task_v2x() -> dict[str, Any]:
     from sumo_vring.loop import simulate
     from sumo_vring.scenario import load_scenario
 
-    r = simulate(load_scenario("v2x-lossy"), "batch")
+    r = simulate(load_scenario("v2x-lossy"), "array")
     return {"status": r.status, "missing": {k: float(v) for k, v in r.feedback_missing_s.items()},
             "duration": float(r.time[-1])}
 
@@ -753,7 +753,7 @@ def render(results: dict[str, Any]) -> str:
             "",
             "Every number on this page is recomputed from fresh runs by `tools/make_reproduction.py` (about 40 s of "
             "CPU time on 2 worker processes, see docs/benchmarks.md), with the Appendix table's parameters. Simulations use the batch engine "
-            "(`sumo_vring.batch_engine`), which equals the SUMO co-simulation to 1e-6 m (section 5 checks it); "
+            "(`sumo_vring.engines.batch`), which equals the SUMO co-simulation to 1e-6 m (section 5 checks it); "
             "section 5 uses SUMO itself. The paper's statement stands beside our number; a verdict \"does not "
             "hold\" is reported, not tuned away. Rows marked \"(ours)\" check claims of this project's docs, not "
             "of the paper. Smaller grids than the paper's are said where used.", ""]
