@@ -214,6 +214,31 @@ def test_law_table_matches_the_code():
     assert not bad, "docs/controllers.md disagrees with the code:\n" + "\n".join(bad)
 
 
+def test_every_scenario_key_is_documented():
+    """Every TOML key the loader accepts is named (in backticks) in docs/scenarios.md or docs/controllers.md."""
+    import dataclasses
+
+    from controllers import RangePolicy
+    from sumo_vring import scenario
+    from sumo_vring.composition import KEYS as COMPOSITION_KEYS
+    from sumo_vring.connectivity import LinkSpec
+    from sumo_vring.energy import EnergyModel
+
+    laws, _, _ = _registry()
+    fields = lambda cls: [f.name for f in dataclasses.fields(cls) if f.name not in ("policy", "size")]
+    keys = {"top level": list(scenario.TOP_KEYS), "[network]": ["kind", "length", "file", "speed"],
+            "[lead]": fields(scenario.LeadProfile), "[perturbation]": fields(scenario.Perturbation),
+            "[energy]": fields(EnergyModel), "vehicle body": fields(scenario.Body),
+            "vehicle entry": ["id", "role", "law", "count", "connected", "link", "replay"],
+            "range policy": fields(RangePolicy), "[composition]": list(COMPOSITION_KEYS), "link": fields(LinkSpec)}
+    keys.update({f"law {name}": fields(cls) for name, cls in laws.items()})
+    text = (DOCS / "scenarios.md").read_text(encoding="utf-8") + (DOCS / "controllers.md").read_text(encoding="utf-8")
+    documented = (set(re.findall(r"`([A-Za-z_][A-Za-z0-9_]*)`", text)) | set(re.findall(r"^([a-z_]+) =", text, re.M))
+                  | set(re.findall(r"`\[\[?([a-z_]+)\]\]?`", text)))
+    missing = [f"{where}: {key}" for where, names in keys.items() for key in names if key not in documented]
+    assert not missing, "scenario keys missing in docs/scenarios.md / docs/controllers.md:\n" + "\n".join(missing)
+
+
 # ----------------------------------------------------------------------------------------------------------
 # README and links
 def test_readme_keeps_the_two_quick_start_commands():
