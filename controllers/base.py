@@ -4,7 +4,7 @@ Every law is a frozen dataclass with
 
 * ``delay``: its response delay tau_n [s] (eq. dyn: v_n' = sat(u_n(t - tau_n))),
 * ``n_ahead``: how many vehicles ahead it reads (1 for OVM/ACC/ATC, M for CCC/CTC, 0 for a lone CC),
-* ``n_behind``: how many connected vehicles behind it reads (0 for vehicle control, N-terms for TC/ATC/CTC),
+* ``n_connected``: how many connected vehicles behind it reads (0 for vehicle control, N-terms for TC/ATC/CTC),
 * ``accel(h, v, v_ahead, v_behind)``: the commanded acceleration u_n [m/s^2] from the headway h [m] to the
   vehicle immediately ahead, the own speed v [m/s], the speeds of the vehicles ahead (nearest first) and the
   speeds of the connected vehicles behind, all scalars or numpy arrays of one shape;
@@ -35,7 +35,7 @@ class Law(Protocol):
     def n_ahead(self) -> int: ...
 
     @property
-    def n_behind(self) -> int: ...
+    def n_connected(self) -> int: ...
 
     def accel(self, h: ArrayLike, v: ArrayLike, v_ahead: Sequence[ArrayLike] = (),
               v_behind: Sequence[ArrayLike] = ()) -> np.ndarray: ...

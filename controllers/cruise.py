@@ -41,7 +41,7 @@ class CC(AutomatedLaw):
     v_ref: float = 20.0      #: constant set speed for reference = "constant" [m/s]
     policy: RangePolicy = field(default=AV_POLICY)  #: only its v_max (for W) is used
 
-    n_behind = 0
+    n_connected = 0
 
     def __post_init__(self) -> None:
         _check_av("CC", None, self.sigma)
@@ -79,7 +79,7 @@ class ACC(AutomatedLaw):
     policy: RangePolicy = field(default=AV_POLICY)  #: V with the linear F by default
 
     n_ahead = 1
-    n_behind = 0
+    n_connected = 0
 
     def __post_init__(self) -> None:
         _check_av("ACC", self.alpha, self.sigma)
@@ -103,7 +103,7 @@ class CCC(AutomatedLaw):
     sigma: float = 0.6
     policy: RangePolicy = field(default=AV_POLICY)
 
-    n_behind = 0
+    n_connected = 0
 
     def __post_init__(self) -> None:
         _check_av("CCC", self.alpha, self.sigma)

@@ -47,7 +47,7 @@ class FollowerStopper(AutomatedLaw):
     policy: RangePolicy = field(default=AV_POLICY)  #: only v_max (= U, the desired speed) is used
 
     n_ahead = 1
-    n_behind = 0
+    n_connected = 0
     POLICY_KEYS = ("v_max",)
 
     def __post_init__(self) -> None:

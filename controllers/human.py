@@ -28,7 +28,7 @@ class OVM:
     policy: RangePolicy = field(default=HUMAN_POLICY)  #: V_H, quadratic F_H by default
 
     n_ahead = 1
-    n_behind = 0
+    n_connected = 0
 
     def __post_init__(self) -> None:
         check_limit("OVM", "alpha", self.alpha)

@@ -44,7 +44,7 @@ class IDM:
     policy: RangePolicy = field(default=HUMAN_POLICY)  #: only v_max = desired speed v0 [m/s] is used
 
     n_ahead = 1
-    n_behind = 0
+    n_connected = 0
     #: range-policy keys a scenario may set for this law (h_st, h_go, shape would do nothing)
     POLICY_KEYS = ("v_max",)
 

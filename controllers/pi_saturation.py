@@ -49,7 +49,7 @@ class PISaturation(AutomatedLaw):
     policy: RangePolicy = field(default=AV_POLICY)  #: only v_max (for the road and speed checks) is used
 
     n_ahead = 1
-    n_behind = 0
+    n_connected = 0
     POLICY_KEYS = ("v_max",)
 
     def __post_init__(self) -> None:

@@ -55,12 +55,12 @@ class TC(AutomatedLaw):
         return replace(self, betas_behind=tuple(g if ok else 0.0 for g, ok in zip(self.betas_behind, live)))
 
     @property
-    def n_behind(self) -> int:
+    def n_connected(self) -> int:
         return len(self.betas_behind)
 
     def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
         """u_0 = beta (v_ref - v_0) + sum_n beta_n (W(v_n) - v_0) [m/s^2], eq. (TC_multi)."""
-        need("TC", "behind", v_behind, self.n_behind)
+        need("TC", "behind", v_behind, self.n_connected)
         return (self._cc.accel(h, v, v_ahead)
                 + speed_feedback(v, v_behind, self.betas_behind, self.policy.v_max))
 
@@ -107,13 +107,13 @@ class ATC(AutomatedLaw):
         return replace(self, beta_b=self.beta_b if live[0] else 0.0)
 
     @property
-    def n_behind(self) -> int:
+    def n_connected(self) -> int:
         return len(self.gains_behind)
 
     def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
         """u_0 = alpha (V(h_0) - v_0) + beta (W(v_1) - v_0) + sum_n beta_n (W(v_n) - v_0) [m/s^2], eq. (ATC_multi)."""
         need("ATC", "ahead", v_ahead, 1)
-        need("ATC", "behind", v_behind, self.n_behind)
+        need("ATC", "behind", v_behind, self.n_connected)
         v = np.asarray(v, dtype=float)
         return (self.alpha * (self.policy(h) - v)
                 + speed_feedback(v, (v_ahead[0],) + tuple(v_behind), (self.beta,) + self.gains_behind,
@@ -150,13 +150,13 @@ class CTC(AutomatedLaw):
         return replace(self, betas_behind=tuple(g if ok else 0.0 for g, ok in zip(self.betas_behind, live)))
 
     @property
-    def n_behind(self) -> int:
+    def n_connected(self) -> int:
         return len(self.betas_behind)
 
     def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
         """eq. (CTC_multi) [m/s^2]."""
         need("CTC", "ahead", v_ahead, self.n_ahead)
-        need("CTC", "behind", v_behind, self.n_behind)
+        need("CTC", "behind", v_behind, self.n_connected)
         v = np.asarray(v, dtype=float)
         return (self.alpha * (self.policy(h) - v)
                 + speed_feedback(v, tuple(v_ahead) + tuple(v_behind), self.betas + self.betas_behind,

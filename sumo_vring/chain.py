@@ -67,14 +67,14 @@ class Chain:
         by_law: dict[object, list[int]] = {}
         for i, v in enumerate(self.scenario.vehicles):
             if v.law is not None:
-                key = (v.law, v.connected, i) if v.law.n_behind else (v.law, (), -1)
+                key = (v.law, v.connected, i) if v.law.n_connected else (v.law, (), -1)
                 by_law.setdefault(key, []).append(i)
         groups = []
         for (law, _, _), members in by_law.items():
             m = np.array(members)
             ahead = np.array([(m - k) % self.n for k in range(1, law.n_ahead + 1)]).reshape(law.n_ahead, m.size)
             behind = np.array([[ids.index(c) for c in self.scenario.vehicles[i].connected] for i in members])
-            groups.append(LawGroup(law, m, ahead, behind.T.reshape(law.n_behind, m.size)))
+            groups.append(LawGroup(law, m, ahead, behind.T.reshape(law.n_connected, m.size)))
         return tuple(groups)
 
     @property

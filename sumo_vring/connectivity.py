@@ -123,7 +123,7 @@ class V2X:
         ids = scenario.ids
         self.feedback: list[_Feedback] = []
         for i, veh in enumerate(scenario.vehicles):
-            if veh.law is None or veh.law.n_behind == 0:
+            if veh.law is None or veh.law.n_connected == 0:
                 continue
             ahead = [(i - m) % chain.n for m in range(1, veh.law.n_ahead + 1)]
             if veh.candidates:

@@ -17,6 +17,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from controllers import registry
 from sumo_vring import engines
 from sumo_vring.chain import Chain
 from sumo_vring.connectivity import V2X
@@ -139,7 +140,9 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResu
     """Step a started engine through the scenario (see the module docstring) and collect the result."""
     n, K, dt = chain.n, sc.n_steps, sc.step
     rows = K + 1
-    v2x = V2X(sc, chain, dt) if any(x.law is not None and x.law.n_behind for x in sc.vehicles) else None
+    # V2X link models only where a link table or "auto" asks for one: an ideal link is the law itself,
+    # exactly as the batch engine computes it
+    v2x = V2X(sc, chain, dt) if any(x.link is not None or x.candidates for x in sc.vehicles) else None
     replays = tuple((i, x.replay.speed_series(rows + 1, dt)) for i, x in enumerate(sc.vehicles)
                     if x.replay is not None)
     model = StepModel(chain, dt, sc.lead.accel_series(rows, dt) if chain.has_lead else None, (n,), v2x, replays)
@@ -158,6 +161,10 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResu
     tr = rec.trajectories(0)
     last = int(rec.last_step[0])
     modes, missing = v2x.results(last + 1, sc.ids) if v2x is not None else ({}, {})
+    for x in sc.vehicles:   # an ideal link never misses: the law's own mode throughout
+        if x.law is not None and x.law.n_connected and x.id not in missing:
+            missing[x.id] = 0.0
+            modes[x.id] = np.full(last + 1, registry.name_of(x.law))
     return RunResult(scenario=sc, time=np.arange(last + 1) * dt, position=tr["s"], speed=tr["v"],
                      accel_cmd=tr["u"], accel=tr["a"], headway=tr["h"], energy=tr["w"],
                      status=rec.status[0], collisions=rec.collisions[0], v_star=v_star,

@@ -44,10 +44,10 @@ def test_ctc_reduces_to_atc_and_ccc_bit_for_bit():
 def test_atc_multi_list_gains():
     single = ATC(beta_b=0.2)
     listed = ATC(beta_b=[0.2])
-    assert listed.beta_b == (0.2,) and listed.n_behind == 1 and single.n_behind == 1
+    assert listed.beta_b == (0.2,) and listed.n_connected == 1 and single.n_connected == 1
     assert np.array_equal(listed.accel(H, V[0], (V[1],), (V[4],)), single.accel(H, V[0], (V[1],), (V[4],)))
     two = ATC(beta_b=(0.1, 0.0))
-    assert two.n_behind == 2
+    assert two.n_connected == 2
     assert np.array_equal(two.accel(H, V[0], (V[1],), (V[4], V[5])),
                           ATC(beta_b=0.1).accel(H, V[0], (V[1],), (V[4],)))
     # ATC_multi is CTC with a single gain ahead, eq. (ATC_multi) vs eq. (CTC_multi)

@@ -61,7 +61,7 @@ def linearise(law, v_star: float) -> LinearLink:
     if not np.isfinite(v_star) or v_star <= 0.0:
         raise AnalysisError(f"v_star = {v_star!r}: must be a speed > 0 m/s")
     h0 = float(law.equilibrium_headway(v_star))
-    na, nb = int(law.n_ahead), int(law.n_behind)
+    na, nb = int(law.n_ahead), int(law.n_connected)
     ahead = [v_star] * na
     behind = [v_star] * nb
 

@@ -60,7 +60,7 @@ def _signature(x: Any) -> Any:
 def _vehicle_key(veh) -> Any:
     if veh.law is None:
         return ("lead",)
-    return (_signature(veh.law), float(veh.law.delay), veh.law.n_ahead, veh.law.n_behind)
+    return (_signature(veh.law), float(veh.law.delay), veh.law.n_ahead, veh.law.n_connected)
 
 
 def structure_key(scenario: Scenario) -> tuple:
@@ -157,7 +157,7 @@ class BatchChain(Chain):
         for members in by_key.values():
             m = np.array(members)
             law = stack_params([[row[j].law for j in members] for row in self.specs])
-            n_ahead, n_behind = self.specs[0][members[0]].law.n_ahead, self.specs[0][members[0]].law.n_behind
+            n_ahead, n_behind = self.specs[0][members[0]].law.n_ahead, self.specs[0][members[0]].law.n_connected
             ahead = np.array([(m - k) % self.n for k in range(1, n_ahead + 1)]).reshape(n_ahead, m.size)
             # behind[b, r, j]: index in run r of member j's b-th connected vehicle
             behind = np.zeros((n_behind, self.runs, m.size), dtype=int)

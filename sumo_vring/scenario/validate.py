@@ -201,7 +201,7 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
             body_kw = {**{k: v for k, v in group.items() if k in BODY_KEYS}, **body_kw}
             law = _law(where, role, params, "human" if role in HUMAN_ROLES else "automated",
                        [k for k in group if k not in entry])
-        if link is not None and (law is None or law.n_behind == 0):
+        if link is not None and (law is None or law.n_connected == 0):
             readers = [n for n, i in registry.laws().items() if i.reads_behind]
             raise ScenarioError(f"{where}.link: law {registry.name_of(law) if law else None!r} reads no vehicle "
                                 f"behind: a link needs one of {', '.join(readers)}")
@@ -276,7 +276,7 @@ def _resolve_auto(vehicles: list[VehicleSpec], ring: bool) -> list[VehicleSpec]:
             continue
         if veh.connected != (AUTO,):
             raise ScenarioError(f"{where}.connected = {list(veh.connected)}: 'auto' stands alone")
-        if veh.law is None or veh.law.n_behind != 1:
+        if veh.law is None or veh.law.n_connected != 1:
             raise ScenarioError(f"{where}.connected = 'auto': needs a law with exactly one connected vehicle "
                                 f"behind (atc, or tc/ctc with one gain behind)")
         if veh.link is None or veh.link.max_behind < 1:
@@ -407,9 +407,9 @@ def _check_structure(sc: Scenario) -> None:
         if not sc.network.is_ring and veh.law.n_ahead > i:
             raise ScenarioError(f"vehicles[{veh.id}]: law {registry.name_of(veh.law)} reads {veh.law.n_ahead} "
                                 f"vehicle(s) ahead but only {i} are ahead of it")
-        if len(veh.connected) != veh.law.n_behind:
+        if len(veh.connected) != veh.law.n_connected:
             raise ScenarioError(f"vehicles[{veh.id}].connected = {list(veh.connected)}: law "
-                                f"{registry.name_of(veh.law)} needs exactly {veh.law.n_behind} connected vehicle id(s)")
+                                f"{registry.name_of(veh.law)} needs exactly {veh.law.n_connected} connected vehicle id(s)")
         for cid in veh.connected:
             if cid not in ids:
                 raise ScenarioError(f"vehicles[{veh.id}].connected: {cid!r} is not in the scenario; "
