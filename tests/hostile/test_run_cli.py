@@ -245,3 +245,16 @@ def test_a_good_run_touches_only_its_folder(workdir):
     assert (workdir / "out/notes.txt").read_bytes() == notes
     assert sorted(os.listdir(workdir / "out")) == ["fig5-atc", "notes.txt"]
     assert leftovers(workdir / "out") == []
+
+
+@pytest.mark.parametrize("sets", [["v_star=100"], ["cav.sigma=1e9"], ["network.length=500"],
+                                  ['lead.replay="nope.csv"'], ["duration=1e9"]], ids=lambda s: s[0])
+def test_both_engines_refuse_alike(workdir, sets):
+    """One validation for every engine: the same line whichever engine would have run."""
+    lines = []
+    for engine in ("sumo", "array"):
+        args = ["fig5-atc", "--out", "out", "--engine", engine]
+        for item in sets:
+            args += ["--set", item]
+        lines.append(assert_refused("run", args, r"error", workdir).stderr)
+    assert lines[0] == lines[1]
