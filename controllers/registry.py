@@ -94,12 +94,19 @@ def register(name: str, *, roles: tuple[str, ...], default_for: tuple[str, ...] 
     return decorate
 
 
+_LOADED = False
+
+
 def load_all() -> None:
     """Import every module of the ``controllers`` package (this file's folder), so that each registers
-    its laws."""
+    its laws (once per process)."""
+    global _LOADED
+    if _LOADED:
+        return
     for module in pkgutil.iter_modules([str(Path(__file__).resolve().parent)]):
         if not module.name.startswith("_"):
             importlib.import_module(f"{__package__}.{module.name}")
+    _LOADED = True
 
 
 def laws() -> dict[str, LawInfo]:
