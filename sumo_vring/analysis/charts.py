@@ -112,53 +112,65 @@ def _omega_end(controller: str, p: ChainParams, n: int) -> float:
     return max(2.0 * OMEGA_MAX, 2.0 * (b + np.sqrt(b * b + 4 * c)) + 1.0)
 
 
-def _phase_sum(r_at, ra, rb, wa, wb, depth=0):
-    """Sum of the phase increments of R over the intervals [wa, wb] (last axis), each resolved: an increment
-    above PHASE_STEP is split in REFINE_SPLIT parts (R from ``r_at(index, w)``, index into the leading axes),
-    down to REFINE_DEPTH levels, in batches of REFINE_BATCH intervals. A non-finite R (overflow of
-    Gamma = T_H^N) or an increment still too large at the last level leaves the pixel unresolved.
-    Returns (phase sum over the last axis, unresolved flag per leading index)."""
-    d = np.angle(rb * np.conj(ra))
-    finite = np.isfinite(d)
-    bad = finite & (np.abs(d) > PHASE_STEP)
-    lead = d.shape[:-1]
-    unresolved = ~finite.all(axis=-1)
-    if bad.any() and depth == REFINE_DEPTH:
-        unresolved |= bad.any(axis=-1)
-    elif bad.any():
-        d = d.copy()
-        where = np.nonzero(bad)
-        t = np.linspace(0.0, 1.0, REFINE_SPLIT + 1)
-        for i0 in range(0, where[0].size, REFINE_BATCH):
-            part = tuple(q[i0:i0 + REFINE_BATCH] for q in where)
-            a, b = wa[part], wb[part]
-            ww = a[:, None] + (b - a)[:, None] * t
-            pix = part[:-1]
-            rr = np.concatenate([ra[part][:, None], r_at(pix, ww[:, 1:-1]), rb[part][:, None]], axis=-1)
-            sub, sub_bad = _phase_sum(lambda i, w, pix=pix: r_at(tuple(q[i[0]] for q in pix), w), rr[:, :-1],
-                                      rr[:, 1:], ww[:, :-1], ww[:, 1:], depth + 1)
-            d[part] = sub
-            if pix:
-                np.logical_or.at(unresolved, pix, sub_bad)
-            else:
-                unresolved = unresolved | sub_bad.any()
-    d = np.where(np.isfinite(d), d, 0.0)
-    return d.sum(axis=-1), unresolved if lead else bool(unresolved)
+def _resolve(r_at, pix, a, b, fa, fb, unresolved, depth):
+    """The phase increments of R over the intervals [a, b] of the pixels ``pix`` (index arrays), R = fa, fb
+    at their ends, each resolved: split in REFINE_SPLIT parts, any part above PHASE_STEP again, down to
+    REFINE_DEPTH levels, REFINE_BATCH intervals at a time. A non-finite R (overflow of Gamma = T_H^N) or a
+    part still too large at the last level marks the pixel in ``unresolved``."""
+    out = np.empty(a.size)
+    t = np.linspace(0.0, 1.0, REFINE_SPLIT + 1)
+    for i0 in range(0, a.size, REFINE_BATCH):
+        sl = slice(i0, i0 + REFINE_BATCH)
+        p = tuple(q[sl] for q in pix)
+        ww = a[sl, None] + (b[sl] - a[sl])[:, None] * t
+        rr = np.concatenate([fa[sl, None], r_at(p, ww[:, 1:-1]), fb[sl, None]], axis=-1)
+        sub = np.angle(rr[:, 1:] * np.conj(rr[:, :-1]))
+        i, j = np.nonzero(~(np.abs(sub) <= PHASE_STEP))
+        if i.size:
+            finite = np.isfinite(sub[i, j])
+            if depth == REFINE_DEPTH:
+                finite[:] = False
+            np.logical_or.at(unresolved, tuple(q[i[~finite]] for q in p), True)
+            sub[i[~finite], j[~finite]] = 0.0
+            i, j = i[finite], j[finite]
+            if i.size:
+                sub[i, j] = _resolve(r_at, tuple(q[i] for q in p), ww[i, j], ww[i, j + 1], rr[i, j],
+                                     rr[i, j + 1], unresolved, depth + 1)
+        out[sl] = sub.sum(axis=-1)
+    return out
 
 
 def _count_rhp(r_at, r0, w, w_end, degree, r=None):
     """Roots of R with Re s > 0 by the argument principle (module docstring): Z = deg/2 - Delta arg R / pi on
-    the grid 0, w[0], ..., w[-1] = w_end, every increment resolved (:func:`_phase_sum`). ``r_at(index, w)``
-    gives R at the frequencies ``w`` (last axis) for the pixels ``index``; ``r``: R on ``w`` if already known.
-    Returns (Z, unresolved)."""
-    lead = np.shape(r0)
-    wa = np.broadcast_to(np.concatenate([[0.0], w[:-1]]), lead + (w.size,))
-    wb = np.broadcast_to(w, lead + (w.size,))
+    the grid 0, w[0], ..., w[-1] = w_end, every increment resolved (:func:`_resolve`). ``r_at(index, w)``
+    gives R at the frequencies ``w`` (last axis) for the pixels ``index`` (a tuple of index arrays into the
+    shape of ``r0``); ``r``: R on ``w`` if already known. Returns (Z, unresolved)."""
+    r0 = np.asarray(r0, complex)
+    if r0.ndim == 0:                     # one pixel: as an array of one
+        z, unresolved = _count_rhp(lambda i, ww: r_at((), ww), r0.reshape(1), w, w_end, degree,
+                                   None if r is None else np.reshape(r, (1,) + w.shape))
+        return z[0], unresolved[0]
+    lead = r0.shape
     if r is None:
-        r = np.broadcast_to(r_at(tuple(np.indices(lead)), w), wb.shape)
-    ra = np.concatenate([np.asarray(r0)[..., None], r[..., :-1]], axis=-1)
-    dphi, unresolved = _phase_sum(r_at, ra, r, wa, wb)
-    dphi -= np.angle(r[..., -1] / (1j * w_end) ** degree)
+        r = r_at(tuple(np.indices(lead)), w)
+    r = np.broadcast_to(r, lead + w.shape)
+    d = np.empty(lead + w.shape)
+    d[..., 0] = np.angle(r[..., 0] * np.conj(r0))
+    d[..., 1:] = np.angle(r[..., 1:] * np.conj(r[..., :-1]))
+    unresolved = np.zeros(lead, bool)
+    where = np.nonzero(~(np.abs(d) <= PHASE_STEP))
+    if where[0].size:
+        k = where[-1]
+        pix = where[:-1]
+        fa = np.where(k == 0, r0[pix], r[pix + (np.maximum(k - 1, 0),)])
+        finite = np.isfinite(d[where])
+        np.logical_or.at(unresolved, tuple(q[~finite] for q in pix), True)
+        d[tuple(q[~finite] for q in where)] = 0.0
+        sel = tuple(q[finite] for q in where)
+        k = k[finite]
+        a = np.where(k == 0, 0.0, w[np.maximum(k - 1, 0)])
+        d[sel] = _resolve(r_at, sel[:-1], a, w[k], fa[finite], r[sel], unresolved, 1)
+    dphi = d.sum(axis=-1) - np.angle(r[..., -1] / (1j * w_end) ** degree)
     return np.rint(degree / 2.0 - dphi / np.pi).astype(int), unresolved
 
 
@@ -175,7 +187,7 @@ def _human_unstable(p: ChainParams, shape, index=None) -> np.ndarray:
         return chain_parts("human", q, 0, 1j * ww)[1]
 
     r0 = chain_parts("human", hp, 0, np.zeros(np.shape(hp.alpha_h), complex))[1]
-    z, unresolved = _count_rhp(r_at, np.asarray(r0, complex), w, wend, 2)
+    z, unresolved = _count_rhp(r_at, r0, w, wend, 2)
     z = np.where((np.abs(r0) > 1e-12) & ~unresolved, z, -1)    # a root on the axis (or no count): not stable
     return np.broadcast_to(z, shape)
 
@@ -258,7 +270,7 @@ def _classify(controller, plane, x, y, n, params, omega_max, paper_decomposition
         ratio = np.abs(num[..., in_str]) / np.abs(r[..., in_str])
         r0 = np.broadcast_to(r0, (sl.stop - sl.start, x.size))
         deg = np.broadcast_to(deg, r0.shape)
-        z[sl], unresolved = _count_rhp(r_at, r0, w, w_end, deg, np.broadcast_to(r, r0.shape + w.shape))
+        z[sl], unresolved = _count_rhp(r_at, r0, w, w_end, deg, r)
         r0_ok[sl] = (np.abs(r0) > 1e-12) & ~unresolved
         gmax[sl] = ratio.max(axis=-1)
         kmax[sl] = ratio.argmax(axis=-1)
