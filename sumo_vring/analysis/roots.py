@@ -232,7 +232,7 @@ def _mode_dde(chain: Chain, k: int) -> DDE:
     link = chain.links[0]
     omega = np.exp(2j * np.pi * k / m)
     speed = link.c_v + sum(c * omega ** (-(i + 1)) for i, c in enumerate(link.c_ahead))
-    speed += sum(c * omega ** ((j - 0) % m) for c, j in zip(link.c_behind, chain.behind[0]))
+    speed += sum(c * omega ** (j % m) for c, j in zip(link.c_behind, chain.behind[0]))
     if link.uses_headway and k != 0:            # h' = v_ahead - v; mode 0: h' = 0, the trivial root, dropped
         a0 = np.array([[0.0, omega ** -1 - 1.0], [0.0, 0.0]], complex)
         a = np.array([[0.0, 0.0], [link.c_h, speed]], complex)

@@ -24,7 +24,7 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from sumo_vring.analysis.chain import Chain, DDE, chain_dde
+from sumo_vring.analysis.chain import Chain, chain_dde
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import LinearLink
 from sumo_vring.analysis.params import (OMEGA_MAX, ChainParams, check_controller, check_n, check_params,

@@ -175,3 +175,21 @@ def test_small_gain_ring_scenario_cli_is_strict_json(capsys):
     ring = Chain((human_link(0.02, 0.05, KAPPA_H, TAU),) * 22, ring=True)
     # the scenario linearises its OVM laws (kappa_H by central differences, ~1e-10 off the closed form)
     assert_allclose(d["rightmost_root"], analyse_chain(ring).rightmost_root, rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize("with_headway", [True, False])
+def test_fourier_modes_equal_the_whole_ring_with_connections_behind(with_headway):
+    # a homogeneous ring whose vehicles also read the vehicle 2 places behind (ATC-like, or TC-like without
+    # a headway term): the Fourier modes (offsets, signs) against the whole ring DDE, reached by making one
+    # vehicle differ by 1e-13 (roots move by ~1e-12); plus the ring's trivial root handled alike
+    from dataclasses import replace
+    link = link_from_gains(0.3 if with_headway else 0.0, 0.5, 0.6, 0.6, beta_b=(0.2,))
+    if not with_headway:
+        link = replace(link, headway_term=False)
+    m = 7
+    behind = tuple(((k + 2) % m,) for k in range(m))
+    modes = chain_spectrum(Chain((link,) * m, behind, ring=True), 4)
+    other = (replace(link, c_v=link.c_v * (1 + 1e-13)),) + (link,) * (m - 1)
+    whole = chain_spectrum(Chain(other, behind, ring=True), 4)
+    assert modes.verified.all() and whole.verified.all()
+    assert_allclose(modes.roots, whole.roots, rtol=0, atol=1e-8)
