@@ -1,0 +1,431 @@
+"""The open-world stepping loop over libsumo: SUMO keeps the network, demand and lane changing; we drive the
+longitudinal motion of the vehicles the scenario's ``[[types]]`` designate.
+
+Each step k (t_k = k dt after the first SUMO step):
+
+1. arrived vehicles are dropped (their slot freed, their totals added to their vType's);
+2. departed vehicles get a slot: their type (by id, else by vType; with ``[roles]`` an HV becomes a CAV with the
+   seeded probability ``roles.cav`` and takes the CAV vType), speed mode 0 (``safety = "sumo"``: 31, SUMO's safe
+   speed bounds our command), lane-change mode 0 with ``lane_change = "off"`` (else SUMO's), and a column of the
+   one delay line whose history is zero command (``history = "zero"``) or its first command
+   (``history = "hold"``);
+3. every present vehicle is read once (speed, odometer); every driven one also its lane, edge and
+   ``getLeader(id, LOOKAHEAD)``: the headway h = gap + minGap (SUMO's gap omits the follower's minGap) and the
+   leader's speed, across lanes and junctions; with no leader within LOOKAHEAD the road is free (h = LOOKAHEAD,
+   v_ahead = v);
+4. connected vehicles behind: ``behind = N`` walks ``getFollower`` N times on the CAV's lane each step, and the
+   term is live while that vehicle exists within ``range`` m (rear to rear); otherwise the law drives its
+   registered fallback (ATC -> ACC) and ``feedback_missing_s`` grows by dt;
+5. each type's law is called once with the arrays of all its vehicles, the commands go through the delay line
+   and ``saturate`` (eq. dyn), and ``setSpeed(v + a dt)`` (the ballistic update moves the vehicle by
+   dt (v_k + v_{k+1}) / 2, as in the closed mode); a ``lead`` type follows the ``[lead]`` profile from its
+   departure, without delay or saturation;
+6. a headway <= 0 of a driven vehicle, or a collision SUMO reports, ends the run as ``collision``.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controllers import registry
+from sumo_vring.dynamics import DelayLine, saturate, split_delay
+from sumo_vring.open.scenario import LOOKAHEAD, RANGE_MAX, OpenScenario, OpenType
+
+#: speed below which a vehicle counts as stopped [m/s] (a stop: a fall below it from above it)
+STOP_SPEED = 0.1
+#: commanded and realised speeds differing by more than this count as a clamped step [m/s]
+CLAMP_TOL = 1e-6
+SPEED_MODE_FREE, SPEED_MODE_SAFE = 0, 31
+
+
+@dataclass
+class TypeStats:
+    """Totals per SUMO vType (every vehicle of that vType, driven or not)."""
+
+    vehicles: int = 0
+    arrived: int = 0
+    travel_time: float = 0.0      #: sum over arrived vehicles [s]
+    distance: float = 0.0         #: [m]
+    time_in_net: float = 0.0      #: [s]
+    stops: int = 0
+    energy: float = 0.0           #: sum of w [J/kg]
+    clamped_steps: int = 0
+    travel_times: list[float] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        km = self.distance / 1000.0
+        return {"vehicles": self.vehicles, "arrived": self.arrived,
+                "mean_travel_time_s": self.travel_time / self.arrived if self.arrived else None,
+                "mean_speed": self.distance / self.time_in_net if self.time_in_net else None,
+                "stops": self.stops, "energy_per_km": self.energy / km if km > 0 else None,
+                "clamped_steps": self.clamped_steps}
+
+
+@dataclass
+class OpenResult:
+    """What an open run produced. ``rows`` (with ``record=True``) are the trajectories.csv columns."""
+
+    scenario: OpenScenario
+    status: str = "ok"
+    steps_run: int = 0
+    wall_time: float = 0.0
+    collisions: list[dict[str, Any]] = field(default_factory=list)
+    teleports: int = 0
+    types: dict[str, TypeStats] = field(default_factory=dict)
+    feedback_missing_s: dict[str, float] = field(default_factory=dict)
+    rows: dict[str, np.ndarray] = field(default_factory=dict)
+    sumo_args: list[str] = field(default_factory=list)
+    max_vehicles: int = 0
+    step_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, emissions: bool = False,
+                 extra: tuple[str, ...] = ()) -> list[str]:
+    """The SUMO command line: the user's configuration, our step and the ballistic update, every output file
+    (the configuration's own too) redirected into ``folder``."""
+    from sumo_vring.engines.sumo import sumo_binary
+    from sumo_vring.open.files import additional_copies, redirected_outputs
+
+    f = sc.sumo
+    cmd = [sumo_binary()]
+    cmd += ["-c", f.config] if f.config else ["-n", f.net, "-r", ",".join(f.routes)]
+    adds = additional_copies(f.additional, folder)
+    if adds:
+        cmd += ["-a", ",".join(adds)]
+    cmd += ["--step-length", repr(sc.step), "--step-method.ballistic", "true", "--no-step-log", "true",
+            "--no-warnings", "true"]
+    if f.config:
+        cmd += redirected_outputs(f.config, folder)
+    if folder is not None and fcd:
+        cmd += ["--fcd-output", str(folder / "fcd.xml"), "--device.fcd.period", repr(sc.step)]
+    if folder is not None and emissions:
+        cmd += ["--emission-output", str(folder / "emissions.xml"), "--device.emissions.probability", "1"]
+    return cmd + list(f.args) + list(extra)
+
+
+class _Slots:
+    """Per-vehicle state in slot-indexed arrays that grow as vehicles arrive (one column of the delay line
+    each)."""
+
+    def __init__(self, capacity: int, max_delay: float, dt: float):
+        self.dt, self.max_delay = dt, max_delay
+        self.free: list[int] = []
+        self.cap = 0
+        self.delay: DelayLine | None = None
+        self.arrays: dict[str, np.ndarray] = {}
+        self._grow(capacity)
+
+    FLOATS = ("min_gap", "length", "w", "s0", "odo0", "odo_last", "t_dep", "v_prev", "v_cmd", "a_min", "a_max")
+    INTS = ("type", "k_dep")
+
+    def _grow(self, cap: int) -> None:
+        old = self.cap
+        new = {k: np.zeros(cap) for k in self.FLOATS} | {k: np.full(cap, -1, dtype=int) for k in self.INTS}
+        new["driven"] = np.zeros(cap, dtype=bool)
+        for k, a in self.arrays.items():
+            new[k][:old] = a
+        self.arrays = new
+        line = DelayLine(np.full(cap, self.max_delay), self.dt, (cap,))
+        if self.delay is not None:
+            line.buffer[:, :old] = self.delay.buffer
+            line.d[:old], line.f[:old], line.k = self.delay.d, self.delay.f, self.delay.k
+        self.delay = line
+        self.free.extend(range(cap - 1, old - 1, -1))
+        self.cap = cap
+
+    def take(self) -> int:
+        if not self.free:
+            self._grow(2 * self.cap)
+        return self.free.pop()
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        try:
+            return self.__dict__["arrays"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+
+class OpenLoop:
+    """One open run over libsumo (see the module docstring)."""
+
+    def __init__(self, sc: OpenScenario, *, api: Any = None, record: bool = True, time_steps: bool = False):
+        if api is None:
+            import libsumo as api
+        self.api, self.sc, self.record, self.time_steps = api, sc, record, time_steps
+        self.dt = sc.step
+        self.types = sc.types
+        self.by_vtype = {t.vtype: i for i, t in enumerate(sc.types) if t.vtype}
+        self.by_id = {vid: i for i, t in enumerate(sc.types) for vid in t.ids}
+        self.cav_index = next((i for i, t in enumerate(sc.types) if t.role == "CAV"), None)
+        self.rng = np.random.default_rng(sc.roles.seed) if sc.roles is not None else None
+        delays = [t.law.delay for t in sc.types if t.law is not None] or [self.dt]
+        self.slots = _Slots(256, max(delays), self.dt)
+        self.lead_accel = sc.lead.accel_series(sc.n_steps + 2, self.dt)
+        self.masked: dict[tuple[int, tuple[bool, ...]], Any] = {}
+
+    # ------------------------------------------------------------------------------------------------------
+    def _classify(self, vid: str, vtype: str) -> int:
+        i = self.by_id.get(vid, self.by_vtype.get(vtype, -1))
+        if self.rng is not None and i >= 0 and self.types[i].role in ("HV", "CHV") and not self.types[i].ids:
+            if self.rng.random() < self.sc.roles.cav:
+                i = self.cav_index
+                self.api.vehicle.setType(vid, self.types[i].vtype)
+        return i
+
+    def _depart(self, vid: str, k: int, t: float) -> None:
+        api, sl = self.api, self.slots
+        j = sl.take()
+        vtype = api.vehicle.getTypeID(vid)
+        ti = self._classify(vid, vtype)
+        vtype = api.vehicle.getTypeID(vid)
+        sl.type[j], sl.k_dep[j], sl.t_dep[j] = ti, k, t
+        sl.min_gap[j], sl.length[j] = api.vehicle.getMinGap(vid), api.vehicle.getLength(vid)
+        sl.w[j] = 0.0
+        sl.odo0[j] = sl.odo_last[j] = api.vehicle.getDistance(vid)
+        sl.s0[j] = api.vehicle.getLanePosition(vid) - sl.length[j]
+        sl.v_prev[j] = sl.v_cmd[j] = api.vehicle.getSpeed(vid)
+        typ = self.types[ti] if ti >= 0 else None
+        sl.driven[j] = typ is not None and typ.driven
+        if sl.driven[j]:
+            sl.a_min[j], sl.a_max[j] = typ.body.a_min, typ.body.a_max
+            api.vehicle.setSpeedMode(vid, SPEED_MODE_SAFE if typ.safety == "sumo" else SPEED_MODE_FREE)
+            if typ.lane_change == "off":
+                api.vehicle.setLaneChangeMode(vid, 0)
+            delay = typ.law.delay if typ.law is not None else self.dt
+            d, f = split_delay(np.array([delay]), self.dt)
+            sl.delay.d[j], sl.delay.f[j] = d[0], f[0]
+            self.new.append(j)
+        self.vtype_of[vid] = vtype
+        self.stats.setdefault(vtype, TypeStats()).vehicles += 1
+        self.index[vid] = len(self.ids)
+        self.ids.append(vid)
+        self.slot_list.append(j)
+
+    def _arrive(self, vid: str, t: float) -> None:
+        i = self.index.pop(vid, None)
+        if i is None:
+            return
+        j = self.slot_list[i]
+        st = self.stats[self.vtype_of.pop(vid)]
+        st.arrived += 1
+        st.travel_time += t - self.slots.t_dep[j]
+        st.travel_times.append(t - self.slots.t_dep[j])
+        self._close_vehicle(j, st, t)
+        del self.ids[i], self.slot_list[i]
+        for n, other in enumerate(self.ids[i:], start=i):
+            self.index[other] = n
+        self.slots.type[j] = -1
+        self.slots.driven[j] = False
+        self.slots.free.append(j)
+
+    def _close_vehicle(self, j: int, st: TypeStats, t: float) -> None:
+        sl = self.slots
+        st.energy += sl.w[j]
+        st.distance += sl.odo_last[j] - sl.odo0[j]
+        st.time_in_net += t - sl.t_dep[j]
+
+    # ------------------------------------------------------------------------------------------------------
+    def _behind(self, vid: str, n: int, rng: float) -> str:
+        """The n-th vehicle behind ``vid`` on its lane within ``rng`` m rear to rear, or ""."""
+        api = self.api
+        cur, dist = vid, 0.0
+        look = rng if np.isfinite(rng) else RANGE_MAX
+        for _ in range(n):
+            got = api.vehicle.getFollower(cur, look)
+            if not got or not got[0]:
+                return ""
+            cur = got[0]
+            dist += got[1] + api.vehicle.getMinGap(cur) + api.vehicle.getLength(cur)
+            if dist > rng:
+                return ""
+        return cur
+
+    def _law_for(self, ti: int, live: tuple[bool, ...]):
+        key = (ti, live)
+        if key not in self.masked:
+            law = self.types[ti].law
+            self.masked[key] = law if all(live) else registry.mask_behind(law, live)
+        return self.masked[key]
+
+    def _connected(self, t_: OpenType, ti: int, sel, drv, d_ids, v, h, v_ahead, u, d_slots, mode, missing):
+        """u of the vehicles ``sel`` (indices into the driven arrays) of a type whose law reads vehicles behind:
+        the live terms, the fallback for the missing ones (see the module docstring)."""
+        c = t_.connected
+        if c.behind:
+            partners = [[self._behind(d_ids[i], c.behind, c.range)] for i in sel]
+        else:
+            partners = [[p if p in self.index else "" for p in c.ids] for i in sel]
+        own = v[drv[sel]]
+        live = np.array([[bool(p) for p in ps] for ps in partners], dtype=bool).reshape(sel.size, -1)
+        vb = np.array([[v[self.index[p]] if p else own[r] for p in ps] for r, ps in enumerate(partners)],
+                      dtype=float).reshape(sel.size, -1)
+        fallback = registry.info(t_.law).fallback
+        rows, inverse = np.unique(live, axis=0, return_inverse=True)
+        for g, row in enumerate(rows):
+            members = np.flatnonzero(inverse.ravel() == g)
+            key = tuple(bool(x) for x in row)
+            law = self._law_for(ti, key)
+            idx = sel[members]
+            u[d_slots[idx]] = law.accel(h[idx], own[members], [v_ahead[idx]], [vb[members, m] for m in range(row.size)])
+            mode[idx] = t_.law_name if all(key) else (fallback if not any(key) else "partial")
+            if not all(key):
+                for i in idx:
+                    missing[d_ids[i]] = missing.get(d_ids[i], 0.0) + self.dt
+        for i in sel:
+            missing.setdefault(d_ids[i], 0.0)
+
+    def run(self, cmd: list[str]) -> OpenResult:
+        api, sc, dt, sl = self.api, self.sc, self.dt, self.slots
+        res = OpenResult(sc, sumo_args=cmd[1:])
+        self.ids: list[str] = []
+        self.slot_list: list[int] = []
+        self.index: dict[str, int] = {}
+        self.vtype_of: dict[str, str] = {}
+        self.stats: dict[str, TypeStats] = res.types
+        self.new: list[int] = []
+        missing = res.feedback_missing_s
+        rec: dict[str, list] = {k: [] for k in ("time", "id", "role", "position", "speed", "accel_cmd", "accel",
+                                                  "headway", "energy", "mode", "lane", "edge")}
+        K = sc.n_steps
+        step_times = np.zeros(K + 1) if self.time_steps else None
+        started = _time.perf_counter()
+        api.start(cmd)
+        try:
+            api.simulationStep()
+            t_begin = api.simulation.getTime()
+            for k in range(K + 1):
+                tick = _time.perf_counter()
+                t = t_begin + k * dt
+                for vid in api.simulation.getArrivedIDList():
+                    self._arrive(vid, t)
+                self.new = []
+                for vid in api.simulation.getDepartedIDList():
+                    self._depart(vid, k, t)
+                res.teleports += api.simulation.getStartingTeleportNumber()
+                res.max_vehicles = max(res.max_vehicles, len(self.ids))
+                ids = self.ids
+                n = len(ids)
+                slots = np.array(self.slot_list, dtype=int)
+                v = np.fromiter(map(api.vehicle.getSpeed, ids), float, n)
+                odo = np.fromiter(map(api.vehicle.getDistance, ids), float, n)
+                typ = sl.type[slots]
+                # totals of every present vehicle: energy of the step just done (measured speeds), stops, clamps
+                if k > 0 and n:
+                    v0 = sl.v_prev[slots]
+                    fresh = sl.k_dep[slots] == k
+                    w_inc = sc.energy.step_energy(v0, v, (v - v0) / dt, dt)
+                    sl.w[slots] += np.where(fresh, 0.0, w_inc)
+                    stopped = (v < STOP_SPEED) & (v0 >= STOP_SPEED) & ~fresh
+                    clamped = sl.driven[slots] & ~fresh & (np.abs(v - sl.v_cmd[slots]) > CLAMP_TOL)
+                    for i in np.flatnonzero(stopped | clamped):
+                        st = self.stats[self.vtype_of[ids[i]]]
+                        st.stops += int(stopped[i])
+                        st.clamped_steps += int(clamped[i])
+                sl.v_prev[slots] = v
+                sl.odo_last[slots] = odo
+                self.t_now = t
+                drv = np.flatnonzero(sl.driven[slots])
+                d_ids = [ids[i] for i in drv]
+                d_slots = slots[drv]
+                m = drv.size
+                lanes = list(map(api.vehicle.getLaneID, d_ids)) if (self.record or m) else []
+                leaders = list(map(api.vehicle.getLeader, d_ids, [LOOKAHEAD] * m))
+                h = np.full(m, LOOKAHEAD)
+                v_ahead = v[drv].copy()
+                for i, got in enumerate(leaders):
+                    if got and got[0]:
+                        h[i] = got[1] + sl.min_gap[d_slots[i]]
+                        v_ahead[i] = api.vehicle.getSpeed(got[0])
+                u = np.zeros(sl.cap)
+                mode = np.empty(m, dtype=object)
+                d_typ = sl.type[d_slots]
+                prescribed = np.zeros(m, dtype=bool)
+                for ti in np.unique(d_typ):
+                    t_ = self.types[ti]
+                    sel = np.flatnonzero(d_typ == ti)
+                    if t_.law is None:   # the prescribed lead
+                        prescribed[sel] = True
+                        mode[sel] = "prescribed"
+                        continue
+                    vb: list[np.ndarray] = []
+                    if t_.law.n_connected:
+                        self._connected(t_, ti, sel, drv, d_ids, v, h, v_ahead, u, d_slots, mode, missing)
+                        continue
+                    u[d_slots[sel]] = t_.law.accel(h[sel], v[drv[sel]], [v_ahead[sel]], vb)
+                    mode[sel] = t_.law_name
+                for j in self.new:   # history of a new delay-line column
+                    sl.delay.buffer[:, j] = u[j] if self.types[sl.type[j]].history == "hold" else 0.0
+                sl.delay.push(u)
+                a = saturate(sl.delay.delayed()[d_slots], sl.a_min[d_slots], sl.a_max[d_slots])
+                if prescribed.any():
+                    k_local = k - sl.k_dep[d_slots[prescribed]]
+                    a[prescribed] = self.lead_accel[k_local]
+                    u[d_slots[prescribed]] = a[prescribed]
+                vd = v[drv]
+                v_free = vd + a * dt
+                v_next = np.where(v_free < 0.0, 0.0, v_free)
+                a_real = np.where(v_free < 0.0, -vd / dt, a)
+                if self.record:
+                    listed = np.flatnonzero(typ >= 0)
+                    pos = sl.s0[slots] + odo - sl.odo0[slots]
+                    u_all = np.full(n, np.nan)
+                    a_all = np.full(n, np.nan)
+                    h_all = np.full(n, np.nan)
+                    u_all[drv], a_all[drv], h_all[drv] = u[d_slots], a_real, h
+                    h_all[drv[h >= LOOKAHEAD]] = np.nan
+                    mode_all = np.array(["sumo"] * n, dtype=object)
+                    mode_all[drv] = mode
+                    lane_all = np.array([""] * n, dtype=object)
+                    lane_all[drv] = lanes
+                    und = np.flatnonzero(~sl.driven[slots] & (typ >= 0))
+                    if und.size:
+                        lane_all[und] = list(map(api.vehicle.getLaneID, [ids[i] for i in und]))
+                    rec["time"].append(np.full(listed.size, k * dt))
+                    rec["id"].append(np.array(ids, dtype=object)[listed])
+                    rec["role"].append(np.array([self.types[x].role for x in typ[listed]], dtype=object))
+                    for key, arr in (("position", pos), ("speed", v), ("accel_cmd", u_all), ("accel", a_all),
+                                     ("headway", h_all), ("energy", sl.w[slots]), ("mode", mode_all),
+                                     ("lane", lane_all)):
+                        rec[key].append(arr[listed])
+                    rec["edge"].append(np.array([api.lane.getEdgeID(x) if x else "" for x in lane_all[listed]],
+                                                dtype=object))
+                hit = np.flatnonzero(h <= 0.0)
+                sumo_hits = api.simulation.getCollidingVehiclesIDList()
+                if hit.size or sumo_hits:
+                    for i in hit:
+                        res.collisions.append({"time": k * dt, "vehicle": d_ids[i], "leader": leaders[i][0],
+                                               "headway": float(h[i])})
+                    for vid in sumo_hits:
+                        if vid not in {c["vehicle"] for c in res.collisions}:
+                            res.collisions.append({"time": k * dt, "vehicle": vid, "leader": "", "headway": None})
+                    res.status = "collision"
+                res.steps_run = k
+                if step_times is not None:
+                    step_times[k] = _time.perf_counter() - tick
+                if k == K or res.status != "ok":
+                    break
+                sl.v_cmd[d_slots] = v_next
+                for _ in map(api.vehicle.setSpeed, d_ids, v_next.tolist()):
+                    pass
+                # time in the network over the coming step, distance: from the odometers at the end
+                tick2 = _time.perf_counter()
+                api.simulationStep()
+                if step_times is not None:
+                    step_times[k] += _time.perf_counter() - tick2
+            t_end = t_begin + res.steps_run * dt
+            for vid in list(self.ids):   # vehicles still in the network: their totals so far
+                j = self.slot_list[self.index[vid]]
+                self._close_vehicle(j, self.stats[self.vtype_of[vid]], t_end)
+        finally:
+            api.close()
+        res.wall_time = _time.perf_counter() - started
+        if step_times is not None:
+            res.step_times = step_times[: res.steps_run + 1]
+        if self.record:
+            res.rows = {k: (np.concatenate(v) if v else np.zeros(0)) for k, v in rec.items()}
+        return res
