@@ -84,6 +84,9 @@ def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from sumo_vring.open import cli as open_cli   # a scenario with a [sumo] table: open mode (docs/open-world.md)
+    if open_cli.open_given(argv):
+        return open_cli.main(argv)
     args = parser().parse_args(argv)
     done: list[str] = []
 

@@ -55,6 +55,7 @@ class TypeStats:
     stops: int = 0
     energy: float = 0.0           #: sum of w [J/kg]
     clamped_steps: int = 0
+    mass: float = 1500.0          #: the vType's mass [kg] (SUMO's default 1500)
     travel_times: list[float] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
@@ -201,7 +202,9 @@ class OpenLoop:
             sl.delay.d[j], sl.delay.f[j] = d[0], f[0]
             self.new.append(j)
         self.vtype_of[vid] = vtype
-        self.stats.setdefault(vtype, TypeStats()).vehicles += 1
+        if vtype not in self.stats:
+            self.stats[vtype] = TypeStats(mass=api.vehicletype.getMass(vtype))
+        self.stats[vtype].vehicles += 1
         self.index[vid] = len(self.ids)
         self.ids.append(vid)
         self.slot_list.append(j)
