@@ -24,7 +24,7 @@ from sumo_vring.energy import EnergyModel
 from sumo_vring.errors import ScenarioError
 from sumo_vring.outputs import check_identifier
 from sumo_vring.scenario.load import parse_value
-from sumo_vring.scenario.parts import PRESET_PACKAGE, Body, LeadProfile
+from sumo_vring.scenario.parts import Body, LeadProfile
 from sumo_vring.scenario.validate import _law, _make, _number, _reject_unknown, _table
 
 TOP_KEYS = ("name", "description", "duration", "step", "sumo", "types", "roles", "lead", "energy")
@@ -36,6 +36,8 @@ OPEN_ROLES = ("lead", "HV", "CHV", "AV", "CAV")
 SAFETY = ("none", "sumo")
 LANE_CHANGE = ("sumo", "off")
 HISTORY = ("zero", "hold")
+#: the open presets live apart from the closed ones (whose loader reads every TOML of sumo_vring/presets)
+OPEN_PRESETS = "sumo_vring.open.presets"
 #: law name meaning "leave SUMO's own car following"
 SUMO_LAW = "sumo"
 
@@ -140,10 +142,16 @@ def _read_text(name_or_path: str | Path) -> tuple[str, Path | None, str]:
             return path.read_text(encoding="utf-8"), path.resolve().parent, path.stem
         except (OSError, UnicodeDecodeError) as exc:
             raise ScenarioError(f"scenario file {str(path)!r}: cannot be read as UTF-8 TOML: {exc}") from None
-    item = resources.files(PRESET_PACKAGE).joinpath(f"{name_or_path}.toml")
+    item = resources.files(OPEN_PRESETS).joinpath(f"{name_or_path}.toml")
     if not item.is_file():
-        raise ScenarioError(f"unknown scenario {str(name_or_path)!r}")
+        raise ScenarioError(f"unknown open scenario {str(name_or_path)!r}: must be a TOML file or one of "
+                            f"{', '.join(open_preset_names())}")
     return item.read_text(encoding="utf-8"), Path(str(item)).parent, str(name_or_path)
+
+
+def open_preset_names() -> list[str]:
+    """Names of the shipped open presets."""
+    return sorted(p.name[:-5] for p in resources.files(OPEN_PRESETS).iterdir() if p.name.endswith(".toml"))
 
 
 def read_raw(name_or_path: str | Path) -> tuple[dict[str, Any], Path | None]:
