@@ -5,11 +5,23 @@ controlled vehicle has speed mode 0 and lane-change mode 0, so SUMO's own car fo
 never act, on internal junction lanes too; every step we set the speed that eq. (dyn) gives,
 v_{k+1} = v_k + a_k dt, and SUMO moves the vehicle by dt (v_k + v_{k+1}) / 2.
 
-Data crosses the boundary once per step in each direction. Through libsumo (an in-process call costs
-well under a microsecond) speeds and odometers are read with the plain getters mapped over all ids, which
-measured cheaper than subscriptions (these also slow down ``simulationStep``); through TraCI (a socket
-round trip per call) one ``getAllSubscriptionResults()`` fetches everything. Speeds go back with one
-``setSpeed`` per vehicle.
+Data crosses the boundary once per step in each direction, and only what SUMO decides. Through libsumo
+(an in-process call costs well under a microsecond) the odometers are read with the raw getter
+``_libsumo.vehicle_getDistance`` mapped over all ids (~0.2 us a call; the ``libsumo.vehicle`` wrappers
+double that, and subscriptions measured slower still and slow down ``simulationStep``), and the speeds go
+back with the raw ``vehicle_setSpeed``. Speeds are not read back: with speed mode 0 SUMO applies the
+commanded speed exactly (measured: bit for bit), so the speed of step k + 1 is the one commanded at step k.
+Every ``verify_every`` steps (default :data:`VERIFY_EVERY`; 1 = every step) the engine reads SUMO's
+speeds anyway and raises :class:`SumoDivergence` if one differs from the command by more than
+:data:`SPEED_TOLERANCE`. Through TraCI (a socket round trip per call) one ``getAllSubscriptionResults()``
+fetches speeds and odometers together, and the speeds read are used.
+
+Controlled vehicles get an ``actionStepLength`` of :data:`ACTION_STEP` (1 s): SUMO then computes its own
+car following for them (which speed mode 0 overrides anyway) once a second instead of every step, while our
+``setSpeed`` still acts every step. Not longer: the action step also renews a vehicle's plan of the lanes
+ahead, and with an action step longer than the run a ring vehicle stopped dead at the end of its planned
+lanes after ~200 m (caught by the speed check). On the 1000-vehicle benchmark roads this cuts SUMO's share
+of a step by half or more (docs/benchmarks.md).
 
 SUMO quirks absorbed here:
 
@@ -23,6 +35,8 @@ SUMO quirks absorbed here:
 from __future__ import annotations
 
 import os
+from collections import deque
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +51,16 @@ ROLE_COLOURS = {"lead": (0, 0, 0, 255), "HV": (150, 150, 150, 255), "CHV": (220,
                 "AV": (40, 170, 60, 255), "CAV": (30, 80, 220, 255)}
 #: speed cap written into the vehicle types so SUMO never clips our commands [m/s]
 TYPE_MAX_SPEED = LANE_SPEED_MAX
+#: steps between two checks that SUMO's speeds equal the commanded ones (libsumo; see the module docstring)
+VERIFY_EVERY = 100
+#: SUMO's action step for the controlled vehicles [s] (see the module docstring)
+ACTION_STEP = 1.0
+#: largest accepted difference between SUMO's speed and the commanded one [m/s] (measured: 0)
+SPEED_TOLERANCE = 1e-9
+
+
+class SumoDivergence(RuntimeError):
+    """SUMO did not apply a commanded speed: the co-simulation no longer follows eq. (dyn)."""
 
 
 def sumo_binary(gui: bool = False) -> str:
@@ -62,12 +86,15 @@ class SumoEngine:
     """Moves the chain in SUMO. ``api`` is the libsumo module (default) or traci (for --gui / comparison)."""
 
     def __init__(self, run: PreparedRun, *, api: Any = None, gui: bool = False,
-                 fcd_file: Path | None = None, extra_args: tuple[str, ...] = ()):
+                 fcd_file: Path | None = None, extra_args: tuple[str, ...] = (), verify_every: int = VERIFY_EVERY):
         if api is None:
             import traci
             import libsumo
             api = traci if gui else libsumo
+        if isinstance(verify_every, bool) or not isinstance(verify_every, int) or verify_every < 1:
+            raise ValueError(f"verify_every = {verify_every!r}: must be an integer >= 1 (steps)")
         self.api = api
+        self.verify_every = verify_every
         self.run = run
         self.sc, self.road, self.chain = run.scenario, run.road, run.chain
         self.gui, self.fcd_file, self.extra_args = gui, fcd_file, extra_args
@@ -78,6 +105,13 @@ class SumoEngine:
         c = api.constants
         self._vars = (c.VAR_SPEED, c.VAR_DISTANCE)
         self.subscribe = getattr(api, "__name__", "") != "libsumo"   # see the module docstring
+        raw = getattr(api, "_libsumo", None)                          # the raw getters/setters of libsumo
+        self._get_distance = getattr(raw, "vehicle_getDistance", None) or api.vehicle.getDistance
+        self._get_speed = getattr(raw, "vehicle_getSpeed", None) or api.vehicle.getSpeed
+        self._set_speed = getattr(raw, "vehicle_setSpeed", None) or api.vehicle.setSpeed
+        self._step = partial(raw.simulation_step, 0.0) if hasattr(raw, "simulation_step") else api.simulationStep
+        self._v_cmd: np.ndarray | None = None   # the speeds commanded for this step (None: read them)
+        self._k = 0
 
     # ------------------------------------------------------------------------------------------------------
     def command(self) -> list[str]:
@@ -132,19 +166,30 @@ class SumoEngine:
             self.close()
             raise ScenarioError(f"vehicles[{missing[0]}]: SUMO could not insert it at its equilibrium position "
                                 f"(insertion refused): check the spacing and the road length")
+        action_step = self.action_step_length()
         for vid in self.ids:
             if takeover:
                 api.vehicle.setSpeedMode(vid, 0)
                 api.vehicle.setLaneChangeMode(vid, 0)
+                api.vehicle.setActionStepLength(vid, action_step, True)
             if self.subscribe:
                 api.vehicle.subscribe(vid, self._vars)
+        self.takeover = takeover
         self.s_start = np.zeros(len(self.ids))
+        self._v_cmd, self._k = None, 0
         self.odo_start = self.read()[0]
         self.s_start = np.array(s0, dtype=float)
 
+    def action_step_length(self) -> float:
+        """SUMO action step of the controlled vehicles: :data:`ACTION_STEP` as a whole number of steps [s]."""
+        return self.sc.step * max(1, round(ACTION_STEP / self.sc.step))
+
     # ------------------------------------------------------------------------------------------------------
     def read(self) -> tuple[np.ndarray, np.ndarray]:
-        """Rear-bumper coordinates s [m] and speeds v [m/s] of every vehicle, in chain order."""
+        """Rear-bumper coordinates s [m] and speeds v [m/s] of every vehicle, in chain order.
+
+        Through libsumo the speeds are the ones commanded by the last :meth:`advance` (SUMO applies them
+        exactly), checked against SUMO's own every ``verify_every`` steps (see the module docstring)."""
         n = len(self.ids)
         try:
             if self.subscribe:
@@ -154,20 +199,36 @@ class SumoEngine:
                 v = np.fromiter((r[k_v] for r in rows), float, n)
                 odo = np.fromiter((r[k_d] for r in rows), float, n)
             else:
-                v = np.fromiter(map(self.api.vehicle.getSpeed, self.ids), float, n)
-                odo = np.fromiter(map(self.api.vehicle.getDistance, self.ids), float, n)
+                odo = np.fromiter(map(self._get_distance, self.ids), float, n)
+                v = self._v_cmd
+                if v is None or self._k % self.verify_every == 0:
+                    v = self._verified(v)
         except (KeyError, self._error_types()) as exc:
             raise RuntimeError(f"a vehicle left the SUMO network: {exc}") from None
         return self.s_start + (odo - self.odo_start), v
+
+    def _verified(self, v_cmd: np.ndarray | None) -> np.ndarray:
+        """SUMO's speeds; SumoDivergence if they differ from the commanded ones (see the module docstring)."""
+        v = np.fromiter(map(self._get_speed, self.ids), float, len(self.ids))
+        if v_cmd is not None:
+            diff = np.abs(v - v_cmd)
+            worst = int(np.argmax(diff))
+            if not diff[worst] <= SPEED_TOLERANCE:
+                raise SumoDivergence(f"vehicles[{self.ids[worst]}]: SUMO's speed {float(v[worst])!r} m/s differs "
+                                     f"from the commanded {float(v_cmd[worst])!r} m/s at t = {self._k * self.sc.step:g} s (by more "
+                                     f"than {SPEED_TOLERANCE:g} m/s): SUMO no longer applies the commands")
+            return v_cmd
+        return v
 
     def _error_types(self):
         return getattr(self.api, "TraCIException", RuntimeError)
 
     def advance(self, s_next: np.ndarray, v_next: np.ndarray) -> None:
         """Command the speeds of the next step and let SUMO move (positions come from SUMO)."""
-        for _ in map(self.api.vehicle.setSpeed, self.ids, v_next.tolist()):
-            pass
-        self.api.simulationStep()
+        deque(map(self._set_speed, self.ids, v_next.tolist()), maxlen=0)
+        self._step()
+        self._k += 1
+        self._v_cmd = np.array(v_next, dtype=float) if self.takeover else None   # what SUMO now drives at
 
     def collisions(self) -> list[str]:
         return list(self.api.simulation.getCollidingVehiclesIDList())

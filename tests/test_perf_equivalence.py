@@ -1,0 +1,97 @@
+"""The fast paths give the numbers of the plain ones.
+
+* The SUMO engine no longer reads speeds back (SUMO applies the commanded speed exactly under speed mode 0):
+  its trajectories must equal those of a loop that reads every speed from SUMO (the engine as it was, with
+  the wrapped getters), to 1e-9 m (the issue's bound; measured: bit for bit), on a straight road and on a
+  ring with junctions; and a command SUMO did not apply must fail loudly at the next check.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from sumo_vring.engines import sumo as se
+from sumo_vring.loop import run_steps
+from sumo_vring.prepare import prepare_run
+from sumo_vring.scenario import load_scenario
+
+
+class ReadingEngine(se.SumoEngine):
+    """The SUMO engine as it was: every speed and odometer read through the ``libsumo.vehicle`` getters."""
+
+    def read(self):
+        api, n = self.api, len(self.ids)
+        v = np.fromiter(map(api.vehicle.getSpeed, self.ids), float, n)
+        odo = np.fromiter(map(api.vehicle.getDistance, self.ids), float, n)
+        return self.s_start + (odo - self.odo_start), v
+
+
+def _run(sc, cls=se.SumoEngine, **kw):
+    run = prepare_run(sc)
+    eng = cls(run, **kw)
+    eng.start(run.s0, run.v0)
+    try:
+        return run_steps(sc, run.chain, eng, run.v_star)
+    finally:
+        eng.close()
+
+
+@pytest.mark.parametrize("name, sets", [("fig5-atc", ["duration=20"]), ("ring-acc", ["duration=20"])])
+def test_commanded_speeds_give_the_trajectories_of_read_speeds(name, sets):
+    sc = load_scenario(name, sets)
+    ref = _run(sc, ReadingEngine)
+    fast = _run(sc)
+    checked = _run(sc, verify_every=1)
+    for got in (fast, checked):
+        assert got.status == ref.status == "ok"
+        assert_allclose(got.position, ref.position, rtol=0, atol=1e-9)   # metres
+        assert_allclose(got.speed, ref.speed, rtol=0, atol=1e-9)         # m/s
+    assert np.array_equal(fast.position, checked.position) and np.array_equal(fast.speed, checked.speed)
+
+
+class CappedEngine(se.SumoEngine):
+    """From step 30 on hv2 drives 0.1 m/s slower than commanded (as if SUMO capped it there)."""
+
+    def advance(self, s_next, v_next):
+        if self._k >= 30:
+            sent = np.array(v_next)
+            sent[3] -= 0.1
+            set_speed, self._set_speed = self._set_speed, lambda vid, v, it=iter(sent.tolist()): set_speed(vid, next(it))
+            try:
+                super().advance(s_next, v_next)
+            finally:
+                self._set_speed = set_speed
+            return
+        super().advance(s_next, v_next)
+
+
+def test_a_speed_sumo_did_not_apply_fails_at_the_next_check():
+    sc = load_scenario("fig5-atc", ["duration=2"])
+    assert sc.ids[3] == "hv2" and sc.v_star == 20.0
+    with pytest.raises(se.SumoDivergence, match=r"vehicles\[hv2\]: SUMO's speed 19\.9\d* m/s differs from "
+                                                r"the commanded 20\.0\d* m/s at t = 0\.4 s"):
+        _run(sc, CappedEngine, verify_every=40)
+    with pytest.raises(se.SumoDivergence, match=r"at t = 0\.31 s"):   # checked every step: at once
+        _run(sc, CappedEngine, verify_every=1)
+
+
+def test_verify_every_is_checked():
+    run = prepare_run(load_scenario("fig5-atc", ["duration=1"]))
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="verify_every"):
+            se.SumoEngine(run, verify_every=bad)
+
+
+def test_controlled_vehicles_get_a_one_second_action_step():
+    import libsumo
+    sc = load_scenario("fig5-atc", ["duration=1"])
+    run = prepare_run(sc)
+    eng = se.SumoEngine(run)
+    eng.start(run.s0, run.v0)
+    try:
+        assert all(libsumo.vehicle.getActionStepLength(v) == pytest.approx(se.ACTION_STEP) for v in sc.ids)
+        assert all(libsumo.vehicle.getSpeedMode(v) == 0 for v in sc.ids)
+    finally:
+        eng.close()
