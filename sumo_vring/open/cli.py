@@ -13,7 +13,7 @@ import argparse
 from pathlib import Path
 from typing import Sequence
 
-from sumo_vring.cli_common import EXIT_OK, EXIT_RUN_FAILED, run_command
+from sumo_vring.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_command
 from sumo_vring.errors import ScenarioError
 from sumo_vring.outputs import OutputRoot, check_out, run_folder
 
@@ -21,11 +21,17 @@ PROG = "run_scenario.py"
 
 
 def parser() -> argparse.ArgumentParser:
-    """run_scenario.py's parser plus ``--emissions``."""
-    from sumo_vring.cli import parser as closed_parser
-    p = closed_parser()
+    """run_scenario.py's flags (sumo_vring.cli, which dispatches here) plus ``--emissions``."""
+    p = OneLineParser(prog=PROG, description="Co-simulate in a user's SUMO scenario (open mode).")
+    p.add_argument("scenarios", nargs="*", metavar="SCENARIO", help="open preset name or TOML file with [sumo]")
+    p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder (default: out)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--fcd", action="store_true", help="SUMO's FCD output (fcd.xml in the run folder)")
+    p.add_argument("--gui", action="store_true", help="(closed scenarios only)")
+    p.add_argument("--engine", default="sumo", help="open scenarios: sumo only")
+    p.add_argument("--no-plots", action="store_true", help="(open runs write no figures yet)")
     p.add_argument("--emissions", action="store_true",
-                   help="open scenarios: SUMO's emission output (emissions.xml) with the classes the vTypes declare")
+                   help="SUMO's emission output (emissions.xml) with the classes the vTypes declare")
     return p
 
 
