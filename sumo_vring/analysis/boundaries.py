@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sumo_vring.analysis.params import OMEGA_MAX, ChainParams, check_n, forced
-from sumo_vring.analysis.transfer import gamma
+from sumo_vring.analysis.closed_forms import gamma
 
 FREQ_POINTS = 600       #: samples of Omega or omega per curve
 K_VALUES = 12           #: wave numbers K = 2 pi j / K_VALUES for the omega > 0 string curves

@@ -21,7 +21,7 @@ from sumo_vring.analysis.linearise import LinearLink, linearise
 
 
 @dataclass(frozen=True)
-class Chain:
+class LinearChain:
     links: tuple[LinearLink, ...]
     behind: tuple[tuple[int, ...], ...] = ()   #: per vehicle, indices of its connected vehicles behind
     ring: bool = False
@@ -59,9 +59,9 @@ class Chain:
 
 
 def chain_from_laws(laws: Sequence, v_star: float, behind: Sequence[Sequence[int]] | None = None,
-                    ring: bool = False) -> Chain:
+                    ring: bool = False) -> LinearChain:
     """Linearise every law (see :func:`linearise`) and assemble the chain (followers of the lead, in order)."""
-    return Chain(tuple(linearise(l, v_star) for l in laws), tuple(tuple(b) for b in behind) if behind else (), ring)
+    return LinearChain(tuple(linearise(l, v_star) for l in laws), tuple(tuple(b) for b in behind) if behind else (), ring)
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ class DDE:
         return v
 
 
-def chain_dde(chain: Chain) -> DDE:
+def chain_dde(chain: LinearChain) -> DDE:
     """Assemble the linear DDE of the whole chain (ring) in headway coordinates."""
     n = chain.size
     idx_h: list[int | None] = []

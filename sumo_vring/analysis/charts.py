@@ -3,7 +3,7 @@
 Classes: 0 plant unstable, 1 plant stable but string unstable, 2 string stable.
 
 Plant stability. The whole chain's characteristic function factors as D_H(s)^N R(s) (D_H: one human,
-R: the (virtual-)ring function of :func:`transfer.chain_parts`). The number of roots with Re s > 0 is
+R: the (virtual-)ring function of :func:`ego_chain.parts`; for the paper's laws :func:`closed_forms.chain_parts`). The number of roots with Re s > 0 is
 counted by the argument principle on the imaginary axis (Mikhailov/Stepan):
 
     Z = N Z_H + (deg/2 - Delta_{omega: 0 -> inf} arg R(i omega) / pi),
@@ -24,10 +24,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sumo_vring.analysis.errors import AnalysisError
-from sumo_vring.analysis.params import (OMEGA_MAX, SIZE_MAX, ChainParams, check_n, check_param, check_params,
-                                        forced, has_headway_term)
+from sumo_vring.analysis.params import OMEGA_MAX, SIZE_MAX, ChainParams, check_n, check_param, check_params
 from sumo_vring.analysis.stability import LOWFREQ_STEP, check_omega_range
-from sumo_vring.analysis.transfer import chain_parts, ego_coefficients
+from sumo_vring.analysis import ego_chain as ec
+from sumo_vring.analysis.closed_forms import ego_chain
+from sumo_vring.analysis.ego_chain import EgoChain, expand, is_grid, own_parts, take
 from sumo_vring.atomic import replacing
 
 STRING_POINTS = 400      #: linear frequency points on (0, omega_max] for |G| [-]
@@ -84,31 +85,18 @@ class ChartGrid:
                    header=f"{self.plane[0]},{self.plane[1]},class,max_gain,unstable_roots", comments="")
 
 
-NAMES = ("alpha", "beta", "beta_b", "sigma", "kappa", "alpha_h", "beta_h", "tau", "kappa_h")
-HUMAN_NAMES = ("alpha_h", "beta_h", "tau", "kappa_h")
-
-
 def _grid_params(p: ChainParams, plane, xs, ys) -> ChainParams:
     return p.with_(**{plane[0]: xs, plane[1]: ys})
 
 
-def _take(p: ChainParams, index, names=NAMES) -> ChainParams:
-    """The parameters of some pixels: 2-d (grid) fields indexed by ``index``, scalars kept."""
-    return p.with_(**{k: np.asarray(getattr(p, k))[index] if np.ndim(getattr(p, k)) == 2 else getattr(p, k)
-                      for k in names})
-
-
-def _expand(p: ChainParams, names=NAMES) -> ChainParams:
-    """Array fields get a trailing frequency axis."""
-    return p.with_(**{k: np.asarray(getattr(p, k))[..., None] if np.ndim(getattr(p, k)) else getattr(p, k)
-                      for k in names})
-
-
-def _omega_end(controller: str, p: ChainParams, n: int) -> float:
-    """Beyond this [rad/s], |R(i w) - (i w)^deg| < w^deg/2: no root of R on the axis, no more winding."""
-    c_h, c_v, c_a, c_b, _ = (np.abs(np.asarray(x, float)) for x in ego_coefficients(controller, p))
-    b = float(np.max(c_v + c_b + c_h))      # |Gamma(i w)| <= 1 there (checked numerically below)
-    c = float(np.max(c_h))
+def _omega_end(chain: EgoChain) -> float:
+    """Beyond this [rad/s], |R(i w) - (i w)^deg| < w^deg/2 and every neighbour's |T(i w)| <= 1: no root of R
+    on the axis, no more winding (a bound on the coefficients of every link)."""
+    b = c = 0.0
+    for l in chain.links:
+        coeffs = [np.abs(np.asarray(x, float)) for x in (l.c_v, *l.c_ahead, *l.c_behind)]
+        b = max(b, float(np.max(sum(coeffs) + np.abs(np.asarray(l.c_h, float)))))
+        c = max(c, float(np.max(np.abs(np.asarray(l.c_h, float)))))
     return max(2.0 * OMEGA_MAX, 2.0 * (b + np.sqrt(b * b + 4 * c)) + 1.0)
 
 
@@ -174,27 +162,25 @@ def _count_rhp(r_at, r0, w, w_end, degree, r=None):
     return np.rint(degree / 2.0 - dphi / np.pi).astype(int), unresolved
 
 
-def _human_unstable(p: ChainParams, shape, index=None) -> np.ndarray:
-    """Z_H: unstable roots of one human driver's D_H(s) (for the pixels ``index`` of the grid, or all)."""
-    hp = ChainParams(**{k: getattr(p, k) for k in HUMAN_NAMES})
+def _own_unstable(link, shape, index=None) -> np.ndarray:
+    """Z_j: unstable roots of one neighbour's own D_j(s) (for the pixels ``index`` of the grid, or all)."""
     if index is not None:
-        hp = _take(hp, index, HUMAN_NAMES)
-    wend = _omega_end("human", hp, 0)
+        link = take(link, index)
+    wend = _omega_end(EgoChain(link))
     w = np.linspace(1e-3, wend, int(wend / (WIND_STEP / 2)) + 2)
 
     def r_at(i, ww):
-        q = _expand(_take(hp, i, HUMAN_NAMES), HUMAN_NAMES)
-        return chain_parts("human", q, 0, 1j * ww)[1]
+        return own_parts(expand(take(link, i)), 1j * ww)[0]
 
-    r0 = chain_parts("human", hp, 0, np.zeros(np.shape(hp.alpha_h), complex))[1]
-    z, unresolved = _count_rhp(r_at, r0, w, wend, 2)
+    r0, deg = own_parts(link, np.zeros(np.shape(link.c_h), complex))
+    z, unresolved = _count_rhp(r_at, r0, w, wend, deg)
     z = np.where((np.abs(r0) > 1e-12) & ~unresolved, z, -1)    # a root on the axis (or no count): not stable
     return np.broadcast_to(z, shape)
 
 
-def _golden_peak(controller, p_flat: ChainParams, n, lo, hi):
-    """Vectorised golden-section maximisation of |G(i w)| on [lo, hi] per pixel."""
-    g = lambda w: np.abs(_g(controller, p_flat, n, 1j * w))
+def _golden_peak(chain: EgoChain, lo, hi):
+    """Vectorised golden-section maximisation of |G(i w)| on [lo, hi] per pixel (``chain``: those pixels)."""
+    g = lambda w: np.abs(ec.head_to_tail(chain, 1j * w))
     phi = (np.sqrt(5.0) - 1.0) / 2.0
     a, b = lo.copy(), hi.copy()
     c, d = b - phi * (b - a), a + phi * (b - a)
@@ -209,14 +195,18 @@ def _golden_peak(controller, p_flat: ChainParams, n, lo, hi):
     return np.maximum(fc, fd), np.where(fc > fd, c, d)
 
 
-def _g(controller, p, n, s):
-    num, r, _ = chain_parts(controller, p, n, s)
-    return num / r
+def _flat(link, idx):
+    """The coefficients at the pixels ``idx`` (a tuple of index arrays): grid fields indexed, 1-d."""
+    t = lambda x: np.asarray(x)[idx] if np.ndim(x) == 2 else x
+    return type(link)(t(link.c_h), t(link.c_v), tuple(map(t, link.c_ahead)), tuple(map(t, link.c_behind)),
+                      t(link.delay), link.headway_term)
 
 
 def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: ChainParams = ChainParams(),
-             omega_max: float = OMEGA_MAX, paper_decomposition: bool = False) -> ChartGrid:
-    """Classify the grid x (plane[0]) by y (plane[1]) for the controller followed by N humans.
+             omega_max: float = OMEGA_MAX, paper_decomposition: bool = False, ring: bool = False) -> ChartGrid:
+    """Classify the grid x (plane[0]) by y (plane[1]) for the controller followed by N humans (``ring``: the
+    ego and N humans on a ring, classes 0 ring unstable / 2 ring stable), from the closed-form coefficients
+    (:func:`closed_forms.ego_chain`) through :func:`classify_chain`.
 
     Convention at alpha = 0 (see :mod:`sumo_vring.analysis.params`): a pixel where the ego (ACC, ATC, human)
     or the humans have a zero headway coefficient (alpha kappa = 0, alpha_H kappa_H = 0) is on the s = 0
@@ -235,14 +225,35 @@ def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: Chai
         raise AnalysisError("grid: x and y must be finite")
     check_params(params)      # the fixed (scalar) parameters; the axes are the caller's
     with np.errstate(all="ignore"):       # overflow of |G| = |T| |T_H|^N at large N is inf, not a warning
-        return _classify(controller, tuple(plane), x, y, n, params, omega_max, paper_decomposition)
+        return _classify(controller, tuple(plane), x, y, n, params, omega_max, paper_decomposition, ring)
 
 
-def _classify(controller, plane, x, y, n, params, omega_max, paper_decomposition) -> ChartGrid:
+def _classify(controller, plane, x, y, n, params, omega_max, paper_decomposition, ring=False) -> ChartGrid:
     shape = (y.size, x.size)
     xs, ys = np.broadcast_to(x[None, :], shape), np.broadcast_to(y[:, None], shape)
-    p = forced(controller, _grid_params(params, plane, xs, ys))
-    w_end = _omega_end(controller, p, n)
+    chain = ego_chain(controller, _grid_params(params, plane, xs, ys), n, ring)
+    return classify_chain(chain, controller, plane, x, y, omega_max, paper_decomposition, params)
+
+
+def classify_chain(chain: EgoChain, label: str, plane: tuple[str, str], x, y, omega_max: float = OMEGA_MAX,
+                   paper_decomposition: bool = False, params: ChainParams | None = None) -> ChartGrid:
+    """Classify the grid of an :class:`EgoChain` whose coefficients are (len(y), len(x)) arrays where they
+    depend on the axes (scalars elsewhere): any linearised law, or the closed forms (:func:`classify`).
+
+    On a ring (``chain.ring``) the classes are 0 ring unstable, 2 ring stable (eq. ring_chareq: the roots of
+    R(s) / s, the trivial s = 0 removed); max_gain is nan there (no head-to-tail transfer function)."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    with np.errstate(all="ignore"):
+        return _classify_chain(chain, label, tuple(plane), x, y, omega_max, paper_decomposition,
+                               ChainParams() if params is None else params)
+
+
+def _classify_chain(chain, label, plane, x, y, omega_max, paper_decomposition, params) -> ChartGrid:
+    shape = (y.size, x.size)
+    n = chain.n
+    ring = chain.ring
+    w_end = _omega_end(chain)
     w_str = np.linspace(omega_max / STRING_POINTS, omega_max, STRING_POINTS)
     w_low = np.geomspace(1e-3, w_str[0], LOW_POINTS, endpoint=False)
     w_tail = np.arange(omega_max + WIND_STEP, w_end + WIND_STEP, WIND_STEP)
@@ -251,48 +262,67 @@ def _classify(controller, plane, x, y, n, params, omega_max, paper_decomposition
     rows = max(1, int(CHUNK // (x.size * w.size)))
     z = np.zeros(shape, int)
     zd = np.zeros(shape, int) if paper_decomposition else None
-    zh = np.zeros(shape, int)
+    zn = np.zeros(shape, int)           # sum of the neighbours' own unstable roots
     gmax = np.zeros(shape)
     kmax = np.zeros(shape, int)
     r0_ok = np.zeros(shape, bool)
-    human_grid = any(np.ndim(getattr(p, k)) == 2 for k in HUMAN_NAMES)
-    if n > 0 and not human_grid:
-        zh[:] = _human_unstable(p, ())
+    neighbours: dict[int, tuple] = {}
+    for l in chain.ahead + chain.behind:
+        neighbours.setdefault(id(l), [l, 0])[1] += 1
+    fixed = [(l, m) for l, m in neighbours.values() if not is_grid(l)]
+    varying = [(l, m) for l, m in neighbours.values() if is_grid(l)]
+    for l, m in fixed:
+        zh = _own_unstable(l, ())
+        zn = np.where((zn < 0) | (zh < 0), -1, zn + m * zh)
+
+    def r_of(c, s):
+        _, r, _ = ec.parts(c, s)
+        return r / s if ring else r     # a ring: the trivial root s = 0 removed
+
     for i0 in range(0, y.size, rows):
         sl = slice(i0, min(y.size, i0 + rows))
-        pc = _take(p, sl)
+        pc = chain.map_links(lambda l: take(l, sl))
 
         def r_at(i, ww, pc=pc):
-            return chain_parts(controller, _expand(_take(pc, i)), n, 1j * ww)[1]
+            return r_of(pc.map_links(lambda l: expand(take(l, i))), 1j * ww)
 
-        num, r, _ = chain_parts(controller, _expand(pc), n, 1j * w)
-        _, r0, deg = chain_parts(controller, pc, n, np.zeros(1, complex))
-        ratio = np.abs(num[..., in_str]) / np.abs(r[..., in_str])
+        num, r, _ = ec.parts(pc.map_links(expand), 1j * w)
+        if ring:
+            r = r / (1j * w)
+            step = 1e-6
+            r0 = (ec.parts(pc, np.array(step + 0j))[1] - ec.parts(pc, np.array(-step + 0j))[1]) / (2 * step)
+        else:
+            r0 = ec.parts(pc, np.zeros(1, complex))[1]
+        deg = ec.parts(pc, np.zeros(1, complex))[2] - (1 if ring else 0)
         r0 = np.broadcast_to(r0, (sl.stop - sl.start, x.size))
         deg = np.broadcast_to(deg, r0.shape)
         z[sl], unresolved = _count_rhp(r_at, r0, w, w_end, deg, r)
         r0_ok[sl] = (np.abs(r0) > 1e-12) & ~unresolved
-        gmax[sl] = ratio.max(axis=-1)
-        kmax[sl] = ratio.argmax(axis=-1)
-        if n > 0 and human_grid:
-            zh[sl] = _human_unstable(p, (sl.stop - sl.start, x.size), sl)
+        if not ring:
+            ratio = np.abs(num[..., in_str]) / np.abs(r[..., in_str])
+            gmax[sl] = ratio.max(axis=-1)
+            kmax[sl] = ratio.argmax(axis=-1)
+        for l, m in varying:
+            zh = _own_unstable(l, (sl.stop - sl.start, x.size), sl)
+            zn[sl] = np.where((zn[sl] < 0) | (zh < 0), -1, zn[sl] + m * zh)
         if paper_decomposition:
-            c_h, c_v, c_a, c_b, delay = ego_coefficients(controller, pc)
-            ego = ChainParams(alpha_h=c_h, beta_h=-c_v - c_h, kappa_h=1.0, tau=delay)  # D of T_B as a "human"
-            ego = ego.with_(alpha_h=np.where(np.asarray(c_h) != 0, c_h, 0.0))
+            ego = take(chain.ego, sl)
 
             def rd_at(i, ww, ego=ego):
-                return chain_parts("human", _expand(_take(ego, i, HUMAN_NAMES), HUMAN_NAMES), 0, 1j * ww)[1]
+                return own_parts(expand(take(ego, i)), 1j * ww)[0]
 
-            rd0 = chain_parts("human", ego, 0, np.zeros(1, complex))[1]
-            zd[sl] = _count_rhp(rd_at, np.broadcast_to(rd0, r0.shape), w, w_end, 2)[0]
-    unstable = np.where(r0_ok & (zh >= 0), z + n * zh, -1)
+            rd0, dd = own_parts(ego, np.zeros(1, complex))
+            zd[sl] = _count_rhp(rd_at, np.broadcast_to(rd0, r0.shape), w, w_end, np.broadcast_to(dd, r0.shape))[0]
+    unstable = np.where(r0_ok & (zn >= 0), z + zn, -1)
     plant = (unstable == 0) & r0_ok
-    c_h = np.asarray(ego_coefficients(controller, p)[0])
-    if has_headway_term(controller):      # alpha kappa = 0: the s = 0 boundary (ATC_plant_1), not stable
-        plant &= c_h != 0.0
-    if n > 0:                             # alpha_H kappa_H = 0: the humans' s = 0 boundary
-        plant &= np.asarray(p.alpha_h) * np.asarray(p.kappa_h) != 0.0
+    if chain.ego.headway_term:      # alpha kappa = 0: the s = 0 boundary (ATC_plant_1), not stable
+        plant &= np.asarray(chain.ego.c_h) != 0.0
+    for l, _ in neighbours.values():     # alpha_H kappa_H = 0: the humans' s = 0 boundary
+        if l.headway_term:
+            plant &= np.asarray(l.c_h) != 0.0
+    if ring:
+        classes = np.where(plant, STRING_STABLE, PLANT_UNSTABLE).astype(np.int8)
+        return ChartGrid(label, tuple(plane), x, y, n, classes, np.full(shape, np.nan), unstable, params, None)
     # refine the peak of every plant-stable pixel near or above |G| = 1
     w_grid = w[in_str]
     need = plant & (gmax > GAIN_REFINE)
@@ -300,17 +330,18 @@ def _classify(controller, plane, x, y, n, params, omega_max, paper_decomposition
         idx = np.nonzero(need)
         k = kmax[idx]
         lo, hi = w_grid[np.maximum(k - 1, 0)], w_grid[np.minimum(k + 1, w_grid.size - 1)]
-        peak, _ = _golden_peak(controller, _take(p, idx), n, lo, hi)
+        peak, _ = _golden_peak(chain.map_links(lambda l: _flat(l, idx)), lo, hi)
         gmax[idx] = np.maximum(gmax[idx], peak)
-    gp = np.real(_g(controller, p, n, np.array(LOWFREQ_STEP + 0j)))
-    gm = np.real(_g(controller, p, n, np.array(-LOWFREQ_STEP + 0j)))
+    gp = np.real(ec.head_to_tail(chain, np.array(LOWFREQ_STEP + 0j)))
+    gm = np.real(ec.head_to_tail(chain, np.array(-LOWFREQ_STEP + 0j)))
     lf = (np.log(gp) + np.log(gm)) / LOWFREQ_STEP**2
     string = plant & (lf > 0) & (gmax < 1.0)
     classes = np.where(string, STRING_STABLE, np.where(plant, STRING_UNSTABLE, PLANT_UNSTABLE)).astype(np.int8)
     paper = None
     if paper_decomposition:
-        paper_plant = plant & (zd == 0) & (zh == 0)
+        zh_all = np.zeros(shape, int) if not neighbours else zn
+        paper_plant = plant & (zd == 0) & (zh_all == 0)
         paper = np.where(paper_plant & string, STRING_STABLE, np.where(paper_plant, STRING_UNSTABLE, PLANT_UNSTABLE))
         paper = paper.astype(np.int8)
-    return ChartGrid(controller, tuple(plane), x, y, n, classes, np.where(plant, gmax, np.nan), unstable,
+    return ChartGrid(label, tuple(plane), x, y, n, classes, np.where(plant, gmax, np.nan), unstable,
                      params, paper)

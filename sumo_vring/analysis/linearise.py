@@ -44,31 +44,38 @@ class LinearLink:
         return self.headway_term and self.c_h == 0.0
 
 
-def link_from_gains(alpha: float, beta: float, kappa: float, delay: float,
-                    beta_b: tuple[float, ...] = ()) -> LinearLink:
-    """Closed-form coefficients of eqs. (ACC_matrices)/(ATC_matrices): c_h = alpha kappa, c_v = -(alpha + beta + sum beta_B)."""
-    return LinearLink(c_h=alpha * kappa, c_v=-(alpha + beta + sum(beta_b)), c_ahead=(beta,),
-                      c_behind=tuple(beta_b), delay=delay)
-
-
-def human_link(alpha_h: float, beta_h: float, kappa_h: float, tau: float) -> LinearLink:
-    """eq. (HV_matrices): c_h = alpha_H kappa_H, c_v = -(alpha_H + beta_H), c_ahead = beta_H."""
-    return link_from_gains(alpha_h, beta_h, kappa_h, tau)
+def unchecked(law, **changes):
+    """A copy of ``law`` with fields replaced and *without* its ``__post_init__`` checks: the simulation's
+    bounds (controllers/validate.py) do not apply to a linearisation, so a value may be negative (a gain),
+    0 (a delay) or an array (one value per chart pixel). Only for the linear analysis; never simulated."""
+    import dataclasses
+    names = {f.name for f in dataclasses.fields(law)}
+    bad = [k for k in changes if k not in names]
+    if bad:
+        raise AnalysisError(f"{type(law).__name__} has no parameter {bad[0]!r}")
+    obj = object.__new__(type(law))
+    for name in names:
+        object.__setattr__(obj, name, changes.get(name, getattr(law, name)))
+    return obj
 
 
 def linearise(law, v_star: float) -> LinearLink:
-    """Central-difference partial derivatives of ``law.accel`` at h*(v*), all speeds v* [m/s]."""
+    """Central-difference partial derivatives of ``law.accel`` at h*(v*), all speeds v* [m/s].
+
+    A stateful law (:class:`controllers.base.StatefulLaw`) is evaluated with ``state=None``, its equilibrium
+    state. The law's parameters may be arrays (from :func:`unchecked`): the coefficients are then arrays."""
     if not np.isfinite(v_star) or v_star <= 0.0:
         raise AnalysisError(f"v_star = {v_star!r}: must be a speed > 0 m/s")
-    h0 = float(law.equilibrium_headway(v_star))
+    h0 = np.asarray(law.equilibrium_headway(v_star), dtype=float)
     na, nb = int(law.n_ahead), int(law.n_connected)
     ahead = [v_star] * na
     behind = [v_star] * nb
 
-    def u(h=h0, v=v_star, a=None, b=None) -> float:
-        return float(law.accel(h, v, tuple(ahead if a is None else a), tuple(behind if b is None else b)))
+    def u(h=h0, v=v_star, a=None, b=None):
+        return np.asarray(law.accel(h, v, tuple(ahead if a is None else a), tuple(behind if b is None else b)),
+                          dtype=float)
 
-    def d(f_plus: float, f_minus: float, step: float) -> float:
+    def d(f_plus, f_minus, step: float):
         return (f_plus - f_minus) / (2.0 * step)
 
     c_h = d(u(h=h0 + DIFF_STEP_H), u(h=h0 - DIFF_STEP_H), DIFF_STEP_H)
@@ -84,8 +91,14 @@ def linearise(law, v_star: float) -> LinearLink:
         plus[n] += DIFF_STEP_V
         minus[n] -= DIFF_STEP_V
         c_b.append(d(u(b=plus), u(b=minus), DIFF_STEP_V))
-    rnd = lambda x: 0.0 if abs(x) < 1e-9 else x  # exact zeros (CC has no headway term) stay exact
+
+    def rnd(x):   # exact zeros (CC has no headway term) stay exact; scalars stay floats
+        x = np.where(np.abs(x) < 1e-9, 0.0, x)
+        return float(x) if x.ndim == 0 else x
+
     c_h = rnd(c_h)
+    delay = np.asarray(law.delay, dtype=float)
     # a law without a headway gain alpha (CC, TC) has no headway term; IDM has none either but c_h != 0
     return LinearLink(c_h=c_h, c_v=rnd(c_v), c_ahead=tuple(map(rnd, c_a)), c_behind=tuple(map(rnd, c_b)),
-                      delay=float(law.delay), headway_term=c_h != 0.0 or hasattr(law, "alpha"))
+                      delay=float(delay) if delay.ndim == 0 else delay,
+                      headway_term=bool(np.any(np.asarray(c_h) != 0.0)) or hasattr(law, "alpha"))

@@ -25,7 +25,7 @@ Delta(s) = s I - A0 - sum_k A_k e^{-s tau_k}; roots of det Delta(s) = 0 in 1/s (
 3. Each of those eigenvalues is refined on its own by Newton on det Delta_B (f'/f = tr(Delta^{-1} Delta'),
    Jacobi's formula); one whose iteration does not converge close by is kept unrefined (``verified`` False).
 
-Convention (see :mod:`sumo_vring.analysis.params`): for a :class:`Chain`, every vehicle whose law has a
+Convention (see :mod:`sumo_vring.analysis.params`): for a :class:`LinearChain`, every vehicle whose law has a
 headway term but c_h = 0 adds a marginal root s = 0 (its neutral headway; in a ring one such headway is the
 trivial one when no other vehicle carries a headway state). A bare :class:`DDE` has no such knowledge.
 """
@@ -38,7 +38,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from sumo_vring.analysis.chain import Chain, DDE, chain_dde
+from sumo_vring.analysis.chain import LinearChain, DDE, chain_dde
 from sumo_vring.analysis.errors import AnalysisError
 
 NODES = 24            #: Chebyshev collocation degree n (nodes n+1) per factor
@@ -216,7 +216,7 @@ def dde_spectrum(dde: DDE, count: int = 6, n: int = NODES) -> Spectrum:
 
 # ---- chains and rings -------------------------------------------------------------------------------------
 
-def _circulant(chain: Chain) -> bool:
+def _circulant(chain: LinearChain) -> bool:
     """A ring of identical vehicles with identical connections (block circulant Delta)."""
     m = chain.size
     if not chain.ring or m < 2 or any(l != chain.links[0] for l in chain.links):
@@ -225,7 +225,7 @@ def _circulant(chain: Chain) -> bool:
     return all(o == offsets[0] for o in offsets)
 
 
-def _mode_dde(chain: Chain, k: int) -> DDE:
+def _mode_dde(chain: LinearChain, k: int) -> DDE:
     """Delta_k of Fourier mode k of a homogeneous ring: states (h, v) or (v); x_j = omega^j x (vehicle j
     follows j - 1, so the m-th vehicle ahead is a factor omega^{-m}, a vehicle d places behind omega^d)."""
     m = chain.size
@@ -243,7 +243,7 @@ def _mode_dde(chain: Chain, k: int) -> DDE:
     return DDE(a0, (float(link.delay),), (a,), zeros, (zeros,), 0)
 
 
-def _ring_reduced(dde: DDE, chain: Chain) -> DDE:
+def _ring_reduced(dde: DDE, chain: LinearChain) -> DDE:
     """Remove the trivial root of a ring whose every vehicle carries a headway state (module docstring):
     coordinates with z = sum h in place of the last headway h_j; the reduced Delta drops row and column j and
     subtracts column j from the other headway columns."""
@@ -262,7 +262,7 @@ def _ring_reduced(dde: DDE, chain: Chain) -> DDE:
                0)
 
 
-def _marginal_zeros(chain: Chain) -> int:
+def _marginal_zeros(chain: LinearChain) -> int:
     """How many marginal s = 0 roots the neutral headways add (convention of the module docstring).
 
     An open chain: one per neutral headway. A ring whose dropped headway states (c_h = 0) are all neutral:
@@ -274,7 +274,7 @@ def _marginal_zeros(chain: Chain) -> int:
     return neutral
 
 
-def chain_spectrum(chain: Chain, count: int = 6, n: int = NODES) -> Spectrum:
+def chain_spectrum(chain: LinearChain, count: int = 6, n: int = NODES) -> Spectrum:
     """The ``count`` rightmost distinct roots of a chain (or ring: trivial root removed), see the module
     docstring; marginal roots s = 0 of neutral headways included."""
     parts: list[tuple[complex, int, bool]] = []
@@ -296,15 +296,15 @@ def chain_spectrum(chain: Chain, count: int = 6, n: int = NODES) -> Spectrum:
     return _collect(parts, count)
 
 
-def rightmost_roots(system: Chain | DDE, count: int = 6, n: int = NODES, with_multiplicity: bool = False):
+def rightmost_roots(system: LinearChain | DDE, count: int = 6, n: int = NODES, with_multiplicity: bool = False):
     """The ``count`` rightmost distinct roots (Im >= 0 of each pair) of a chain / ring or a DDE, by
     decreasing real part (see :func:`chain_spectrum`, :func:`dde_spectrum`); with their multiplicities if
     ``with_multiplicity``."""
-    spec = chain_spectrum(system, count, n) if isinstance(system, Chain) else dde_spectrum(system, count, n)
+    spec = chain_spectrum(system, count, n) if isinstance(system, LinearChain) else dde_spectrum(system, count, n)
     return (spec.roots, spec.mult) if with_multiplicity else spec.roots
 
 
-def chain_rightmost_root(chain: Chain, n: int = NODES) -> complex:
+def chain_rightmost_root(chain: LinearChain, n: int = NODES) -> complex:
     """Rightmost characteristic root of the whole chain DDE (or ring if ``chain.ring``) [1/s], Im >= 0."""
     return complex(chain_spectrum(chain, 1, n).roots[0])
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Mapping
 
-from sumo_vring.analysis.chain import Chain
+from sumo_vring.analysis.chain import LinearChain
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import linearise
 from sumo_vring.analysis.params import ChainParams
@@ -68,7 +68,7 @@ def _link(v, v_star: float, overrides: Mapping[str, float]):
     return link
 
 
-def scenario_chain(sc, overrides: Mapping[str, float] | None = None) -> Chain:
+def scenario_chain(sc, overrides: Mapping[str, float] | None = None) -> LinearChain:
     """Followers of the lead (straight road) or all vehicles (ring, no lead), linearised at v*.
 
     ``overrides``: chart parameters (names of :class:`ChainParams`) applied to every automated vehicle
@@ -94,7 +94,7 @@ def scenario_chain(sc, overrides: Mapping[str, float] | None = None) -> Chain:
             raise AnalysisError(f"--scenario: {k!r} applies to {'/'.join(OVERRIDE_FIELDS[k][0])} vehicles; "
                                 f"the scenario has none")
     links = tuple(_link(v, float(sc.v_star), overrides) for v in vehicles)
-    return Chain(links, tuple(behind), ring)
+    return LinearChain(links, tuple(behind), ring)
 
 
 def scenario_params(sc) -> tuple[str, ChainParams, int]:

@@ -24,13 +24,15 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from sumo_vring.analysis.chain import Chain, chain_dde
+from sumo_vring.analysis.chain import LinearChain, chain_dde
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import LinearLink
 from sumo_vring.analysis.params import (OMEGA_MAX, ChainParams, check_controller, check_n, check_params,
                                         has_headway_term)
 from sumo_vring.analysis.roots import NODES, chain_spectrum, rightmost_roots
-from sumo_vring.analysis.transfer import chain_tf, ego_coefficients, head_to_tail
+from sumo_vring.analysis import ego_chain as ec
+from sumo_vring.analysis.closed_forms import ego_chain, ego_coefficients, head_to_tail, human_link
+from sumo_vring.analysis.transfer import chain_tf
 
 OMEGA_MIN = 1e-4          #: lower end of the string-stability frequency grid [rad/s]
 GRID_LOG = 200            #: log-spaced points on [OMEGA_MIN, OMEGA_SPLIT]
@@ -132,7 +134,7 @@ def _finite_or_none(x):
     return x
 
 
-def analyse_chain(chain: Chain, omegas: Sequence[float] = (), omega_max: float = OMEGA_MAX,
+def analyse_chain(chain: LinearChain, omegas: Sequence[float] = (), omega_max: float = OMEGA_MAX,
                   omega_min: float = 0.0, nodes: int = NODES, count: int = 6,
                   g: Callable | None = None) -> PointResult:
     """Plant and string stability of a chain following a lead (or ring stability if ``chain.ring``).
@@ -167,7 +169,7 @@ class PointCurves:
     gain: np.ndarray      #: |G(i omega)| [-]
 
 
-def chain_curves(chain: Chain, omega_min: float = 0.0, omega_max: float = OMEGA_MAX,
+def chain_curves(chain: LinearChain, omega_min: float = 0.0, omega_max: float = OMEGA_MAX,
                  count: int = ROOTS_PLOTTED, nodes: int = NODES, g: Callable | None = None) -> PointCurves:
     """The ``count`` rightmost roots of the chain and |G(i omega)| on :func:`frequency_grid` (omega_min, omega_max].
 
@@ -195,27 +197,31 @@ def point_curves(controller: str, p: ChainParams, n: int, omega_min: float = 0.0
                         g=lambda s: head_to_tail(controller, p, n, s))
 
 
-def params_chain(controller: str, p: ChainParams, n: int, ring: bool = False) -> Chain:
+def params_chain(controller: str, p: ChainParams, n: int, ring: bool = False) -> LinearChain:
     """Ego (controller) followed by N identical humans; ATC/TC connect to vehicle -N (for N = 0 the
     feedback term beta_B (v_0 - v_0) vanishes, so G = T, eq. Special cases). Parameters within
     :data:`params.BOUNDS`."""
     n = check_n(n)
     check_params(p)
-    c_h, c_v, c_a, c_b, delay = (float(np.asarray(x)) for x in ego_coefficients(controller, p))
-    term = has_headway_term(controller)
-    if n == 0 or c_b == 0.0:
-        ego = LinearLink(c_h, c_v + c_b if n == 0 else c_v, (c_a,), (), delay, term)
-    else:
-        ego = LinearLink(c_h, c_v, (c_a,), (c_b,), delay, term)
-    links = (ego,) + (_human(p),) * n
-    behind = ((n,) if ego.c_behind else (),) + ((),) * n
-    return Chain(links, behind, ring)
+    return ego_chain(controller, p, n, ring).linear_chain()
 
 
 def _human(p: ChainParams) -> LinearLink:
-    """eq. (HV_matrices)."""
-    a_h, b_h = float(p.alpha_h), float(p.beta_h)
-    return LinearLink(a_h * float(p.kappa_h), -(a_h + b_h), (b_h,), (), float(p.tau))
+    """eq. (HV_matrices), scalar coefficients."""
+    return human_link(float(p.alpha_h), float(p.beta_h), float(p.kappa_h), float(p.tau))
+
+
+def analyse_ego_chain(chain: ec.EgoChain, omegas: Sequence[float] = (), omega_max: float = OMEGA_MAX,
+                      omega_min: float = 0.0, nodes: int = NODES) -> PointResult:
+    """:func:`analyse_chain` of an :class:`~sumo_vring.analysis.ego_chain.EgoChain` (any linearised law),
+    G(s) from its structure (:func:`ego_chain.head_to_tail`) instead of the DDE solve."""
+    return analyse_chain(chain.linear_chain(), omegas, omega_max, omega_min, nodes,
+                         g=None if chain.ring else (lambda s: ec.head_to_tail(chain, s)))
+
+
+def ego_chain_curves(chain: ec.EgoChain, omega_min: float = 0.0, omega_max: float = OMEGA_MAX) -> PointCurves:
+    return chain_curves(chain.linear_chain(), omega_min, omega_max,
+                        g=None if chain.ring else (lambda s: ec.head_to_tail(chain, s)))
 
 
 def analyse_point(controller: str, p: ChainParams, n: int, omegas: Sequence[float] = (),
@@ -242,8 +248,8 @@ class Decomposition:
 def decomposition(controller: str, p: ChainParams, n: int, nodes: int = NODES) -> Decomposition:
     n = check_n(n)
     c_h, c_v, c_a, c_b, delay = (float(np.asarray(x)) for x in ego_coefficients(controller, p))
-    ego_alone = Chain((LinearLink(c_h, c_v, (c_a,), (), delay, has_headway_term(controller)),))
-    human = Chain((_human(p),))
+    ego_alone = LinearChain((LinearLink(c_h, c_v, (c_a,), (), delay, has_headway_term(controller)),))
+    human = LinearChain((_human(p),))
     full = params_chain(controller, p, n)
     pick = lambda c: complex(rightmost_roots(c, 1, nodes)[0])
     ego_r, hum_r, chain_r = pick(ego_alone), pick(human), pick(full)

@@ -1,12 +1,14 @@
-"""Transfer functions with the exact delay exp(-s tau) (no Pade), vectorised over s and parameter grids.
+"""Transfer functions with the exact delay exp(-s tau) (no Pade), vectorised over s and parameter grids,
+from the linear coefficients of a :class:`~sumo_vring.analysis.linearise.LinearLink` (any law, eq.
+ATC_TF_general):
 
-Closed forms (paper Example 4):
+    D(s) V_0 = sum_m e^{-s tau} (c_a[m] s + c_h [m = 1]) V_m + sum_n e^{-s tau} c_b[n] s V_-n,
+    D(s) = s^2 + e^{-s tau} (c_h - c_v s),
 
-* link TF, eqs. (HV_TF), (ACC_TF):  T(s) = (c_a s + c_h) / (s^2 e^{s tau} - c_v s + c_h)
-  e.g. T_H(s) = (beta_H s + alpha_H kappa_H) / (s^2 e^{s tau} + (alpha_H + beta_H) s + alpha_H kappa_H)
-* ATC, eq. (ATC_TF): T_F = (beta s + alpha kappa) / D_FB, T_B = beta_B s / D_FB
-* Gamma(s) = T_H(s)^N, eq. (HV_H2TTF)
-* head-to-tail, eqs. (ACC_H2TTF), (ATC_H2TTF): G = T_F Gamma / (1 - T_B Gamma)
+so the per-predecessor transfer functions are T_0m = e^{-s tau} (c_a[m] s + c_h [m = 1]) / D(s) (m = 1..M,
+nearest vehicle ahead first; for CCC T_01 = (beta_1 s + alpha kappa) / ..., T_0m = beta_m s / ...) and
+T_0,-n = e^{-s tau} c_b[n] s / D(s) for the connected vehicles behind. The paper's closed forms (T_H, T,
+T_F, T_B, Gamma, G) are :mod:`sumo_vring.analysis.closed_forms`; a chain of any links: :func:`chain_tf`.
 
 Everything is written multiplied by e^{-s tau} so that nothing overflows for Re s > 0, and for laws with
 c_h = 0 (CC, TC) a common factor s is cancelled so that T(0) = 1 holds exactly.
@@ -19,13 +21,12 @@ from typing import Callable
 
 import numpy as np
 
-from sumo_vring.analysis.chain import Chain, DDE, chain_dde
-from sumo_vring.analysis.params import ChainParams, check_controller, check_n, forced
+from sumo_vring.analysis.chain import LinearChain, DDE, chain_dde
 
 ArrayC = np.ndarray
 
 
-def _link_parts(s, c_h, c_v, c_a, c_b, delay):
+def link_parts(s, c_h, c_v, c_a, c_b, delay):
     """(E, num, den, back) with T_ahead = num/den, T_behind = back/den, E = e^{-s delay}; reduced if c_h == 0."""
     s = np.asarray(s, dtype=complex)
     c_h = np.asarray(c_h, dtype=float)
@@ -44,70 +45,35 @@ def _link_parts(s, c_h, c_v, c_a, c_b, delay):
 def link_tf(s, c_h, c_v, c_a, delay, c_b=0.0) -> tuple[ArrayC, ArrayC]:
     """(T_ahead(s), T_behind(s)) of one vehicle from its linear coefficients, eq. (ATC_TF_general)."""
     with np.errstate(invalid="ignore", divide="ignore"):
-        _, num, den, back = _link_parts(s, c_h, c_v, c_a, c_b, delay)
+        _, num, den, back = link_parts(s, c_h, c_v, c_a, c_b, delay)
         return num / den, back / den
 
 
-def t_h(s, alpha_h, beta_h, kappa_h, tau) -> ArrayC:
-    """Human link TF T_H(s), eq. (HV_TF)."""
-    return link_tf(s, alpha_h * np.asarray(kappa_h), -(np.asarray(alpha_h) + beta_h), beta_h, tau)[0]
+def link_terms(link, s):
+    """(den, nums, backs) of a LinearLink (coefficients may be arrays): T_0m = nums[m-1] / den for the m-th
+    vehicle ahead, T_0,-n = backs[n] / den for the n-th connected vehicle behind (reduced by s if c_h = 0)."""
+    s = np.asarray(s, dtype=complex)
+    c_h = np.asarray(link.c_h, dtype=float)
+    e = np.exp(-s * np.asarray(link.delay, dtype=float))
+    full = c_h != 0.0
+    den = np.where(full, s * s + e * (c_h - link.c_v * s), s - e * link.c_v)
+    ds = np.where(full, s, 1.0 + 0.0 * s)     # the factor s of the speed terms (cancelled if c_h = 0)
+    nums = tuple(e * (c * ds + (np.where(full, c_h, 0.0) if m == 0 else 0.0)) for m, c in enumerate(link.c_ahead))
+    backs = tuple(e * c * ds for c in link.c_behind)
+    return den, nums, backs
 
 
-def t_acc(s, alpha, beta, kappa, sigma) -> ArrayC:
-    """ACC link TF T(s), eq. (ACC_TF)."""
-    return link_tf(s, alpha * np.asarray(kappa), -(np.asarray(alpha) + beta), beta, sigma)[0]
-
-
-def t_atc(s, alpha, beta, beta_b, kappa, sigma) -> tuple[ArrayC, ArrayC]:
-    """ATC link TFs (T_F(s), T_B(s)), eq. (ATC_TF)."""
-    return link_tf(s, alpha * np.asarray(kappa), -(np.asarray(alpha) + beta + beta_b), beta, sigma, beta_b)
-
-
-def gamma(s, n: int, p: ChainParams) -> ArrayC:
-    """Gamma(s) = T_H(s)^N of N identical human drivers, eq. (HV_H2TTF)."""
-    n = check_n(n)
-    return t_h(s, p.alpha_h, p.beta_h, p.kappa_h, p.tau) ** n
-
-
-def ego_coefficients(controller: str, p: ChainParams):
-    """(c_h, c_v, c_a, c_b, delay) of the ego for each controller (eqs. ACC_matrices, ATC_matrices;
-    TC/CC are the alpha = 0 cases; 'human' puts a human driver in the ego's place)."""
-    p = forced(check_controller(controller), p)
-    if controller == "human":
-        a, b = np.asarray(p.alpha_h, float), np.asarray(p.beta_h, float)
-        return a * p.kappa_h, -(a + b), b, 0.0 * a, p.tau
-    a, b, bb = np.asarray(p.alpha, float), np.asarray(p.beta, float), np.asarray(p.beta_b, float)
-    return a * p.kappa, -(a + b + bb), b, bb, p.sigma
-
-
-def chain_parts(controller: str, p: ChainParams, n: int, s):
-    """(num, R, degree) with G(s) = num / R for the ego + N humans (+ tail connected for ATC/TC).
-
-    R(s) = e^{-s sigma} D_FB(s) - e^{-s sigma} beta_B s Gamma(s) is the (virtual-)ring characteristic
-    function divided by D_H^N (second line of eq. ATC_plant_stability_decomposition); ``degree`` is its
-    leading power of s (2, or 1 when c_h = 0 and s was cancelled).
-    """
-    c_h, c_v, c_a, c_b, delay = ego_coefficients(controller, p)
+def predecessor_tfs(link, s) -> tuple[ArrayC, ...]:
+    """(T_01(s), .., T_0M(s)): the response of the vehicle to each of the M vehicles ahead it reads."""
     with np.errstate(invalid="ignore", divide="ignore"):
-        _, num, den, back = _link_parts(s, c_h, c_v, c_a, c_b, delay)
-        g = gamma(s, n, p)
-    degree = np.where(np.asarray(c_h) != 0.0, 2, 1)
-    if np.all(np.asarray(c_b) == 0.0):
-        return num * g, den, degree
-    return num * g, den - back * g, degree
-
-
-def head_to_tail(controller: str, p: ChainParams, n: int, s) -> ArrayC:
-    """G(s) of eq. (ACC_H2TTF) / (ATC_H2TTF) for the controller followed by N human drivers."""
-    num, r, _ = chain_parts(controller, p, n, s)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return num / r
+        den, nums, _ = link_terms(link, s)
+        return tuple(num / den for num in nums)
 
 
 CHAIN_TF_CELLS = 4_000_000   #: complex matrix entries per batched solve of :func:`chain_tf` (memory bound)
 
 
-def chain_tf(chain: Chain | DDE, s) -> ArrayC:
+def chain_tf(chain: LinearChain | DDE, s) -> ArrayC:
     """Head-to-tail G(s) = V_tail / V_lead of any chain (batched solve of Delta(s) X = B(s), in chunks)."""
     dde = chain if isinstance(chain, DDE) else chain_dde(chain)
     s = np.asarray(s, dtype=complex)
@@ -121,10 +87,10 @@ def chain_tf(chain: Chain | DDE, s) -> ArrayC:
     return out.reshape(s.shape)
 
 
-def amplification(g: Callable | Chain | DDE | np.ndarray, omega) -> np.ndarray:
+def amplification(g: Callable | LinearChain | DDE | np.ndarray, omega) -> np.ndarray:
     """|G(i omega)| [-] for a callable G(s), a chain/DDE, or already evaluated values; omega in rad/s."""
     omega = np.asarray(omega, dtype=float)
-    if isinstance(g, (Chain, DDE)):
+    if isinstance(g, (LinearChain, DDE)):
         return np.abs(chain_tf(g, 1j * omega))
     if callable(g):
         return np.abs(g(1j * omega))

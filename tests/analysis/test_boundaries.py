@@ -9,7 +9,7 @@ from sumo_vring.analysis import ChainParams, head_to_tail, chain_dde
 from sumo_vring.analysis import boundaries as bd
 from sumo_vring.analysis.roots import rightmost_roots
 from sumo_vring.analysis.stability import analyse_point, params_chain
-from sumo_vring.analysis.transfer import chain_parts, t_h
+from sumo_vring.analysis.closed_forms import chain_parts, t_h
 
 P = ChainParams()
 W = np.linspace(0.4, 2.4, 6)

@@ -13,9 +13,9 @@ from numpy.testing import assert_allclose
 
 from sumo_vring.analysis import ChainParams
 from sumo_vring.analysis.boundaries import boundaries
-from sumo_vring.analysis.chain import Chain
+from sumo_vring.analysis.chain import LinearChain
 from sumo_vring.analysis.charts import PLANT_UNSTABLE, classify
-from sumo_vring.analysis.linearise import human_link, link_from_gains
+from sumo_vring.analysis.closed_forms import human_link, link_from_gains
 from sumo_vring.analysis.roots import chain_spectrum
 from sumo_vring.analysis.stability import analyse_chain, analyse_point
 
@@ -67,7 +67,7 @@ def test_human_chart_row_alpha_h_0_is_a_plant_boundary_and_drawn_as_one():
 
 def test_multiplicity_of_the_marginal_root():
     # ACC followed by 3 humans with alpha_H = 0: det Delta = D_ACC (s (s - e c_v))^3, a triple root at 0
-    spec = chain_spectrum(Chain((link_from_gains(0.4, 0.5, 0.6, 0.6),) + (human_link(0.0, 0.6, KAPPA_H, 0.8),) * 3),
+    spec = chain_spectrum(LinearChain((link_from_gains(0.4, 0.5, 0.6, 0.6),) + (human_link(0.0, 0.6, KAPPA_H, 0.8),) * 3),
                           3)
     assert spec.roots[0] == 0 and spec.mult[0] == 3
 
@@ -75,7 +75,7 @@ def test_multiplicity_of_the_marginal_root():
 def test_ring_all_neutral_and_one_neutral():
     # a ring of 6 humans with alpha_H = 0: modes s (s - e^{-s tau} beta_H (omega^{-1} - 1)); mode 0 is s^2,
     # the trivial root removed leaves s = 0 (and 5 more from the other modes' headways): marginal
-    res = analyse_chain(Chain((human_link(0.0, 0.6, KAPPA_H, 0.8),) * 6, ring=True))
+    res = analyse_chain(LinearChain((human_link(0.0, 0.6, KAPPA_H, 0.8),) * 6, ring=True))
     assert res.rightmost_root == (0.0, 0.0) and not res.plant_stable
     # one neutral driver among stable ones (alpha_H = 0.5, beta_H = 0.8, tau = 0.3: a stable ring, see
     # test_rings): every common speed is an equilibrium (the neutral driver's headway takes up the rest), a
@@ -83,7 +83,7 @@ def test_ring_all_neutral_and_one_neutral():
     # test_rings.test_heterogeneous_ring_against_argument_principle: its j-th term has the factor
     # den_{j0}(0) = 0, num_{j0}(0) = 0 or p_{j0}(0) = alpha = 0)
     stable = human_link(0.5, 0.8, KAPPA_H, 0.3)
-    assert analyse_chain(Chain((stable,) * 5, ring=True)).plant_stable
-    res = analyse_chain(Chain((human_link(0.0, 0.8, KAPPA_H, 0.3),) + (stable,) * 4, ring=True))
+    assert analyse_chain(LinearChain((stable,) * 5, ring=True)).plant_stable
+    res = analyse_chain(LinearChain((human_link(0.0, 0.8, KAPPA_H, 0.3),) + (stable,) * 4, ring=True))
     assert not res.plant_stable
     assert_allclose(res.rightmost_root, (0.0, 0.0), atol=1e-9)

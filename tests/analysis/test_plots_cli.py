@@ -12,7 +12,7 @@ from numpy.testing import assert_allclose
 
 from sumo_vring.analysis import ChainParams
 from sumo_vring.analysis.__main__ import main
-from sumo_vring.analysis.chain import Chain
+from sumo_vring.analysis.chain import LinearChain
 from sumo_vring.analysis.presets import FIG7_POINTS, PRESETS
 from sumo_vring.analysis.scenario_link import scenario_chain, scenario_params
 from sumo_vring.analysis.stability import analyse_chain, analyse_point, params_chain
@@ -129,8 +129,8 @@ def test_cli_point_scenario_kappa_h_override(capsys):
     # only the humans' headway coefficient changes, c_h = alpha_H * 0.7; the ego (an AV) keeps its own
     links = (base.links[0],) + tuple(replace(l, c_h=alpha_h * 0.7) for l in base.links[1:])
     d = json.loads(out)
-    assert scenario_chain(sc, {"kappa_h": 0.7}) == Chain(links, base.behind) != base
-    assert_same_point(d, analyse_chain(Chain(links, base.behind), [0.5]))
+    assert scenario_chain(sc, {"kappa_h": 0.7}) == LinearChain(links, base.behind) != base
+    assert_same_point(d, analyse_chain(LinearChain(links, base.behind), [0.5]))
     # independent route: the chart parameters of the scenario give the closed-form coefficients
     # (eqs. ATC_matrices, HV_matrices); central differences of the laws differ by rounding only (~1e-11)
     controller, p, n = scenario_params(sc)

@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sumo_vring.analysis.chain import Chain, chain_dde
-from sumo_vring.analysis.linearise import human_link, link_from_gains
+from sumo_vring.analysis.chain import LinearChain, chain_dde
+from sumo_vring.analysis.closed_forms import human_link, link_from_gains
 from sumo_vring.analysis.roots import chain_spectrum
 from sumo_vring.analysis.stability import analyse_chain
 
@@ -90,7 +90,7 @@ SMALL_GAINS = [(a, b) for a in (0.005, 0.02, 0.05) for b in (0.05, 0.2)]
 @pytest.mark.parametrize("a,b", SMALL_GAINS + [(0.1, 0.6)])
 def test_ring_rightmost_root_against_argument_principle(m, a, b):
     # the rings of issue 8 (N = 24, 40, alpha_H <= 0.05, beta_H <= 0.2 crashed), up to 100 cars
-    ring = Chain((human_link(a, b, KAPPA_H, TAU),) * m, ring=True)
+    ring = LinearChain((human_link(a, b, KAPPA_H, TAU),) * m, ring=True)
     spec = chain_spectrum(ring, 1)
     lam = spec.roots[0]
     assert spec.verified[0] and lam.imag >= 0
@@ -105,7 +105,7 @@ def test_ring_rightmost_root_against_argument_principle(m, a, b):
 def test_stable_rings_are_stable(m):
     # string-stable drivers (alpha_H = 0.5, beta_H = 0.8 1/s, tau = 0.3 s) make a stable ring: the verdict True
     a, b, tau = 0.5, 0.8, 0.3
-    res = analyse_chain(Chain((human_link(a, b, KAPPA_H, tau),) * m, ring=True))
+    res = analyse_chain(LinearChain((human_link(a, b, KAPPA_H, tau),) * m, ring=True))
     assert ring_count(m, a, b, 0.0, tau=tau) == 0 and res.plant_stable
     assert ring_count(m, a, b, res.rightmost_root[0] + TOL, tau=tau) == 0
     assert ring_count(m, a, b, res.rightmost_root[0] - TOL, tau=tau) >= 1
@@ -115,7 +115,7 @@ def test_mode_factorisation_equals_whole_ring_determinant():
     # det Delta(s) of the whole ring DDE = s * prod_k F_k(s) (F_0 deflated), times e^{...}: both sides scaled
     # the same way, so they agree to rounding (the modes are what the method solves; this checks them)
     m, a, b = 7, 0.03, 0.15
-    dde = chain_dde(Chain((human_link(a, b, KAPPA_H, TAU),) * m, ring=True))
+    dde = chain_dde(LinearChain((human_link(a, b, KAPPA_H, TAU),) * m, ring=True))
     for s in (0.3 + 0.4j, -0.2 + 1.1j, 0.05 + 0.01j):
         prod = s
         for k in range(m):
@@ -134,7 +134,7 @@ def test_heterogeneous_ring_against_argument_principle():
     acc = link_from_gains(0.4, 0.5, 0.6, 0.6)
     human = human_link(0.1, 0.6, KAPPA_H, TAU)
     links = (acc,) + (human,) * 21
-    spec = chain_spectrum(Chain(links, ring=True), 1)
+    spec = chain_spectrum(LinearChain(links, ring=True), 1)
 
     def f(s):
         e = [np.exp(-s * l.delay) for l in links]
@@ -151,7 +151,7 @@ def test_heterogeneous_ring_against_argument_principle():
         return total
 
     s = np.array([0.3 + 0.2j, -0.1 + 0.7j])
-    assert_allclose(f(s) * s, np.linalg.det(chain_dde(Chain(links, ring=True)).char_matrix(s)), rtol=1e-9)
+    assert_allclose(f(s) * s, np.linalg.det(chain_dde(LinearChain(links, ring=True)).char_matrix(s)), rtol=1e-9)
     deg = 2 * len(links) - 1
     lam = spec.roots[0]
     assert spec.verified[0]
@@ -172,7 +172,7 @@ def test_small_gain_ring_scenario_cli_is_strict_json(capsys):
     assert rc == 0, err
     d = strict(out)
     assert d["max_gain"] is None and d["low_frequency_index"] is None and d["plant_stable"] is False
-    ring = Chain((human_link(0.02, 0.05, KAPPA_H, TAU),) * 22, ring=True)
+    ring = LinearChain((human_link(0.02, 0.05, KAPPA_H, TAU),) * 22, ring=True)
     # the scenario linearises its OVM laws (kappa_H by central differences, ~1e-10 off the closed form)
     assert_allclose(d["rightmost_root"], analyse_chain(ring).rightmost_root, rtol=0, atol=1e-7)
 
@@ -188,8 +188,8 @@ def test_fourier_modes_equal_the_whole_ring_with_connections_behind(with_headway
         link = replace(link, headway_term=False)
     m = 7
     behind = tuple(((k + 2) % m,) for k in range(m))
-    modes = chain_spectrum(Chain((link,) * m, behind, ring=True), 4)
+    modes = chain_spectrum(LinearChain((link,) * m, behind, ring=True), 4)
     other = (replace(link, c_v=link.c_v * (1 + 1e-13)),) + (link,) * (m - 1)
-    whole = chain_spectrum(Chain(other, behind, ring=True), 4)
+    whole = chain_spectrum(LinearChain(other, behind, ring=True), 4)
     assert modes.verified.all() and whole.verified.all()
     assert_allclose(modes.roots, whole.roots, rtol=0, atol=1e-8)

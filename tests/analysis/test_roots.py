@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 from sumo_vring.analysis import ChainParams, chain_dde
 from sumo_vring.analysis.roots import ring_rightmost_root, rightmost_roots, spectral_roots
 from sumo_vring.analysis.stability import decomposition, params_chain
-from sumo_vring.analysis.transfer import t_atc, t_h
+from sumo_vring.analysis.closed_forms import t_atc, t_h
 
 P = ChainParams()
 
