@@ -9,7 +9,8 @@ floats 0.05, 0.1, 0.15, ... that ``--set cav.beta=0.15`` would).
 Every grid point is validated before anything runs (:class:`SweepError`, one line). The number of points is
 counted from the axis specs before any value is made (a range's count from its decimal bounds), and a sweep
 of more than :data:`MAX_POINTS` points is refused unless ``max_points`` (``--max-points``) allows it: every
-point's scenario is built and held in memory (about 0.7 ms and 8 kB per point). The result is a tidy
+point's scenario is built and held in memory (about 1-2 ms and 9 kB per point on 2 cores, so the default
+limit is 2-3 minutes of validation and about 1 GB). The result is a tidy
 table, one row per run: the swept values, ``status`` ("ok", "collision", "unstable" or "error: ..."),
 ``collision``, ``collision_time`` [s], and per vehicle ``energy_<id>`` (w(t_f) [J/kg]), ``min_speed_<id>``
 [m/s] and ``min_headway_<id>`` [m]. With ``out`` the rows are appended to ``out/sweep.csv`` as runs
@@ -239,37 +240,35 @@ def read_base(scenario: str | Path, overrides: Iterable[str] = ()) -> tuple[dict
     return raw, base_dir
 
 
+def _blame(raw: Mapping[str, Any], base_dir: Path | None, point: Mapping[str, Any], exc: ScenarioError) -> SweepError:
+    """The error of a refused point: the first axis value that is refused on its own, else the combination."""
+    for key, value in point.items():
+        try:
+            build_point(raw, base_dir, {key: value})
+        except ScenarioError as alone:
+            return SweepError(f"--grid {key}={canonical(value)}: {alone}")
+    return SweepError(f"grid point {point_key(point)}: {exc}")
+
+
 def prepare(scenario: str | Path, axes: Sequence[Axis | str], overrides: Iterable[str] = (), *,
             max_points: int = MAX_POINTS, progress: bool | None = False) -> Plan:
-    """Parse and validate a sweep: every axis value alone, then every point (SweepError, one line).
+    """Parse and validate a sweep: every point's scenario is built (SweepError, one line, naming the axis
+    value that is refused on its own, or else the point).
 
     The points are counted first (:func:`parse_grid`); ``progress`` shows a bar while they are validated
     (it appears only if that takes more than a second)."""
     axes = parse_grid(axes, max_points=max_points)
     overrides = tuple(overrides)
     raw, base_dir = read_base(scenario, overrides)
-    n = count_points(axes)
-    single = len(axes) == 1                 # the axis values are the points: build each once
-    total = n if single else n + sum(len(a) for a in axes)
+    points = grid_points(axes)
     scenarios: list[Scenario] = []
-    with _bar(progress, total=total, unit="point", desc="validating", delay=1.0, leave=False) as bar:
-        for axis in axes:                   # blame the axis: each value on its own
-            for value in axis.values:
-                try:
-                    sc = build_point(raw, base_dir, {axis.key: value})
-                except ScenarioError as exc:
-                    raise SweepError(f"--grid {axis.key}={canonical(value)}: {exc}") from None
-                if single:
-                    scenarios.append(sc)
-                bar.update()
-        points = grid_points(axes)
-        if not single:
-            for point in points:
-                try:
-                    scenarios.append(build_point(raw, base_dir, point))
-                except ScenarioError as exc:
-                    raise SweepError(f"grid point {point_key(point)}: {exc}") from None
-                bar.update()
+    with _bar(progress, total=len(points), unit="point", desc="validating", delay=1.0, leave=False) as bar:
+        for point in points:
+            try:
+                scenarios.append(build_point(raw, base_dir, point))
+            except ScenarioError as exc:
+                raise _blame(raw, base_dir, point, exc) from None
+            bar.update()
     ids: list[str] = []
     for sc in sorted(scenarios, key=lambda s: -len(s.vehicles)):
         ids.extend(i for i in sc.ids if i not in ids)

@@ -213,7 +213,8 @@ def test_a_valid_sweep_still_runs(workdir):
     result = run("sweep", "fig5-atc", *G, "--set", "duration=5", "--out", "new", "--workers", "1",
                  "--no-progress", cwd=workdir, timeout=120)
     assert result.returncode == 0, result.stderr
-    assert sorted(p.name for p in (workdir / "new").iterdir()) == [CSV_NAME, META_NAME]
+    written = sorted(p.name for p in (workdir / "new").iterdir())
+    assert written in ([CSV_NAME, META_NAME], [CSV_NAME, META_NAME, "sweep.parquet"])   # parquet with pyarrow
     assert result.stderr == ""
 
 
