@@ -10,6 +10,9 @@ Every law is a frozen dataclass with
   speeds of the connected vehicles behind, all scalars or numpy arrays of one shape;
 * ``equilibrium_headway(v)``: the headway h* at which the law holds speed v with every neighbour at v.
 
+Laws with acceleration feedback (ACC, CCC, ATC: ``gamma`` [s]) also take ``a_ahead``, the accelerations of
+the vehicles ahead (nearest first) [m/s^2]; a law whose ``gamma`` is 0 reads none (``ACCEL_FEEDBACK``).
+
 The same call serves the SUMO loop (one array over all vehicles of one law), the batch engine
 (arrays [runs]) and the linearisation (finite differences at the equilibrium).
 """
@@ -84,6 +87,18 @@ def speed_feedback(v, speeds: Sequence[ArrayLike], gains: Sequence[float], v_max
         if not (np.ndim(g) == 0 and g == 0.0):  # a zero gain reads nothing (arrays: one gain per run)
             total = total + g * (speed_policy(np.asarray(vm, dtype=float), v_max) - v)
     return total
+
+
+def accel_feedback(law_name: str, gamma, a_ahead: Sequence[ArrayLike]):
+    """gamma a_1: the acceleration feedback of eqs. (ACC), (CCC), (ATC) extended as in CCC with acceleration
+    feedback (u += gamma a_1, a_1 the acceleration of the vehicle ahead [m/s^2], gamma [s]); 0 when gamma = 0,
+    which then reads nothing (a_ahead may be empty)."""
+    if np.ndim(gamma) == 0 and gamma == 0.0:
+        return 0.0
+    if len(a_ahead) < 1:
+        raise ValueError(f"{law_name}.accel: gamma = {gamma!r} needs the acceleration of the vehicle ahead "
+                         f"(a_ahead), got none")
+    return gamma * np.asarray(a_ahead[0], dtype=float)
 
 
 def need(law_name: str, what: str, got: Sequence, n: int) -> None:

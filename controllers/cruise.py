@@ -2,9 +2,12 @@
 
 * :class:`CC`  eq. (CC):  u = beta (v_ref - v); v_ref is either W(v_1) of the vehicle ahead (the alpha = 0
   special case of ACC used by the stability analysis) or a constant set speed (a CAV with nothing ahead).
-* :class:`ACC` eq. (ACC): u = alpha (V(h) - v) + beta (W(v_1) - v).
-* :class:`CCC` eq. (CCC): u = alpha (V(h) - v) + sum_m beta_m (W(v_m) - v), m = 1..M; beta_m = 0 where a
-  vehicle ahead is not connected.
+* :class:`ACC` eq. (ACC): u = alpha (V(h) - v) + beta (W(v_1) - v) + gamma a_1.
+* :class:`CCC` eq. (CCC): u = alpha (V(h) - v) + sum_m beta_m (W(v_m) - v) + gamma a_1, m = 1..M; beta_m = 0
+  where a vehicle ahead is not connected.
+
+``gamma`` [s] is the acceleration feedback of CCC with acceleration feedback (a_1: the acceleration of the
+vehicle ahead, delayed by sigma like the rest of the law); the paper's laws have gamma = 0, the default.
 
 Defaults are the Appendix table (alpha = 0.4, beta = 0.5 1/s, sigma = 0.6 s, linear range policy F).
 """
@@ -17,7 +20,7 @@ from typing import Literal, Sequence
 import numpy as np
 
 from controllers.validate import check_gains, check_limit
-from controllers.base import AutomatedLaw, need, speed_feedback
+from controllers.base import AutomatedLaw, accel_feedback, need, speed_feedback
 from controllers.policies import AV_POLICY, RangePolicy, speed_policy
 from controllers.registry import register
 
@@ -76,20 +79,24 @@ class ACC(AutomatedLaw):
     alpha: float = 0.4   #: headway gain [1/s]
     beta: float = 0.5    #: speed gain [1/s]
     sigma: float = 0.6   #: delay [s]
+    gamma: float = 0.0   #: acceleration feedback on the vehicle ahead [s]
     policy: RangePolicy = field(default=AV_POLICY)  #: V with the linear F by default
 
     n_ahead = 1
     n_connected = 0
+    ACCEL_FEEDBACK = True
 
     def __post_init__(self) -> None:
         _check_av("ACC", self.alpha, self.sigma)
         check_limit("ACC", "beta", self.beta)
+        check_limit("ACC", "gamma", self.gamma)
 
-    def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
-        """u_0 = alpha (V(h_0) - v_0) + beta (W(v_1) - v_0) [m/s^2], eq. (ACC)."""
+    def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = (), a_ahead: Sequence = ()):
+        """u_0 = alpha (V(h_0) - v_0) + beta (W(v_1) - v_0) + gamma a_1 [m/s^2], eq. (ACC) (gamma = 0 there)."""
         need("ACC", "ahead", v_ahead, 1)
         v = np.asarray(v, dtype=float)
-        return self.alpha * (self.policy(h) - v) + speed_feedback(v, v_ahead, (self.beta,), self.policy.v_max)
+        u = self.alpha * (self.policy(h) - v) + speed_feedback(v, v_ahead, (self.beta,), self.policy.v_max)
+        return u if np.ndim(self.gamma) == 0 and self.gamma == 0.0 else u + accel_feedback("ACC", self.gamma, a_ahead)
 
 
 
@@ -101,12 +108,15 @@ class CCC(AutomatedLaw):
     alpha: float = 0.4
     betas: tuple[float, ...] = (0.5,)  #: beta_1..beta_M, nearest vehicle first [1/s]
     sigma: float = 0.6
+    gamma: float = 0.0                 #: acceleration feedback on the nearest vehicle ahead [s]
     policy: RangePolicy = field(default=AV_POLICY)
 
     n_connected = 0
+    ACCEL_FEEDBACK = True
 
     def __post_init__(self) -> None:
         _check_av("CCC", self.alpha, self.sigma)
+        check_limit("CCC", "gamma", self.gamma)
         object.__setattr__(self, "betas", tuple(self.betas))
         check_gains("CCC", "betas", self.betas)
         if not self.betas:
@@ -116,9 +126,11 @@ class CCC(AutomatedLaw):
     def n_ahead(self) -> int:
         return len(self.betas)
 
-    def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
-        """u_0 = alpha (V(h_0) - v_0) + sum_m beta_m (W(v_m) - v_0) [m/s^2], eq. (CCC)."""
+    def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = (), a_ahead: Sequence = ()):
+        """u_0 = alpha (V(h_0) - v_0) + sum_m beta_m (W(v_m) - v_0) + gamma a_1 [m/s^2], eq. (CCC) (gamma = 0
+        there)."""
         need("CCC", "ahead", v_ahead, self.n_ahead)
         v = np.asarray(v, dtype=float)
-        return self.alpha * (self.policy(h) - v) + speed_feedback(v, v_ahead, self.betas, self.policy.v_max)
+        u = self.alpha * (self.policy(h) - v) + speed_feedback(v, v_ahead, self.betas, self.policy.v_max)
+        return u if np.ndim(self.gamma) == 0 and self.gamma == 0.0 else u + accel_feedback("CCC", self.gamma, a_ahead)
 

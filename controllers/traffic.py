@@ -1,8 +1,9 @@
 """Traffic control with feedback from connected vehicles behind: TC, ATC, CTC (paper Sec. 2.3, Example 3).
 
 * :class:`TC`  eq. (TC_multi):  u = beta (v_ref - v) + sum_n beta_n (W(v_n) - v)
-* :class:`ATC` eq. (ATC):       u = alpha (V(h) - v) + beta (W(v_1) - v) + beta_B (W(v_-N) - v);
-  with a list ``beta_b`` eq. (ATC_multi): ... + sum_n beta_n (W(v_n) - v)
+* :class:`ATC` eq. (ATC):       u = alpha (V(h) - v) + beta (W(v_1) - v) + beta_B (W(v_-N) - v) + gamma a_1;
+  with a list ``beta_b`` eq. (ATC_multi): ... + sum_n beta_n (W(v_n) - v); ``gamma`` [s] is the acceleration
+  feedback on the vehicle ahead (0 in the paper, the default), as for ACC
 * :class:`CTC` eq. (CTC_multi): u = alpha (V(h) - v) + sum_m beta_m (W(v_m) - v) + sum_n beta_n (W(v_n) - v)
 
 Eq. (ATC) writes V(s_1 - s_0); as in eq. (ACC) the headway h_0 = s_1 - s_0 - l_0 is used.
@@ -18,7 +19,7 @@ from typing import Sequence
 import numpy as np
 
 from controllers.validate import check_gains, check_limit
-from controllers.base import AutomatedLaw, need, speed_feedback
+from controllers.base import AutomatedLaw, accel_feedback, need, speed_feedback
 from controllers.cruise import CC, Reference, _check_av
 from controllers.policies import AV_POLICY, RangePolicy
 from controllers.registry import register
@@ -80,13 +81,16 @@ class ATC(AutomatedLaw):
     beta: float = 0.5
     beta_b: float | tuple[float, ...] = 0.2  #: beta_B, or beta_{-1..-N} for several connected vehicles [1/s]
     sigma: float = 0.6
+    gamma: float = 0.0                       #: acceleration feedback on the vehicle ahead [s]
     policy: RangePolicy = field(default=AV_POLICY)
 
     n_ahead = 1
+    ACCEL_FEEDBACK = True
 
     def __post_init__(self) -> None:
         _check_av("ATC", self.alpha, self.sigma)
         check_limit("ATC", "beta", self.beta)
+        check_limit("ATC", "gamma", self.gamma)
         if isinstance(self.beta_b, (list, tuple)):
             object.__setattr__(self, "beta_b", tuple(self.beta_b))
             check_gains("ATC", "beta_b", self.beta_b)
@@ -110,14 +114,16 @@ class ATC(AutomatedLaw):
     def n_connected(self) -> int:
         return len(self.gains_behind)
 
-    def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = ()):
-        """u_0 = alpha (V(h_0) - v_0) + beta (W(v_1) - v_0) + sum_n beta_n (W(v_n) - v_0) [m/s^2], eq. (ATC_multi)."""
+    def accel(self, h, v, v_ahead: Sequence = (), v_behind: Sequence = (), a_ahead: Sequence = ()):
+        """u_0 = alpha (V(h_0) - v_0) + beta (W(v_1) - v_0) + sum_n beta_n (W(v_n) - v_0) + gamma a_1 [m/s^2],
+        eq. (ATC_multi) (gamma = 0 there)."""
         need("ATC", "ahead", v_ahead, 1)
         need("ATC", "behind", v_behind, self.n_connected)
         v = np.asarray(v, dtype=float)
-        return (self.alpha * (self.policy(h) - v)
-                + speed_feedback(v, (v_ahead[0],) + tuple(v_behind), (self.beta,) + self.gains_behind,
-                                 self.policy.v_max))
+        u = (self.alpha * (self.policy(h) - v)
+             + speed_feedback(v, (v_ahead[0],) + tuple(v_behind), (self.beta,) + self.gains_behind,
+                              self.policy.v_max))
+        return u if np.ndim(self.gamma) == 0 and self.gamma == 0.0 else u + accel_feedback("ATC", self.gamma, a_ahead)
 
 
 

@@ -20,6 +20,9 @@ DELAY_MAX = 5.0        #: reaction / actuator delays [s]
 SPEED_MAX = 60.0       #: speeds and speed limits of vehicles [m/s] (216 km/h)
 HEADWAY_MAX = 1000.0   #: distances of range policies [m]
 ACCEL_MAX = 20.0       #: acceleration limits [m/s^2] (2 g)
+GAMMA_MAX = 1.0        #: acceleration feedback gains [s] (at 1 and above the delayed loop is neutral-unstable)
+POWER_MAX = 1000.0     #: power per unit mass [W/kg] (a 1000 kW, 1000 kg race car)
+POSITION_MAX = 1e7     #: recorded coordinates and clock times [m], [s] (any origin)
 
 
 @dataclass(frozen=True)
@@ -53,7 +56,8 @@ LIMITS: dict[str, Bound] = {
     "CCC.alpha": _GAIN, "CCC.betas": Bound(0.0, GAIN_MAX, unit="1/s", note="each entry"), "CCC.sigma": _DELAY,
     "TC.betas_behind": Bound(0.0, GAIN_MAX, unit="1/s", note="each entry"), 
     "ATC.alpha": _GAIN, "ATC.beta": _GAIN, "ATC.beta_b": Bound(0.0, GAIN_MAX, unit="1/s", note="or each entry"),
-    "ATC.sigma": _DELAY,
+    "ATC.sigma": _DELAY, "ATC.gamma": Bound(0.0, GAMMA_MAX, unit="s"),
+    "ACC.gamma": Bound(0.0, GAMMA_MAX, unit="s"), "CCC.gamma": Bound(0.0, GAMMA_MAX, unit="s"),
     "CTC.alpha": _GAIN, "CTC.betas": Bound(0.0, GAIN_MAX, unit="1/s", note="each entry"),
     "CTC.betas_behind": Bound(0.0, GAIN_MAX, unit="1/s", note="each entry"), "CTC.sigma": _DELAY,
     "RangePolicy.h_st": Bound(0.0, HEADWAY_MAX, unit="m"),
@@ -74,6 +78,15 @@ LIMITS: dict[str, Bound] = {
     "network.speed": Bound(0.0, 100.0, lo_open=True, unit="m/s", note="and >= v_star and every v_max"),
     "perturbation.speed": Bound(-SPEED_MAX, SPEED_MAX, unit="m/s", note="v_star + speed in [0, 100] m/s"),
     "perturbation.position": Bound(-HEADWAY_MAX, HEADWAY_MAX, unit="m", note="no overlap at t = 0"),
+    "vehicle.power_limit": Bound(0.0, POWER_MAX, lo_open=True, unit="W/kg",
+                                 note="realised acceleration <= power_limit / v"),
+    "initial.speed": Bound(0.0, SPEED_MAX, unit="m/s", note="and <= network.speed"),
+    "initial.headway": Bound(0.0, HEADWAY_MAX, lo_open=True, unit="m"),
+    "initial.position": Bound(-POSITION_MAX, POSITION_MAX, unit="m", note="no overlap at t = 0"),
+    "replay.start": Bound(-POSITION_MAX, POSITION_MAX, unit="s", note="within the file's time column"),
+    "replay.end": Bound(-POSITION_MAX, POSITION_MAX, unit="s", note="> start, within the file's time column"),
+    "replay.until": Bound(0.0, 1e6, unit="s", note="the recording must cover [0, min(until, duration)]"),
+    "headway_to.offset": Bound(0.0, 100_000.0, unit="m", note="and the initial headway > 0"),
     "energy.a_r": Bound(0.0, 10.0, unit="m/s^2"),
     "energy.c_r": Bound(0.0, 1.0, unit="1/m"),
     "link.loss": Bound(0.0, 1.0),

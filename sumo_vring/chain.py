@@ -4,6 +4,11 @@ Vehicles are indexed from the lead backwards (index 0 = the first vehicle listed
 rear-bumper odometer coordinate [m]; the headway is h_n = s_{n+1} - s_n - l_n (vehicle n+1 is ahead of n, i.e.
 index j-1 ahead of index j). On a ring the vehicle ahead of index 0 is the last one, one lap further on.
 
+A vehicle with ``headway_to = { vehicle, offset }`` measures h = s_vehicle + offset - s - l instead (a
+virtual ring: the first vehicle of a straight road without a prescribed lead may close one through the
+vehicles behind it), and the speeds its law reads are those of ``speeds_from`` (default: that vehicle and
+the ones physically ahead of it; without ``headway_to``: the vehicles ahead).
+
 :meth:`Chain.decide` turns one snapshot (h, v) into every vehicle's commanded acceleration u_n(t). It
 calls each distinct law once with the arrays of all its vehicles, so the order of vehicles never matters
 and a 1000-vehicle ring costs two law calls per step. It works on arrays of shape ``batch + (n,)``.
@@ -12,12 +17,14 @@ and a 1000-vehicle ring costs two law calls per step. It works on arrays of shap
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import brentq
 
 from controllers import registry
+from sumo_vring.dynamics import VehicleDynamics
 from sumo_vring.errors import ScenarioError
 
 if TYPE_CHECKING:
@@ -52,13 +59,45 @@ class Chain:
         self.a_min = np.array([v.body.a_min for v in veh])
         self.a_max = np.array([v.body.a_max for v in veh])
         self.delays = np.array([v.delay for v in veh])
-        self.has_lead = not self.ring
+        self.has_lead = not self.ring and veh[0].is_lead
         self.controlled = np.array([v.law is not None for v in veh])
         self.leader = (np.arange(self.n) - 1) % self.n           # index of the vehicle ahead
         self.wrap = np.zeros(self.n)                              # lap offset of the vehicle ahead
         if self.ring:
             self.wrap[0] = self.lap
+        self._virtual_headways()
         self.groups = self._group_laws()
+        self.init_vehicle_model([veh], [scenario.energy])
+
+    def _virtual_headways(self) -> None:
+        """headway_to: the vehicle's 'leader' is the named vehicle, ``offset`` metres further on."""
+        ids = self.scenario.ids
+        for i, x in enumerate(self.scenario.vehicles):
+            if x.headway_to is not None:
+                self.leader[i] = ids.index(x.headway_to.vehicle)
+                self.wrap[..., i] = x.headway_to.offset
+
+    def init_vehicle_model(self, rows, energies) -> None:
+        """Per-vehicle arrays of the realised-acceleration model and of the delay-line history, from
+        ``rows[r][j]``, the VehicleSpec of vehicle j in run r (one row: a single run, arrays [n]):
+        ``dynamics`` (:class:`sumo_vring.dynamics.VehicleDynamics`) and ``hold`` (history = "hold"; None
+        when no vehicle has it)."""
+        dyn = VehicleDynamics.of(rows, energies)
+        hold = np.array([[x.law is not None and x.history == "hold" for x in row] for row in rows])
+        if len(rows) == 1:
+            dyn, hold = dyn.squeeze(), hold[0]
+        self.dynamics = dyn
+        self.hold = hold if hold.any() else None
+
+    def physical_gaps(self, s: np.ndarray) -> np.ndarray:
+        """Bumper-to-bumper gap to the physically preceding vehicle (index j - 1) [m]; NaN where there is
+        none (index 0 of a straight road)."""
+        g = np.roll(s, 1, axis=-1) - s - self.lengths
+        if self.ring:
+            g[..., 0] += self.lap
+        else:
+            g[..., 0] = np.nan
+        return g
 
     def _group_laws(self) -> tuple[LawGroup, ...]:
         """Vehicles sharing one law object form a group (one law call per step); a vehicle that reads
@@ -67,15 +106,38 @@ class Chain:
         by_law: dict[object, list[int]] = {}
         for i, v in enumerate(self.scenario.vehicles):
             if v.law is not None:
-                key = (v.law, v.connected, i) if v.law.n_connected else (v.law, (), -1)
+                own = v.law.n_connected or v.headway_to is not None or v.speeds_from
+                key = (v.law, v.connected, i) if own else (v.law, (), -1)
                 by_law.setdefault(key, []).append(i)
         groups = []
         for (law, _, _), members in by_law.items():
             m = np.array(members)
-            ahead = np.array([(m - k) % self.n for k in range(1, law.n_ahead + 1)]).reshape(law.n_ahead, m.size)
+            ahead = np.array([self.ahead_of(i, law.n_ahead) for i in members], dtype=int).T.reshape(law.n_ahead, m.size)
             behind = np.array([[ids.index(c) for c in self.scenario.vehicles[i].connected] for i in members])
             groups.append(LawGroup(law, m, ahead, behind.T.reshape(law.n_connected, m.size)))
         return tuple(groups)
+
+    def ahead_of(self, i: int, n_ahead: int) -> list[int]:
+        """Indices of the vehicles whose speeds vehicle i's law reads, nearest first: ``speeds_from``;
+        else with ``headway_to`` its vehicle and the ones physically ahead of that; else the vehicles ahead."""
+        x = self.scenario.vehicles[i]
+        if x.speeds_from:
+            return [self.scenario.ids.index(c) for c in x.speeds_from]
+        if x.headway_to is not None:
+            j = self.scenario.ids.index(x.headway_to.vehicle)
+            return [(j - k) % self.n for k in range(n_ahead)]
+        return [(i - k) % self.n for k in range(1, n_ahead + 1)]
+
+    @cached_property
+    def _accel_groups(self) -> tuple[bool, ...]:
+        """Per group: whether its law feeds back the acceleration ahead (a gamma that is not 0)."""
+        return tuple(bool(getattr(g.law, "ACCEL_FEEDBACK", False) and np.any(np.asarray(g.law.gamma) != 0.0))
+                     for g in self.groups)
+
+    @property
+    def accel_feedback(self) -> bool:
+        """Whether any law reads the accelerations of the vehicles ahead (``gamma``)."""
+        return any(self._accel_groups)
 
     @property
     def stateful(self) -> bool:
@@ -94,9 +156,12 @@ class Chain:
         """Speeds of the vehicles ahead (nearest first) and of the connected vehicles behind of group g."""
         return [v[..., row] for row in g.ahead], [v[..., row] for row in g.behind]
 
-    def decide(self, h: np.ndarray, v: np.ndarray, links=None, states: list | None = None) -> np.ndarray:
+    def decide(self, h: np.ndarray, v: np.ndarray, links=None, states: list | None = None,
+               accel: np.ndarray | None = None) -> np.ndarray:
         """Commanded accelerations u_n(t) from one snapshot, the headways h = :meth:`headways` (s) and the
-        speeds v; 0 for the prescribed lead. Each group's law is called once.
+        speeds v; 0 for the prescribed lead. Each group's law is called once. ``accel`` are the
+        accelerations over [t_k, t_k+1) of every vehicle, for the laws with acceleration feedback (gamma);
+        None reads them as 0.
 
         ``links`` optionally models the V2X links (:class:`sumo_vring.connectivity.V2X`): its
         ``received(group_index, true_speeds, v_members)`` gives the speeds the group receives, and
@@ -111,6 +176,9 @@ class Chain:
                 vb = list(links.received(g_idx, np.stack(vb), v[..., g.members]))
                 law = links.law_for(g_idx, law)
             kw = {} if states is None or states[g_idx] is None else {"state": states[g_idx]}
+            if self._accel_groups[g_idx]:
+                a = np.zeros_like(v) if accel is None else accel
+                kw["a_ahead"] = self.neighbours(a, g)[0]
             u[..., g.members] = law.accel(h[..., g.members], v[..., g.members], va, vb, **kw)
         return u
 
@@ -157,17 +225,41 @@ class Chain:
         return float(np.sum(self.lengths + self.equilibrium_headways(v_star)))
 
     def initial_state(self, v_star: float, rear_of_last: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
-        """Equilibrium positions s_n(0) (rear bumpers) and speeds, plus the scenario's perturbation.
+        """Positions s_n(0) (rear bumpers) and speeds at t = 0.
 
-        Straight road: the last vehicle's rear bumper at ``rear_of_last``; ring: the first vehicle's rear
-        at 0 and the others behind it (negative s is taken modulo the lap by the engine).
+        Every vehicle at v* and at its equilibrium headway h*(v*) behind the vehicle physically ahead of it,
+        except where its ``initial`` says otherwise: a speed, a headway, a position (the recordings'
+        coordinates), or ``"recording"`` (its recording's speed and position at t = 0); a replayed vehicle
+        starts at its recorded speed. Then the scenario's perturbation. The first vehicle is at 0 unless it
+        has a position. A straight road is then shifted so that the rearmost rear bumper is at
+        ``rear_of_last``; on a ring negative s is taken modulo the lap by the engine.
         """
-        h = self.equilibrium_headways(v_star)
-        spacing = h + self.lengths                 # rear-to-rear distance to the vehicle ahead
-        spacing[0] = 0.0
-        s = -np.cumsum(spacing)
-        s = s - s[-1] + rear_of_last if not self.ring else s
+        vehicles = self.scenario.vehicles
+        h_eq = self.equilibrium_headways(v_star)
         v = np.full(self.n, float(v_star))
+        placed = any(x.initial is not None and (x.initial.recording or x.initial.headway is not None
+                                                or x.initial.position is not None) for x in vehicles)
+        if not placed:
+            spacing = h_eq + self.lengths          # rear-to-rear distance to the vehicle ahead
+            spacing[0] = 0.0
+            s = -np.cumsum(spacing)
+            s = s - s[-1] + rear_of_last if not self.ring else s
+        else:
+            s = np.zeros(self.n)
+            for i, x in enumerate(vehicles):
+                init = x.initial
+                if init is not None and init.recording:
+                    s[i] = float(x.replay.positions_at(0.0))
+                elif init is not None and init.position is not None:
+                    s[i] = init.position
+                elif i > 0:
+                    h = init.headway if init is not None and init.headway is not None else h_eq[i]
+                    s[i] = s[i - 1] - (h + self.lengths[i])
+        for i, x in enumerate(vehicles):
+            if x.replay is not None:
+                v[i] = float(x.replay.speeds_at(0.0))
+            elif x.initial is not None and x.initial.speed is not None:
+                v[i] = x.initial.speed
         p = self.scenario.perturbation
         if p.vehicle:
             i = self.scenario.index(p.vehicle)
@@ -175,14 +267,28 @@ class Chain:
             s[i] += p.position
         if np.any(v < 0):
             raise ScenarioError(f"perturbation.speed = {p.speed:g}: the initial speed must stay >= 0 m/s")
+        if not self.ring and (placed or s.min() < rear_of_last):   # nobody starts behind the road's start
+            s = s - s.min() + rear_of_last
         self.check_no_overlap(s)
         return s, v
 
     def check_no_overlap(self, s: np.ndarray) -> None:
-        """ScenarioError if any vehicle would overlap the one ahead at insertion."""
+        """ScenarioError if any vehicle would overlap the one ahead at insertion, or start at a virtual
+        headway (``headway_to``) <= 0."""
         h = self.headways(s)
         bad = np.flatnonzero(np.nan_to_num(h, nan=1.0) <= 0.0)
         if bad.size:
             i = int(bad[0])
-            raise ScenarioError(f"vehicles[{self.scenario.ids[i]}]: would overlap the vehicle ahead at insertion "
+            x = self.scenario.vehicles[i]
+            if x.headway_to is not None:
+                raise ScenarioError(f"vehicles[{x.id}].headway_to: the headway s_{x.headway_to.vehicle} + offset "
+                                    f"- s - l is {h[i]:.3f} m at t = 0: must be > 0 m (a larger offset)")
+            raise ScenarioError(f"vehicles[{x.id}]: would overlap the vehicle ahead at insertion "
                                 f"(headway {h[i]:.3f} m): headways must be > 0 m")
+        gaps = self.physical_gaps(s)
+        bad = np.flatnonzero(np.nan_to_num(gaps, nan=1.0) <= 0.0)
+        if bad.size:
+            i = int(bad[0])
+            raise ScenarioError(f"vehicles[{self.scenario.ids[i]}]: would overlap the vehicle physically ahead "
+                                f"({self.scenario.ids[i - 1]}) at insertion (gap {gaps[i]:.3f} m): gaps must "
+                                f"be > 0 m")

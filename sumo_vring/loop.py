@@ -101,39 +101,100 @@ def simulate(scenario: Scenario, engine: str = "sumo", *, gui: bool = False, fcd
 class StepModel:
     """The model of one step, shared by every loop: snapshot (s, v) at t_k -> what moves the vehicles.
 
-    headways -> commanded accelerations u(t_k) (through the V2X links, if any) -> delay lines ->
-    a_k = sat(u(t_k - tau)) -> the prescribed lead and replayed vehicles -> eq. (dyn) over one step.
-    Works on arrays of shape ``batch + (n,)``; ``lead_accel`` is [steps] or [steps, runs].
+    delay lines -> a_k = sat(u(t_k - tau)) (and a power limit and road resistance where a vehicle has them,
+    :class:`~sumo_vring.dynamics.VehicleDynamics`) -> the prescribed lead and replayed vehicles -> eq. (dyn)
+    over one step; and headways -> commanded accelerations u(t_k) (through the V2X links, if any; laws with
+    acceleration feedback read the a_k of the vehicles ahead) -> delay lines. Every delay is at least one
+    step, so a_k is known before u(t_k). Works on arrays of shape ``batch + (n,)``; ``lead_accel`` is
+    [steps] or [steps, runs]; ``replays`` are the replayed vehicles (:func:`replayed_vehicles`).
+
+    The delay-line history on [-tau, 0) is 0 (``history = "zero"``), the command from the initial snapshot
+    (``"hold"``) or the recorded acceleration (``"recording"``); while a vehicle is replayed its delay line
+    takes the recorded acceleration, so at ``until`` its law starts from that history.
     """
 
     def __init__(self, chain: Chain, dt: float, lead_accel: np.ndarray | None, shape: tuple[int, ...],
-                 v2x: V2X | None = None, replays: tuple[tuple[int, np.ndarray], ...] = ()):
-        self.chain, self.dt, self.lead_accel, self.v2x, self.replays = chain, dt, lead_accel, v2x, replays
+                 v2x: V2X | None = None, replays: tuple = ()):
+        self.chain, self.dt, self.lead_accel, self.v2x = chain, dt, lead_accel, v2x
+        self.replays = tuple(r if isinstance(r, Replayed) else Replayed(r[0], r[1]) for r in replays)
         self.delay = DelayLine(np.where(chain.controlled, chain.delays, dt), dt, shape)
         self.stateful = chain.stateful
         self.states: list | None = None
+        self.dynamics = chain.dynamics if chain.dynamics.active else None
+        self.accel_feedback = chain.accel_feedback
+        self.recorded_history = tuple(r for r in self.replays if r.history)
+
+    def _start(self, h: np.ndarray, v: np.ndarray) -> None:
+        """At t_0: the laws' states and the delay-line histories that are not 0."""
+        chain = self.chain
+        if self.stateful:
+            self.states = chain.init_states(h, v, self.dt)
+        if chain.hold is not None:
+            self.delay.hold(chain.decide(h, v, links=self.v2x, states=self.states), chain.hold)
+        for r in self.recorded_history:
+            self.delay.set_history(r.index, lambda j, r=r: r.history(j * self.dt))
 
     def step(self, k: int, s: np.ndarray, v: np.ndarray):
         """(h, u, a_realised, s_next, v_next) of step k."""
-        chain = self.chain
+        chain, dt = self.chain, self.dt
         h = chain.headways(s)
         if self.v2x is not None:
             if k == 0:
                 self.v2x.start(s, v)
             self.v2x.observe(k, s, v)
-        if self.stateful and k == 0:
-            self.states = chain.init_states(h, v, self.dt)
-        u = chain.decide(h, v, links=self.v2x, states=self.states)
-        if self.stateful:
-            self.states = chain.update_states(self.states, h, v, u, self.dt)
-        self.delay.push(u)
-        a = saturate(self.delay.delayed(), chain.a_min, chain.a_max)
+        if k == 0:
+            self._start(h, v)
+        a = saturate(self.delay.upcoming(), chain.a_min, chain.a_max)
+        if self.dynamics is not None:
+            a = self.dynamics.apply(a, v)
         if self.lead_accel is not None:
-            u[..., 0] = a[..., 0] = self.lead_accel[k]
-        for i, v_rec in self.replays:   # follow the recording exactly: v_{k+1} = v_rec(t_{k+1})
-            u[..., i] = a[..., i] = (v_rec[k + 1] - v[..., i]) / self.dt
-        s_next, v_next, a_real = ballistic_step(s, v, a, self.dt)
+            a[..., 0] = self.lead_accel[k]
+        replaying = [r for r in self.replays if k < r.steps]
+        for r in replaying:   # follow the recording exactly: v_{k+1} = v_rec(t_{k+1})
+            a[..., r.index] = (r.speed[k + 1] - v[..., r.index]) / dt
+        s_next, v_next, a_real = ballistic_step(s, v, a, dt)
+        u = chain.decide(h, v, links=self.v2x, states=self.states, accel=a_real if self.accel_feedback else None)
+        if self.stateful:
+            self.states = chain.update_states(self.states, h, v, u, dt)
+        if replaying and any(r.accel is not None for r in replaying):
+            pushed = u.copy()
+            for r in replaying:
+                if r.accel is not None:
+                    pushed[..., r.index] = r.accel[k]
+            self.delay.push(pushed)
+        else:
+            self.delay.push(u)
+        if self.lead_accel is not None:
+            u[..., 0] = self.lead_accel[k]
+        for r in replaying:
+            u[..., r.index] = a[..., r.index]
         return h, u, a_real, s_next, v_next
+
+
+@dataclass(frozen=True, eq=False)
+class Replayed:
+    """A vehicle driven by its recording for its first ``steps`` steps (see :mod:`sumo_vring.replay`)."""
+
+    index: int
+    speed: np.ndarray                 #: v_rec(t_k), k = 0..rows [m/s]
+    steps: int = 1 << 62              #: steps k < steps follow the recording
+    accel: np.ndarray | None = None   #: recorded acceleration at t_k for the delay line (None: its law's u)
+    history: Any = None               #: t -> recorded acceleration for t < 0 (history = "recording")
+
+
+def replayed_vehicles(sc: Scenario, rows: int) -> tuple[Replayed, ...]:
+    """The replayed vehicles of a scenario, for a run of ``rows`` steps."""
+    dt, out = sc.step, []
+    for i, x in enumerate(sc.vehicles):
+        rec = x.replay
+        if rec is None:
+            continue
+        steps = rec.replayed_steps(dt, sc.n_steps)
+        t = np.arange(rows + 1) * dt
+        switches = x.law is not None and steps <= sc.n_steps
+        out.append(Replayed(i, rec.speeds_at(t), steps, rec.accels_at(t) if switches else None,
+                            rec.accels_at if x.law is not None and x.history == "recording" else None))
+    return tuple(out)
 
 
 def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResult:
@@ -143,17 +204,17 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResu
     # V2X link models only where a link table or "auto" asks for one: an ideal link is the law itself,
     # exactly as the batch engine computes it
     v2x = V2X(sc, chain, dt) if any(x.link is not None or x.candidates for x in sc.vehicles) else None
-    replays = tuple((i, x.replay.speed_series(rows + 1, dt)) for i, x in enumerate(sc.vehicles)
-                    if x.replay is not None)
+    replays = replayed_vehicles(sc, rows)
     model = StepModel(chain, dt, sc.lead.accel_series(rows, dt) if chain.has_lead else None, (n,), v2x, replays)
     rec = Recorder(rows, 1, n, [sc.ids], chain.leader, dt, minima=False)
+    collisions = Collisions(sc, chain, replays) if sc.collisions == "report" or replays else None
     w = np.zeros(n)
     for k in range(rows):
         s, v = eng.read()
         with np.errstate(over="ignore", invalid="ignore"):   # an overflow is reported as "unstable"
             h, u, a_real, s_next, v_next = model.step(k, s, v)
         rec.record(k, s, v, u, a_real, h, w)
-        rec.check(k, h[None], s, v, u, s_next, v_next)
+        rec.check(k, (h if collisions is None else collisions.screen(k, h))[None], s, v, u, s_next, v_next)
         if k == K or not rec.any_alive:
             break
         w = w + sc.energy.step_energy(v, v_next, a_real, dt)
@@ -165,7 +226,41 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResu
         if x.law is not None and x.law.n_connected and x.id not in missing:
             missing[x.id] = 0.0
             modes[x.id] = np.full(last + 1, registry.name_of(x.law))
+    status, listed = rec.status[0], rec.collisions[0]
+    if collisions is not None and collisions.report:
+        listed = collisions.listed
+        status = "collision" if listed and status == "ok" else status
     return RunResult(scenario=sc, time=np.arange(last + 1) * dt, position=tr["s"], speed=tr["v"],
                      accel_cmd=tr["u"], accel=tr["a"], headway=tr["h"], energy=tr["w"],
-                     status=rec.status[0], collisions=rec.collisions[0], v_star=v_star,
+                     status=status, collisions=listed, v_star=v_star,
                      mode=modes, feedback_missing_s=missing)
+
+
+class Collisions:
+    """Which headways <= 0 end a run: none between two prescribed vehicles (the lead, vehicles while they
+    are replayed: recordings may overlap), and with ``collisions = "report"`` none at all: every collision
+    (each time a headway drops to <= 0) is listed instead and the run goes on."""
+
+    def __init__(self, sc: Scenario, chain: Chain, replays: tuple[Replayed, ...]):
+        self.report = sc.collisions == "report"
+        self.ids, self.leader, self.dt = sc.ids, chain.leader, sc.step
+        self.prescribed = ~np.asarray(chain.controlled, dtype=bool)
+        self.replays = replays
+        self.touching = np.zeros(chain.n, dtype=bool)
+        self.listed: list[dict[str, Any]] = []
+
+    def screen(self, k: int, h: np.ndarray) -> np.ndarray:
+        """The headways the recorder checks at step k: NaN where a headway <= 0 must not end the run."""
+        pres = self.prescribed.copy()
+        for r in self.replays:
+            pres[r.index] |= k < r.steps
+        both = pres & pres[self.leader]
+        out = np.where(both, np.nan, h) if both.any() else h
+        if not self.report:
+            return out
+        bad = out <= 0.0
+        for i in np.flatnonzero(bad & ~self.touching):
+            self.listed.append({"time": round(k * self.dt, 10), "vehicle": self.ids[i],
+                                "leader": self.ids[self.leader[i]], "headway": float(h[i])})
+        self.touching = bad
+        return np.where(bad, np.nan, out)

@@ -59,16 +59,27 @@ def check_memory(sc: Scenario) -> None:
                             f"{RECORD_CELLS_MAX:.3g}: shorten the run, take a longer step or fewer vehicles")
 
 
+def one_by_one_reason(sc: Scenario) -> str:
+    """Why the vectorised batch engine runs a scenario through the single-run array engine instead ("" if
+    it need not): virtual headways and chosen speed sources (per-run index structures) and collisions =
+    "report" (per-run collision lists). The single-run loop implements them exactly as the SUMO loop."""
+    for veh in sc.vehicles:
+        if veh.headway_to is not None:
+            return f"vehicles[{veh.id}].headway_to: virtual headways run one by one"
+        if veh.speeds_from:
+            return f"vehicles[{veh.id}].speeds_from: chosen speed sources run one by one"
+    if sc.collisions == "report":
+        return "collisions = 'report': runs that list their collisions run one by one"
+    return ""
+
+
 def prepare_run(sc: Scenario, road: Road | None = None) -> PreparedRun:
     """Resolve, place and check one scenario (see the module docstring); ScenarioError on any problem."""
     check_memory(sc)
     road = road or resolve_road(sc)
     chain = Chain(sc, lap_length=road.length if road.ring else None)
     v_star = chain.ring_speed() if road.ring else sc.v_star
-    s0, v0 = chain.initial_state(v_star)
-    for i, veh in enumerate(sc.vehicles):   # a replayed vehicle starts at its recording's speed
-        if veh.replay is not None:
-            v0[i] = float(veh.replay.speeds_at(0.0))
+    s0, v0 = chain.initial_state(v_star)   # equilibrium, or the vehicles' initial states and recordings
     if not road.ring:
         check_fits(sc, road)
         _check_replays_stay_on(sc, road, s0, chain)
@@ -89,7 +100,8 @@ def _check_replays_stay_on(sc: Scenario, road: Road, s0: np.ndarray, chain: Chai
     for i, veh in enumerate(sc.vehicles):
         if veh.replay is None:
             continue
-        t = np.arange(sc.n_steps + 2) * sc.step
+        steps = min(veh.replay.replayed_steps(sc.step, sc.n_steps), sc.n_steps)
+        t = np.arange(steps + 1) * sc.step
         v = veh.replay.speeds_at(t)
         travelled = float(np.sum(0.5 * sc.step * (v[1:] + v[:-1])))
         front = float(s0[i] + chain.lengths[i]) + travelled

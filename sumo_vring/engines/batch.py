@@ -33,9 +33,10 @@ import numpy as np
 
 from sumo_vring.chain import Chain, LawGroup
 
+from sumo_vring.engines import kernel
 from sumo_vring.loop import RunResult, StepModel
 from sumo_vring.loop import simulate as simulate_one
-from sumo_vring.prepare import prepare_run
+from sumo_vring.prepare import one_by_one_reason, prepare_run
 from sumo_vring.recorder import Recorder
 from sumo_vring.roads import Road
 from sumo_vring.scenario import Scenario
@@ -147,6 +148,7 @@ class BatchChain(Chain):
         if self.ring:
             self.wrap[:, 0] = laps
         self.groups = self._stack_groups()
+        self.init_vehicle_model(self.specs, [sc.energy for sc in scenarios])   # power limit, resistance, history
 
     def _stack_groups(self) -> tuple[LawGroup, ...]:
         by_key: dict[Any, list[int]] = {}
@@ -233,7 +235,7 @@ def unsupported(scenario: Scenario) -> str:
             return f"vehicles[{veh.id}].link: V2X link models run one by one"
         if getattr(veh, "replay", None) is not None:
             return f"vehicles[{veh.id}].replay: replayed vehicles run one by one"
-    return ""
+    return one_by_one_reason(scenario)   # headway_to, speeds_from, collisions = "report"
 
 
 def _one_by_one(scenarios: tuple[Scenario, ...], record: bool) -> BatchResult:
@@ -335,6 +337,9 @@ def _run(scenarios: tuple[Scenario, ...], chain: BatchChain, s: np.ndarray, v: n
     lead_a = _lead_series(scenarios, rows, dt) if chain.has_lead else None
     energy = stack_params([[sc.energy] for sc in scenarios])
     model = StepModel(chain, dt, lead_a, (R, n))
+    plan = kernel.plan(model, energy, R)
+    if plan is not None:   # the same loop compiled (sumo_vring.engines.kernel)
+        return _run_compiled(scenarios, chain, model, plan, energy, s, v, lead_a, record)
     rec = Recorder(rows, R, n, [sc.ids for sc in scenarios], chain.leader, dt,
                    real=None if chain.real.all() else chain.real, record=record)
     w = np.zeros((R, n))
@@ -359,6 +364,31 @@ def _run(scenarios: tuple[Scenario, ...], chain: BatchChain, s: np.ndarray, v: n
                          min_headway=np.where(mask, rec.min_h, nan), status=rec.status, last_step=rec.last_step,
                          collisions=rec.collisions, v_star=np.zeros(R), road_length=np.zeros(R), net_file=[""] * R,
                          trajectories=rec.out)
+    if chain.has_lead:
+        result.min_headway[:, 0] = nan
+    return result
+
+
+def _run_compiled(scenarios, chain: BatchChain, model: StepModel, plan, energy, s, v, lead_a,
+                  record: bool) -> BatchResult:
+    """:func:`_run` through the compiled loop: the same numbers (tests/test_perf_equivalence.py)."""
+    sc0 = scenarios[0]
+    R, K, dt = chain.runs, sc0.n_steps, sc0.step
+    real = None if chain.real.all() else chain.real
+    w, min_v, min_h, code, last, h_end, out = kernel.run(plan, model, energy, s, v, lead_a, real, K, dt, record)
+    status = [("ok", "collision", "unstable")[c] for c in code]
+    collisions: list[list[dict[str, Any]]] = [[] for _ in range(R)]
+    bad = (h_end <= 0.0) & chain.real
+    for r in np.flatnonzero(code == kernel.COLLISION):
+        ids = scenarios[r].ids
+        collisions[r] = [{"time": round(int(last[r]) * dt, 10), "vehicle": ids[i], "leader": ids[chain.leader[i]],
+                          "headway": float(h_end[r, i])} for i in np.flatnonzero(bad[r])]
+    mask, nan = chain.real, np.nan
+    trajectories = None if out is None else dict(zip(("s", "v", "u", "a", "h", "w"), out))
+    result = BatchResult(scenarios=scenarios, energy=np.where(mask, w, nan), min_speed=np.where(mask, min_v, nan),
+                         min_headway=np.where(mask, min_h, nan), status=status, last_step=np.asarray(last),
+                         collisions=collisions, v_star=np.zeros(R), road_length=np.zeros(R), net_file=[""] * R,
+                         trajectories=trajectories)
     if chain.has_lead:
         result.min_headway[:, 0] = nan
     return result

@@ -26,6 +26,7 @@ class Scenario:
     duration: float = 60.0   #: t_f [s]
     step: float = 0.01       #: dt [s]
     v_star: float = 20.0     #: equilibrium speed [m/s]
+    collisions: str = "stop"  #: "stop": a collision ends the run; "report": the run goes on and lists them
     description: str = ""
     source: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
     #: a drawn ``[composition]``: {"input": table, "seed", "roles", "vehicles": expanded entries}; {} otherwise

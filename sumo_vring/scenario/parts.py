@@ -20,11 +20,18 @@ ROLES: tuple[str, ...] = ("lead", "HV", "CHV", "AV", "CAV")
 HUMAN_ROLES = ("HV", "CHV")
 AUTOMATED_ROLES = ("AV", "CAV")
 
-TOP_KEYS = ("name", "description", "duration", "step", "v_star", "n_behind",
+TOP_KEYS = ("name", "description", "duration", "step", "v_star", "n_behind", "collisions",
             "network", "lead", "human", "automated", "perturbation", "energy", "vehicles", "composition")
 TABLE_KEYS = ("network", "lead", "human", "automated", "perturbation", "energy", "composition")
-BODY_KEYS = ("length", "a_min", "a_max")
-ENTRY_KEYS = ("id", "role", "law", "count", "connected", "link", "replay")
+BODY_KEYS = ("length", "a_min", "a_max", "power_limit", "resistance")
+ENTRY_KEYS = ("id", "role", "law", "count", "connected", "link", "replay", "initial", "history", "headway_to",
+              "speeds_from")
+#: ``collisions = ...``: end the run at the first collision, or go on and list every one
+COLLISIONS = ("stop", "report")
+#: ``history = ...``: what a vehicle's delay line holds on [-tau, 0)
+HISTORIES = ("zero", "hold", "recording")
+#: ``initial = "recording"``: start at the recorded speed and position
+RECORDING = "recording"
 #: ``connected = "auto"``: the farthest live CHV/CAV among link.max_behind vehicles behind (sumo_vring.connectivity)
 AUTO = "auto"
 
@@ -43,10 +50,18 @@ class Body:
     length: float = 5.0   #: l [m]
     a_min: float = 7.0    #: braking limit [m/s^2] (sat lower bound is -a_min)
     a_max: float = 3.0    #: acceleration limit [m/s^2]
+    #: P [W/kg]: the realised acceleration is at most P / v (None: no power limit, the paper's model)
+    power_limit: float | None = None
+    #: v' = sat(u(t - tau)) - a_r - c_r v^2 with the [energy] coefficients (False: the paper's model)
+    resistance: bool = False
 
     def __post_init__(self) -> None:
         for name in ("length", "a_min", "a_max"):
             check_limit("vehicle", name, getattr(self, name))
+        if self.power_limit is not None:
+            check_limit("vehicle", "power_limit", self.power_limit)
+        if not isinstance(self.resistance, bool):
+            raise ScenarioError(f"vehicle.resistance = {self.resistance!r}: must be true or false")
 
 
 @dataclass(frozen=True)
@@ -139,6 +154,43 @@ class Perturbation:
 
 
 @dataclass(frozen=True)
+class InitialState:
+    """A vehicle's state at t = 0 (``initial = { ... }`` or ``initial = "recording"``); what is not given
+    stays the equilibrium placement: speed v*, headway h*(v*) behind the vehicle ahead."""
+
+    speed: float | None = None      #: v(0) [m/s]
+    headway: float | None = None    #: h(0) to the vehicle ahead [m] (not with ``position``)
+    position: float | None = None   #: s(0), rear bumper, in the recordings' coordinates [m]
+    recording: bool = False         #: speed and position from the vehicle's recording at t = 0
+
+    def __post_init__(self) -> None:
+        for name in ("speed", "headway", "position"):
+            value = getattr(self, name)
+            if value is not None:
+                check_limit("initial", name, value)
+        if self.headway is not None and self.position is not None:
+            raise ScenarioError("initial: give headway or position, not both")
+        if self.recording and (self.speed, self.headway, self.position) != (None, None, None):
+            raise ScenarioError("initial = 'recording': takes speed and position from the recording alone")
+        if not self.recording and (self.speed, self.headway, self.position) == (None, None, None):
+            raise ScenarioError("initial: needs speed, headway or position (or initial = 'recording')")
+
+
+@dataclass(frozen=True)
+class HeadwayTo:
+    """``headway_to = { vehicle, offset }``: h = s_vehicle + offset - s - l instead of the distance to the
+    vehicle ahead (a virtual ring closed through ``vehicle``)."""
+
+    vehicle: str = ""
+    offset: float = 0.0   #: [m]
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.vehicle, str) or not self.vehicle:
+            raise ScenarioError(f"headway_to.vehicle = {self.vehicle!r}: must be a vehicle id")
+        check_limit("headway_to", "offset", self.offset)
+
+
+@dataclass(frozen=True)
 class VehicleSpec:
     """One vehicle: its id, role, law (None only for the prescribed lead), body and connected ids."""
 
@@ -150,6 +202,10 @@ class VehicleSpec:
     link: Any = None                 #: connectivity.LinkSpec of its V2X links (None: ideal links)
     candidates: tuple[str, ...] = ()  #: connected = "auto": the CHV/CAV ids it may listen to, nearest first
     replay: Any = field(default=None, compare=False)  #: replay.Recording driving this vehicle (None: its law)
+    initial: InitialState | None = None   #: its state at t = 0 (None: the equilibrium placement)
+    history: str = "zero"                 #: its delay line on [-tau, 0): "zero", "hold" or "recording"
+    headway_to: HeadwayTo | None = None   #: a virtual headway (None: to the vehicle ahead)
+    speeds_from: tuple[str, ...] = ()     #: ids whose speeds enter its law's beta terms (): the vehicles ahead
 
     @property
     def is_lead(self) -> bool:

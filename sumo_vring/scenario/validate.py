@@ -26,8 +26,14 @@ from sumo_vring.energy import EnergyModel
 from sumo_vring.errors import ScenarioError
 from sumo_vring.outputs import check_identifier
 from sumo_vring.replay import check_covers, load_recording
-from sumo_vring.scenario.parts import (AUTO, BODY_KEYS, ENTRY_KEYS, HUMAN_ROLES, LANE_SPEED_MAX, PRESET_PACKAGE,
-                                       ROLES, TOP_KEYS, Body, LeadProfile, Network, Perturbation, VehicleSpec)
+from sumo_vring.scenario.parts import (AUTO, AUTOMATED_ROLES, BODY_KEYS, COLLISIONS, ENTRY_KEYS, HISTORIES,
+                                       HUMAN_ROLES, LANE_SPEED_MAX, PRESET_PACKAGE, RECORDING, ROLES, TOP_KEYS, Body,
+                                       HeadwayTo, InitialState, LeadProfile, Network, Perturbation, VehicleSpec)
+
+#: keys of a vehicle entry only: a [human] / [automated] default would silently apply to every vehicle
+PER_VEHICLE = ("link", "replay", "initial", "headway_to", "speeds_from")
+#: keys of a replay table
+REPLAY_KEYS = ("file", "time", "speed", "position", "start", "end", "until")
 
 if TYPE_CHECKING:
     from sumo_vring.scenario.model import Scenario
@@ -149,6 +155,9 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
     duration = _number("scenario.duration", raw.get("duration", 60.0))
     step = _number("scenario.step", raw.get("step", 0.01))
     v_star = _number("scenario.v_star", raw.get("v_star", 20.0))
+    collisions = raw.get("collisions", "stop")
+    if collisions not in COLLISIONS:
+        raise ScenarioError(f"scenario.collisions = {collisions!r}: must be one of {', '.join(map(repr, COLLISIONS))}")
 
     net_raw = _table(raw, "network")
     _reject_unknown("network", net_raw, ("kind", "length", "file", "speed"))
@@ -168,9 +177,11 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
     perturbation = _make(Perturbation, "perturbation", _table(raw, "perturbation"))
     defaults = {"human": _table(raw, "human"), "automated": _table(raw, "automated")}
     for group, table in defaults.items():
-        for key in ("link", "replay"):   # per-vehicle only: a default would silently apply to every vehicle
+        for key in PER_VEHICLE:
             if key in table:
                 raise ScenarioError(f"{group}.{key}: set it on the vehicle entry ([[vehicles]] or composition.link)")
+        if "history" in table:
+            _history(group, table["history"])
 
     vehicles: list[VehicleSpec] = []
     for where, entry in _expand(raw):
@@ -189,28 +200,118 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
                                 f"vehicle is one distinct vehicle behind")
         link = _link(where, entry.pop("link", None), step)
         replay = _replay(where, entry.pop("replay", None), base_dir, duration, step)
+        initial = _initial(where, entry.pop("initial", None), replay)
+        headway_to = _headway_to(where, entry.pop("headway_to", None), role)
+        speeds_from = _speeds_from(where, entry.pop("speeds_from", None), role)
+        history = entry.pop("history", None)
         if role == "lead":
-            _reject_unknown(where, entry, ("id", "role") + BODY_KEYS)
+            _reject_unknown(where, entry, ("id", "role") + BODY_KEYS[:3])
+            for key in ("power_limit", "resistance"):
+                if key in body_kw:
+                    raise ScenarioError(f"{where}.{key}: the lead follows its prescribed acceleration (no dynamics)")
+            if history is not None:
+                raise ScenarioError(f"{where}.history: the lead has no controller (no delay line)")
             if link is not None:
                 raise ScenarioError(f"{where}.link: the lead has no controller to use a link")
+            if replay is not None and np.isfinite(replay.until):
+                raise ScenarioError(f"{where}.replay.until: the lead has no law to drive it after the recording")
             law = None
         else:
             group = defaults["human" if role in HUMAN_ROLES else "automated"]
-            params = {**{k: v for k, v in group.items() if k not in BODY_KEYS},
+            params = {**{k: v for k, v in group.items() if k not in BODY_KEYS + ("history",)},
                       **{k: v for k, v in entry.items() if k not in ("id", "role")}}
             body_kw = {**{k: v for k, v in group.items() if k in BODY_KEYS}, **body_kw}
             law = _law(where, role, params, "human" if role in HUMAN_ROLES else "automated",
                        [k for k in group if k not in entry])
+            if history is None:
+                history = group.get("history", "hold" if initial is not None else "zero")
+            history = _history(where, history)
         if link is not None and (law is None or law.n_connected == 0):
             readers = [n for n, i in registry.laws().items() if i.reads_behind]
             raise ScenarioError(f"{where}.link: law {registry.name_of(law) if law else None!r} reads no vehicle "
                                 f"behind: a link needs one of {', '.join(readers)}")
+        if law is not None:
+            _check_law_fit(where, law, history, replay, speeds_from, step)
         vehicles.append(VehicleSpec(id=entry["id"], role=role, law=law, body=_make(Body, where, body_kw),
-                                    connected=tuple(connected), link=link, replay=replay))
+                                    connected=tuple(connected), link=link, replay=replay, initial=initial,
+                                    history=history or "zero", headway_to=headway_to, speeds_from=speeds_from))
     vehicles = _resolve_auto(vehicles, network.is_ring)
     return dict(name=name, vehicles=tuple(vehicles), network=network, lead=lead, perturbation=perturbation,
-                energy=energy, duration=duration, step=step, v_star=v_star,
+                energy=energy, duration=duration, step=step, v_star=v_star, collisions=collisions,
                 description=str(raw.get("description", "")), source=raw, composition=composition)
+
+
+def _history(where: str, value: Any) -> str:
+    if value not in HISTORIES:
+        raise ScenarioError(f"{where}.history = {value!r}: must be one of {', '.join(map(repr, HISTORIES))}")
+    return value
+
+
+def _initial(where: str, value: Any, replay) -> InitialState | None:
+    """``initial = { speed, headway | position }`` or ``"recording"`` (None without one)."""
+    if value is None:
+        return None
+    if value == RECORDING:
+        if replay is None:
+            raise ScenarioError(f"{where}.initial = 'recording': needs the vehicle's replay (its recording)")
+        if replay.position is None:
+            raise ScenarioError(f"{where}.initial = 'recording': {replay.file!r} has no position column: set "
+                                f"replay.position, or give initial = {{ speed = ..., headway = ... }}")
+        return InitialState(recording=True)
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{where}.initial = {value!r}: must be 'recording' or a table like "
+                            f"{{ speed = 12.3, headway = 30.2 }} or {{ speed = 12.3, position = -41.0 }}")
+    init = _make(InitialState, f"{where}.initial", {k: v for k, v in value.items()})
+    if init.recording:
+        raise ScenarioError(f"{where}.initial.recording: write initial = 'recording'")
+    if replay is not None and init.speed is not None:
+        raise ScenarioError(f"{where}.initial.speed: a replayed vehicle starts at its recorded speed: give "
+                            f"headway or position only, or initial = 'recording'")
+    return init
+
+
+def _headway_to(where: str, value: Any, role: str) -> HeadwayTo | None:
+    if value is None:
+        return None
+    if role not in AUTOMATED_ROLES:
+        raise ScenarioError(f"{where}.headway_to: only an AV or CAV measures a virtual headway, not a {role}")
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{where}.headway_to = {value!r}: must be a table like {{ vehicle = \"v3\", "
+                            f"offset = 90.0 }}")
+    if "vehicle" not in value or "offset" not in value:
+        raise ScenarioError(f"{where}.headway_to: needs vehicle and offset, got {', '.join(value) or 'nothing'}")
+    return _make(HeadwayTo, f"{where}.headway_to", dict(value))
+
+
+def _speeds_from(where: str, value: Any, role: str) -> tuple[str, ...]:
+    if value is None:
+        return ()
+    if role not in AUTOMATED_ROLES:
+        raise ScenarioError(f"{where}.speeds_from: only an AV or CAV law takes it, not a {role}")
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not value or not all(isinstance(c, str) for c in value):
+        raise ScenarioError(f"{where}.speeds_from = {value!r}: must be a list of vehicle ids, in the order of "
+                            f"the gains")
+    if len(set(value)) != len(value):
+        raise ScenarioError(f"{where}.speeds_from = {value!r}: lists a vehicle twice")
+    return tuple(value)
+
+
+def _check_law_fit(where: str, law, history: str, replay, speeds_from: tuple[str, ...], step: float) -> None:
+    """The per-vehicle keys that depend on the law: speeds_from's length, a recorded history's span."""
+    name = registry.name_of(law)
+    if speeds_from and len(speeds_from) != law.n_ahead:
+        raise ScenarioError(f"{where}.speeds_from = {list(speeds_from)}: law {name} reads {law.n_ahead} "
+                            f"vehicle(s) ahead: give exactly {law.n_ahead} id(s)")
+    if history == "recording":
+        if replay is None:
+            raise ScenarioError(f"{where}.history = 'recording': needs the vehicle's replay (its recording)")
+        need = float(law.delay) + step
+        if replay.first > -need + 1e-9:
+            raise ScenarioError(f"{where}.history = 'recording': {replay.file!r} starts {-replay.first:g} s "
+                                f"before replay.start: must cover the {need:g} s of the delay line before it "
+                                f"(a later start, or history = 'hold')")
 
 
 def _apply_composition(raw: dict[str, Any]) -> dict[str, Any]:
@@ -242,13 +343,32 @@ def _link(where: str, table: Any, step: float):
     return spec
 
 
-def _replay(where: str, file: Any, base_dir: Path | None, duration: float, step: float):
-    """The Recording of a vehicle's ``replay`` file (None without one); relative paths: scenario folder,
-    for presets the preset folder."""
-    if file is None:
+def _replay(where: str, spec: Any, base_dir: Path | None, duration: float, step: float):
+    """The Recording of a vehicle's ``replay`` (a file name, or a table ``{ file, time, speed, position, start,
+    end, until }``; None without one); relative paths: scenario folder, for presets the preset folder."""
+    if spec is None:
         return None
+    table = dict(spec) if isinstance(spec, dict) else {"file": spec}
+    _reject_unknown(f"{where}.replay", table, REPLAY_KEYS)
+    file = table.get("file")
     if not isinstance(file, str) or not file:
+        if isinstance(spec, dict):
+            raise ScenarioError(f"{where}.replay.file = {file!r}: must be the path of a CSV recording")
         raise ScenarioError(f"{where}.replay = {file!r}: must be the path of a CSV recording")
+    names = {}
+    for key in ("time", "speed", "position"):
+        if key in table:
+            if not isinstance(table[key], str) or not table[key].strip():
+                raise ScenarioError(f"{where}.replay.{key} = {table[key]!r}: must be a column name")
+            names[key] = table[key]
+    times = {}
+    for key in ("start", "end", "until"):
+        if key in table:
+            try:
+                check_limit("replay", key, table[key])
+            except ValueError as exc:
+                raise ScenarioError(f"{where}.{exc}") from None
+            times[key] = float(table[key])
     path = Path(file)
     if not path.is_absolute():
         if base_dir is not None:
@@ -256,7 +376,7 @@ def _replay(where: str, file: Any, base_dir: Path | None, duration: float, step:
         else:
             packaged = resources.files(PRESET_PACKAGE).joinpath(file)
             path = Path(str(packaged)) if packaged.is_file() else path
-    rec = load_recording(path, f"{where}.replay")
+    rec = load_recording(path, f"{where}.replay", **names, **times)
     check_covers(rec, duration, step, f"{where}.replay")
     return rec
 
@@ -332,6 +452,9 @@ def _check_speeds(sc: Scenario) -> None:
             raise ScenarioError(f"lead.sine_amplitude = {sc.lead.sine_amplitude:g}: the lead's speed would go "
                                 f"below 0 m/s (min {lo:.3g}): must be <= its lowest speed without the sinusoid")
     for veh in sc.vehicles:
+        if veh.initial is not None and veh.initial.speed is not None and veh.initial.speed > min(limit, sc.network.speed):
+            raise ScenarioError(f"vehicles[{veh.id}].initial.speed = {veh.initial.speed:g}: must be <= "
+                                f"{min(limit, sc.network.speed):g} m/s (network.speed)")
         if veh.replay is not None:
             top_rec = float(np.max(veh.replay.speed))
             if top_rec > min(limit, sc.network.speed):
@@ -387,13 +510,18 @@ def _check_structure(sc: Scenario) -> None:
     leads = [i for i, v in enumerate(sc.vehicles) if v.is_lead]
     if sc.network.is_ring and leads:
         raise ScenarioError("vehicles: a ring has no 'lead' vehicle (the first vehicle follows the last)")
-    if not sc.network.is_ring and leads != [0]:
-        raise ScenarioError("vehicles: a straight road needs exactly one role = 'lead' vehicle, listed first")
+    virtual = not leads and bool(sc.vehicles) and sc.vehicles[0].headway_to is not None
+    if not sc.network.is_ring and leads != [0] and not virtual:
+        raise ScenarioError("vehicles: a straight road needs exactly one role = 'lead' vehicle, listed first "
+                            "(or a first vehicle with headway_to: a virtual ring)")
     n_min = 2 if not sc.network.is_ring else 2
     if len(ids) < n_min:
         raise ScenarioError(f"vehicles: need at least {n_min} vehicles, got {len(ids)}")
     if sc.perturbation.vehicle and sc.perturbation.vehicle not in ids:
         raise ScenarioError(f"perturbation.vehicle = {sc.perturbation.vehicle!r}: must be one of {', '.join(ids)}")
+    if sc.perturbation.vehicle and sc.vehicles[ids.index(sc.perturbation.vehicle)].initial is not None:
+        raise ScenarioError(f"perturbation.vehicle = {sc.perturbation.vehicle!r}: that vehicle has its own "
+                            f"initial state: give the deviation there")
     if sc.duration < sc.step:
         raise ScenarioError(f"scenario.duration = {sc.duration:g}: must be at least one step ({sc.step:g} s)")
     for i, veh in enumerate(sc.vehicles):
@@ -404,7 +532,19 @@ def _check_structure(sc: Scenario) -> None:
         if veh.law.delay < sc.step * (1 - 1e-9):
             raise ScenarioError(f"vehicles[{veh.id}]: delay {veh.law.delay:g} s is shorter than the step "
                                 f"{sc.step:g} s: must be >= step")
-        if not sc.network.is_ring and veh.law.n_ahead > i:
+        for key, ref in (("headway_to", veh.headway_to.vehicle if veh.headway_to else None),
+                         *(("speeds_from", c) for c in veh.speeds_from)):
+            if ref is not None and (ref not in ids or ref == veh.id):
+                raise ScenarioError(f"vehicles[{veh.id}].{key}: {ref!r} must be another vehicle of the scenario; "
+                                    f"vehicle ids are {', '.join(ids)}")
+        if veh.headway_to is not None and not veh.speeds_from and veh.law.n_ahead:
+            j = ids.index(veh.headway_to.vehicle)
+            reads = [(j - k) % len(ids) for k in range(veh.law.n_ahead)]
+            if i in reads or (not sc.network.is_ring and j - veh.law.n_ahead + 1 < 0):
+                raise ScenarioError(f"vehicles[{veh.id}]: law {registry.name_of(veh.law)} reads "
+                                    f"{veh.law.n_ahead} vehicle(s) from headway_to's {veh.headway_to.vehicle!r} "
+                                    f"forward, which would include itself or leave the chain: give speeds_from")
+        elif not sc.network.is_ring and not veh.speeds_from and veh.law.n_ahead > i:
             raise ScenarioError(f"vehicles[{veh.id}]: law {registry.name_of(veh.law)} reads {veh.law.n_ahead} "
                                 f"vehicle(s) ahead but only {i} are ahead of it")
         if len(veh.connected) != veh.law.n_connected:
