@@ -653,6 +653,22 @@ def _tasks(plan: Plan, todo: Sequence[int], engine: str, workers: int, chunk_siz
     return tasks
 
 
+def _completed(executor: Executor, tasks: Sequence, futures: list[Future], submit) -> Iterator[Future]:
+    """The futures of ``tasks`` as they complete (appended to ``futures`` as they are submitted).
+
+    An :class:`InlineExecutor` computes at submit time, so each of its results is handed back before the
+    next task starts (and so written, and kept if interrupted). A process pool forks its workers while the
+    tasks are submitted: no interruption meanwhile (:func:`signals_deferred`)."""
+    if isinstance(executor, InlineExecutor):
+        for task in tasks:
+            futures.append(submit(task))
+            yield futures[-1]
+        return
+    with signals_deferred() if isinstance(executor, ProcessPoolExecutor) else contextlib.nullcontext():
+        futures.extend(submit(task) for task in tasks)
+    yield from as_completed(futures)
+
+
 def run_sweep(scenario: str | Path | Plan, grid: Sequence[Axis | str] = (), *, overrides: Iterable[str] = (),
               engine: str = "batch", executor: Executor | None = None, workers: int | None = None,
               out: str | Path | None = None, chunk_size: int | None = None, progress: bool | None = True,
@@ -690,11 +706,9 @@ def run_sweep(scenario: str | Path | Plan, grid: Sequence[Axis | str] = (), *, o
         try:
             with _bar(progress, total=len(keys), initial=len(keys) - len(todo), unit="run",
                       desc=Path(str(plan.scenario)).stem) as bar:
-                # a pool forks its workers while tasks are submitted: no interruption meanwhile
-                with signals_deferred() if isinstance(executor, ProcessPoolExecutor) else contextlib.nullcontext():
-                    futures = [executor.submit(run_points, plan.raw, plan.base_dir,
-                                               [(i, plan.points[i]) for i in task], engine) for task in tasks]
-                for fut in as_completed(futures):
+                for fut in _completed(executor, tasks, futures,
+                                      lambda task: executor.submit(run_points, plan.raw, plan.base_dir,
+                                                                   [(i, plan.points[i]) for i in task], engine)):
                     rows = fut.result()
                     for index, row in rows:
                         done[keys[index]] = row

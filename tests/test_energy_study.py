@@ -15,7 +15,7 @@ from sumo_vring.scenario import load_scenario
 
 
 def _run(preset, *sets):
-    return simulate(load_scenario(preset, list(sets)), engine="batch")
+    return simulate(load_scenario(preset, list(sets)), engine="array")
 
 
 def test_points_a_and_b_are_the_appendix_gains():

@@ -122,7 +122,7 @@ def test_rows_are_the_runs_summaries(tmp_path):
     assert [(r["cav.beta"], r["cav.beta_b"]) for r in rows] == [
         ("0.4", "0"), ("0.4", "0.2"), ("0.5", "0"), ("0.5", "0.2"), ("0.6", "0"), ("0.6", "0.2")]
     # the row of (0.5, 0.2) is the fig5-atc preset run on its own (written with round-trip precision)
-    ref = simulate(load_scenario("fig5-atc"), engine="batch")
+    ref = simulate(load_scenario("fig5-atc"), engine="array")
     row = rows[3]
     assert row["status"] == "ok" and row["collision"] == "false" and row["collision_time"] == ""
     for j, vid in enumerate(ids):

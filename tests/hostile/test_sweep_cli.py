@@ -221,7 +221,7 @@ def test_a_valid_sweep_still_runs(workdir):
 # ----------------------------------------------------------------------------------------------------------
 # interruption
 GRID = ["--grid", "cav.beta=0:1:0.1", "--set", "duration=20"]      # 11 runs of 2000 steps
-RUN = ["fig5-atc", *GRID, "--out", "out", "--workers", "2", "--chunk-size", "1"]
+RUN = ["fig5-atc", *GRID, "--out", "out", "--chunk-size", "1"]
 
 
 @pytest.fixture(scope="module")
@@ -253,10 +253,14 @@ def start_then_signal(args: list[str], workdir: Path, sig: int, ready, *, group:
     return proc
 
 
-@pytest.mark.parametrize("sig, group", [(signal.SIGINT, True), (signal.SIGTERM, False)], ids=["SIGINT", "SIGTERM"])
-def test_interrupted_sweep_keeps_its_runs_and_resumes_to_the_same_csv(tmp_path, reference, sig, group):
+@pytest.mark.parametrize("sig, group, workers", [(signal.SIGINT, True, 2), (signal.SIGTERM, False, 2),
+                                                 (signal.SIGTERM, False, 1)],
+                         ids=["SIGINT-pool", "SIGTERM-pool", "SIGTERM-serial"])
+def test_interrupted_sweep_keeps_its_runs_and_resumes_to_the_same_csv(tmp_path, reference, sig, group, workers):
+    # serial (--workers 1) too: each run's row is written as it finishes, not after the last one
     csv_path = tmp_path / "out" / CSV_NAME
-    proc = start_then_signal(RUN, tmp_path, sig, lambda: _rows(csv_path) >= 1, group=group)
+    args = [*RUN, "--workers", str(workers)]
+    proc = start_then_signal(args, tmp_path, sig, lambda: _rows(csv_path) >= 1, group=group)
     out, err = proc.communicate(timeout=60)
     kept = _rows(csv_path)
     assert_one_line(Result(proc.returncode, out, err),
@@ -266,7 +270,7 @@ def test_interrupted_sweep_keeps_its_runs_and_resumes_to_the_same_csv(tmp_path, 
     assert leftovers(tmp_path) == []                          # no hidden temporary file
     with pytest.raises(ProcessLookupError):                   # no worker left running
         os.killpg(proc.pid, 0)
-    result = run("sweep", *RUN, "--no-progress", cwd=tmp_path, timeout=120)
+    result = run("sweep", *args, "--no-progress", cwd=tmp_path, timeout=120)
     assert result.returncode == 0, result.stderr
     assert f"11 runs ({11 - kept} computed, {kept} resumed, 0 not ok)" in result.stdout
     assert csv_path.read_bytes() == reference
