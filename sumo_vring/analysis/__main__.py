@@ -93,6 +93,62 @@ def _scenario(path: str):
     return sc
 
 
+def _is_law(controller: str) -> bool:
+    """A registered law that is not one of the paper's closed-form controllers (linearised: ccc, ctc, idm ...)."""
+    from controllers import registry
+    return controller not in CONTROLLERS and controller in registry.laws()
+
+
+def _check_controller(name) -> str:
+    from controllers import registry
+    if name in CONTROLLERS or name in registry.laws():
+        return name
+    names = list(CONTROLLERS) + [n for n in registry.laws() if n not in CONTROLLERS]
+    raise AnalysisError(f"--controller = {name!r}: must be one of {', '.join(names)}")
+
+
+def _uses(controller: str) -> tuple[str, ...]:
+    if not _is_law(controller):
+        return USES[controller]
+    from controllers import registry
+    from sumo_vring.analysis.laws import HUMAN_PARAMS, law_params
+    return law_params(registry.get(controller).cls()) + tuple(HUMAN_PARAMS)
+
+
+def _law_values(controller: str, args, plane=()) -> dict[str, float]:
+    values = _values(args)
+    uses = _uses(controller)
+    for name in values:
+        if name not in uses:
+            raise AnalysisError(f"{flag(name)}: controller {controller!r} has no parameter {name}; "
+                                f"it has {', '.join(uses)}")
+        if name in plane:
+            raise AnalysisError(f"{flag(name)}: {name} is an axis of the chart; give only the other parameters")
+    return values
+
+
+def _axis(text: str, flag_name: str):
+    """--x / --y NAME=LO:HI:STEP -> (name, values); at most SIZE_MAX points, LO < HI, STEP > 0."""
+    import numpy as np
+    try:
+        name, rng = text.split("=", 1)
+        lo, hi, step = (float(v) for v in rng.split(":"))
+    except ValueError:
+        raise AnalysisError(f"{flag_name} = {text!r}: must be NAME=LO:HI:STEP, e.g. beta=-1:2:0.01") from None
+    name = name.strip()
+    if name not in BOUNDS:
+        raise AnalysisError(f"{flag_name} = {text!r}: unknown parameter {name!r}; one of {', '.join(PARAM_NAMES)}")
+    b = BOUNDS[name]
+    if not all(np.isfinite(v) for v in (lo, hi, step)) or not (lo < hi and step > 0):
+        raise AnalysisError(f"{flag_name} = {text!r}: needs finite LO < HI and STEP > 0")
+    if not (b.holds(lo) and b.holds(hi)):
+        raise AnalysisError(f"{flag_name} = {text!r}: {name} must lie in {b.text()}")
+    count = int(np.floor((hi - lo) / step + 1e-9)) + 1
+    if not 2 <= count <= SIZE_MAX:
+        raise AnalysisError(f"{flag_name} = {text!r}: {count} points; must be 2 to {SIZE_MAX}")
+    return name, lo + step * np.arange(count)
+
+
 def _chart_params(controller: str, args, base: ChainParams, plane=()) -> ChainParams:
     """``base`` with the given parameters, which must be ones the controller has and not chart axes."""
     values = _values(args)
@@ -130,6 +186,27 @@ def cmd_point(args):
         compute = lambda: analyse_chain(chain, omegas, wmax, wmin)
         curves = lambda: chain_curves(chain, wmin, wmax)
         title = Path(args.scenario).stem
+        ego = None
+    elif _is_law(_check_controller(args.controller or "atc")) or args.ring:
+        from sumo_vring.analysis.laws import law_chain
+        from sumo_vring.analysis.stability import analyse_ego_chain, ego_chain_curves
+        controller = args.controller or "atc"
+        if args.scenario is not None:
+            raise AnalysisError("--scenario: with --controller only for acc, atc, tc, cc, human (their chart "
+                                "parameters); give --scenario alone to analyse its own laws")
+        n = _n(args.N)
+        if controller in CONTROLLERS:
+            from sumo_vring.analysis.closed_forms import ego_chain
+            p = _chart_params(controller, args, ChainParams())
+            chain = ego_chain(controller, p, n, bool(args.ring))
+        else:
+            chain = law_chain(controller, n, _law_values(controller, args), bool(args.ring))
+        if chain.ring and files is not None:
+            files = type(files)(files.out, [nm for nm in files.names if nm.startswith("roots.")], "--plot")
+        compute = lambda: analyse_ego_chain(chain, omegas, wmax, wmin)
+        curves = lambda: ego_chain_curves(chain, wmin, wmax)
+        title = f"{controller.upper()}, N = {n}{' (ring)' if chain.ring else ''}"
+        ego = chain.ego
     else:
         controller = check_controller(args.controller or "atc")
         n = _n(args.N)
@@ -141,11 +218,13 @@ def cmd_point(args):
         compute = lambda: analyse_point(controller, p, n, omegas, wmax, wmin)
         curves = lambda: point_curves(controller, p, n, wmin, wmax)
         title = f"{controller.upper()}, N = {n}"
-    return files, compute, curves, title
+        from sumo_vring.analysis.closed_forms import ego_link
+        ego = ego_link(controller, p)
+    return files, compute, curves, title, ego, omegas
 
 
 def run_point(args, state) -> int:
-    files, compute, curves, title = cmd_point(args)
+    files, compute, curves, title, ego, omegas = cmd_point(args)
     state["files"] = files
     res = compute()
     if files is not None:
@@ -158,9 +237,22 @@ def run_point(args, state) -> int:
             for fig in figs.values():
                 plots.close(fig)
     d = res.to_dict()
-    print(json.dumps({k: d[k] for k in ("max_gain", "omega_peak", "gain", "rightmost_root", "plant_stable",
-                                        "string_stable", "low_frequency_index")}, allow_nan=False))
+    out = {k: d[k] for k in ("max_gain", "omega_peak", "gain", "rightmost_root", "plant_stable", "string_stable",
+                             "low_frequency_index")}
+    out["predecessor_gain"] = _predecessor_gain(ego, omegas)
+    print(json.dumps(out, allow_nan=False))
     return 0
+
+
+def _predecessor_gain(ego, omegas):
+    """|T_0m(i omega)| of the ego for m = 1..M (nearest vehicle ahead first) at each --omega; None with
+    --scenario (a chain of several laws: see G); non-finite values null."""
+    if ego is None:
+        return None
+    import numpy as np
+    from sumo_vring.analysis.transfer import predecessor_tfs
+    w = np.asarray(omegas, dtype=float)
+    return [[float(x) if np.isfinite(x) else None for x in np.abs(t)] for t in predecessor_tfs(ego, 1j * w)]
 
 
 # ---- chart and preset -------------------------------------------------------------------------------------
@@ -211,35 +303,78 @@ def _write(files, writers, figures) -> list[str]:
 
 
 def cmd_chart(args, state) -> int:
+    import numpy as np
     from sumo_vring.analysis.output import FileSet
-    from sumo_vring.analysis.presets import Panel
-    controller, base = args.controller, ChainParams()
+    from sumo_vring.analysis.presets import PLANES, Panel
+    controller, base, sc = args.controller, ChainParams(), None
     if args.scenario is not None:
-        from sumo_vring.analysis.scenario_link import scenario_params
-        sc_controller, base, sc_n = scenario_params(_scenario(args.scenario))
-        controller = controller or sc_controller
-        ns = _ns(args.N) if args.N else [check_n(sc_n, "--scenario: N")]
+        if controller is not None:
+            raise AnalysisError("--controller: not with --scenario (a scenario chart uses the scenario's laws)")
+        sc = _scenario(args.scenario)
+        from sumo_vring.analysis.scenario_link import scenario_ego_chain
+        controller, probe = scenario_ego_chain(sc)
+        ns = [probe.n]
+        if args.N and _ns(args.N) != ns:
+            raise AnalysisError(f"--N: with --scenario only the scenario's own N = {probe.n} (vehicles behind "
+                                f"its ego)")
+        if args.ring and not probe.ring:
+            raise AnalysisError("--ring: the scenario is on a straight road; a ring scenario charts as a ring")
     else:
         ns = _ns(args.N or ["0"])
-    controller = check_controller(controller or "acc")
-    plane = tuple(s.strip() for s in args.plane.split(","))
+        controller = _check_controller(controller or "acc")
+    if (args.x is None) != (args.y is None):
+        raise AnalysisError("--x, --y: give both (NAME=LO:HI:STEP each) or neither")
+    if args.x is not None:
+        if args.plane is not None or args.size is not None:
+            raise AnalysisError(f"{'--plane' if args.plane is not None else '--size'}: not with --x/--y "
+                                f"(they set the axes and the resolution)")
+        (xn, xs), (yn, ys) = _axis(args.x, "--x"), _axis(args.y, "--y")
+        plane = (xn, yn)
+    else:
+        plane = tuple(s.strip() for s in (args.plane or "beta,alpha").split(","))
+        size = _size(args.size or "201")
+    uses = _uses(controller)
     if len(plane) != 2 or plane[0] == plane[1]:
-        raise AnalysisError(f"--plane = {args.plane!r}: must be two different parameter names 'x,y' of "
-                            f"{', '.join(USES[controller])}")
+        raise AnalysisError(f"--{'x/--y' if args.x else 'plane'} = {','.join(plane)!r}: must be two different "
+                            f"parameter names 'x,y' of {', '.join(uses)}")
     for name in plane:
-        try:
-            check_param(controller, name)
-        except AnalysisError as exc:
-            raise AnalysisError(f"--plane {args.plane}: {exc}") from None
-    params = _chart_params(controller, args, base, plane)
+        if name not in uses:
+            raise AnalysisError(f"--{'x/--y' if args.x else 'plane'} {','.join(plane)}: plane parameter {name!r}: "
+                                f"controller {controller!r} has no such parameter; allowed: {', '.join(uses)}")
+    if args.x is None:
+        xs, ys = (np.linspace(*PLANES[name], size) for name in plane)
+    generic = sc is not None or _is_law(controller)
+    if generic:
+        values = _law_values(controller, args, plane)
+    else:
+        params = _chart_params(controller, args, base, plane)
+    ring = bool(args.ring) or (sc is not None and probe.ring)
     wmax = check_value("--omega-max", args.omega_max, _FREQ)
-    size = _size(args.size)
-    panels = [[Panel(controller, plane, n) for n in ns]]
+    panels = [Panel(controller, plane, n) for n in ns]
     from sumo_vring.analysis.plots import FORMATS
-    names = [f"{_tag('chart', pn)}.{ext}" for pn in panels[0] for ext in ("npz", "csv")]
+    names = [f"{_tag('chart', pn)}.{ext}" for pn in panels for ext in ("npz", "csv")]
     files = FileSet(args.out, names + [f"chart.{ext}" for ext in FORMATS])
     state["files"] = files
-    rows = _compute_panels(panels, lambda pn: params, size, wmax)
+    from sumo_vring.analysis.boundaries import boundaries
+    from sumo_vring.analysis.charts import classify, classify_chain
+    shape = (ys.size, xs.size)
+    grid_values = {plane[0]: np.broadcast_to(xs[None, :], shape), plane[1]: np.broadcast_to(ys[:, None], shape)}
+    row = []
+    for pn in panels:
+        if sc is not None:
+            from sumo_vring.analysis.scenario_link import scenario_ego_chain
+            chain = scenario_ego_chain(sc, {**values, **grid_values})[1]
+            row.append((pn, classify_chain(chain, controller, plane, xs, ys, wmax), []))
+        elif generic:
+            from sumo_vring.analysis.laws import law_chain
+            chain = law_chain(controller, pn.n, {**values, **grid_values}, ring)
+            row.append((pn, classify_chain(chain, controller, plane, xs, ys, wmax), []))
+        else:
+            grid = classify(controller, plane, xs, ys, pn.n, params, wmax, ring=ring)
+            curves = [] if ring else boundaries(controller, plane, params, pn.n, (xs[0], xs[-1]),
+                                                (ys[0], ys[-1]), wmax)
+            row.append((pn, grid, curves))
+    rows = [row]
     from sumo_vring.analysis import plots
     fig = plots.chart_figure([[(g, c) for _, g, c in row] for row in rows])
     written = _write(files, {**_grid_writers(rows, "chart"), **_figure_writers(fig, "chart")}, [fig])
@@ -333,12 +468,18 @@ def build_parser() -> argparse.ArgumentParser:
     ch = sub.add_parser("chart", help="classification grid + PNG/PDF for each N", epilog=LIMITS_HELP)
     ch.add_argument("--controller", default=None, help=f"one of {', '.join(CONTROLLERS)} (default acc); "
                                                         f"parameters each has: {uses}")
-    ch.add_argument("--plane", default="beta,alpha", help="the two axes 'x,y' (default beta,alpha)")
+    ch.add_argument("--plane", default=None, help="the two axes 'x,y' (default beta,alpha)")
+    ch.add_argument("--x", default=None, metavar="NAME=LO:HI:STEP",
+                    help="x axis and its window, e.g. beta=-1:2:0.01 (with --y; instead of --plane/--size; "
+                         f"2 to {SIZE_MAX} points, within the parameter's bounds)")
+    ch.add_argument("--y", default=None, metavar="NAME=LO:HI:STEP", help="y axis, e.g. alpha=0:1.5:0.01")
+    ch.add_argument("--ring", action="store_true",
+                    help="the ego and its N followers on a ring (classes 0 ring unstable, 2 ring stable)")
     ch.add_argument("--N", nargs="+", default=None, help=f"humans behind the ego, in [0, {N_MAX}], "
                                                           f"at most {N_VALUES_MAX} values (default 0)")
     ch.add_argument("--scenario", default=None, help="chart parameters from a scenario (preset name or TOML)")
     ch.add_argument("--out", required=True, metavar="DIR", help="folder of the chart files (created if needed)")
-    ch.add_argument("--size", default="201", help=f"points per axis, in [2, {SIZE_MAX}] (default 201)")
+    ch.add_argument("--size", default=None, help=f"points per axis, in [2, {SIZE_MAX}] (default 201)")
     ch.add_argument("--omega-max", dest="omega_max", default=repr(OMEGA_MAX), metavar="W",
                     help=f"string stability on (0, W] rad/s, W in {_FREQ.text()} (default 2 pi)")
     _add_params(ch)
@@ -353,6 +494,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help=f"string stability on (omega_min, omega_max] rad/s, within {_FREQ_MIN.text()}")
     pt.add_argument("--scenario", default=None,
                     help=f"analyse a scenario's own chain (preset name or TOML; at most {N_MAX + 1} vehicles)")
+    pt.add_argument("--ring", action="store_true", help="the ego and its N followers on a ring (no G: roots only)")
     pt.add_argument("--plot", default=None, metavar="DIR",
                     help="also write DIR/roots.png|pdf (rightmost roots) and DIR/gain.png|pdf (|G(i w)|)")
     _add_params(pt)

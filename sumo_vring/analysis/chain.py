@@ -146,5 +146,8 @@ def chain_dde(chain: LinearChain) -> DDE:
                 b[l.delay][vk] += c
         for c, jb in zip(l.c_behind, bk):
             a[l.delay][vk, idx_v[jb]] += c
+    if 0.0 in a:          # no delay (tau = 0): those terms are instantaneous, part of A0 and B0
+        a0, b0 = a0 + a.pop(0.0), b0 + b.pop(0.0)
+        delays = tuple(t for t in delays if t != 0.0)
     return DDE(a0, delays, tuple(a[t] for t in delays), b0, tuple(b[t] for t in delays), idx_v[-1],
                tuple(idx_v))

@@ -7,7 +7,7 @@ policy gradients default to the table's "stability charts" row, kappa_H = 0.7 1/
 
 Bounds of the analysis (:data:`BOUNDS`, checked by :func:`check_value`; wider than the simulation's, since a
 linear analysis may take negative gains, e.g. Fig. 7's point E at alpha = -0.25 1/s): gains alpha, beta,
-beta_B, alpha_H, beta_H in [-10, 10] 1/s; delays sigma, tau in (0, 5] s; range-policy gradients kappa,
+beta_B, alpha_H, beta_H in [-10, 10] 1/s; delays sigma, tau in [0, 5] s (tau = 0: no delay); range-policy gradients kappa,
 kappa_H in [0, 10] 1/s. Sizes (:data:`N_MAX`, ...): at most N_MAX = 100 vehicles behind the ego (a chain or
 ring of at most 101 vehicles).
 
@@ -35,7 +35,7 @@ OMEGA_MAX = 6.283185307179586  #: upper end of the frequency ranges of the table
 V_STAR = 20.0         #: equilibrium speed used for linearising laws [m/s]
 
 GAIN_BOUND = 10.0     #: |alpha|, |beta|, |beta_B|, |alpha_H|, |beta_H| <= GAIN_BOUND [1/s]
-DELAY_MAX = 5.0       #: sigma, tau in (0, DELAY_MAX] [s]
+DELAY_MAX = 5.0       #: sigma, tau in [0, DELAY_MAX] [s]
 KAPPA_MAX = 10.0      #: kappa, kappa_H in [0, KAPPA_MAX] [1/s]
 OMEGA_BOUND = 100.0   #: frequencies (--omega, --omega-max) in (0, OMEGA_BOUND] [rad/s]
 N_MAX = 100           #: vehicles behind the ego: a chain or ring of at most N_MAX + 1 vehicles
@@ -99,7 +99,7 @@ class Bound:
 
 
 _GAIN = Bound(-GAIN_BOUND, GAIN_BOUND, unit="1/s")
-_DELAY = Bound(0.0, DELAY_MAX, lo_open=True, unit="s")
+_DELAY = Bound(0.0, DELAY_MAX, unit="s")
 _KAPPA = Bound(0.0, KAPPA_MAX, unit="1/s")
 #: allowed values of every chain parameter
 BOUNDS: dict[str, Bound] = {"alpha": _GAIN, "beta": _GAIN, "beta_b": _GAIN, "sigma": _DELAY, "kappa": _KAPPA,

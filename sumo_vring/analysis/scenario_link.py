@@ -119,3 +119,46 @@ def scenario_params(sc) -> tuple[str, ChainParams, int]:
         kw["beta_b"] = float(sum(law.betas_behind))
     p = p.with_(**kw, kappa=float(law.policy.slope(law.equilibrium_headway(sc.v_star))))
     return name, p, len(vehicles) - 1 - i
+
+
+def scenario_ego_chain(sc, values: Mapping[str, object] | None = None):
+    """(ego law name, EgoChain) of a scenario for a chart: the first AV/CAV is the ego, the vehicles between
+    the lead and it are ``ahead``, those after it ``behind``, its connected ids their distances; chart
+    parameters ``values`` (arrays allowed) set on the ego (alpha, beta, beta_b, sigma, kappa) or on every
+    human driver (alpha_h, beta_h, tau, kappa_h), as in :mod:`sumo_vring.analysis.laws`. Any registered law."""
+    from sumo_vring.analysis.ego_chain import EgoChain
+    from sumo_vring.analysis.laws import HUMAN_PARAMS, link_of, split
+    from controllers import registry
+    values = dict(values or {})
+    ring = getattr(getattr(sc, "network", None), "kind", "straight") == "ring"
+    vehicles = [v for v in sc.vehicles if v.role != "lead"]
+    if not ring and (not sc.vehicles or sc.vehicles[0].role != "lead"):
+        raise AnalysisError("--scenario: a straight-road scenario needs the lead as its first vehicle")
+    egos = [i for i, v in enumerate(vehicles) if v.role in EGO_ROLES]
+    if not egos:
+        raise AnalysisError("--scenario: a chart needs an automated vehicle (AV/CAV) as its ego; this scenario "
+                            "has none (use point --scenario, or chart --controller human)")
+    i = egos[0]
+    if ring:       # the ego first, its followers around the ring
+        vehicles = vehicles[i:] + vehicles[:i]
+        i = 0
+    ego_v, human_v = split(values)
+    if human_v and not any(v.role in HUMAN_ROLES for v in vehicles):
+        raise AnalysisError(f"--scenario: {', '.join(k for k in values if k in HUMAN_PARAMS)} applies to HV/CHV "
+                            f"vehicles; the scenario has none")
+    v_star = float(sc.v_star)
+
+    def link(v):
+        mine = ego_v if v is vehicles[i] else (human_v if v.role in HUMAN_ROLES else {})
+        return link_of(v.law, mine, v_star, f"--scenario: vehicle {v.id!r}")
+
+    ego = link(vehicles[i])
+    ahead = tuple(link(v) for v in reversed(vehicles[:i]))
+    behind = tuple(link(v) for v in vehicles[i + 1:])
+    ids = [v.id for v in vehicles]
+    try:
+        connected = tuple(ids.index(c) - i for c in vehicles[i].connected)
+    except ValueError:
+        raise AnalysisError(f"--scenario: vehicle {vehicles[i].id!r} connects to unknown ids "
+                            f"{vehicles[i].connected}") from None
+    return registry.name_of(vehicles[i].law), EgoChain(ego, ahead, behind, connected, ring)

@@ -19,7 +19,7 @@ from sumo_vring.analysis.stability import analyse_chain, analyse_point, params_c
 from sumo_vring.scenario import load_scenario
 
 JSON_KEYS = {"max_gain", "omega_peak", "gain", "rightmost_root", "plant_stable", "string_stable",
-             "low_frequency_index"}
+             "low_frequency_index", "predecessor_gain"}
 NUMBERS = ("max_gain", "omega_peak", "low_frequency_index")
 
 
