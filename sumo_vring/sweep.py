@@ -394,7 +394,7 @@ def signals_deferred(*, deliver: bool = True) -> Iterator[None]:
         yield
     finally:
         for signum, handler in previous.items():
-            signal.signal(signum, handler)
+            signal.signal(signum, signal.SIG_DFL if handler is None else handler)   # None: set outside Python
         received = _pending_signal.pop() if _pending_signal else None
         if received is not None and deliver:
             handler = previous[received]
