@@ -21,7 +21,6 @@ from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import brentq
 
 from controllers import registry
 from sumo_vring.dynamics import VehicleDynamics
@@ -218,6 +217,7 @@ class Chain:
             raise ScenarioError(f"network.length = {self.lap:.3f} m: a ring of {self.n} vehicles has an "
                                 f"equilibrium only for laps in [{excess(lo) + self.lap:.1f}, "
                                 f"{excess(hi) + self.lap:.1f}] m")
+        from scipy.optimize import brentq   # here: scipy costs 0.3 s at import, most runs need no ring
         return brentq(excess, lo, hi, xtol=1e-13, rtol=1e-15)
 
     def ring_lap_for(self, v_star: float) -> float:
