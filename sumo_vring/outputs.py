@@ -47,6 +47,14 @@ def check_identifier(where: str, value: object, error: type[ValueError] = Output
     return str(value)
 
 
+def folder_arg(text: str) -> Path:
+    """argparse ``type`` of an output folder flag: a non-empty path (``Path("")`` would be the current folder)."""
+    if not text.strip():
+        import argparse
+        raise argparse.ArgumentTypeError("'': must name a folder")
+    return Path(text)
+
+
 def _nearest_existing(path: Path) -> Path:
     probe = path
     while not probe.exists() and not probe.is_symlink():
@@ -62,9 +70,9 @@ def check_out(out: str | Path, *, folders: Iterable[str] = (), files: Iterable[s
 
     Raises :class:`OutputError` (one line) when ``out`` is an existing file, lies under a file, is not
     writable, or when an entry that must be a folder (a file) exists as a file (a folder)."""
-    out = Path(out)
-    if str(out) == "":
+    if str(out).strip() == "":           # Path("") would silently be the current folder
         raise OutputError(f"{flag} '': must name a folder")
+    out = Path(out)
     if out.exists() and not out.is_dir():
         raise OutputError(f"{flag} {str(out)!r}: is an existing file, not a folder")
     probe = _nearest_existing(out.absolute())
@@ -110,6 +118,8 @@ class OutputRoot:
                     self._created.append(folder)
                 except FileExistsError:   # another process made it meanwhile
                     pass
+                except OSError as exc:    # e.g. under /proc: not foreseeable by check_out
+                    raise OutputError(f"{str(self.path)!r}: cannot be created: {exc.strerror}") from None
         return self.path
 
     def __enter__(self) -> "OutputRoot":

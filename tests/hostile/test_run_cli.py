@@ -180,6 +180,7 @@ FLAG_CASES = [
     ("out-under-file", ["fig5-atc", "--out", "a_file/sub"], r"--out"),
     ("run-folder-is-file", ["fig5-atc", "--out", "out", "--set", "name=notes.txt"], r"notes\.txt"),
     ("out-under-proc", ["fig5-atc", "--out", "/proc/version/x"], r"--out"),
+    ("out-empty", ["fig5-atc", "--out", ""], r"--out"),
 ]
 
 
