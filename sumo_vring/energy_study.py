@@ -33,7 +33,7 @@ import numpy as np
 from sumo_vring.atomic import atomic_write, current_umask, replacing
 from sumo_vring.cli_common import OneLineParser, run_command
 from sumo_vring.errors import OutputError
-from sumo_vring.outputs import OutputRoot, check_out
+from sumo_vring.outputs import OutputRoot, check_out, folder_lock
 from sumo_vring.scenario import load_scenario
 from sumo_vring.sweep import Axis, check_workers, run_sweep, scheduler_executor, signals_deferred
 
@@ -227,7 +227,7 @@ def write_all(out: Path, writers: Mapping[str, Callable[[Path], None]], *,
             temps[name] = Path(tmp)
             write(Path(tmp))
         mode = 0o666 & ~current_umask()
-        with signals_deferred():
+        with signals_deferred(), folder_lock(out):   # concurrent studies: last complete set wins
             for tmp in temps.values():
                 os.chmod(tmp, mode)
             for name in list(temps):

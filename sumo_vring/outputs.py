@@ -95,6 +95,20 @@ def check_out(out: str | Path, *, folders: Iterable[str] = (), files: Iterable[s
     return out
 
 
+@contextlib.contextmanager
+def folder_lock(folder: str | Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``folder`` itself (flock on its descriptor; no lock file is left): the
+    renames that publish a set of files happen under it, so two processes writing the same set never
+    interleave and the last complete set wins."""
+    import fcntl
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)   # releases the lock
+
+
 class OutputRoot:
     """The ``--out`` folder of one command (see the module docstring).
 

@@ -16,7 +16,7 @@ from typing import Callable, Iterator, Mapping
 
 from sumo_vring.atomic import replacing
 from sumo_vring.errors import OutputError
-from sumo_vring.outputs import OutputRoot, check_out
+from sumo_vring.outputs import OutputRoot, check_out, folder_lock
 
 HELD = (signal.SIGINT, signal.SIGTERM)
 
@@ -68,7 +68,7 @@ class FileSet:
                 tmps = {name: stack.enter_context(replacing(self.out / name)) for name in self.names}
                 for name in self.names:
                     writers[name](tmps[name])
-                with signals_held():
+                with signals_held(), folder_lock(self.out):   # concurrent writers: last complete set wins
                     stack.close()          # every replacing() renames its file into place
                     self.written = [str(self.out / name) for name in self.names]
         return self.written

@@ -180,3 +180,22 @@ def test_signal_while_writing_is_all_or_nothing(workdir):
     written = files.write({n: (lambda t, n=n: Path(t).write_text(n)) for n in files.names})
     assert sorted(os.listdir(workdir / "set")) == files.names and len(written) == 4
     assert files.kept() == f"all 4 files had been written to {workdir / 'set'}"
+
+
+def test_concurrent_charts_into_one_out_never_mix(tmp_path):
+    """Two chart commands of different resolution into the same --out at once: both succeed, and the files
+    left are one complete set (the csv and the npz of the same run)."""
+    import subprocess
+
+    import numpy as np
+    from harness import command
+    for _ in range(3):
+        procs = [subprocess.Popen(command("analysis", "chart", "--controller", "acc", "--N", "1", "--size", str(size),
+                                          "--out", "out"), cwd=tmp_path, stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE, text=True) for size in (21, 31)]
+        results = [p.communicate(timeout=300) + (p.returncode,) for p in procs]
+        assert all(code == 0 for *_, code in results), results
+        npz = np.load(tmp_path / "out/chart_acc_beta-alpha_N1.npz")
+        rows = (tmp_path / "out/chart_acc_beta-alpha_N1.csv").read_text().strip().splitlines()
+        assert len(rows) - 1 == npz["classes"].size        # one row per pixel: the same run's csv and npz
+        assert not [p.name for p in (tmp_path / "out").iterdir() if p.name.startswith(".")]
