@@ -95,3 +95,65 @@ def test_controlled_vehicles_get_a_one_second_action_step():
         assert all(libsumo.vehicle.getSpeedMode(v) == 0 for v in sc.ids)
     finally:
         eng.close()
+
+
+# --------------------------------------------------------------------------------------------------------
+# the compiled batch loop (sumo_vring.engines.kernel) against the numpy loop, the reference
+def _batch_both(scs, monkeypatch, record=True):
+    from sumo_vring.engines import batch as be
+    monkeypatch.setenv("SUMO_VRING_KERNEL", "numpy")
+    ref = be.simulate_batch(scs, record=record)
+    monkeypatch.delenv("SUMO_VRING_KERNEL")
+    return ref, be.simulate_batch(scs, record=record)
+
+
+CASES = {
+    "fig6-chain": ([], ((0.5, 0.2), (0.1, 0.05), (0.9, 0.3))),                     # fig5-atc, the Fig. 6 chain
+    "collision": (["n_behind=20"], ((0.5, 0.0), (0.5, 0.2), (0.3, 0.0))),          # ACC: crash at 40.48 s
+    "saturating": (["human.tau=0.805", "hv.a_min=1.5", "hv.a_max=0.4"], ((0.5, 0.2), (0.2, 0.1), (0.7, 0.0))),
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_compiled_batch_loop_equals_the_numpy_loop(case, monkeypatch):
+    pytest.importorskip("numba")
+    from sumo_vring.engines import kernel
+    sets, gains = CASES[case]
+    scs = [load_scenario("fig5-atc", [*sets, f"cav.beta={b}", f"cav.beta_b={bb}"]) for b, bb in gains]
+    assert kernel.available()
+    ref, got = _batch_both(scs, monkeypatch)
+    assert got.status == ref.status and got.collisions == ref.collisions
+    assert np.array_equal(got.last_step, ref.last_step)
+    # the 1e-12 (measured: bit for bit, the same operations in the same order)
+    for f in ("energy", "min_speed", "min_headway"):
+        assert_allclose(getattr(got, f), getattr(ref, f), rtol=1e-12, atol=1e-12, equal_nan=True, err_msg=f)
+    for i in range(len(scs)):
+        a, b = ref.run(i), got.run(i)
+        for f in ("position", "speed", "accel_cmd", "accel", "headway", "energy"):
+            assert_allclose(getattr(b, f), getattr(a, f), rtol=1e-12, atol=1e-12, equal_nan=True, err_msg=f)
+
+
+@pytest.mark.parametrize("name", ["ring-acc", "ccc", "ctc", "tc", "fig1b"])
+def test_compiled_batch_loop_equals_the_numpy_loop_for_every_kernel_law(name, monkeypatch):
+    pytest.importorskip("numba")
+    from sumo_vring.engines import kernel
+    from sumo_vring.loop import StepModel
+    sc = load_scenario(name, ["duration=20"])
+    run = prepare_run(sc)
+    assert kernel.plan(StepModel(run.chain, sc.step, None if run.chain.ring else np.zeros(sc.n_steps + 1),
+                                 (run.chain.n,)), sc.energy, 1) is not None
+    ref, got = _batch_both([sc], monkeypatch)
+    for f in ("position", "speed", "accel_cmd", "accel", "headway", "energy"):
+        assert_allclose(getattr(got.run(0), f), getattr(ref.run(0), f), rtol=1e-12, atol=1e-12, equal_nan=True)
+
+
+def test_laws_the_kernel_does_not_know_run_the_numpy_loop(monkeypatch):
+    pytest.importorskip("numba")
+    from sumo_vring.engines import kernel
+    from sumo_vring.loop import StepModel
+    for name in ("ring-pi", "ring-followerstopper"):
+        sc = load_scenario(name)
+        run = prepare_run(sc)
+        assert kernel.plan(StepModel(run.chain, sc.step, None, (run.chain.n,)), sc.energy, 1) is None
+    monkeypatch.setenv("SUMO_VRING_KERNEL", "numpy")
+    assert not kernel.available()

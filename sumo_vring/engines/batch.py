@@ -58,10 +58,25 @@ def _signature(x: Any) -> Any:
     return "num"
 
 
+_LAW_KEYS: dict[Any, Any] = {}
+
+
 def _vehicle_key(veh) -> Any:
     if veh.law is None:
         return ("lead",)
-    return (_signature(veh.law), float(veh.law.delay), veh.law.n_ahead, veh.law.n_connected)
+    try:   # laws are frozen dataclasses: the 651 runs of a map share a few keys, worked out once each
+        return _LAW_KEYS[veh.law]
+    except TypeError:        # an unhashable field: no cache
+        return _law_key(veh.law)
+    except KeyError:
+        if len(_LAW_KEYS) > 100_000:
+            _LAW_KEYS.clear()
+        key = _LAW_KEYS[veh.law] = _law_key(veh.law)
+        return key
+
+
+def _law_key(law) -> Any:
+    return (_signature(law), float(law.delay), law.n_ahead, law.n_connected)
 
 
 def structure_key(scenario: Scenario) -> tuple:

@@ -1,0 +1,319 @@
+"""A compiled batch loop (numba, optional): the steps of :class:`sumo_vring.loop.StepModel` fused per vehicle.
+
+The numpy loop of :mod:`sumo_vring.engines.batch` walks ~60 array passes per step over arrays [runs, n];
+this kernel does the same arithmetic in one pass per vehicle and step, in the same order, so its numbers
+are the numpy engine's (the tests ask 1e-12 and measure bit for bit: no fast-math, no fused multiply-add).
+It is used only where it is that same model, and the numpy loop stays the reference:
+
+* numba installed (``pip install 'sumo-vring[fast]'``) and not switched off (``SUMO_VRING_KERNEL=numpy``);
+* laws OVM, CC, ACC, CCC, TC, ATC, CTC (with ``gamma = 0``), whose formulas are written out in
+  :func:`_run`; no V2X link model, replay, stateful law, power limit, road resistance or held history.
+
+Anything else runs the numpy loop, unchanged. Per vehicle and step (eq. dyn, the laws' equations):
+
+    h = s_leader + wrap - s - l;   a = sat((1 - f) u_{k-d} + f u_{k-d-1});   lead: a = a_lead(t_k)
+    v' = max(0, v + a dt) (a_real = -v/dt on a stop);   s' = s + dt/2 (v + v')
+    u_k = law(h, v, v_ahead, v_behind)  -> delay line;   w' = w + dt/2 (p(v, a) + p(v', a))
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+try:  # the optional extra
+    import numba
+except ImportError:  # pragma: no cover - numba is optional
+    numba = None
+
+#: law kinds of the kernel
+NONE, OVM, FEEDBACK, CC = 0, 1, 2, 3
+#: run outcomes in the kernel's status array
+OK, COLLISION, UNSTABLE = 0, 1, 2
+
+
+def available() -> bool:
+    """Whether the compiled loop may be used (numba importable, not switched off by SUMO_VRING_KERNEL)."""
+    return numba is not None and os.environ.get("SUMO_VRING_KERNEL", "") != "numpy"
+
+
+@dataclass
+class Plan:
+    """Every number the kernel needs, as arrays [runs, n] (or [n] for what every run shares)."""
+
+    kind: np.ndarray      #: law kind per vehicle [n]
+    quad: np.ndarray      #: quadratic range policy [n]
+    refc: np.ndarray      #: CC with a constant reference speed [n]
+    ahead1: np.ndarray    #: index of the nearest vehicle ahead the law reads [n]
+    alpha: np.ndarray
+    beta: np.ndarray      #: OVM beta_H, CC beta
+    h_st: np.ndarray
+    h_go: np.ndarray
+    v_max: np.ndarray
+    v_ref: np.ndarray
+    src: np.ndarray       #: [runs, n, M] vehicle of each speed-feedback term, in the law's order
+    gain: np.ndarray      #: [runs, n, M] its gain
+    nterm: np.ndarray     #: [n] terms per vehicle
+
+
+def _known_laws():
+    from controllers.cruise import ACC, CC as _CC, CCC
+    from controllers.human import OVM as _OVM
+    from controllers.traffic import ATC, CTC, TC
+    return _OVM, _CC, ACC, CCC, TC, ATC, CTC
+
+
+def _zero(x) -> bool:
+    return np.ndim(x) == 0 and float(x) == 0.0
+
+
+def plan(model, energy, runs: int) -> Plan | None:
+    """The kernel's plan of a StepModel over arrays [runs, n], or None where it is not that model."""
+    chain = model.chain
+    if not available() or model.v2x is not None or model.replays or model.stateful:
+        return None
+    if getattr(model, "dynamics", None) is not None or getattr(model, "accel_feedback", False):
+        return None
+    if getattr(chain, "hold", None) is not None or getattr(model, "recorded_history", ()):
+        return None
+    if np.any(np.asarray(model.delay.buffer) != 0.0) or (model.lead_accel is not None) != bool(chain.has_lead):
+        return None
+    OVM_, CC_, ACC, CCC, TC, ATC, CTC = _known_laws()
+    n = chain.n
+    shape = (runs, n)
+    kind = np.zeros(n, dtype=np.int64)
+    quad = np.zeros(n, dtype=np.bool_)
+    refc = np.zeros(n, dtype=np.bool_)
+    ahead1 = np.zeros(n, dtype=np.int64)
+    f64 = {k: np.zeros(shape) for k in ("alpha", "beta", "h_st", "h_go", "v_max", "v_ref")}
+    terms: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
+    for g in chain.groups:
+        law, m = g.law, np.asarray(g.members)
+        if type(law) not in (OVM_, CC_, ACC, CCC, TC, ATC, CTC) or not _zero(getattr(law, "gamma", 0.0)):
+            return None
+        known = {"alpha", "beta", "betas", "beta_b", "betas_behind", "sigma", "tau", "policy", "reference",
+                 "v_ref", "gamma"}
+        if {f.name for f in dataclasses.fields(law)} - known:
+            return None                                   # a field this kernel does not know of
+        pol = law.policy
+        if pol.shape not in ("linear", "quadratic"):
+            return None
+
+        def put(name, value):
+            f64[name][:, m] = np.broadcast_to(np.asarray(value, dtype=float), (runs, m.size))
+
+        put("h_st", pol.h_st), put("h_go", pol.h_go), put("v_max", pol.v_max)
+        quad[m] = pol.shape == "quadratic"
+        ahead = [np.broadcast_to(np.asarray(row), (runs, m.size)) for row in g.ahead]
+        behind = [np.broadcast_to(np.asarray(row), (runs, m.size)) for row in g.behind]
+        if ahead:
+            if not all(np.all(a == a[:1]) for a in ahead[:1]):
+                return None
+            ahead1[m] = ahead[0][0]
+        if type(law) is OVM_:
+            kind[m] = OVM
+            put("alpha", law.alpha), put("beta", law.beta)
+            continue
+        if type(law) in (CC_, TC):
+            kind[m] = CC
+            put("beta", law.beta), put("v_ref", law.v_ref)
+            refc[m] = law.reference == "constant"
+            gains = list(law.betas_behind) if type(law) is TC else []
+            sources = behind
+        else:
+            kind[m] = FEEDBACK
+            put("alpha", law.alpha)
+            if type(law) is ACC:
+                gains, sources = [law.beta], ahead[:1]
+            elif type(law) is CCC:
+                gains, sources = list(law.betas), ahead
+            elif type(law) is ATC:
+                gains, sources = [law.beta] + list(law.gains_behind), ahead[:1] + behind
+            else:
+                gains, sources = list(law.betas) + list(law.betas_behind), ahead + behind
+        if len(gains) != len(sources):
+            return None
+        for col, j in enumerate(m):
+            terms[int(j)] = [(src[:, col], np.broadcast_to(np.asarray(gn, dtype=float), (runs, m.size))[:, col])
+                             for gn, src in zip(gains, sources) if not _zero(gn)]
+    M = max([len(t) for t in terms.values()] + [1])
+    src = np.zeros((runs, n, M), dtype=np.int64)
+    gain = np.zeros((runs, n, M))
+    nterm = np.zeros(n, dtype=np.int64)
+    for j, t in terms.items():
+        nterm[j] = len(t)
+        for i, (s_idx, g_val) in enumerate(t):
+            src[:, j, i], gain[:, j, i] = s_idx, g_val
+    return Plan(kind, quad, refc, ahead1, src=src, gain=gain, nterm=nterm, **f64)
+
+
+def _w(x, v_max):
+    """W(v) = min(v, v_max) as np.minimum (NaN propagates)."""
+    return x if (x != x or x <= v_max) else v_max
+
+
+def _policy(h, h_st, h_go, v_max, quad):
+    """V(h) of controllers.policies.RangePolicy.__call__, operation by operation."""
+    x = (h - h_st) / (h_go - h_st)
+    if x != x:
+        return v_max * x
+    x = 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
+    if quad:
+        y = 1.0 - x
+        x = 1.0 - y * y
+    return v_max * x
+
+
+def _fmax0(x):
+    """np.maximum(0.0, x) (NaN propagates)."""
+    return x if (x != x or x > 0.0) else 0.0
+
+
+def _run(K, dt, s, v, w, lead_a, has_lead, leader, wrap, length, a_min, a_max, d, f, size, a_r, c_r, real,
+         p_kind, p_quad, p_refc, p_ahead1, alpha, beta, h_st, h_go, v_max, v_ref, src, gain, nterm,
+         record, out, min_v, min_h, status, last, h_end):
+    """The batch loop (see the module docstring); fills ``out`` [6, rows, runs, n] if ``record``.
+
+    Runs are independent (every numpy operation is elementwise over runs), so each run goes through all its
+    steps in turn: its state and delay line stay in the processor's cache."""
+    R, n = s.shape
+    buf = np.zeros((size, n))
+    h = np.empty(n)
+    u = np.empty(n)
+    a = np.empty(n)
+    s1 = np.empty(n)
+    v1 = np.empty(n)
+    half = 0.5 * dt
+    for r in range(R):
+        buf[:] = 0.0
+        sr, vr, wr = s[r], v[r], w[r]
+        slot = -1
+        for k in range(K + 1):
+            slot = slot + 1 if slot + 1 < size else 0     # k % size, without a division per step
+            for i in range(n):
+                h[i] = sr[leader[i]] + wrap[r, i] - sr[i] - length[r, i]
+            if has_lead:
+                h[0] = np.nan
+            for i in range(n):
+                j = slot - d[i]                                # (k - d) % size, as 1 <= d < size - 1
+                j = j + size if j < 0 else j
+                u0 = buf[j, i]
+                if f[i] == 0.0:
+                    ua = u0
+                else:
+                    j = j - 1 if j > 0 else size - 1
+                    ua = (1.0 - f[i]) * u0 + f[i] * buf[j, i]
+                lo = -a_min[r, i]
+                ua = ua if (ua != ua or ua >= lo) else lo
+                ua = ua if (ua != ua or ua <= a_max[r, i]) else a_max[r, i]
+                if has_lead and i == 0:
+                    ua = lead_a[k, r]
+                vf = vr[i] + ua * dt
+                if vf < 0.0:
+                    v1[i] = 0.0
+                    a[i] = -vr[i] / dt
+                else:
+                    v1[i] = vf
+                    a[i] = ua
+                s1[i] = sr[i] + half * (vr[i] + v1[i])
+            for i in range(n):
+                # u_i from the snapshot (h, v): the laws' formulas in the order numpy evaluates them
+                # (written out here: a helper taking the arrays costs more than the arithmetic)
+                kind = p_kind[i]
+                vi = vr[i]
+                if kind == NONE:
+                    ui = 0.0
+                elif kind == OVM:
+                    ui = alpha[r, i] * (_policy(h[i], h_st[r, i], h_go[r, i], v_max[r, i], p_quad[i]) - vi) \
+                        + beta[r, i] * (vr[p_ahead1[i]] - vi)
+                else:
+                    total = 0.0
+                    for t in range(nterm[i]):
+                        total = total + gain[r, i, t] * (_w(vr[src[r, i, t]], v_max[r, i]) - vi)
+                    if kind == FEEDBACK:
+                        ui = alpha[r, i] * (_policy(h[i], h_st[r, i], h_go[r, i], v_max[r, i], p_quad[i])
+                                            - vi) + total
+                    else:   # CC, TC
+                        ref = v_ref[r, i] if p_refc[i] else _w(vr[p_ahead1[i]], v_max[r, i])
+                        ui = beta[r, i] * (ref - vi) + 0.0 * h[i]
+                        if nterm[i] > 0:
+                            ui = ui + total
+                buf[slot, i] = ui
+                u[i] = ui
+            if has_lead:
+                u[0] = lead_a[k, r]
+            if record:
+                for i in range(n):
+                    out[0, k, r, i] = sr[i]
+                    out[1, k, r, i] = vr[i]
+                    out[2, k, r, i] = u[i]
+                    out[3, k, r, i] = a[i]
+                    out[4, k, r, i] = h[i]
+                    out[5, k, r, i] = wr[i]
+            # minima as np.minimum (NaN propagates), then the run's end: collision, else non-finite
+            hit = False
+            finite = True
+            for i in range(n):
+                x = vr[i]
+                m = min_v[r, i]
+                if m == m and (x != x or x < m):
+                    min_v[r, i] = x
+                x = h[i]
+                m = min_h[r, i]
+                if m == m and (x != x or x < m):
+                    min_h[r, i] = x
+                if real[r, i]:
+                    if h[i] <= 0.0:
+                        hit = True
+                    # x - x is 0 for a finite x and NaN for inf or NaN
+                    if (sr[i] - sr[i]) + (vr[i] - vr[i]) + (u[i] - u[i]) + (s1[i] - s1[i]) + (v1[i] - v1[i]) != 0.0:
+                        finite = False
+            if hit or not finite:
+                status[r] = COLLISION if hit else UNSTABLE
+                last[r] = k
+                for i in range(n):
+                    h_end[r, i] = h[i]
+                break
+            if k == K:
+                break
+            for i in range(n):
+                vi, v2, ai = vr[i], v1[i], a[i]
+                p0 = vi * _fmax0(ai + a_r[r] + c_r[r] * vi * vi)
+                p1 = v2 * _fmax0(ai + a_r[r] + c_r[r] * v2 * v2)
+                wr[i] = wr[i] + half * (p0 + p1)
+                sr[i] = s1[i]
+                vr[i] = v2
+
+
+if numba is not None:
+    # helpers inlined: a call passing a dozen arrays costs more than the arithmetic (reference counts)
+    _inline = numba.njit(cache=True, inline="always", error_model="numpy")
+    _w, _policy, _fmax0 = _inline(_w), _inline(_policy), _inline(_fmax0)
+    _run = numba.njit(cache=True, nogil=True, error_model="numpy")(_run)
+
+
+def run(p: Plan, model, energy, s: np.ndarray, v: np.ndarray, lead_a, real, K: int, dt: float, record: bool):
+    """Run the batch loop compiled: returns (w, min_v, min_h, status codes, last steps, h at the end, out)."""
+    chain, R, n = model.chain, s.shape[0], s.shape[1]
+    shape = (R, n)
+    full = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), shape))
+    per_run = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float).reshape(-1), (R,))) \
+        if np.ndim(x) else np.full(R, float(x))
+    lead = np.zeros((K + 1, R)) if lead_a is None else np.ascontiguousarray(
+        np.broadcast_to(np.asarray(lead_a, dtype=float).reshape(K + 1, -1), (K + 1, R)))
+    out = np.full((6, K + 1, R, n), np.nan) if record else np.zeros((6, 1, 1, 1))
+    w = np.zeros(shape)
+    min_v, min_h = np.full(shape, np.inf), np.full(shape, np.inf)
+    status, last = np.zeros(R, dtype=np.int64), np.full(R, K, dtype=np.int64)
+    h_end = np.full(shape, np.nan)
+    real_ = np.ones(shape, dtype=np.bool_) if real is None else np.ascontiguousarray(real)
+    s, v = np.array(s, dtype=float), np.array(v, dtype=float)
+    _run(K, dt, s, v, w, lead, bool(chain.has_lead), np.asarray(chain.leader, dtype=np.int64), full(chain.wrap),
+         full(chain.lengths), full(chain.a_min), full(chain.a_max), np.asarray(model.delay.d, dtype=np.int64),
+         np.asarray(model.delay.f, dtype=float), int(model.delay.size), per_run(energy.a_r), per_run(energy.c_r),
+         real_, p.kind, p.quad, p.refc, p.ahead1, p.alpha, p.beta, p.h_st, p.h_go, p.v_max, p.v_ref, p.src, p.gain,
+         p.nterm, bool(record), out, min_v, min_h, status, last, h_end)
+    return w, min_v, min_h, status, last, h_end, (out if record else None)
