@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import sys
+import threading
 from typing import Callable, Iterator
 
 from sumo_vring.errors import InputError, Terminated
@@ -64,3 +66,41 @@ def run_command(prog: str, body: Callable[[], int], *, kept: Callable[[], str] =
         print(f"{prog}: error: out of memory: make the run smaller (fewer vehicles, steps or grid points)",
               file=sys.stderr)
         return EXIT_RUN_FAILED
+
+
+HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+pending_signals: list[int] = []      # what signals_deferred() received (forked workers inherit a copy)
+
+
+@contextlib.contextmanager
+def signals_deferred(*, deliver: bool = True) -> Iterator[None]:
+    """SIGINT and SIGTERM received inside are acted on only when leaving (main thread only).
+
+    For steps that must not be cut in the middle: renames that belong together, and the forks of pool
+    workers (a KeyboardInterrupt raised inside Python's at-fork handlers is printed and lost, and one
+    raised between two forks leaves a worker the pool does not know). The handlers are replaced by one that
+    only records the signal (blocking the signal would not do: numpy's BLAS threads would still take it).
+    On leaving, the recorded signal's previous handler is called (``deliver=False``: it is dropped)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {signum: signal.getsignal(signum) for signum in HELD_SIGNALS}
+
+    def record(signum, frame) -> None:
+        if not pending_signals:
+            pending_signals.append(signum)
+
+    for signum in HELD_SIGNALS:
+        signal.signal(signum, record)
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, signal.SIG_DFL if handler is None else handler)   # None: set outside Python
+        received = pending_signals.pop() if pending_signals else None
+        if received is not None and deliver:
+            handler = previous[received]
+            if callable(handler):
+                handler(received, None)              # raises KeyboardInterrupt / Terminated
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), received)

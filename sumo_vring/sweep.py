@@ -39,7 +39,6 @@ import os
 import signal
 import sys
 import tempfile
-import threading
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
@@ -49,7 +48,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 import numpy as np
 
 from sumo_vring.atomic import atomic_write, replacing
-from sumo_vring.cli_common import OneLineParser, run_command
+from sumo_vring.cli_common import OneLineParser, pending_signals, run_command, signals_deferred
 from sumo_vring.errors import OutputError, ScenarioError, SweepError
 from sumo_vring.loop import ENGINES
 from sumo_vring.outputs import OutputRoot, check_out
@@ -366,53 +365,15 @@ class InlineExecutor(Executor):
         return fut
 
 
-HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_pending_signal: list[int] = []      # what signals_deferred() received (forked workers inherit a copy)
-
-
-@contextlib.contextmanager
-def signals_deferred(*, deliver: bool = True) -> Iterator[None]:
-    """SIGINT and SIGTERM received inside are acted on only when leaving (main thread only).
-
-    For steps that must not be cut in the middle: renames that belong together, and the forks of pool
-    workers (a KeyboardInterrupt raised inside Python's at-fork handlers is printed and lost, and one
-    raised between two forks leaves a worker the pool does not know). The handlers are replaced by one that
-    only records the signal (blocking the signal would not do: numpy's BLAS threads would still take it).
-    On leaving, the recorded signal's previous handler is called (``deliver=False``: it is dropped)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {signum: signal.getsignal(signum) for signum in HELD_SIGNALS}
-
-    def record(signum, frame) -> None:
-        if not _pending_signal:
-            _pending_signal.append(signum)
-
-    for signum in HELD_SIGNALS:
-        signal.signal(signum, record)
-    try:
-        yield
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, signal.SIG_DFL if handler is None else handler)   # None: set outside Python
-        received = _pending_signal.pop() if _pending_signal else None
-        if received is not None and deliver:
-            handler = previous[received]
-            if callable(handler):
-                handler(received, None)              # raises KeyboardInterrupt / Terminated
-            elif handler == signal.SIG_DFL:
-                os.kill(os.getpid(), received)
-
-
 def _worker_init() -> None:
     """Pool workers leave Ctrl-C to the main process (which stops them) and die quietly on SIGTERM.
 
     A worker is forked inside :func:`signals_deferred`: a SIGTERM it got before this ran is acted on now."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    if signal.SIGTERM in _pending_signal:
+    if signal.SIGTERM in pending_signals:
         os.kill(os.getpid(), signal.SIGTERM)
-    _pending_signal.clear()
+    pending_signals.clear()
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:

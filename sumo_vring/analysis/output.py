@@ -2,7 +2,8 @@
 files are written as one set, all or none.
 
 Every file of the set is written under a temporary name beside its target (:func:`sumo_vring.atomic.replacing`)
-and all are renamed into place at the end, with SIGINT/SIGTERM held for those few renames; an error or an
+and all are renamed into place at the end, with SIGINT/SIGTERM deferred (:func:`sumo_vring.cli_common.signals_deferred`) and the folder locked for
+those few renames; an error or an
 interruption before that removes every temporary file, and the output folder too if this command created it
 and it is still empty (:class:`sumo_vring.outputs.OutputRoot`).
 """
@@ -10,30 +11,13 @@ and it is still empty (:class:`sumo_vring.outputs.OutputRoot`).
 from __future__ import annotations
 
 import contextlib
-import signal
 from pathlib import Path
-from typing import Callable, Iterator, Mapping
+from typing import Callable, Mapping
 
 from sumo_vring.atomic import replacing
+from sumo_vring.cli_common import signals_deferred
 from sumo_vring.errors import OutputError
 from sumo_vring.outputs import OutputRoot, check_out, folder_lock
-
-HELD = (signal.SIGINT, signal.SIGTERM)
-
-
-@contextlib.contextmanager
-def signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait (are delivered on leaving) while inside."""
-    try:
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, HELD)
-    except (AttributeError, ValueError):      # no pthread_sigmask, or not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-
 
 class FileSet:
     """The files ``names`` in the folder ``out`` (checked at once, see :func:`check_out`; nothing created)."""
@@ -68,7 +52,7 @@ class FileSet:
                 tmps = {name: stack.enter_context(replacing(self.out / name)) for name in self.names}
                 for name in self.names:
                     writers[name](tmps[name])
-                with signals_held(), folder_lock(self.out):   # concurrent writers: last complete set wins
+                with signals_deferred(), folder_lock(self.out):   # concurrent writers: last complete set wins
                     stack.close()          # every replacing() renames its file into place
                     self.written = [str(self.out / name) for name in self.names]
         return self.written
