@@ -1,12 +1,13 @@
 """``run_scenario.py``: run scenarios in SUMO and write trajectories, a summary and figures.
 
     python run_scenario.py [SCENARIO ...] [--out DIR] [--set KEY=VALUE ...] [--fcd] [--gui]
-                           [--engine sumo|array] [--no-plots]
+                           [--engine sumo|array] [--record-every K] [--format csv|parquet] [--no-plots]
 
 SCENARIO is a preset name or a TOML path; without one, ``fig5-acc`` and ``fig5-atc`` run. Every scenario
 is validated before anything runs: bad input prints one line and exits 2 with nothing written. Each run
 goes to ``DIR/<scenario>/`` (replaced atomically). Exit status: 0 all runs ok, 1 some run ended in a
-collision or went unstable (the others still ran), 2 bad input.
+collision or went unstable (the others still ran), 2 bad input. Trajectories are streamed to disk while a
+run goes on (``--record-every K`` keeps every K-th step and the last; summaries count every step).
 """
 
 from __future__ import annotations
@@ -23,11 +24,26 @@ from sumo_vring.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_c
 from sumo_vring.errors import ScenarioError
 from sumo_vring.outputs import OutputRoot, check_out, run_folder
 from sumo_vring.prepare import PreparedRun, prepare_run
+from sumo_vring.recorder import held_rows
 from sumo_vring.roads import cache_dir
 from sumo_vring.scenario import load_scenario, preset_names
 
 DEFAULT_SCENARIOS = ("fig5-acc", "fig5-atc")
 PROG = "run_scenario.py"
+#: the largest --record-every
+RECORD_EVERY_MAX = 1_000_000
+
+
+def record_every(text: str) -> int:
+    """``--record-every K``: an integer in [1, RECORD_EVERY_MAX]."""
+    try:
+        value = int(text, 10)
+    except (TypeError, ValueError):
+        value = None
+    if value is None or not 1 <= value <= RECORD_EVERY_MAX:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer in [1, {RECORD_EVERY_MAX}] (keep every "
+                                         f"K-th step)")
+    return value
 
 
 def parser() -> argparse.ArgumentParser:
@@ -42,8 +58,18 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--gui", action="store_true", help="run sumo-gui (through TraCI) instead of headless sumo")
     p.add_argument("--engine", choices=engines.ENGINES + tuple(engines.ALIASES), default="sumo",
                    help="sumo (default) or array, the numpy engine (batch: its old name, for one release)")
+    p.add_argument("--record-every", type=record_every, default=1, metavar="K",
+                   help="keep every K-th step (and the last) in the trajectories; summaries use every step "
+                        f"(1 to {RECORD_EVERY_MAX}, default 1)")
+    p.add_argument("--format", choices=export_formats(), default="csv",
+                   help="trajectories.csv (default) or trajectories.parquet (needs pyarrow: the [parquet] extra)")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     return p
+
+
+def export_formats() -> tuple[str, ...]:
+    from sumo_vring.export import FORMATS
+    return FORMATS
 
 
 def check_flags(args: argparse.Namespace) -> None:
@@ -58,21 +84,34 @@ def check_flags(args: argparse.Namespace) -> None:
         raise ScenarioError(f"--gui: sumo-gui needs --engine sumo (got --engine {args.engine})")
     if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise ScenarioError("--gui: no display (DISPLAY is not set): run headless without --gui, or under xvfb-run")
+    if args.format == "parquet":
+        from sumo_vring.export import has_parquet
+        if not has_parquet():
+            raise ScenarioError("--format parquet: needs pyarrow, which is not installed: pip install "
+                                "'sumo-vring[parquet]' (or use --format csv)")
 
 
-def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: bool, plots: bool) -> str:
-    """Run one prepared scenario into OUT/<name>/ and return its status."""
+def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: bool, plots: bool,
+            every: int = 1, fmt: str = "csv") -> str:
+    """Run one prepared scenario into OUT/<name>/ and return its status; the trajectories are streamed to
+    ``trajectories.<fmt>`` while it runs (every ``every``-th step and the last)."""
     from sumo_vring import export
     from sumo_vring.loop import simulate
 
     scenario = run.scenario
     with run_folder(root, scenario.name) as folder:
         fcd_file = folder / "fcd.xml" if fcd and engine == "sumo" else None
-        result = simulate(scenario, engine, gui=gui, fcd_file=fcd_file, prepared=run)
+        writer = export.trajectory_writer(folder, scenario, fmt)
+        try:
+            result = simulate(scenario, engine, gui=gui, fcd_file=fcd_file, prepared=run, record_every=every,
+                              sink=writer)
+            writer.close()
+        except BaseException:
+            writer.abort()
+            raise
         if Path(run.road.net_file).parent == cache_dir():   # a generated network: keep it with the run
             shutil.copyfile(run.road.net_file, folder / "network.net.xml")
             result.net_file = "network.net.xml"
-        export.write_trajectories(result, folder / "trajectories.csv")
         export.write_summary(result, folder / "summary.json")
         if plots:
             from sumo_vring.plots import save_run_figures
@@ -100,12 +139,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise ScenarioError(f"scenario {sc.name!r} given twice")
             seen.add(sc.name)
         check_out(args.out, folders=[sc.name for sc in scenarios])
-        runs = [prepare_run(sc) for sc in scenarios]     # every check before the first run starts
+        # every check before the first run starts; the runs stream their trajectories, so memory holds a chunk
+        runs = [prepare_run(sc, held_rows=held_rows(sc.n_steps + 1, len(sc.vehicles), args.record_every,
+                                                    streamed=True)) for sc in scenarios]
         failed = False
         with OutputRoot(args.out) as root:
             for run in runs:
                 status = run_one(run, root, engine=args.engine, fcd=args.fcd, gui=args.gui,
-                                 plots=not args.no_plots)
+                                 plots=not args.no_plots, every=args.record_every, fmt=args.format)
                 done.append(run.scenario.name)
                 failed |= status != "ok"
         print(f"output in {args.out.resolve()}")

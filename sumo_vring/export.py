@@ -11,6 +11,14 @@ force: for traffic control (tc/atc/ctc) "atc" etc. while every V2X term is live,
 or "partial" while feedback is missing; for every other vehicle its law ("ovm", "acc", ...) or "prescribed"
 (the lead, a replayed vehicle).
 
+``trajectories.parquet`` (``--format parquet``, needs the optional pyarrow: ``pip install
+'sumo-vring[parquet]'``) has the same rows and columns: ``time`` and the numbers as float64 (an empty CSV
+field is null), ``id``, ``role`` and ``mode`` as dictionary-encoded strings, one row group per chunk.
+
+Both are written by a :class:`TrajectoryWriter`, which a run streams its kept steps to in chunks
+(:class:`sumo_vring.recorder.Recorder`), so a long run never holds its trajectories in memory; for a run
+held in memory :func:`write_trajectories` hands it the whole run as one chunk, which gives the same bytes.
+
 Every file is written to a temporary name in the same folder and renamed into place, so an error or
 Ctrl-C never leaves a half-written file; :func:`output_folder` does the same for a whole run folder.
 """
@@ -34,8 +42,13 @@ from sumo_vring.atomic import atomic_write, current_umask
 from sumo_vring.loop import RunResult
 
 COLUMNS = ("time", "id", "role", "position", "speed", "accel_cmd", "accel", "headway", "energy", "mode")
+#: the numeric columns after time, and the recorder quantity each one is
+NUMERIC = (("position", "s"), ("speed", "v"), ("accel_cmd", "u"), ("accel", "a"), ("headway", "h"),
+           ("energy", "w"))
 #: significant digits written: 1e-6 m resolution on roads up to 1e7 m
 DIGITS = 13
+#: trajectory file formats (``--format``)
+FORMATS = ("csv", "parquet")
 
 
 @contextlib.contextmanager
@@ -81,27 +94,201 @@ def modes(result: RunResult) -> list[np.ndarray | str]:
     return out
 
 
-def write_trajectories(result: RunResult, path: Path) -> Path:
-    """trajectories.csv (see the module docstring)."""
-    cols = trajectory_columns(result)
-    ids, roles, mode = result.ids, result.roles, modes(result)
-    numeric = [c for c in COLUMNS if c not in ("id", "role", "mode")]
-    stacked = np.stack([cols[c] for c in numeric], axis=-1)   # [steps, n, 7]
+def constant_modes(scenario) -> list[str]:
+    """Per vehicle its mode with ideal links (see :func:`modes`): V2X link models change it per step."""
+    out: list[str] = []
+    for veh in scenario.vehicles:
+        if veh.law is not None and veh.law.n_connected:
+            out.append(registry.name_of(veh.law))
+        elif veh.law is None or getattr(veh, "replay", None):
+            out.append("prescribed")
+        else:
+            out.append(registry.name_of(veh.law))
+    return out
 
-    def write(handle) -> None:
-        handle.write(",".join(COLUMNS) + "\n")
+
+def has_parquet() -> bool:
+    """Whether the optional pyarrow (``pip install 'sumo-vring[parquet]'``) can be imported."""
+    try:
+        import pyarrow.parquet  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class TrajectoryWriter:
+    """Streams a run's trajectories to ``path`` (see the module docstring): ``write(steps, data)`` per
+    chunk (:class:`sumo_vring.recorder.Sink`), then :meth:`close` renames the file into place, or
+    :meth:`abort` removes it. Modes: :func:`constant_modes`, those of V2X-linked vehicles step by step from
+    :meth:`bind_modes`; or ``modes`` given, per vehicle a string or an array with one entry per row
+    written (:func:`modes` of a run held in memory)."""
+
+    suffix = ""
+
+    def __init__(self, path: Path, scenario, dt: float, modes: list[np.ndarray | str] | None = None):
+        self.path = Path(path)
+        self.ids, self.roles, self.dt = list(scenario.ids), [v.role for v in scenario.vehicles], dt
+        self.modes: list = list(constant_modes(scenario) if modes is None else modes)
+        self._v2x = None
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        os.close(fd)
+        self.tmp = Path(tmp)
+        self.rows = 0          # rows written (steps x vehicles)
+        self._written = 0      # steps written
+        try:
+            self._open()
+        except BaseException:
+            os.unlink(self.tmp)
+            raise
+
+    def bind_modes(self, v2x) -> None:
+        """Take the modes of the V2X-linked vehicles from ``v2x`` (:class:`sumo_vring.connectivity.V2X`)."""
+        self._v2x = v2x
+        if v2x is not None:
+            self._dynamic = {fb.index: (np.array(fb.names, dtype=object), codes)
+                             for fb, codes in zip(v2x.feedback, v2x.codes)}
+            for i in self._dynamic:
+                self.modes[i] = None
+
+    def _modes_of(self, steps: np.ndarray) -> list[np.ndarray | str]:
+        """Per vehicle a constant mode or the mode of each of ``steps`` (ascending step indices)."""
+        out = []
+        for i, m in enumerate(self.modes):
+            if isinstance(m, str):
+                out.append(m)
+            elif m is not None:
+                out.append(np.asarray(m)[self._written:self._written + len(steps)])
+            else:
+                names, codes = self._dynamic[i]
+                lo = int(steps[0])
+                window = np.fromiter(codes[lo:int(steps[-1]) + 1], dtype=int)
+                out.append(names[window[steps - lo]].astype(str))
+        return out
+
+    def write(self, steps: np.ndarray, data: dict[str, np.ndarray]) -> None:
+        if len(steps):
+            self._write(np.asarray(steps), data, self._modes_of(np.asarray(steps)))
+            self._written += len(steps)
+            self.rows += len(steps) * len(self.ids)
+
+    def close(self) -> Path:
+        """Finish the file and rename it into place; returns its path."""
+        self._close()
+        os.chmod(self.tmp, 0o666 & ~current_umask())
+        os.replace(self.tmp, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        """Drop the partial file."""
+        with contextlib.suppress(Exception):
+            self._close()
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self.tmp)
+
+    # the format
+    def _open(self) -> None: ...
+    def _write(self, steps, data, modes) -> None: ...
+    def _close(self) -> None: ...
+
+
+class CsvWriter(TrajectoryWriter):
+    """trajectories.csv (see the module docstring)."""
+
+    suffix = ".csv"
+
+    def _open(self) -> None:
+        self.handle = open(self.tmp, "w", newline="")
+        self.handle.write(",".join(COLUMNS) + "\n")
+
+    def _write(self, steps, data, modes) -> None:
+        time = steps * self.dt
+        stacked = np.stack([data[q] for _, q in NUMERIC], axis=-1)   # [steps, n, 6]
+        ids, roles, handle = self.ids, self.roles, self.handle
         lines = []
         for k in range(stacked.shape[0]):
+            t = _fmt(time[k])
             for i in range(stacked.shape[1]):
-                row = stacked[k, i]
-                m = mode[i] if isinstance(mode[i], str) else str(mode[i][k])
-                lines.append(",".join([_fmt(row[0]), ids[i], roles[i]] + [_fmt(x) for x in row[1:]] + [m]))
+                m = modes[i] if isinstance(modes[i], str) else str(modes[i][k])
+                lines.append(",".join([t, ids[i], roles[i]] + [_fmt(x) for x in stacked[k, i]] + [m]))
             if len(lines) > 20000:
                 handle.write("\n".join(lines) + "\n")
                 lines.clear()
         if lines:
             handle.write("\n".join(lines) + "\n")
-    return atomic_write(path, write)
+
+    def _close(self) -> None:
+        if not self.handle.closed:
+            self.handle.close()
+
+
+class ParquetWriter(TrajectoryWriter):
+    """trajectories.parquet (see the module docstring); one row group per chunk."""
+
+    suffix = ".parquet"
+
+    def _open(self) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+        self.pa = pa
+        text = pa.dictionary(pa.int32(), pa.string())
+        fields = [pa.field("time", pa.float64()), pa.field("id", text), pa.field("role", text)]
+        fields += [pa.field(c, pa.float64()) for c, _ in NUMERIC] + [pa.field("mode", text)]
+        self.schema = pa.schema(fields)
+        self.writer = pq.ParquetWriter(str(self.tmp), self.schema)
+        n = len(self.ids)
+        self._ids = pa.array(self.ids, pa.string())
+        roles = sorted(set(self.roles))
+        self._roles = pa.array(roles, pa.string())
+        self._role_index = np.array([roles.index(r) for r in self.roles], dtype=np.int32)
+        self._vehicle = np.arange(n, dtype=np.int32)
+
+    def _write(self, steps, data, modes) -> None:
+        pa, m, n = self.pa, len(steps), len(self.ids)
+        names = sorted({x for md in modes for x in ([md] if isinstance(md, str) else np.unique(md).tolist())})
+        lookup = {x: j for j, x in enumerate(names)}
+        code = np.empty((m, n), dtype=np.int32)
+        for i, md in enumerate(modes):
+            if isinstance(md, str):
+                code[:, i] = lookup[md]
+            else:
+                code[:, i] = np.fromiter((lookup[x] for x in md), dtype=np.int32, count=m)
+        cols = [pa.array(np.repeat(steps * self.dt, n)),
+                pa.DictionaryArray.from_arrays(pa.array(np.tile(self._vehicle, m)), self._ids),
+                pa.DictionaryArray.from_arrays(pa.array(np.tile(self._role_index, m)), self._roles)]
+        for _, q in NUMERIC:
+            x = np.ascontiguousarray(data[q], dtype=float).reshape(-1)
+            nan = np.isnan(x)
+            cols.append(pa.array(x, mask=nan) if nan.any() else pa.array(x))
+        cols.append(pa.DictionaryArray.from_arrays(pa.array(code.reshape(-1)), pa.array(names, pa.string())))
+        self.writer.write_table(pa.Table.from_arrays(cols, schema=self.schema))
+
+    def _close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+
+
+def trajectory_writer(folder: Path, scenario, fmt: str = "csv", **kw) -> TrajectoryWriter:
+    """The writer of ``folder/trajectories.<fmt>`` (``fmt`` one of :data:`FORMATS`)."""
+    cls = {"csv": CsvWriter, "parquet": ParquetWriter}.get(fmt)
+    if cls is None:
+        raise ValueError(f"format = {fmt!r}: must be one of {', '.join(FORMATS)}")
+    return cls(Path(folder) / f"trajectories{cls.suffix}", scenario, scenario.step, **kw)
+
+
+def write_trajectories(result: RunResult, path: Path, fmt: str = "csv") -> Path:
+    """trajectories.csv (or .parquet) of a run held in memory (see the module docstring)."""
+    cls = {"csv": CsvWriter, "parquet": ParquetWriter}[fmt]
+    path = Path(path)
+    writer = cls(path, result.scenario, result.scenario.step, modes=modes(result))
+    try:
+        steps = result.steps if result.steps is not None else np.arange(result.time.size)
+        cols = trajectory_columns(result)
+        writer.write(steps, {q: cols[c] for c, q in NUMERIC})
+        return writer.close()
+    except BaseException:
+        writer.abort()
+        raise
 
 
 def _min(x: np.ndarray) -> float | None:
@@ -123,11 +310,15 @@ def summary(result: RunResult) -> dict[str, Any]:
     """The content of summary.json."""
     sc = result.scenario
     vehicles = []
+    whole = result.summary          # over every step, when the arrays do not hold every step
     for i, veh in enumerate(sc.vehicles):
+        if whole is None:
+            low_v, low_h, w = _min(result.speed[:, i]), _min(result.headway[:, i]), float(result.energy[-1, i])
+        else:
+            low_v, low_h, w = _min(whole.min_speed[i:i + 1]), _min(whole.min_headway[i:i + 1]), float(whole.energy[i])
         vehicles.append({"id": veh.id, "role": veh.role,
                          "law": None if veh.law is None else registry.name_of(veh.law),
-                         "min_speed": _min(result.speed[:, i]), "min_headway": _min(result.headway[:, i]),
-                         "energy": float(result.energy[-1, i])})
+                         "min_speed": low_v, "min_headway": low_h, "energy": w})
     for veh in vehicles:
         if veh["id"] in result.feedback_missing_s:
             veh["feedback_missing_s"] = float(result.feedback_missing_s[veh["id"]])
@@ -138,7 +329,8 @@ def summary(result: RunResult) -> dict[str, Any]:
         "vehicles": vehicles,
         "collisions": result.collisions,
         "settings": {"engine": result.engine, "duration": sc.duration, "step": sc.step,
-                     "steps_run": int(result.time.size - 1), "v_star": result.v_star,
+                     "steps_run": int(result.time.size - 1) if whole is None else whole.steps_run,
+                     "v_star": result.v_star,
                      "network": {"kind": sc.network.kind, "file": result.net_file,
                                  "length": result.road_length},
                      "lead": {"accel": [list(p) for p in sc.lead.accel], "sine_amplitude": sc.lead.sine_amplitude,
@@ -179,7 +371,19 @@ def _json_default(obj):
 
 
 def read_trajectories(path: Path) -> dict[str, np.ndarray]:
-    """Read trajectories.csv back into arrays [steps, vehicles] (for tests and analysis scripts)."""
+    """Read trajectories.csv (or .parquet) back into arrays [steps, vehicles] (for tests and analysis
+    scripts); ``ids`` and, from .parquet, ``role`` and ``mode`` [steps, vehicles] too."""
+    if Path(path).suffix == ".parquet":
+        import pyarrow.parquet as pq
+        table = pq.read_table(path)
+        ids = list(dict.fromkeys(table.column("id").to_pylist()))
+        n = len(ids)
+        out: dict[str, Any] = {"ids": ids}
+        for col in ("time", "position", "speed", "accel_cmd", "accel", "headway", "energy"):
+            out[col] = table.column(col).to_numpy(zero_copy_only=False).astype(float).reshape(-1, n)
+        for col in ("role", "mode"):
+            out[col] = np.array(table.column(col).to_pylist(), dtype=object).reshape(-1, n)
+        return out
     import csv
     with open(path, newline="") as handle:
         rows = list(csv.DictReader(handle))
@@ -191,5 +395,6 @@ def read_trajectories(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
-__all__ = ["COLUMNS", "atomic_write", "output_folder", "write_trajectories", "write_summary", "summary",
-           "read_trajectories", "versions"]
+__all__ = ["COLUMNS", "FORMATS", "atomic_write", "output_folder", "write_trajectories", "write_summary", "summary",
+           "read_trajectories", "versions", "TrajectoryWriter", "CsvWriter", "ParquetWriter", "trajectory_writer",
+           "has_parquet"]

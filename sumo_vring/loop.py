@@ -24,7 +24,7 @@ from sumo_vring.connectivity import V2X
 from sumo_vring.dynamics import DelayLine, ballistic_step, saturate
 from sumo_vring.engines.array import ArrayEngine
 from sumo_vring.prepare import PreparedRun, prepare_run
-from sumo_vring.recorder import Recorder
+from sumo_vring.recorder import Recorder, RunSummary, Sink
 from sumo_vring.roads import Road
 from sumo_vring.scenario import Scenario
 
@@ -65,6 +65,10 @@ class RunResult:
     mode: dict[str, np.ndarray] = field(default_factory=dict)
     #: per such vehicle: the time during which at least one of its V2X terms was missing [s]
     feedback_missing_s: dict[str, float] = field(default_factory=dict)
+    #: the steps the arrays hold (None: every step 0..len(time)-1); fewer with record_every or a sink
+    steps: np.ndarray | None = None
+    #: minima, final energy and steps run over every step, when the arrays do not hold every step
+    summary: RunSummary | None = None
 
     @property
     def ids(self) -> tuple[str, ...]:
@@ -76,10 +80,12 @@ class RunResult:
 
 
 def simulate(scenario: Scenario, engine: str = "sumo", *, gui: bool = False, fcd_file=None,
-             api: Any = None, road: Road | None = None, prepared: PreparedRun | None = None) -> RunResult:
+             api: Any = None, road: Road | None = None, prepared: PreparedRun | None = None,
+             record_every: int = 1, sink: Sink | None = None) -> RunResult:
     """Run one scenario on the SUMO engine (default) or the array engine and return its trajectories.
 
-    ``prepared`` is the scenario's :func:`sumo_vring.prepare.prepare_run` (made here if not given)."""
+    ``prepared`` is the scenario's :func:`sumo_vring.prepare.prepare_run` (made here if not given);
+    ``record_every`` and ``sink`` thin and stream the trajectories (:class:`sumo_vring.recorder.Recorder`)."""
     engine = engines.resolve(engine)
     run = prepared or prepare_run(scenario, road)
     if engine == "sumo":
@@ -90,7 +96,7 @@ def simulate(scenario: Scenario, engine: str = "sumo", *, gui: bool = False, fcd
     started = _time.perf_counter()
     eng.start(run.s0, run.v0)
     try:
-        result = run_steps(scenario, run.chain, eng, run.v_star)
+        result = run_steps(scenario, run.chain, eng, run.v_star, record_every=record_every, sink=sink)
     finally:
         eng.close()
     result.wall_time = _time.perf_counter() - started
@@ -197,8 +203,10 @@ def replayed_vehicles(sc: Scenario, rows: int) -> tuple[Replayed, ...]:
     return tuple(out)
 
 
-def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResult:
-    """Step a started engine through the scenario (see the module docstring) and collect the result."""
+def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float, *, record_every: int = 1,
+              sink: Sink | None = None) -> RunResult:
+    """Step a started engine through the scenario (see the module docstring) and collect the result;
+    ``record_every`` and ``sink`` as in :func:`simulate`."""
     n, K, dt = chain.n, sc.n_steps, sc.step
     rows = K + 1
     # V2X link models only where a link table or "auto" asks for one: an ideal link is the law itself,
@@ -206,7 +214,9 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResu
     v2x = V2X(sc, chain, dt) if any(x.link is not None or x.candidates for x in sc.vehicles) else None
     replays = replayed_vehicles(sc, rows)
     model = StepModel(chain, dt, sc.lead.accel_series(rows, dt) if chain.has_lead else None, (n,), v2x, replays)
-    rec = Recorder(rows, 1, n, [sc.ids], chain.leader, dt, minima=False)
+    rec = Recorder(rows, 1, n, [sc.ids], chain.leader, dt, minima=False, every=record_every, sink=sink)
+    if sink is not None and hasattr(sink, "bind_modes"):   # the per-step modes of V2X-linked vehicles
+        sink.bind_modes(v2x)
     collisions = Collisions(sc, chain, replays) if sc.collisions == "report" or replays else None
     w = np.zeros(n)
     for k in range(rows):
@@ -219,6 +229,7 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResu
             break
         w = w + sc.energy.step_energy(v, v_next, a_real, dt)
         eng.advance(s_next, v_next)
+    summary = rec.finish()
     tr = rec.trajectories(0)
     last = int(rec.last_step[0])
     modes, missing = v2x.results(last + 1, sc.ids) if v2x is not None else ({}, {})
@@ -226,14 +237,17 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float) -> RunResu
         if x.law is not None and x.law.n_connected and x.id not in missing:
             missing[x.id] = 0.0
             modes[x.id] = np.full(last + 1, registry.name_of(x.law))
+    steps = rec.steps if summary is not None else None
+    if steps is not None:
+        modes = {vid: m[steps] for vid, m in modes.items()}
     status, listed = rec.status[0], rec.collisions[0]
     if collisions is not None and collisions.report:
         listed = collisions.listed
         status = "collision" if listed and status == "ok" else status
-    return RunResult(scenario=sc, time=np.arange(last + 1) * dt, position=tr["s"], speed=tr["v"],
-                     accel_cmd=tr["u"], accel=tr["a"], headway=tr["h"], energy=tr["w"],
+    return RunResult(scenario=sc, time=(np.arange(last + 1) if steps is None else steps) * dt, position=tr["s"],
+                     speed=tr["v"], accel_cmd=tr["u"], accel=tr["a"], headway=tr["h"], energy=tr["w"],
                      status=status, collisions=listed, v_star=v_star,
-                     mode=modes, feedback_missing_s=missing)
+                     mode=modes, feedback_missing_s=missing, steps=steps, summary=summary)
 
 
 class Collisions:

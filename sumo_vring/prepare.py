@@ -49,12 +49,14 @@ def max_speed(sc: Scenario) -> float:
     return max([v.law.policy.v_max for v in sc.vehicles if v.law is not None] + [sc.v_star])
 
 
-def check_memory(sc: Scenario) -> None:
-    """The recorded trajectories (steps x vehicles) must fit in the documented budget."""
-    cells = (sc.n_steps + 1) * len(sc.vehicles)
+def check_memory(sc: Scenario, held_rows: int | None = None) -> None:
+    """The recorded trajectories (steps held in memory, default every step, x vehicles) must fit in the
+    documented budget."""
+    rows = sc.n_steps + 1 if held_rows is None else held_rows
+    cells = rows * len(sc.vehicles)
     if cells > RECORD_CELLS_MAX:
         gib = cells * 7 * 8 / 2**30
-        raise ScenarioError(f"scenario.duration = {sc.duration:g}: {sc.n_steps + 1} steps x {len(sc.vehicles)} "
+        raise ScenarioError(f"scenario.duration = {sc.duration:g}: {rows} steps x {len(sc.vehicles)} "
                             f"vehicles = {cells:.3g} recorded values ({gib:.1f} GiB) exceed the limit of "
                             f"{RECORD_CELLS_MAX:.3g}: shorten the run, take a longer step or fewer vehicles")
 
@@ -73,9 +75,12 @@ def one_by_one_reason(sc: Scenario) -> str:
     return ""
 
 
-def prepare_run(sc: Scenario, road: Road | None = None) -> PreparedRun:
-    """Resolve, place and check one scenario (see the module docstring); ScenarioError on any problem."""
-    check_memory(sc)
+def prepare_run(sc: Scenario, road: Road | None = None, *, held_rows: int | None = None) -> PreparedRun:
+    """Resolve, place and check one scenario (see the module docstring); ScenarioError on any problem.
+
+    ``held_rows``: the steps the run will keep in memory (default all; fewer when it streams them to disk,
+    :func:`sumo_vring.recorder.held_rows`)."""
+    check_memory(sc, held_rows)
     road = road or resolve_road(sc)
     chain = Chain(sc, lap_length=road.length if road.ring else None)
     v_star = chain.ring_speed() if road.ring else sc.v_star
