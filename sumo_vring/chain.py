@@ -230,8 +230,9 @@ class Chain:
         Every vehicle at v* and at its equilibrium headway h*(v*) behind the vehicle physically ahead of it,
         except where its ``initial`` says otherwise: a speed, a headway, a position (the recordings'
         coordinates), or ``"recording"`` (its recording's speed and position at t = 0); a replayed vehicle
-        starts at its recorded speed. Then the scenario's perturbation. The first vehicle is at 0 unless it
-        has a position. A straight road is then shifted so that the rearmost rear bumper is at
+        starts at its recorded speed. Then the scenario's perturbation. Vehicles ahead of the first one with
+        a position are placed so that each follower has its headway (without positions the first vehicle is
+        at 0). A straight road is then shifted so that the rearmost rear bumper is at
         ``rear_of_last``; on a ring negative s is taken modulo the lap by the engine.
         """
         vehicles = self.scenario.vehicles
@@ -245,16 +246,25 @@ class Chain:
             s = -np.cumsum(spacing)
             s = s - s[-1] + rear_of_last if not self.ring else s
         else:
-            s = np.zeros(self.n)
+            fixed: list[float | None] = []
+            gap = np.empty(self.n)              # rear-to-rear distance of each vehicle to the one ahead
             for i, x in enumerate(vehicles):
                 init = x.initial
                 if init is not None and init.recording:
-                    s[i] = float(x.replay.positions_at(0.0))
+                    fixed.append(float(x.replay.positions_at(0.0)))
                 elif init is not None and init.position is not None:
-                    s[i] = init.position
-                elif i > 0:
-                    h = init.headway if init is not None and init.headway is not None else h_eq[i]
-                    s[i] = s[i - 1] - (h + self.lengths[i])
+                    fixed.append(float(init.position))
+                else:
+                    fixed.append(None)
+                h = init.headway if init is not None and init.headway is not None else h_eq[i]
+                gap[i] = h + self.lengths[i]
+            first = next((i for i, f in enumerate(fixed) if f is not None), 0)
+            s = np.zeros(self.n)
+            s[first] = fixed[first] or 0.0
+            for i in range(first - 1, -1, -1):      # ahead of the first placed vehicle: by its followers
+                s[i] = fixed[i] if fixed[i] is not None else s[i + 1] + gap[i + 1]
+            for i in range(first + 1, self.n):      # behind it: by their own headways
+                s[i] = fixed[i] if fixed[i] is not None else s[i - 1] - gap[i]
         for i, x in enumerate(vehicles):
             if x.replay is not None:
                 v[i] = float(x.replay.speeds_at(0.0))

@@ -23,6 +23,10 @@ class OutputError(InputError):
     """An output location that cannot be used (a file where a folder must go, read-only, ...)."""
 
 
+class DataError(InputError):
+    """A run folder, recording or fit request that cannot be used (compare, identify): one line naming it."""
+
+
 class Terminated(KeyboardInterrupt):
     """SIGTERM, raised like Ctrl-C so that every ``finally`` and ``except KeyboardInterrupt`` runs."""
 

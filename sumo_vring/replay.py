@@ -101,22 +101,23 @@ def _derivative(x: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.gradient(x, t, edge_order=2 if t.size > 2 else 1)
 
 
-def _column(header: list[str], name: str, where: str, file: str, key: str) -> int:
+def _column(header: list[str], name: str, label: str, file: str) -> int:
     wanted = name.strip().lower()
     if wanted not in header:
-        raise ScenarioError(f"{where}.{key} = {name!r}: {file!r} has no such column (its header: "
-                            f"{','.join(header)})")
+        raise ScenarioError(f"{label} = {name!r}: {file!r} has no such column (its header: {','.join(header)})")
     return header.index(wanted)
 
 
 def load_recording(path: str | Path, where: str = "replay", *, time: str = TIME, speed: str | None = None,
                    position: str | None = None, start: float | None = None, end: float | None = None,
-                   until: float = math.inf) -> Recording:
+                   until: float = math.inf, label=None) -> Recording:
     """Read and validate a recording CSV; every problem is one ScenarioError line naming the file.
 
     ``speed`` / ``position`` name their columns; None uses ``speed`` / ``position`` if the header has them
     (a name given explicitly must be there). ``start`` / ``end`` are file times (default: the first and the
-    last row); ``until`` is in run time (see the module docstring)."""
+    last row); ``until`` is in run time (see the module docstring). ``label(key)`` names the setting of
+    ``key`` ("time", "start", ...) in messages (default: ``<where>.<key>``)."""
+    label = label or (lambda key: f"{where}.{key}")
     path = Path(path)
     name = str(path)
     if not path.is_file():
@@ -134,14 +135,14 @@ def load_recording(path: str | Path, where: str = "replay", *, time: str = TIME,
     if not explicit and (TIME not in header or (SPEED not in header and POSITION not in header)):
         raise ScenarioError(f"{where} = {name!r}: missing columns: the header {','.join(header)} must name "
                             f"'{TIME}' and '{SPEED}' [m/s] or '{POSITION}' [m]")
-    i_time = _column(header, time, where, name, "time")
-    i_speed = (_column(header, speed, where, name, "speed") if speed is not None
+    i_time = _column(header, time, label("time"), name)
+    i_speed = (_column(header, speed, label("speed"), name) if speed is not None
                else header.index(SPEED) if SPEED in header else None)
-    i_pos = (_column(header, position, where, name, "position") if position is not None
+    i_pos = (_column(header, position, label("position"), name) if position is not None
              else header.index(POSITION) if POSITION in header else None)
     if i_speed is None and i_pos is None:
         raise ScenarioError(f"{where} = {name!r}: missing columns: the header {','.join(header)} names no "
-                            f"speed [m/s] or position [m] column: set replay.speed or replay.position")
+                            f"speed [m/s] or position [m] column: name one ({label('speed')}, {label('position')})")
     cols = [(rows[0][i_time].strip(), i_time)] + [(rows[0][i].strip(), i) for i in (i_speed, i_pos) if i is not None]
     data = []
     for line, row in enumerate(rows[1:], start=2):
@@ -153,10 +154,10 @@ def load_recording(path: str | Path, where: str = "replay", *, time: str = TIME,
     if len(data) < 2:
         raise ScenarioError(f"{where} = {name!r}: needs at least 2 data rows, got {len(data)}")
     arr = np.array(data)
-    for j, (label, _) in enumerate(cols):
+    for j, (column, _) in enumerate(cols):
         bad = np.flatnonzero(~np.isfinite(arr[:, j]))
         if bad.size:
-            raise ScenarioError(f"{where} = {name!r}: line {bad[0] + 2}: {label} = {float(arr[bad[0], j])!r}: "
+            raise ScenarioError(f"{where} = {name!r}: line {bad[0] + 2}: {column} = {float(arr[bad[0], j])!r}: "
                                 f"must be finite (no NaN/inf)")
     t = arr[:, 0]
     step = np.diff(t)
@@ -169,10 +170,10 @@ def load_recording(path: str | Path, where: str = "replay", *, time: str = TIME,
     t0 = float(t[0]) if start is None else float(start)
     t1 = float(t[-1]) if end is None else float(end)
     if not t[0] - COVER_TOL <= t0 <= t[-1]:
-        raise ScenarioError(f"{where}.start = {t0:g}: must be within the file's time column "
+        raise ScenarioError(f"{label('start')} = {t0:g}: must be within the file's time column "
                             f"[{t[0]:g}, {t[-1]:g}] s")
     if not t0 < t1 <= t[-1] + COVER_TOL:
-        raise ScenarioError(f"{where}.end = {t1:g}: must be in (start, last row] = ({t0:g}, {t[-1]:g}] s")
+        raise ScenarioError(f"{label('end')} = {t1:g}: must be in (start, last row] = ({t0:g}, {t[-1]:g}] s")
     if v is not None and np.any(v < 0.0):
         i = int(np.flatnonzero(v < 0.0)[0])
         raise ScenarioError(f"{where} = {name!r}: line {i + 2}: speed = {v[i]:g}: must be >= 0 m/s")
@@ -184,7 +185,7 @@ def load_recording(path: str | Path, where: str = "replay", *, time: str = TIME,
         v = np.maximum(_derivative(x, t), 0.0)
     keep = t <= t1 + COVER_TOL
     if keep.sum() < 2:
-        raise ScenarioError(f"{where}.end = {t1:g}: keeps fewer than 2 rows of {name!r}")
+        raise ScenarioError(f"{label('end')} = {t1:g}: keeps fewer than 2 rows of {name!r}")
     return Recording(file=name, time=t[keep] - t0, speed=v[keep], column=SPEED if i_speed is not None else POSITION,
                      position=None if x is None else x[keep], start=t0, until=float(until))
 

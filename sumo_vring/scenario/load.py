@@ -13,6 +13,10 @@ from sumo_vring.scenario.model import Scenario
 from sumo_vring.scenario.parts import PRESET_PACKAGE, TABLE_KEYS, TOP_KEYS, LeadProfile
 
 
+#: tables of a vehicle entry that ``<vehicle id>.<table>.<key>`` sets one key of
+SUBTABLES = ("link", "replay", "initial", "headway_to")
+
+
 def preset_names() -> list[str]:
     """Names of the shipped presets (TOML files in sumo_vring/presets)."""
     return sorted(p.name[:-5] for p in resources.files(PRESET_PACKAGE).iterdir() if p.name.endswith(".toml"))
@@ -62,7 +66,8 @@ def apply_override(raw: dict[str, Any], item: str) -> None:
     """Apply one ``KEY=VALUE``: KEY is a top-level key, ``table.key`` or ``<vehicle id>.<parameter>``.
 
     ``lead.accel``, ``lead.sine_amplitude`` and ``lead.sine_omega`` set the [lead] table; another
-    ``lead.<key>`` (e.g. ``lead.replay``) sets the vehicle whose id is "lead"."""
+    ``lead.<key>`` (e.g. ``lead.replay``) sets the vehicle whose id is "lead". ``<vehicle id>.<table>.<key>``
+    sets one key of the vehicle's ``link``, ``replay``, ``initial`` or ``headway_to`` table."""
     if "=" not in item:
         raise ScenarioError(f"--set {item!r}: must be KEY=VALUE")
     key, text = (part.strip() for part in item.split("=", 1))
@@ -85,10 +90,12 @@ def set_path(raw: dict[str, Any], key: str, value: Any) -> None:
     if len(parts) == 2 and entries:
         entries[0][parts[1]] = value
         return
-    if len(parts) == 3 and entries and parts[1] == "link":
-        link = entries[0].setdefault("link", {})
-        if isinstance(link, dict):
-            link[parts[2]] = value
+    if len(parts) == 3 and entries and parts[1] in SUBTABLES:
+        table = entries[0].setdefault(parts[1], {})
+        if isinstance(table, str) and parts[1] == "replay":   # replay = "x.csv" is replay = { file = "x.csv" }
+            table = entries[0]["replay"] = {"file": table}
+        if isinstance(table, dict):
+            table[parts[2]] = value
             return
     ids = [str(e.get("id")) for e in raw.get("vehicles", [])]
     raise ScenarioError(f"unknown key {key!r}: must be one of {', '.join(k for k in TOP_KEYS if k not in TABLE_KEYS + ('vehicles',))}, "

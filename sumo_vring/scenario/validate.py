@@ -525,6 +525,9 @@ def _check_structure(sc: Scenario) -> None:
     if sc.duration < sc.step:
         raise ScenarioError(f"scenario.duration = {sc.duration:g}: must be at least one step ({sc.step:g} s)")
     for i, veh in enumerate(sc.vehicles):
+        if i == 0 and veh.initial is not None and veh.initial.headway is not None:
+            raise ScenarioError(f"vehicles[{veh.id}].initial.headway: the first vehicle is placed by position "
+                                f"(default 0), not by a headway: give initial.position")
         if veh.law is None:
             if veh.connected:
                 raise ScenarioError(f"vehicles[{veh.id}].connected: the lead has no controller to use it")

@@ -1,0 +1,185 @@
+"""Hostile input to the real-data features (issue 9): every new scenario key (initial, history, replay
+tables, collisions, power_limit, resistance, gamma, headway_to, speeds_from) through run_scenario.py, and the
+two new commands (python -m sumo_vring.compare, python -m sumo_vring.identify). Each case is one line naming
+the field or flag, exit 2, no traceback, and the whole work folder byte-identical after."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import harness
+import pytest
+from harness import ROOT, assert_refused
+
+harness.COMMANDS.setdefault("compare", ["-m", "sumo_vring.compare"])
+harness.COMMANDS.setdefault("identify", ["-m", "sumo_vring.identify"])
+
+DEMO_CSV = ROOT / "sumo_vring" / "presets" / "realdata-demo.csv"
+
+
+@pytest.fixture
+def workdir(tmp_path: Path) -> Path:
+    (tmp_path / "out" / "fig5-atc").mkdir(parents=True)
+    (tmp_path / "out" / "fig5-atc" / "summary.json").write_text('{"earlier": true}\n')
+    (tmp_path / "a_file").write_text("not a folder\n")
+    return tmp_path
+
+
+# (id, scenario, --set items, pattern naming the field)
+SET_CASES = [
+    ("collisions-unknown", "fig5-atc", ["collisions=halt"], r"scenario\.collisions"),
+    ("collisions-number", "fig5-atc", ["collisions=3"], r"scenario\.collisions"),
+    ("initial-word", "fig5-atc", ['cav.initial="recorded"'], r"vehicles\[cav\]\.initial"),
+    ("initial-speed-negative", "fig5-atc", ["cav.initial={speed=-1.0}"], r"initial\.speed"),
+    ("initial-speed-huge", "fig5-atc", ["cav.initial={speed=1e9}"], r"initial\.speed"),
+    ("initial-speed-above-lane", "fig5-atc", ["network.speed=30", "cav.initial={speed=35.0}"], r"initial\.speed"),
+    ("initial-headway-zero", "fig5-atc", ["cav.initial={headway=0.0}"], r"initial\.headway"),
+    ("initial-headway-and-position", "fig5-atc", ["cav.initial={headway=5.0, position=3.0}"], r"initial"),
+    ("initial-empty", "fig5-atc", ["cav.initial={}"], r"initial"),
+    ("initial-unknown-key", "fig5-atc", ["cav.initial={pace=3.0}"], r"initial.*pace"),
+    ("initial-recording-no-replay", "fig5-atc", ['cav.initial="recording"'], r"initial = 'recording'"),
+    ("initial-headway-of-lead", "fig5-atc", ["lead.initial={headway=10.0}"], r"vehicles\[lead\]\.initial\.headway"),
+    ("initial-position-huge", "fig5-atc", ["chv.initial={position=1e9}"], r"initial\.position"),
+    ("initial-positions-overlap", "fig5-atc", ["cav.initial={position=0.0}", "chv.initial={position=2.0}"],
+     r"vehicles\[chv\].*overlap"),
+    ("initial-and-perturbation", "fig5-atc", ['perturbation.vehicle="cav"', "cav.initial={speed=10.0}"],
+     r"perturbation\.vehicle"),
+    ("history-unknown", "fig5-atc", ['cav.history="none"'], r"vehicles\[cav\]\.history"),
+    ("history-default-unknown", "fig5-atc", ['automated.history="later"'], r"automated\.history"),
+    ("history-recording-no-replay", "fig5-atc", ['cav.history="recording"'], r"history = 'recording'"),
+    ("history-on-lead", "fig5-atc", ['lead.history="hold"'], r"vehicles\[lead\]\.history"),
+    ("power-limit-zero", "fig5-atc", ["cav.power_limit=0"], r"power_limit"),
+    ("power-limit-huge", "fig5-atc", ["cav.power_limit=1e9"], r"power_limit"),
+    ("power-limit-word", "fig5-atc", ['human.power_limit="fast"'], r"power_limit"),
+    ("power-limit-on-lead", "fig5-atc", ["lead.power_limit=10"], r"vehicles\[lead\]\.power_limit"),
+    ("resistance-word", "fig5-atc", ['cav.resistance="yes"'], r"resistance"),
+    ("resistance-on-lead", "fig5-atc", ["lead.resistance=true"], r"vehicles\[lead\]\.resistance"),
+    ("gamma-negative", "fig5-atc", ["cav.gamma=-0.1"], r"gamma"),
+    ("gamma-nan", "fig5-atc", ["cav.gamma=nan"], r"gamma"),
+    ("gamma-on-ovm", "fig5-atc", ["hv.gamma=0.2"], r"vehicles\[hv1\].*gamma"),
+    ("headway-to-human", "fig5-atc", ['hv.headway_to={vehicle="chv", offset=90.0}'], r"vehicles\[hv1\]\.headway_to"),
+    ("headway-to-no-offset", "fig5-atc", ['cav.headway_to={vehicle="chv"}'], r"headway_to"),
+    ("headway-to-ghost", "fig5-atc", ['cav.headway_to={vehicle="ghost", offset=90.0}'], r"headway_to.*ghost"),
+    ("headway-to-itself", "fig5-atc", ['cav.headway_to={vehicle="cav", offset=90.0}'], r"headway_to"),
+    ("headway-to-offset-huge", "fig5-atc", ['cav.headway_to={vehicle="chv", offset=1e9}'], r"headway_to\.offset"),
+    ("headway-to-not-table", "fig5-atc", ['cav.headway_to="chv"'], r"headway_to"),
+    ("headway-to-overlap", "fig5-atc", ['cav.headway_to={vehicle="chv", offset=5.0}'], r"vehicles\[cav\]\.headway_to"),
+    ("headway-to-default", "fig5-atc", ['automated.headway_to={vehicle="chv", offset=90.0}'], r"automated\.headway_to"),
+    ("speeds-from-length", "fig5-atc", ['cav.speeds_from=["hv1", "hv2"]'], r"speeds_from"),
+    ("speeds-from-ghost", "fig5-atc", ['cav.speeds_from=["ghost"]'], r"speeds_from.*ghost"),
+    ("speeds-from-itself", "fig5-atc", ['cav.speeds_from=["cav"]'], r"speeds_from"),
+    ("speeds-from-human", "fig5-atc", ['hv.speeds_from=["lead"]'], r"vehicles\[hv1\]\.speeds_from"),
+    ("speeds-from-twice", "ccc", ['av.speeds_from=["lead", "lead", "lead"]'], r"speeds_from"),
+    # replay tables (the demo's recordings)
+    ("replay-unknown-key", "realdata-demo", ["cav.replay.stop=3"], r"replay: unknown key 'stop'"),
+    ("replay-time-column", "realdata-demo", ['cav.replay.time="clock"'], r"vehicles\[cav\]\.replay\.time"),
+    ("replay-speed-column", "realdata-demo", ['cav.replay.speed="nope"'], r"vehicles\[cav\]\.replay\.speed"),
+    ("replay-position-empty", "realdata-demo", ['cav.replay.position=""'], r"replay\.position"),
+    ("replay-start-early", "realdata-demo", ["cav.replay.start=100"], r"replay\.start"),
+    ("replay-start-word", "realdata-demo", ['cav.replay.start="x"'], r"replay\.start"),
+    ("replay-end-before-start", "realdata-demo", ["lead.replay.end=3604"], r"replay\.end"),
+    ("replay-end-late", "realdata-demo", ["lead.replay.end=4000"], r"replay\.end"),
+    ("replay-end-short", "realdata-demo", ["lead.replay.end=3640"], r"vehicles\[lead\]\.replay.*covers 35 s"),
+    ("replay-until-negative", "realdata-demo", ["cav.replay.until=-1"], r"replay\.until"),
+    ("replay-until-on-lead", "realdata-demo", ["lead.replay.until=5"], r"vehicles\[lead\]\.replay\.until"),
+    ("replay-file-empty", "realdata-demo", ['cav.replay.file=""'], r"replay\.file"),
+    ("replayed-initial-speed", "realdata-demo", ["cav.initial={speed=20.0}"], r"vehicles\[cav\]\.initial\.speed"),
+    ("recorded-history-too-short", "realdata-demo", ["cav.replay.start=3600.2", "lead.replay.start=3600.2",
+                                                     "hv.replay.start=3600.2"], r"history = 'recording'"),
+    ("recording-too-short", "realdata-demo", ["duration=70"], r"covers .*: must reach duration = 70 s"),
+    ("initial-as-default", "realdata-demo", ['human.initial="recording"'], r"human\.initial"),
+]
+
+
+@pytest.mark.parametrize("case, scenario, sets, pattern", SET_CASES, ids=[c[0] for c in SET_CASES])
+def test_bad_real_data_keys_are_refused(workdir, case, scenario, sets, pattern):
+    args = [scenario, "--out", "out", "--no-plots"]
+    for item in sets:
+        args += ["--set", item]
+    assert_refused("run", args, pattern, workdir)
+
+
+def test_a_straight_road_without_a_lead_or_virtual_headway_is_refused(workdir):
+    path = workdir / "inputs" / "nolead.toml"
+    path.parent.mkdir()
+    path.write_text('[[vehicles]]\nid = "a"\nrole = "AV"\n[[vehicles]]\nid = "b"\nrole = "HV"\n')
+    assert_refused("run", [str(path), "--out", "out"], r"vehicles: .*lead.*headway_to", workdir)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# compare and identify
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory) -> Path:
+    """A run folder of the worked example (array engine)."""
+    top = tmp_path_factory.mktemp("demo")
+    proc = subprocess.run([sys.executable, str(ROOT / "run_scenario.py"), "realdata-demo", "--engine", "array",
+                           "--no-plots", "--out", str(top)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return top / "realdata-demo"
+
+
+@pytest.fixture
+def cmpdir(workdir: Path, demo_run: Path) -> Path:
+    shutil.copytree(demo_run, workdir / "run")
+    shutil.copy(DEMO_CSV, workdir / "rec.csv")
+    (workdir / "empty").mkdir()
+    (workdir / "broken").mkdir()
+    (workdir / "broken" / "trajectories.csv").write_bytes(b"\x00\xff garbage\n1,2\n")
+    (workdir / "garbage.csv").write_bytes(b"\x89PNG\r\n\x00\x00")
+    return workdir
+
+
+COLUMNS = ["--time", "time_s", "--speed", "cav_speed_mps", "--position", "cav_position_m", "--start", "3605"]
+COMPARE_CASES = [
+    ("run-dir-missing", ["nowhere", "rec.csv", "--vehicle", "cav"], r"RUN_DIR"),
+    ("run-dir-is-file", ["a_file", "rec.csv", "--vehicle", "cav"], r"RUN_DIR"),
+    ("run-dir-empty", ["empty", "rec.csv", "--vehicle", "cav"], r"RUN_DIR .*trajectories"),
+    ("run-dir-broken", ["broken", "rec.csv", "--vehicle", "cav"], r"trajectories\.csv"),
+    ("vehicle-unknown", ["run", "rec.csv", "--vehicle", "ghost", *COLUMNS], r"--vehicle 'ghost'"),
+    ("vehicle-path", ["run", "rec.csv", "--vehicle", "../x", *COLUMNS], r"--vehicle"),
+    ("vehicle-missing", ["run", "rec.csv", *COLUMNS], r"--vehicle"),
+    ("recording-missing", ["run", "nope.csv", "--vehicle", "cav", *COLUMNS], r"RECORDING = 'nope\.csv'"),
+    ("recording-garbage", ["run", "garbage.csv", "--vehicle", "cav"], r"RECORDING"),
+    ("time-column", ["run", "rec.csv", "--vehicle", "cav", "--time", "clock"], r"--time = 'clock'"),
+    ("speed-column", ["run", "rec.csv", "--vehicle", "cav", "--time", "time_s", "--speed", "v"], r"--speed = 'v'"),
+    ("start-early", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS[:-1], "10"], r"--start"),
+    ("start-nan", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS[:-1], "nan"], r"--start"),
+    ("window-reversed", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--window", "10", "5"], r"--window"),
+    ("window-after-run", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--window", "100", "200"], r"--window"),
+    ("out-is-file", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--out", "a_file"], r"--out"),
+    ("out-under-file", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--out", "a_file/x"], r"--out"),
+]
+
+
+@pytest.mark.parametrize("case, args, pattern", COMPARE_CASES, ids=[c[0] for c in COMPARE_CASES])
+def test_bad_compare_input_is_refused(cmpdir, case, args, pattern):
+    assert_refused("compare", args, pattern, cmpdir)
+
+
+FIT = ["--recording", str(DEMO_CSV), "--time", "time_s", "--speed", "cav_speed_mps", "--start", "3605"]
+IDENTIFY_CASES = [
+    ("scenario-unknown", ["nope", "--vehicle", "cav", "--fit", "alpha", *FIT], r"nope"),
+    ("vehicle-unknown", ["realdata-demo", "--vehicle", "ghost", "--fit", "alpha", *FIT], r"--vehicle 'ghost'"),
+    ("vehicle-lead", ["realdata-demo", "--vehicle", "lead", "--fit", "alpha", *FIT], r"--vehicle 'lead'"),
+    ("vehicle-replayed", ["realdata-demo", "--vehicle", "hv", "--fit", "alpha", *FIT], r"--vehicle 'hv'.*until"),
+    ("fit-unknown", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha,grip", *FIT], r"--fit 'grip'"),
+    ("fit-empty", ["realdata-demo", "--vehicle", "cav", "--fit", ",", *FIT], r"--fit"),
+    ("fit-twice", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha,alpha", *FIT], r"--fit"),
+    ("fit-unset", ["fig5-atc", "--vehicle", "cav", "--fit", "power_limit", *FIT], r"--fit 'power_limit'"),
+    ("engine-unknown", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", "--engine", "warp", *FIT], r"--engine"),
+    ("window-reversed", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", "--window", "5", "1", *FIT],
+     r"--window"),
+    ("recording-missing", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", "--recording", "nope.csv"],
+     r"--recording = 'nope\.csv'"),
+    ("speed-column", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", *FIT[:4], "--speed", "v"],
+     r"--speed = 'v'"),
+    ("set-bad", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", "--set", "cav.alpha=-1", *FIT], r"alpha"),
+]
+
+
+@pytest.mark.parametrize("case, args, pattern", IDENTIFY_CASES, ids=[c[0] for c in IDENTIFY_CASES])
+def test_bad_identify_input_is_refused(workdir, case, args, pattern):
+    assert_refused("identify", args, pattern, workdir)
