@@ -12,7 +12,7 @@ References, and where each comes from:
   sat of 0, of u(0), or of the recorded acceleration (np.gradient of the file, interpolated), exactly;
 * identify: a recording of our model with known parameters, degraded like field data (10 Hz, drop-outs
   of 0.2-0.7 s, speed noise 0.05 m/s, position noise 0.2 m); the estimates must lie within 3 of their
-  stated standard errors (measured over seeds 1-9: 34 of 36 within 2, the largest 2.8);
+  stated standard errors (measured over seeds 0-9: 38 of 40 within 2, the largest 2.8);
 * compare: every number equals the same formula computed here with numpy from the CSV files.
 """
 
@@ -352,3 +352,16 @@ def test_the_shipped_demo_recording_is_what_the_tool_makes(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert out.read_text() == (ROOT / "sumo_vring" / "presets" / "realdata-demo.csv").read_text(), \
         "sumo_vring/presets/realdata-demo.csv is stale: rerun tools/make_realdata_demo.py"
+
+
+def test_every_real_data_key_is_documented():
+    from sumo_vring.scenario.validate import REPLAY_KEYS
+    text = (ROOT / "docs" / "scenarios.md").read_text(encoding="utf-8")
+    keys = ("collisions", "initial", "history", "headway_to", "speeds_from", "power_limit", "resistance",
+            *REPLAY_KEYS, "stop", "report", "zero", "hold", "recording", "vehicle", "offset")
+    missing = [k for k in keys if f"`{k}`" not in text and f'"{k}"' not in text]
+    assert not missing, f"docs/scenarios.md does not name {missing}"
+    page = (ROOT / "docs" / "real-data.md").read_text(encoding="utf-8")
+    for command in ("bash dev.sh run realdata-demo", "python -m sumo_vring.compare", "python -m sumo_vring.identify"):
+        assert command in page
+    assert "docs/real-data.md" in (ROOT / "README.md").read_text(encoding="utf-8")

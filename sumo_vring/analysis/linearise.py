@@ -66,6 +66,9 @@ def linearise(law, v_star: float) -> LinearLink:
     state. The law's parameters may be arrays (from :func:`unchecked`): the coefficients are then arrays."""
     if not np.isfinite(v_star) or v_star <= 0.0:
         raise AnalysisError(f"v_star = {v_star!r}: must be a speed > 0 m/s")
+    if getattr(law, "ACCEL_FEEDBACK", False) and np.any(np.asarray(law.gamma) != 0.0):
+        raise AnalysisError(f"{type(law).__name__}.gamma = {law.gamma!r}: acceleration feedback (a neutral delay "
+                            f"term) is not part of the linear analysis: analyse it with gamma = 0")
     h0 = np.asarray(law.equilibrium_headway(v_star), dtype=float)
     na, nb = int(law.n_ahead), int(law.n_connected)
     ahead = [v_star] * na

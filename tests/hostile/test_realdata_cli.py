@@ -183,3 +183,12 @@ IDENTIFY_CASES = [
 @pytest.mark.parametrize("case, args, pattern", IDENTIFY_CASES, ids=[c[0] for c in IDENTIFY_CASES])
 def test_bad_identify_input_is_refused(workdir, case, args, pattern):
     assert_refused("identify", args, pattern, workdir)
+
+
+def test_the_analysis_refuses_acceleration_feedback(workdir):
+    text = (ROOT / "sumo_vring" / "presets" / "fig5-atc.toml").read_text().replace("law = \"atc\"",
+                                                                                   "law = \"atc\"\ngamma = 0.3")
+    assert "gamma = 0.3" in text
+    path = workdir / "gamma.toml"
+    path.write_text(text)
+    assert_refused("analysis", ["point", "--scenario", str(path), "--omega", "0.5"], r"ATC\.gamma = 0\.3", workdir)
