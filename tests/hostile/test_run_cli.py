@@ -7,10 +7,12 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
-from harness import EXIT_FOR, ROOT, assert_one_line, assert_refused, command, interrupt, leftovers, run, snapshot
+from harness import (EXIT_FOR, ROOT, Result, assert_one_line, assert_refused, command, interrupt, leftovers, run,
+                     snapshot)
 
 SHORT = ["--set", "duration=2", "--no-plots"]
 
@@ -222,8 +224,15 @@ def test_interrupt_keeps_finished_runs_and_the_old_folder(workdir):
     quick = write(workdir, "quick.toml", fig1a.replace("duration = 60.0", "duration = 2.0"))
     long = write(workdir, "fig5-atc.toml", (ROOT / "sumo_vring/presets/fig5-atc.toml").read_text()
                  .replace("duration = 60.0", "duration = 3000.0"))
-    res = interrupt("run", [quick, long, "--out", "out", "--no-plots"], workdir, signal.SIGINT, after=12.0)
-    assert_one_line(res, r"interrupted: 1 finished run\(s\) kept in out: quick", code=130)
+    proc = subprocess.Popen(command("run", quick, long, "--out", "out", "--no-plots"), cwd=workdir,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = proc.stdout.readline()          # printed when the quick run's folder is in place
+    assert first.startswith("quick: ok"), first
+    time.sleep(1.0)                         # the long run is under way
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert_one_line(Result(proc.returncode, out, err), r"interrupted: 1 finished run\(s\) kept in out: quick",
+                    code=130)
     assert snapshot(workdir / "out/fig5-atc") == before   # the earlier run is not replaced by a half run
     assert leftovers(workdir / "out") == []
 
