@@ -22,6 +22,7 @@ from sumo_vring import engines
 from sumo_vring.chain import Chain
 from sumo_vring.connectivity import V2X
 from sumo_vring.dynamics import DelayLine, ballistic_step, saturate
+from sumo_vring.engines import kernel
 from sumo_vring.engines.array import ArrayEngine
 from sumo_vring.prepare import PreparedRun, prepare_run
 from sumo_vring.recorder import Recorder, RunSummary, Sink
@@ -218,9 +219,21 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float, *, record_
     if sink is not None and hasattr(sink, "bind_modes"):   # the per-step modes of V2X-linked vehicles
         sink.bind_modes(v2x)
     collisions = Collisions(sc, chain, replays) if sc.collisions == "report" or replays else None
+    fast = kernel.single_run(model, sc.energy, model.lead_accel, K, dt, collisions)
     w = np.zeros(n)
     for k in range(rows):
         s, v = eng.read()
+        if fast is not None:   # the same step compiled (sumo_vring.engines.kernel, optional numba)
+            h, u, a_real, s_next, v_next, w, ended = fast.step(k, s, v)
+            rec.record(k, s, v, u, a_real, h, w)
+            if ended:          # the recorder's own check says why (and must agree)
+                rec.check(k, h[None], s, v, u, s_next, v_next)
+                if rec.any_alive:
+                    raise RuntimeError(f"step {k}: the compiled loop ended the run, the recorder's check did not")
+            if k == K or not rec.any_alive:
+                break
+            eng.advance(s_next, v_next)
+            continue
         with np.errstate(over="ignore", invalid="ignore"):   # an overflow is reported as "unstable"
             h, u, a_real, s_next, v_next = model.step(k, s, v)
         rec.record(k, s, v, u, a_real, h, w)

@@ -56,9 +56,8 @@ class CappedEngine(se.SumoEngine):
 
     def advance(self, s_next, v_next):
         if self._k >= 30:
-            sent = np.array(v_next)
-            sent[3] -= 0.1
-            set_speed, self._set_speed = self._set_speed, lambda vid, v, it=iter(sent.tolist()): set_speed(vid, next(it))
+            set_speed = self._set_speed
+            self._set_speed = lambda vid, v: set_speed(vid, v - 0.1 if vid == "hv2" else v)
             try:
                 super().advance(s_next, v_next)
             finally:
@@ -72,9 +71,27 @@ def test_a_speed_sumo_did_not_apply_fails_at_the_next_check():
     assert sc.ids[3] == "hv2" and sc.v_star == 20.0
     with pytest.raises(se.SumoDivergence, match=r"vehicles\[hv2\]: SUMO's speed 19\.9\d* m/s differs from "
                                                 r"the commanded 20\.0\d* m/s at t = 0\.4 s"):
-        _run(sc, CappedEngine, verify_every=40)
+        _run(sc, CappedEngine, verify_every=40, resend=True)
     with pytest.raises(se.SumoDivergence, match=r"at t = 0\.31 s"):   # checked every step: at once
-        _run(sc, CappedEngine, verify_every=1)
+        _run(sc, CappedEngine, verify_every=1, resend=True)
+
+
+@pytest.mark.parametrize("name", ["fig5-atc", "ring-acc"])
+def test_unchanged_speeds_need_no_command(name):
+    # a speed set stays in force: sending only the changed ones gives the run of sending all, bit for bit
+    sc = load_scenario(name, ["duration=10"])
+    run = prepare_run(sc)
+    sent = {}
+    for resend in (False, True):
+        eng = se.SumoEngine(run, resend=resend, verify_every=1)
+        eng.start(run.s0, run.v0)
+        try:
+            sent[resend] = (run_steps(sc, run.chain, eng, run.v_star), eng.sent)
+        finally:
+            eng.close()
+    (a, n_a), (b, n_b) = sent[False], sent[True]
+    assert np.array_equal(a.position, b.position) and np.array_equal(a.speed, b.speed)
+    assert n_b == 1000 * len(sc.vehicles) and n_a < n_b
 
 
 def test_verify_every_is_checked():

@@ -172,26 +172,27 @@ def _fmax0(x):
     return x if (x != x or x > 0.0) else 0.0
 
 
-def _run(K, dt, s, v, w, lead_a, has_lead, leader, wrap, length, a_min, a_max, d, f, size, a_r, c_r, real,
-         p_kind, p_quad, p_refc, p_ahead1, alpha, beta, h_st, h_go, v_max, v_ref, src, gain, nterm,
-         record, out, min_v, min_h, status, last, h_end):
-    """The batch loop (see the module docstring); fills ``out`` [6, rows, runs, n] if ``record``.
+def _run(k0, k1, K, dt, s, v, w, lead_a, has_lead, leader, wrap, length, a_min, a_max, d, f, size, a_r, c_r,
+         real, p_kind, p_quad, p_refc, p_ahead1, alpha, beta, h_st, h_go, v_max, v_ref, src, gain, nterm,
+         record, out, min_v, min_h, status, last, h_end, bufs, h_o, u_o, a_o, s1_o, v1_o):
+    """Steps k0 .. k1 - 1 (at most K) of every run still going (``status`` 0; see the module docstring).
 
-    Runs are independent (every numpy operation is elementwise over runs), so each run goes through all its
-    steps in turn: its state and delay line stay in the processor's cache."""
+    ``s, v, w`` [runs, n] are the state at t_k0 and become the state after the last step; ``bufs`` [runs,
+    size, n] are the delay lines (zero before step 0); ``h_o .. v1_o`` [runs, n] hold h, u, a_realised,
+    s_next, v_next of the last step; ``out`` [6, rows, runs, n] every step if ``record``. A run that ends
+    (collision, non-finite state) keeps its state of that step. Runs are independent (every numpy operation
+    is elementwise over runs), so each run goes through its steps in turn: its state and delay line stay
+    in the processor's cache. The batch engine calls this once for the whole run, the single-run loop once
+    per step."""
     R, n = s.shape
-    buf = np.zeros((size, n))
-    h = np.empty(n)
-    u = np.empty(n)
-    a = np.empty(n)
-    s1 = np.empty(n)
-    v1 = np.empty(n)
     half = 0.5 * dt
     for r in range(R):
-        buf[:] = 0.0
+        if status[r] != OK:
+            continue
+        buf, h, u, a, s1, v1 = bufs[r], h_o[r], u_o[r], a_o[r], s1_o[r], v1_o[r]
         sr, vr, wr = s[r], v[r], w[r]
-        slot = -1
-        for k in range(K + 1):
+        slot = k0 % size - 1
+        for k in range(k0, min(k1, K + 1)):
             slot = slot + 1 if slot + 1 < size else 0     # k % size, without a division per step
             for i in range(n):
                 h[i] = sr[leader[i]] + wrap[r, i] - sr[i] - length[r, i]
@@ -295,25 +296,66 @@ if numba is not None:
     _run = numba.njit(cache=True, nogil=True, error_model="numpy")(_run)
 
 
+class Loop:
+    """The compiled loop of one StepModel over arrays [runs, n] (see :func:`_run`): the arguments packed once."""
+
+    def __init__(self, p: Plan, model, energy, runs: int, lead_a, real, K: int, dt: float, record: bool):
+        chain, R, n = model.chain, runs, model.chain.n
+        shape = (R, n)
+        full = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), shape))
+        per_run = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float).reshape(-1), (R,)))
+        lead = np.zeros((K + 1, R)) if lead_a is None else np.ascontiguousarray(
+            np.broadcast_to(np.asarray(lead_a, dtype=float).reshape(K + 1, -1), (K + 1, R)))
+        self.K, self.dt, self.record = K, dt, record
+        self.out = np.full((6, K + 1, R, n), np.nan) if record else np.zeros((6, 1, 1, 1))
+        self.min_v, self.min_h = np.full(shape, np.inf), np.full(shape, np.inf)
+        self.status, self.last = np.zeros(R, dtype=np.int64), np.full(R, K, dtype=np.int64)
+        self.h_end = np.full(shape, np.nan)
+        size = int(model.delay.size)
+        self.bufs = np.zeros((R, size, n))
+        self.h, self.u, self.a, self.s1, self.v1 = (np.full(shape, np.nan) for _ in range(5))
+        real_ = np.ones(shape, dtype=np.bool_) if real is None else np.ascontiguousarray(real)
+        self._model = (lead, bool(chain.has_lead), np.asarray(chain.leader, dtype=np.int64), full(chain.wrap),
+                       full(chain.lengths), full(chain.a_min), full(chain.a_max),
+                       np.asarray(model.delay.d, dtype=np.int64), np.asarray(model.delay.f, dtype=float), size,
+                       per_run(energy.a_r), per_run(energy.c_r), real_, p.kind, p.quad, p.refc, p.ahead1, p.alpha,
+                       p.beta, p.h_st, p.h_go, p.v_max, p.v_ref, p.src, p.gain, p.nterm, bool(record), self.out,
+                       self.min_v, self.min_h, self.status, self.last, self.h_end, self.bufs, self.h, self.u,
+                       self.a, self.s1, self.v1)
+
+    def steps(self, k0: int, k1: int, s: np.ndarray, v: np.ndarray, w: np.ndarray) -> None:
+        """Steps k0 .. k1 - 1: ``s, v, w`` [runs, n] (float64, C order) are updated in place."""
+        _run(k0, k1, self.K, self.dt, s, v, w, *self._model)
+
+
 def run(p: Plan, model, energy, s: np.ndarray, v: np.ndarray, lead_a, real, K: int, dt: float, record: bool):
-    """Run the batch loop compiled: returns (w, min_v, min_h, status codes, last steps, h at the end, out)."""
-    chain, R, n = model.chain, s.shape[0], s.shape[1]
-    shape = (R, n)
-    full = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), shape))
-    per_run = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float).reshape(-1), (R,))) \
-        if np.ndim(x) else np.full(R, float(x))
-    lead = np.zeros((K + 1, R)) if lead_a is None else np.ascontiguousarray(
-        np.broadcast_to(np.asarray(lead_a, dtype=float).reshape(K + 1, -1), (K + 1, R)))
-    out = np.full((6, K + 1, R, n), np.nan) if record else np.zeros((6, 1, 1, 1))
-    w = np.zeros(shape)
-    min_v, min_h = np.full(shape, np.inf), np.full(shape, np.inf)
-    status, last = np.zeros(R, dtype=np.int64), np.full(R, K, dtype=np.int64)
-    h_end = np.full(shape, np.nan)
-    real_ = np.ones(shape, dtype=np.bool_) if real is None else np.ascontiguousarray(real)
-    s, v = np.array(s, dtype=float), np.array(v, dtype=float)
-    _run(K, dt, s, v, w, lead, bool(chain.has_lead), np.asarray(chain.leader, dtype=np.int64), full(chain.wrap),
-         full(chain.lengths), full(chain.a_min), full(chain.a_max), np.asarray(model.delay.d, dtype=np.int64),
-         np.asarray(model.delay.f, dtype=float), int(model.delay.size), per_run(energy.a_r), per_run(energy.c_r),
-         real_, p.kind, p.quad, p.refc, p.ahead1, p.alpha, p.beta, p.h_st, p.h_go, p.v_max, p.v_ref, p.src, p.gain,
-         p.nterm, bool(record), out, min_v, min_h, status, last, h_end)
-    return w, min_v, min_h, status, last, h_end, (out if record else None)
+    """The whole batch loop compiled: (w, min_v, min_h, status codes, last steps, h at the end, out)."""
+    R = s.shape[0]
+    loop = Loop(p, model, energy, R, lead_a, real, K, dt, record)
+    s, v, w = np.array(s, dtype=float), np.array(v, dtype=float), np.zeros(s.shape)
+    loop.steps(0, K + 1, s, v, w)
+    return w, loop.min_v, loop.min_h, loop.status, loop.last, loop.h_end, (loop.out if record else None)
+
+
+class SingleRun:
+    """The compiled step of the single-run loop (:func:`sumo_vring.loop.run_steps`): one call per step."""
+
+    def __init__(self, p: Plan, model, energy, lead_a, K: int, dt: float):
+        self.loop = Loop(p, model, energy, 1, lead_a, None, K, dt, False)
+        self.w = np.zeros((1, model.chain.n))
+
+    def step(self, k: int, s: np.ndarray, v: np.ndarray):
+        """(h, u, a_realised, s_next, v_next, w_k, ended) of step k from the snapshot (s, v); w_k is the
+        energy at t_k (what step k records)."""
+        loop = self.loop
+        w_k = self.w[0].copy()
+        loop.steps(k, k + 1, np.array(s, dtype=float)[None], np.array(v, dtype=float)[None], self.w)
+        return loop.h[0], loop.u[0], loop.a[0], loop.s1[0], loop.v1[0], w_k, bool(loop.status[0] != OK)
+
+
+def single_run(model, energy, lead_a, K: int, dt: float, collisions=None) -> SingleRun | None:
+    """The compiled step of a single run's StepModel, or None where it is not that model (see :func:`plan`)."""
+    if collisions is not None:
+        return None
+    p = plan(model, energy, 1)
+    return None if p is None else SingleRun(p, model, energy, lead_a, K, dt)

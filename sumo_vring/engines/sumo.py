@@ -9,8 +9,10 @@ Data crosses the boundary once per step in each direction, and only what SUMO de
 (an in-process call costs well under a microsecond) the odometers are read with the raw getter
 ``_libsumo.vehicle_getDistance`` mapped over all ids (~0.2 us a call; the ``libsumo.vehicle`` wrappers
 double that, and subscriptions measured slower still and slow down ``simulationStep``), and the speeds go
-back with the raw ``vehicle_setSpeed``. Speeds are not read back: with speed mode 0 SUMO applies the
-commanded speed exactly (measured: bit for bit), so the speed of step k + 1 is the one commanded at step k.
+back with the raw ``vehicle_setSpeed``, only where they changed: a speed set stays in force until the next
+``setSpeed`` (a vehicle at equilibrium, a = 0 exactly, needs no new command; ``resend=True`` sends every
+speed every step, the worst case, for benchmarks). Speeds are not read back: with speed mode 0 SUMO applies
+the commanded speed exactly (measured: bit for bit), so the speed of step k + 1 is the one commanded at step k.
 Every ``verify_every`` steps (default :data:`VERIFY_EVERY`; 1 = every step) the engine reads SUMO's
 speeds anyway and raises :class:`SumoDivergence` if one differs from the command by more than
 :data:`SPEED_TOLERANCE`. Through TraCI (a socket round trip per call) one ``getAllSubscriptionResults()``
@@ -86,7 +88,8 @@ class SumoEngine:
     """Moves the chain in SUMO. ``api`` is the libsumo module (default) or traci (for --gui / comparison)."""
 
     def __init__(self, run: PreparedRun, *, api: Any = None, gui: bool = False,
-                 fcd_file: Path | None = None, extra_args: tuple[str, ...] = (), verify_every: int = VERIFY_EVERY):
+                 fcd_file: Path | None = None, extra_args: tuple[str, ...] = (), verify_every: int = VERIFY_EVERY,
+                 resend: bool = False):
         if api is None:
             import traci
             import libsumo
@@ -94,11 +97,13 @@ class SumoEngine:
         if isinstance(verify_every, bool) or not isinstance(verify_every, int) or verify_every < 1:
             raise ValueError(f"verify_every = {verify_every!r}: must be an integer >= 1 (steps)")
         self.api = api
-        self.verify_every = verify_every
+        self.verify_every, self.resend = verify_every, resend
+        self.sent = 0   # speeds sent through setSpeed (for benchmarks)
         self.run = run
         self.sc, self.road, self.chain = run.scenario, run.road, run.chain
         self.gui, self.fcd_file, self.extra_args = gui, fcd_file, extra_args
         self.ids = list(run.scenario.ids)
+        self._id_array = np.array(self.ids, dtype=object)
         self.s_start = np.zeros(run.chain.n)
         self.odo_start = np.zeros(run.chain.n)
         self._open = False
@@ -203,6 +208,7 @@ class SumoEngine:
                 v = self._v_cmd
                 if v is None or self._k % self.verify_every == 0:
                     v = self._verified(v)
+                v = v.copy()   # the caller's: the engine compares the next command with its own
         except (KeyError, self._error_types()) as exc:
             raise RuntimeError(f"a vehicle left the SUMO network: {exc}") from None
         return self.s_start + (odo - self.odo_start), v
@@ -225,7 +231,18 @@ class SumoEngine:
 
     def advance(self, s_next: np.ndarray, v_next: np.ndarray) -> None:
         """Command the speeds of the next step and let SUMO move (positions come from SUMO)."""
-        deque(map(self._set_speed, self.ids, v_next.tolist()), maxlen=0)
+        v_next = np.asarray(v_next, dtype=float)
+        if self._v_cmd is None or self.resend or self.subscribe:
+            ids, speeds = self.ids, v_next.tolist()
+        else:
+            changed = v_next != self._v_cmd    # the others keep the speed set before (see the module docstring)
+            if changed.all():
+                ids, speeds = self.ids, v_next.tolist()
+            else:
+                idx = np.flatnonzero(changed)
+                ids, speeds = self._id_array[idx].tolist(), v_next[idx].tolist()
+        deque(map(self._set_speed, ids, speeds), maxlen=0)
+        self.sent += len(ids)
         self._step()
         self._k += 1
         self._v_cmd = np.array(v_next, dtype=float) if self.takeover else None   # what SUMO now drives at
