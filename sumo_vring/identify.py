@@ -14,7 +14,8 @@ starting point, and each stays within its bounds of ``docs/limits.md`` (a delay 
 
 The fit is nonlinear least squares (``scipy.optimize.least_squares``, trust region reflective, bounded):
 the residuals are v_sim(t_i) - v_rec(t_i) on the recording's own samples t_i inside ``--window`` (run
-time; default the whole run), the run interpolated linearly to them. Delays are continuous: a delay that
+time; default: from the vehicle's ``replay.until``, if it has one, to the end of the run), the run
+interpolated linearly to them. Delays are continuous: a delay that
 is not a whole number of steps interpolates the delay line linearly (:mod:`sumo_vring.dynamics`), so the
 residuals are continuous in it. Every run of the fit goes on through collisions (``collisions =
 "report"``), so every sample has a residual.
@@ -176,7 +177,8 @@ def identify(raw: dict[str, Any], base_dir, vehicle: str, names: Sequence[str], 
     if not any(e.get("id") == vehicle for e in raw.get("vehicles", [])):
         raise DataError(f"--vehicle {vehicle!r}: a member of a count group or a composition: give it its own "
                         f"[[vehicles]] entry to fit it alone")
-    lo, hi = (0.0, sc.duration) if window is None else (window[0], min(window[1], sc.duration))
+    replayed_until = 0.0 if veh.replay is None else min(veh.replay.until, sc.duration)
+    lo, hi = (replayed_until, sc.duration) if window is None else (window[0], min(window[1], sc.duration))
     keep = (rec.time >= lo - 1e-9) & (rec.time <= hi + 1e-9)
     t, v_rec = rec.time[keep], rec.speed[keep]
     if t.size <= len(params):

@@ -365,3 +365,17 @@ def test_every_real_data_key_is_documented():
     for command in ("bash dev.sh run realdata-demo", "python -m sumo_vring.compare", "python -m sumo_vring.identify"):
         assert command in page
     assert "docs/real-data.md" in (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def test_identify_on_sumo_gives_the_numpy_engines_fit(tmp_path):
+    _synthetic(tmp_path, seed=5)
+    rep = lambda v, **kw: {"file": "rec.csv", "speed": f"{v}_speed", "start": 1001.0, **kw}
+    study = {"name": "study", "duration": 20.0, "step": 0.1, "vehicles": [
+        {"id": "lead", "role": "lead", "replay": rep("lead")},
+        {"id": "cav", "role": "AV", "law": "acc", "power_limit": 10.0, "replay": rep("cav", until=1.0),
+         "history": "recording"}]}
+    rec = load_recording(tmp_path / "rec.csv", speed="cav_speed", start=1001.0)
+    fits = [identify(study, tmp_path, "cav", ["alpha", "beta"], rec, engine=e).as_json() for e in ("batch", "sumo")]
+    assert fits[0]["samples"] == fits[1]["samples"] == int(np.sum((rec.time >= 1.0 - 1e-9) & (rec.time <= 20.0)))
+    for name in ("alpha", "beta"):   # SUMO follows eq. (dyn) to ~1e-12 m: the same fit
+        assert fits[1]["estimates"][name] == pytest.approx(fits[0]["estimates"][name], rel=1e-6)
