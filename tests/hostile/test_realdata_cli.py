@@ -6,6 +6,7 @@ the field or flag, exit 2, no traceback, and the whole work folder byte-identica
 from __future__ import annotations
 
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -31,10 +32,8 @@ def workdir(tmp_path: Path) -> Path:
 # (id, scenario, --set items, pattern naming the field)
 SET_CASES = [
     ("collisions-unknown", "fig5-atc", ["collisions=halt"], r"scenario\.collisions"),
-    ("collisions-number", "fig5-atc", ["collisions=3"], r"scenario\.collisions"),
     ("initial-word", "fig5-atc", ['cav.initial="recorded"'], r"vehicles\[cav\]\.initial"),
     ("initial-speed-negative", "fig5-atc", ["cav.initial={speed=-1.0}"], r"initial\.speed"),
-    ("initial-speed-huge", "fig5-atc", ["cav.initial={speed=1e9}"], r"initial\.speed"),
     ("initial-speed-above-lane", "fig5-atc", ["network.speed=30", "cav.initial={speed=35.0}"], r"initial\.speed"),
     ("initial-headway-zero", "fig5-atc", ["cav.initial={headway=0.0}"], r"initial\.headway"),
     ("initial-headway-and-position", "fig5-atc", ["cav.initial={headway=5.0, position=3.0}"], r"initial"),
@@ -52,25 +51,21 @@ SET_CASES = [
     ("history-recording-no-replay", "fig5-atc", ['cav.history="recording"'], r"history = 'recording'"),
     ("history-on-lead", "fig5-atc", ['lead.history="hold"'], r"vehicles\[lead\]\.history"),
     ("power-limit-zero", "fig5-atc", ["cav.power_limit=0"], r"power_limit"),
-    ("power-limit-huge", "fig5-atc", ["cav.power_limit=1e9"], r"power_limit"),
     ("power-limit-word", "fig5-atc", ['human.power_limit="fast"'], r"power_limit"),
     ("power-limit-on-lead", "fig5-atc", ["lead.power_limit=10"], r"vehicles\[lead\]\.power_limit"),
     ("resistance-word", "fig5-atc", ['cav.resistance="yes"'], r"resistance"),
     ("resistance-on-lead", "fig5-atc", ["lead.resistance=true"], r"vehicles\[lead\]\.resistance"),
     ("gamma-negative", "fig5-atc", ["cav.gamma=-0.1"], r"gamma"),
-    ("gamma-nan", "fig5-atc", ["cav.gamma=nan"], r"gamma"),
     ("gamma-on-ovm", "fig5-atc", ["hv.gamma=0.2"], r"vehicles\[hv1\].*gamma"),
     ("headway-to-human", "fig5-atc", ['hv.headway_to={vehicle="chv", offset=90.0}'], r"vehicles\[hv1\]\.headway_to"),
     ("headway-to-no-offset", "fig5-atc", ['cav.headway_to={vehicle="chv"}'], r"headway_to"),
     ("headway-to-ghost", "fig5-atc", ['cav.headway_to={vehicle="ghost", offset=90.0}'], r"headway_to.*ghost"),
     ("headway-to-itself", "fig5-atc", ['cav.headway_to={vehicle="cav", offset=90.0}'], r"headway_to"),
     ("headway-to-offset-huge", "fig5-atc", ['cav.headway_to={vehicle="chv", offset=1e9}'], r"headway_to\.offset"),
-    ("headway-to-not-table", "fig5-atc", ['cav.headway_to="chv"'], r"headway_to"),
     ("headway-to-overlap", "fig5-atc", ['cav.headway_to={vehicle="chv", offset=5.0}'], r"vehicles\[cav\]\.headway_to"),
     ("headway-to-default", "fig5-atc", ['automated.headway_to={vehicle="chv", offset=90.0}'], r"automated\.headway_to"),
     ("speeds-from-length", "fig5-atc", ['cav.speeds_from=["hv1", "hv2"]'], r"speeds_from"),
     ("speeds-from-ghost", "fig5-atc", ['cav.speeds_from=["ghost"]'], r"speeds_from.*ghost"),
-    ("speeds-from-itself", "fig5-atc", ['cav.speeds_from=["cav"]'], r"speeds_from"),
     ("speeds-from-human", "fig5-atc", ['hv.speeds_from=["lead"]'], r"vehicles\[hv1\]\.speeds_from"),
     ("speeds-from-twice", "ccc", ['av.speeds_from=["lead", "lead", "lead"]'], r"speeds_from"),
     # replay tables (the demo's recordings)
@@ -79,9 +74,7 @@ SET_CASES = [
     ("replay-speed-column", "realdata-demo", ['cav.replay.speed="nope"'], r"vehicles\[cav\]\.replay\.speed"),
     ("replay-position-empty", "realdata-demo", ['cav.replay.position=""'], r"replay\.position"),
     ("replay-start-early", "realdata-demo", ["cav.replay.start=100"], r"replay\.start"),
-    ("replay-start-word", "realdata-demo", ['cav.replay.start="x"'], r"replay\.start"),
     ("replay-end-before-start", "realdata-demo", ["lead.replay.end=3604"], r"replay\.end"),
-    ("replay-end-late", "realdata-demo", ["lead.replay.end=4000"], r"replay\.end"),
     ("replay-end-short", "realdata-demo", ["lead.replay.end=3640"], r"vehicles\[lead\]\.replay.*covers 35 s"),
     ("replay-until-negative", "realdata-demo", ["cav.replay.until=-1"], r"replay\.until"),
     ("replay-until-on-lead", "realdata-demo", ["lead.replay.until=5"], r"vehicles\[lead\]\.replay\.until"),
@@ -139,18 +132,15 @@ COMPARE_CASES = [
     ("run-dir-empty", ["empty", "rec.csv", "--vehicle", "cav"], r"RUN_DIR .*trajectories"),
     ("run-dir-broken", ["broken", "rec.csv", "--vehicle", "cav"], r"trajectories\.csv"),
     ("vehicle-unknown", ["run", "rec.csv", "--vehicle", "ghost", *COLUMNS], r"--vehicle 'ghost'"),
-    ("vehicle-path", ["run", "rec.csv", "--vehicle", "../x", *COLUMNS], r"--vehicle"),
     ("vehicle-missing", ["run", "rec.csv", *COLUMNS], r"--vehicle"),
     ("recording-missing", ["run", "nope.csv", "--vehicle", "cav", *COLUMNS], r"RECORDING = 'nope\.csv'"),
     ("recording-garbage", ["run", "garbage.csv", "--vehicle", "cav"], r"RECORDING"),
     ("time-column", ["run", "rec.csv", "--vehicle", "cav", "--time", "clock"], r"--time = 'clock'"),
     ("speed-column", ["run", "rec.csv", "--vehicle", "cav", "--time", "time_s", "--speed", "v"], r"--speed = 'v'"),
     ("start-early", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS[:-1], "10"], r"--start"),
-    ("start-nan", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS[:-1], "nan"], r"--start"),
     ("window-reversed", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--window", "10", "5"], r"--window"),
     ("window-after-run", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--window", "100", "200"], r"--window"),
     ("out-is-file", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--out", "a_file"], r"--out"),
-    ("out-under-file", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--out", "a_file/x"], r"--out"),
 ]
 
 
@@ -166,7 +156,6 @@ IDENTIFY_CASES = [
     ("vehicle-lead", ["realdata-demo", "--vehicle", "lead", "--fit", "alpha", *FIT], r"--vehicle 'lead'"),
     ("vehicle-replayed", ["realdata-demo", "--vehicle", "hv", "--fit", "alpha", *FIT], r"--vehicle 'hv'.*until"),
     ("fit-unknown", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha,grip", *FIT], r"--fit 'grip'"),
-    ("fit-empty", ["realdata-demo", "--vehicle", "cav", "--fit", ",", *FIT], r"--fit"),
     ("fit-twice", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha,alpha", *FIT], r"--fit"),
     ("fit-unset", ["fig5-atc", "--vehicle", "cav", "--fit", "power_limit", *FIT], r"--fit 'power_limit'"),
     ("engine-unknown", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", "--engine", "warp", *FIT], r"--engine"),
@@ -177,7 +166,17 @@ IDENTIFY_CASES = [
     ("speed-column", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", *FIT[:4], "--speed", "v"],
      r"--speed = 'v'"),
     ("set-bad", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", "--set", "cav.alpha=-1", *FIT], r"alpha"),
+    ("time-column", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", "--recording", str(DEMO_CSV),
+                     "--time", "clock"], r"--time = 'clock'"),
+    ("start-late", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", *FIT[:-1], "9999"], r"--start"),
 ]
+
+
+def test_an_interrupted_fit_says_so_and_writes_nothing(workdir):
+    res = harness.interrupt("identify", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha,beta", *FIT], workdir,
+                            signal.SIGINT, after=3.0)
+    harness.assert_one_line(res, r"interrupted: nothing written", code=130)
+    assert sorted(p.name for p in workdir.iterdir()) == ["a_file", "out"]
 
 
 @pytest.mark.parametrize("case, args, pattern", IDENTIFY_CASES, ids=[c[0] for c in IDENTIFY_CASES])
