@@ -63,6 +63,7 @@ LIMITS: dict[str, Bound] = {
     "RangePolicy.h_st": Bound(0.0, HEADWAY_MAX, unit="m"),
     "RangePolicy.h_go": Bound(0.0, HEADWAY_MAX, lo_open=True, unit="m", note="and > h_st"),
     "RangePolicy.v_max": Bound(0.0, SPEED_MAX, lo_open=True, unit="m/s", note="and >= v_star"),
+    "RangePolicy.kappa": Bound(0.0, GAIN_MAX, lo_open=True, unit="1/s", note="shape = \"idm\" only: 1 / time gap"),
     # scenarios (sumo_vring/scenario.py and the tables it reads)
     "scenario.duration": Bound(0.0, 1e6, lo_open=True, unit="s",
                                note="and the recorded trajectories must fit in memory (see below)"),

@@ -64,7 +64,7 @@ def test_laws_on_arrays_and_equilibrium():
     (lambda: ATC(beta_b=float("nan")), r"ATC.beta_b = nan: must be a finite number"),
     (lambda: OVM(tau=0.0), r"OVM.tau = 0.0: must be in \(0, 5\] s"),
     (lambda: RangePolicy(h_st=10, h_go=5), r"RangePolicy.h_go = 5"),
-    (lambda: RangePolicy(shape="cubic"), r"RangePolicy.shape = 'cubic'"),
+    (lambda: RangePolicy(shape="quartic"), r"RangePolicy.shape = 'quartic'"),
     (lambda: CCC(betas=(0.5, -1.0)), r"CCC.betas\[1\] = -1.0"),
     (lambda: CC(reference="behind"), r"CC.reference = 'behind'"),
 ])
