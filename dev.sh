@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up the project's virtual environment (once; again whenever pyproject.toml changes) and then
 #   bash dev.sh run  [run_scenario.py args]   run scenarios (default: fig5-acc and fig5-atc)
-#   bash dev.sh test [pytest args]            run the whole test suite
+#   bash dev.sh test [pytest args]            run the whole test suite (2 workers; TEST_WORKERS=N to change)
 #   bash dev.sh python ...                    any command in the environment
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -11,15 +11,20 @@ if [ ! -x .venv/bin/python ]; then
 fi
 stamp=".venv/.installed-$(cat pyproject.toml | sha1sum | cut -c1-12)"
 if [ ! -f "$stamp" ]; then
-  .venv/bin/python -m pip install --quiet --upgrade pip
-  .venv/bin/python -m pip install --quiet -e ".[test,dask,parquet,fast]"
+  echo "dev.sh: installing the environment into .venv (log: .venv/install.log) ..." >&2
+  if ! { .venv/bin/python -m pip install --upgrade pip &&
+         .venv/bin/python -m pip install -e ".[test,dask,parquet,fast]"; } > .venv/install.log 2>&1; then
+    tail -n 30 .venv/install.log >&2
+    echo "dev.sh: installation failed; the whole log is .venv/install.log" >&2
+    exit 1
+  fi
   rm -f .venv/.installed-* && touch "$stamp"
 fi
 cmd="${1:-run}"
 [ $# -gt 0 ] && shift
 case "$cmd" in
   run)    exec .venv/bin/python run_scenario.py "$@" ;;
-  test)   exec .venv/bin/python -m pytest -q "$@" ;;
+  test)   exec .venv/bin/python -m pytest -q -n "${TEST_WORKERS:-2}" "$@" ;;
   python) exec .venv/bin/python "$@" ;;
   *)      echo "dev.sh: unknown command '$cmd': use run, test or python" >&2; exit 2 ;;
 esac
