@@ -61,7 +61,7 @@ class Body:
         if self.power_limit is not None:
             check_limit("vehicle", "power_limit", self.power_limit)
         if not isinstance(self.resistance, bool):
-            raise ScenarioError(f"vehicle.resistance = {self.resistance!r}: must be true or false")
+            raise ValueError(f"vehicle.resistance = {self.resistance!r}: must be true or false")
 
 
 @dataclass(frozen=True)
@@ -169,11 +169,11 @@ class InitialState:
             if value is not None:
                 check_limit("initial", name, value)
         if self.headway is not None and self.position is not None:
-            raise ScenarioError("initial: give headway or position, not both")
+            raise ValueError("give headway or position, not both")
         if self.recording and (self.speed, self.headway, self.position) != (None, None, None):
-            raise ScenarioError("initial = 'recording': takes speed and position from the recording alone")
+            raise ValueError("'recording' takes speed and position from the recording alone")
         if not self.recording and (self.speed, self.headway, self.position) == (None, None, None):
-            raise ScenarioError("initial: needs speed, headway or position (or initial = 'recording')")
+            raise ValueError("needs speed, headway or position (or initial = 'recording')")
 
 
 @dataclass(frozen=True)
@@ -186,7 +186,7 @@ class HeadwayTo:
 
     def __post_init__(self) -> None:
         if not isinstance(self.vehicle, str) or not self.vehicle:
-            raise ScenarioError(f"headway_to.vehicle = {self.vehicle!r}: must be a vehicle id")
+            raise ValueError(f"headway_to.vehicle = {self.vehicle!r}: must be a vehicle id")
         check_limit("headway_to", "offset", self.offset)
 
 
