@@ -4,7 +4,8 @@
 
 * the full Fig. 6 energy map on the batch engine: 651 runs x 6000 steps x 12 vehicles, end to end
   (grid parsing, 651 validated scenarios, simulation) -- in one process, and through the default sweep
-  (local process pool over all cores). Target: < 10 s.
+  (local process pool over all cores). Target: < 10 s; the simulation alone (``simulate_batch`` of the built
+  scenarios, the compiled loop where numba is installed): < 1 s.
 * the N = 1..20 savings study (40 runs, chains of 3..22 vehicles, one padded batch). Target: < 5 s.
 * the energy map on the SUMO engine over all cores: runs per second (the first ``--sumo-runs`` points of
   the map by default, the whole map with ``--sumo-full``).
@@ -55,6 +56,9 @@ def main() -> None:
         assert len(res) == 651 and res.status.count("ok") == 651
 
     _report("energy map, batch, one process (651 runs)", _times(map_in_process, args.repeat), 10.0)
+    built = prepare(es.ATC_PRESET, [es.BETA_GRID, es.BETA_B_GRID])
+    _report("  of which simulate_batch (scenarios built)", _times(lambda: be.simulate_batch(built.scenarios),
+                                                                  args.repeat), 1.0)
     _report("energy map, batch, energy_map() serial", _times(lambda: es.energy_map(workers=1), args.repeat), 10.0)
     _report(f"energy map, batch, energy_map() pool of {cores}", _times(lambda: es.energy_map(), args.repeat), 10.0)
     _report("savings N = 1..20, batch, savings() serial", _times(lambda: es.savings(workers=1), args.repeat), 5.0)

@@ -24,8 +24,9 @@ Variants per road:
 
 Then the Fig. 6 map (651 runs x 6000 steps x 12 vehicles, ``simulate_batch`` in one process; with numba
 installed its first call compiles, reported apart), and a 1000-vehicle run of ``--stream-duration`` seconds
-through ``run_scenario.py --engine array --record-every 100 --format parquet`` in a child process: its wall
-time and peak resident memory (the child's ``ru_maxrss``). The machine's load average is printed before
+through ``run_scenario.py --engine array --record-every 100 --format parquet`` in a child process (999 ACC
+vehicles behind the lead: string stable, so the hour ends without a collision): its wall time and peak
+resident memory (the child's ``ru_maxrss``). The machine's load average is printed before
 and after: other jobs show up in every number.
 """
 
@@ -53,7 +54,7 @@ STRAIGHT_1000 = {"name": "straight-1000", "network": {"kind": "straight"},
 RING_1000 = {"name": "ring-1000", "network": {"kind": "ring"}, "perturbation": {"vehicle": "hv1", "speed": -0.5},
              "vehicles": [{"id": "av", "role": "AV", "law": "acc"}, {"id": "hv", "role": "HV", "count": 999}]}
 STREAM_TOML = """name = "stream-1000"
-description = "1000 vehicles on a straight road for the streaming benchmark"
+description = "1000 ACC vehicles (string stable: no collision in the hour) behind a braking lead, straight road"
 duration = {duration}
 [network]
 kind = "straight"
@@ -66,10 +67,7 @@ role = "lead"
 id = "av"
 role = "AV"
 law = "acc"
-[[vehicles]]
-id = "hv"
-role = "HV"
-count = 998
+count = 999
 """
 
 
@@ -172,7 +170,7 @@ def stream_run(duration: float, every: int) -> tuple[float, float, int]:
         err = proc.stderr.read().decode()
         proc.stderr.close()
         if proc.returncode != 0:
-            raise RuntimeError(f"streaming run failed ({proc.returncode}): {err.strip()}")
+            raise RuntimeError(f"streaming run failed (exit {proc.returncode}): {err.strip()}")
         written = sum(p.stat().st_size for p in (Path(tmp) / "out").rglob("*") if p.is_file())
         return wall, usage.ru_maxrss / 1024, written
 
