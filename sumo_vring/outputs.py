@@ -115,8 +115,9 @@ class OutputRoot:
     ``with OutputRoot(out) as root: root.ensure()`` creates it when first needed; on leaving, the folders it
     created are removed again if they are still empty."""
 
-    def __init__(self, out: str | Path):
+    def __init__(self, out: str | Path, flag: str = "--out"):
         self.path = Path(out)
+        self.flag = flag
         self._created: list[Path] = []
 
     def ensure(self) -> Path:
@@ -133,7 +134,8 @@ class OutputRoot:
                 except FileExistsError:   # another process made it meanwhile
                     pass
                 except OSError as exc:    # e.g. under /proc: not foreseeable by check_out
-                    raise OutputError(f"{str(self.path)!r}: cannot be created: {exc.strerror}") from None
+                    raise OutputError(f"{self.flag} {str(self.path)!r}: cannot be written: cannot write there "
+                                      f"({exc.strerror})") from None
         return self.path
 
     def __enter__(self) -> "OutputRoot":

@@ -46,7 +46,7 @@ class FileSet:
                               f"nothing written") from None
 
     def _write(self, writers) -> list[str]:
-        with OutputRoot(self.out) as root:
+        with OutputRoot(self.out, self.flag) as root:
             root.ensure()
             with contextlib.ExitStack() as stack:
                 tmps = {name: stack.enter_context(replacing(self.out / name)) for name in self.names}
