@@ -109,6 +109,15 @@ def folder_lock(folder: str | Path) -> Iterator[None]:
         os.close(fd)   # releases the lock
 
 
+def check_space(out: str | Path, needed: float, what: str, hint: str, flag: str = "--out") -> None:
+    """OutputError unless the file system of ``out`` has ``needed`` bytes free (``what`` needs them)."""
+    probe = _nearest_existing(Path(out).absolute())
+    free = shutil.disk_usage(probe if probe.is_dir() else probe.parent).free
+    if needed > free:
+        raise OutputError(f"{flag} {str(out)!r}: {what} need about {needed / 1e9:.3g} GB, only {free / 1e9:.3g} GB "
+                          f"are free there: {hint}")
+
+
 class OutputRoot:
     """The ``--out`` folder of one command (see the module docstring).
 

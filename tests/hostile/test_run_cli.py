@@ -112,7 +112,7 @@ def test_bad_set_values_are_refused(workdir, case, sets, pattern):
 RING_CASES = [
     ("ring-too-short", ["network.length=50"], r"network\.length"),
     ("ring-too-long", ["network.length=1e6"], r"network\.length"),
-    ("ring-duration-memory", ["duration=1e6", "step=0.1"], r"duration"),
+    ("ring-duration-disk", ["duration=1e6", "step=0.01"], r"--out .*trajectories need about .* GB"),
 ]
 
 
