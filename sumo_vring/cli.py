@@ -22,13 +22,15 @@ from typing import Sequence
 from sumo_vring import engines
 from sumo_vring.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_command
 from sumo_vring.errors import ScenarioError
-from sumo_vring.outputs import OutputRoot, check_out, run_folder
+from sumo_vring.outputs import OutputRoot, check_out, check_space, folder_arg, run_folder
 from sumo_vring.prepare import PreparedRun, prepare_run
 from sumo_vring.recorder import held_rows
 from sumo_vring.roads import cache_dir
 from sumo_vring.scenario import load_scenario, preset_names
 
 DEFAULT_SCENARIOS = ("fig5-acc", "fig5-atc")
+#: disk bytes of one trajectory row (one vehicle, one step), measured with margin: fig5-acc's csv has 105
+BYTES_PER_ROW = {"csv": 120, "parquet": 60}
 PROG = "run_scenario.py"
 #: the largest --record-every
 RECORD_EVERY_MAX = 1_000_000
@@ -51,7 +53,7 @@ def parser() -> argparse.ArgumentParser:
                       epilog=f"presets: {', '.join(preset_names())}")
     p.add_argument("scenarios", nargs="*", metavar="SCENARIO",
                    help=f"preset name or TOML file (default: {' '.join(DEFAULT_SCENARIOS)})")
-    p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder (default: out)")
+    p.add_argument("--out", type=folder_arg, default=Path("out"), metavar="DIR", help="output folder (default: out)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario parameter, e.g. cav.beta_b=0.1, duration=30, human.tau=0.9")
     p.add_argument("--fcd", action="store_true", help="also write SUMO's own FCD output (fcd.xml; SUMO engine)")
@@ -142,6 +144,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         # every check before the first run starts; the runs stream their trajectories, so memory holds a chunk
         runs = [prepare_run(sc, held_rows=held_rows(sc.n_steps + 1, len(sc.vehicles), args.record_every,
                                                     streamed=True)) for sc in scenarios]
+        rows = sum((sc.n_steps // args.record_every + 2) * len(sc.vehicles) for sc in scenarios)
+        check_space(args.out, rows * BYTES_PER_ROW[args.format], "the trajectories",
+                    "keep fewer steps with --record-every K, or shorten the run")
         failed = False
         with OutputRoot(args.out) as root:
             for run in runs:
