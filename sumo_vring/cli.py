@@ -119,7 +119,8 @@ def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: 
             from sumo_vring.plots import save_run_figures
             save_run_figures(result, folder)
     note = "" if result.status == "ok" else f"  ** {result.status.upper()} at t = {result.time[-1]:.2f} s **"
-    print(f"{scenario.name}: {result.status}, {result.time.size - 1} steps in {result.wall_time:.2f} s -> "
+    steps = result.time.size - 1 if result.summary is None else result.summary.steps_run   # streamed: all steps
+    print(f"{scenario.name}: {result.status}, {steps} steps in {result.wall_time:.2f} s -> "
           f"{root.path / scenario.name}{note}", flush=True)
     return result.status
 

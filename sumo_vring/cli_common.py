@@ -62,6 +62,10 @@ def run_command(prog: str, body: Callable[[], int], *, kept: Callable[[], str] =
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         print(f"{prog}: interrupted: {kept()}", file=sys.stderr)
         return EXIT_SIGTERM if isinstance(exc, Terminated) else EXIT_SIGINT
+    except BrokenPipeError:   # the reader went away (e.g. `| head`): stop quietly, as a shell tool does
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
     except MemoryError:
         print(f"{prog}: error: out of memory: make the run smaller (fewer vehicles, steps or grid points)",
               file=sys.stderr)
