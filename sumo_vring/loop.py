@@ -29,8 +29,6 @@ from sumo_vring.recorder import Recorder, RunSummary, Sink
 from sumo_vring.roads import Road
 from sumo_vring.scenario import Scenario
 
-#: the engines of sweeps (sumo_vring.sweep): SUMO, or the multi-run batch engine; single runs: engines.ENGINES
-ENGINES = ("sumo", "batch")
 
 
 class Engine(Protocol):

@@ -20,6 +20,7 @@ from sumo_vring.chain import Chain
 from sumo_vring.errors import ScenarioError
 from sumo_vring.roads import Road, check_fits, insertion_shift, locate, resolve_road
 from sumo_vring.scenario import Scenario
+from sumo_vring.scenario.validate import max_speed
 
 #: the most route entries (edges) the SUMO ring routes of one run may hold
 ROUTE_EDGES_MAX = 5_000_000
@@ -42,11 +43,6 @@ class PreparedRun:
         if not self.road.ring:
             return 0
         return int(math.ceil(self.scenario.duration * max_speed(self.scenario) / self.road.length)) + 2
-
-
-def max_speed(sc: Scenario) -> float:
-    """The highest speed a vehicle of the scenario is meant to reach: its largest v_max or v* [m/s]."""
-    return max([v.law.policy.v_max for v in sc.vehicles if v.law is not None] + [sc.v_star])
 
 
 def check_memory(sc: Scenario, held_rows: int | None = None) -> None:

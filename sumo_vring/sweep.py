@@ -21,7 +21,7 @@ run finishes: an interrupted or refused sweep leaves no new files.
 
 Work is handed to any :class:`concurrent.futures.Executor` (default: a local process pool over all cores;
 one SUMO per worker process, as libsumo allows one instance per process). The batch engine sends chunks of
-runs of one structure (:func:`sumo_vring.batch_engine.plan_batches`); the SUMO engine one run per task.
+runs of one structure (:func:`sumo_vring.engines.batch.plan_batches`); the SUMO engine one run per task.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ import numpy as np
 from sumo_vring.atomic import atomic_write, replacing
 from sumo_vring.cli_common import OneLineParser, pending_signals, run_command, signals_deferred
 from sumo_vring.errors import OutputError, ScenarioError, SweepError
-from sumo_vring.loop import ENGINES
+from sumo_vring.engines import SWEEP_ENGINES as ENGINES
 from sumo_vring.outputs import OutputRoot, check_out
 from sumo_vring.scenario import Scenario, parse_value, read_raw, set_path
 
@@ -320,7 +320,7 @@ def run_points(raw: Mapping[str, Any], base_dir: Path | None, points: Sequence[t
             out.append((index, _summary_row(sc, res.status, res.energy[-1], np.nanmin(res.speed, axis=0),
                                             _nanmin(res.headway), t_col)))
         return out
-    from sumo_vring.batch_engine import plan_batches, simulate_batch
+    from sumo_vring.engines.batch import plan_batches, simulate_batch
     good = [(i, sc) for i, sc in built if not isinstance(sc, Exception)]
     out.extend((i, _error_row(sc)) for i, sc in built if isinstance(sc, Exception))
     for group in plan_batches([sc for _, sc in good]):
@@ -605,7 +605,7 @@ def _tasks(plan: Plan, todo: Sequence[int], engine: str, workers: int, chunk_siz
     """Work units: one point (SUMO), or chunks of points of one structure (batch)."""
     if engine == "sumo":
         return [[i] for i in todo]
-    from sumo_vring.batch_engine import plan_batches
+    from sumo_vring.engines.batch import plan_batches
     tasks = []
     for group in plan_batches([plan.scenarios[i] for i in todo]):
         idx = [todo[g] for g in group]

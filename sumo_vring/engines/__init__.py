@@ -15,6 +15,8 @@ import warnings
 
 #: single-run engines of :func:`sumo_vring.loop.simulate` and ``run_scenario.py --engine``
 ENGINES = ("sumo", "array")
+#: engines of sweeps (sumo_vring.sweep): SUMO, or the multi-run batch engine
+SWEEP_ENGINES = ("sumo", "batch")
 #: old names, kept for one release
 ALIASES = {"batch": "array"}
 

@@ -433,7 +433,7 @@ def _check_speeds(sc: Scenario) -> None:
         if sc.v_star > v_max or not np.isfinite(law.equilibrium_headway(sc.v_star)):
             raise ScenarioError(f"scenario.v_star = {sc.v_star:g}: vehicles[{vid}] ({registry.name_of(law)}, "
                                 f"v_max = {v_max:g} m/s) has no equilibrium headway at it: must be below v_max")
-    top = max([law.policy.v_max for _, law in laws] + [sc.v_star])
+    top = max_speed(sc)
     if sc.network.speed < top:
         raise ScenarioError(f"network.speed = {sc.network.speed:g}: must be >= {top:g} m/s (v_star and every "
                             f"v_max): SUMO would clip the commanded speeds at the lane's limit")
@@ -493,11 +493,16 @@ def _check_road(sc: Scenario) -> None:
                             f"longer than the {LIMITS['network.length'].hi:g} m limit: shorten the run")
 
 
+def max_speed(sc: Scenario) -> float:
+    """The highest speed a vehicle of the scenario is meant to reach: its largest v_max or v* [m/s]."""
+    return max([v.law.policy.v_max for v in sc.vehicles if v.law is not None] + [sc.v_star])
+
+
 def required_length(sc: Scenario) -> float:
     """Road length a straight-road scenario needs: the chain at equilibrium plus t_f at up to v_max [m]."""
     chain = Chain(sc)
     s0, _ = chain.initial_state(sc.v_star)
-    v_max = max([v.law.policy.v_max for v in sc.vehicles if v.law is not None] + [sc.v_star])
+    v_max = max_speed(sc)
     return float(s0[0] + chain.lengths[0]) + sc.duration * v_max + ROAD_END_MARGIN
 
 
