@@ -9,7 +9,8 @@ speed [m/s]; accel_cmd = u(t) [m/s^2]; accel = realised sat(u(t - tau)) [m/s^2];
 the lead of a straight road); energy = w(t) [J/kg], eq. (energy_consumption); mode = the control mode in
 force: for traffic control (tc/atc/ctc) "atc" etc. while every V2X term is live, the fallback "acc"/"cc"/"ccc"
 or "partial" while feedback is missing; for every other vehicle its law ("ovm", "acc", ...) or "prescribed"
-(the lead, a replayed vehicle).
+(the lead, a replayed vehicle; one with ``replay.until`` says "prescribed" on the rows before
+t = until and its law's name from then on).
 
 ``trajectories.parquet`` (``--format parquet``, needs the optional pyarrow: ``pip install
 'sumo-vring[parquet]'``) has the same rows and columns: ``time`` and the numbers as float64 (an empty CSV
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import platform
 import shutil
@@ -87,7 +89,7 @@ def modes(result: RunResult) -> list[np.ndarray | str]:
     for veh in result.scenario.vehicles:
         if veh.id in result.mode:
             out.append(result.mode[veh.id])
-        elif veh.law is None or getattr(veh, "replay", None):
+        elif veh.law is None or _replayed_throughout(veh):
             out.append("prescribed")
         else:
             out.append(registry.name_of(veh.law))
@@ -100,10 +102,27 @@ def constant_modes(scenario) -> list[str]:
     for veh in scenario.vehicles:
         if veh.law is not None and veh.law.n_connected:
             out.append(registry.name_of(veh.law))
-        elif veh.law is None or getattr(veh, "replay", None):
+        elif veh.law is None or _replayed_throughout(veh):
             out.append("prescribed")
         else:
             out.append(registry.name_of(veh.law))
+    return out
+
+
+def _replayed_throughout(veh) -> bool:
+    """A replayed vehicle without ``until`` (or with no law to hand over to) is prescribed on every row."""
+    replay = getattr(veh, "replay", None)
+    return replay is not None and (veh.law is None or not math.isfinite(replay.until))
+
+
+def replay_handovers(scenario) -> dict[int, int]:
+    """Vehicle index -> the first step its law drives, for replayed vehicles with ``replay.until``: their
+    rows before it say ``prescribed``."""
+    out = {}
+    for i, veh in enumerate(scenario.vehicles):
+        replay = getattr(veh, "replay", None)
+        if replay is not None and veh.law is not None and math.isfinite(replay.until):
+            out[i] = replay.replayed_steps(scenario.step, scenario.n_steps)
     return out
 
 
@@ -129,6 +148,7 @@ class TrajectoryWriter:
         self.path = Path(path)
         self.ids, self.roles, self.dt = list(scenario.ids), [v.role for v in scenario.vehicles], dt
         self.modes: list = list(constant_modes(scenario) if modes is None else modes)
+        self.handovers = replay_handovers(scenario)
         self._v2x = None
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
         os.close(fd)
@@ -163,6 +183,11 @@ class TrajectoryWriter:
                 lo = int(steps[0])
                 window = np.fromiter(codes[lo:int(steps[-1]) + 1], dtype=int)
                 out.append(names[window[steps - lo]].astype(str))
+        for i, first in self.handovers.items():   # replayed up to ``until``, then the law
+            if steps[0] < first:
+                row = np.broadcast_to(np.asarray(out[i], dtype=object), steps.shape).copy()
+                row[steps < first] = "prescribed"
+                out[i] = row
         return out
 
     def write(self, steps: np.ndarray, data: dict[str, np.ndarray]) -> None:
@@ -337,6 +362,7 @@ def summary(result: RunResult) -> dict[str, Any]:
                               "sine_omega": sc.lead.sine_omega} if not sc.network.is_ring else None,
                      "delays": {v.id: v.delay for v in sc.vehicles if v.law is not None},
                      "parameters": {v.id: _law_dict(v) for v in sc.vehicles if v.law is not None},
+                     "energy": {"a_r": sc.energy.a_r, "c_r": sc.energy.c_r},
                      "wall_time_s": round(result.wall_time, 3)},
         "versions": versions(),
     }

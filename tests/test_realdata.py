@@ -30,6 +30,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from sumo_vring import compare
 from sumo_vring.engines import batch as be
+from sumo_vring.export import write_trajectories
 from sumo_vring.identify import identify
 from sumo_vring.loop import simulate
 from sumo_vring.prepare import prepare_run
@@ -167,6 +168,11 @@ def test_replay_table_maps_columns_cuts_a_window_and_hands_over_at_until(tmp_pat
     a_rec = np.interp(a.time, tr, np.gradient(own, tr, edge_order=2))
     assert_allclose(a.accel[300:300 + d, 1], np.clip(a_rec[300 - d:300], -7.0, 3.0), rtol=0, atol=1e-12)
     assert_allclose(a.accel[300 + d:, 1], np.clip(a.accel_cmd[300:-d, 1], -7.0, 3.0), rtol=0, atol=0)
+    # the mode column: prescribed on the replayed rows (t < until), the law's name from then on
+    path = write_trajectories(b, tmp_path / "trajectories.csv")
+    with open(path, newline="") as f:
+        modes = [r["mode"] for r in csv.DictReader(f) if r["id"] == "av"]
+    assert modes == ["prescribed"] * 30 * 10 + ["acc"] * (a.time.size - 300)
     # end cuts the file: a run longer than end - start is refused, not extrapolated
     raw["duration"] = 25.0
     with pytest.raises(ScenarioError, match=r"vehicles\[lead\]\.replay = .*covers 20 s: must reach duration = 25 s"):
@@ -313,9 +319,12 @@ def _read_run(path: Path, vehicle: str) -> dict[str, np.ndarray]:
 
 def test_compare_equals_an_independent_numpy_computation(tmp_path, capsys):
     proc = subprocess.run([sys.executable, str(ROOT / "run_scenario.py"), "realdata-demo", "--engine", "array",
-                           "--out", str(tmp_path / "runs"), "--no-plots"], capture_output=True, text=True)
+                           "--out", str(tmp_path / "runs"), "--no-plots", "--set", "energy.a_r=0.12",
+                           "--set", "energy.c_r=0.0004"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     run_dir = tmp_path / "runs" / "realdata-demo"
+    # compare reads the run's [energy] coefficients from summary.json
+    assert json.loads((run_dir / "summary.json").read_text())["settings"]["energy"] == {"a_r": 0.12, "c_r": 0.0004}
     recording = ROOT / "sumo_vring" / "presets" / "realdata-demo.csv"
     code = compare.main([str(run_dir), str(recording), "--vehicle", "cav", "--time", "time_s", "--speed",
                          "cav_speed_mps", "--position", "cav_position_m", "--start", "3605", "--window", "2", "60",
@@ -335,7 +344,7 @@ def test_compare_equals_an_independent_numpy_computation(tmp_path, capsys):
     dh = s_rec - np.interp(ti, run["time"], run["position"])        # h_sim - h_rec
     def energy(v):
         a = np.gradient(v, ti, edge_order=2)   # central differences, second order at the ends
-        p = v * np.maximum(0.0, a + 0.0981 + 0.0003 * v * v)
+        p = v * np.maximum(0.0, a + 0.12 + 0.0004 * v * v)
         return np.sum(0.5 * np.diff(ti) * (p[1:] + p[:-1]))
     expect = {"rms_speed": np.sqrt(np.mean(dv ** 2)), "max_speed": np.max(np.abs(dv)), "bias_speed": np.mean(dv),
               "rms_headway": np.sqrt(np.mean(dh ** 2)), "max_headway": np.max(np.abs(dh)),
