@@ -36,9 +36,15 @@ class Bound:
     note: str = ""
 
     def text(self) -> str:
-        lo = "-inf" if self.lo is None else f"{self.lo:g}"
-        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        lo = "-inf" if self.lo is None else _number_text(self.lo)
+        hi = "inf" if self.hi is None else _number_text(self.hi)
         return f"{'(' if self.lo_open or self.lo is None else '['}{lo}, {hi}]" + (f" {self.unit}" if self.unit else "")
+
+
+def _number_text(x: float) -> str:
+    """``%g``, unless that rounds an integer bound (2**32 - 1 stays exact)."""
+    short = f"{x:g}"
+    return f"{int(x)}" if float(x).is_integer() and float(short) != x else short
 
 
 _GAIN = Bound(0.0, GAIN_MAX, unit="1/s")
