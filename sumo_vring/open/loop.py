@@ -13,10 +13,15 @@ Each step k (t_k = k dt after the first SUMO step):
    ``getLeader(id, LOOKAHEAD)``: the headway h = gap + minGap (SUMO's gap omits the follower's minGap) and the
    leader's speed, across lanes and junctions; with no leader within LOOKAHEAD the road is free (h = LOOKAHEAD,
    v_ahead = v);
-4. connected vehicles behind: ``behind = N`` walks ``getFollower`` N times on the CAV's lane each step, and the
-   term is live while that vehicle exists within ``range`` m (rear to rear); otherwise the law drives its
-   registered fallback (ATC -> ACC) and ``feedback_missing_s`` grows by dt;
-5. each type's law is called once with the arrays of all its vehicles, the commands go through the delay line
+   A law reading M > 1 vehicles ahead (ccc, ctc) walks the leader chain (each vehicle's ``getLeader`` once per
+   step) while the m-th rear is within LOOKAHEAD of the own front; a missing one counts at the own speed;
+4. connected vehicles behind: ``behind = N`` (or a list of positions) walks ``getFollower`` on the CAV's lane
+   each step, and a term is live while its vehicle exists within ``range`` m (rear to rear); the others' gains
+   drop out (``registry.mask_behind``: "partial"; none live: the registered fallback, ATC -> ACC) and
+   ``feedback_missing_s`` grows by dt;
+5. each type's law is called once with the arrays of all its vehicles (once per live pattern, and for a law
+   with a state once per cohort departed in the same step: its state from ``init_state`` at the departure,
+   then ``accel(state=)`` and ``update`` every step as in the closed loop), the commands go through the delay line
    and ``saturate`` (eq. dyn), and ``setSpeed(v + a dt)`` (the ballistic update moves the vehicle by
    dt (v_k + v_{k+1}) / 2, as in the closed mode); a ``lead`` type follows the ``[lead]`` profile from its
    departure, without delay or saturation;
@@ -151,6 +156,22 @@ class _Slots:
             raise AttributeError(name) from None
 
 
+class _Calls:
+    """The per-vehicle getters the loop calls: libsumo's raw functions where it has them (half the cost of
+    the ``libsumo.vehicle`` wrappers, see :mod:`sumo_vring.engines.sumo`), else the API's (TraCI)."""
+
+    def __init__(self, api: Any):
+        raw = getattr(api, "_libsumo", None)
+        veh = api.vehicle
+
+        def pick(name: str):
+            return getattr(raw, f"vehicle_{name}", None) or getattr(veh, name)
+        self.get_speed, self.get_distance, self.get_lane = pick("getSpeed"), pick("getDistance"), pick("getLaneID")
+        self.get_leader, self.get_follower = pick("getLeader"), pick("getFollower")
+        self.set_speed = pick("setSpeed")
+        self.min_gap, self.length = pick("getMinGap"), pick("getLength")
+
+
 class OpenLoop:
     """One open run over libsumo (see the module docstring)."""
 
@@ -168,6 +189,9 @@ class OpenLoop:
         self.slots = _Slots(256, max(delays), self.dt)
         self.lead_accel = sc.lead.accel_series(sc.n_steps + 2, self.dt)
         self.masked: dict[tuple[int, tuple[bool, ...]], Any] = {}
+        self.states: dict[int, np.ndarray] = {}           # per stateful type: its state rows by slot
+        self.lead_cache: dict[str, tuple[str, float]] = {}
+        self._fn = _Calls(api)
 
     # ------------------------------------------------------------------------------------------------------
     def _classify(self, vid: str, vtype: str) -> int:
@@ -233,20 +257,58 @@ class OpenLoop:
         st.time_in_net += t - sl.t_dep[j]
 
     # ------------------------------------------------------------------------------------------------------
-    def _behind(self, vid: str, n: int, rng: float) -> str:
-        """The n-th vehicle behind ``vid`` on its lane within ``rng`` m rear to rear, or ""."""
-        api = self.api
+    def _behind(self, vid: str, positions: tuple[int, ...], rng: float) -> list[str]:
+        """The vehicles at ``positions`` behind ``vid`` on its lane (1 = its follower) within ``rng`` m rear to
+        rear, "" for each that does not exist."""
+        get_follower, min_gap, length = self._fn.get_follower, self._fn.min_gap, self._fn.length
         cur, dist = vid, 0.0
         look = rng if np.isfinite(rng) else RANGE_MAX
-        for _ in range(n):
-            got = api.vehicle.getFollower(cur, look)
+        found: dict[int, str] = {}
+        last = max(positions)
+        for n in range(1, last + 1):
+            got = get_follower(cur, look)
             if not got or not got[0]:
-                return ""
+                break
             cur = got[0]
-            dist += got[1] + api.vehicle.getMinGap(cur) + api.vehicle.getLength(cur)
+            dist += got[1] + min_gap(cur) + length(cur)
             if dist > rng:
-                return ""
-        return cur
+                break
+            found[n] = cur
+        return [found.get(n, "") for n in positions]
+
+    def _leader_of(self, vid: str) -> tuple[str, float]:
+        """SUMO's leader of ``vid`` within LOOKAHEAD and its gap (the follower's minGap omitted), ("", -1)
+        when none; once per vehicle and step."""
+        got = self.lead_cache.get(vid)
+        if got is None:
+            got = self._fn.get_leader(vid, LOOKAHEAD)
+            got = (got[0], got[1]) if got and got[0] else ("", -1.0)
+            self.lead_cache[vid] = got
+        return got
+
+    def _further_ahead(self, d_ids: list[str], sel: np.ndarray, h: np.ndarray, v: np.ndarray, own: np.ndarray,
+                       n_ahead: int) -> list[np.ndarray]:
+        """Speeds of the 2nd..n_ahead-th vehicles ahead of the driven vehicles ``sel``: the leader chain
+        (leader of the leader ...) while the rear of the m-th one is within LOOKAHEAD of the own front; one
+        that does not exist there counts at the vehicle's own speed (its speed term vanishes, as for the
+        nearest on a free road)."""
+        out = np.repeat(own[None, :], n_ahead - 1, axis=0)
+        index, min_gap, length = self.index, self._fn.min_gap, self._fn.length
+        for r, i in enumerate(sel):
+            if h[i] >= LOOKAHEAD:
+                continue
+            cur, dist = self._leader_of(d_ids[i])[0], h[i]
+            for m in range(n_ahead - 1):
+                nxt, gap = self._leader_of(cur)
+                if not nxt:
+                    break
+                dist += length(cur) + gap + min_gap(cur)
+                if dist > LOOKAHEAD:
+                    break
+                j = index.get(nxt)
+                out[m, r] = v[j] if j is not None else self._fn.get_speed(nxt)
+                cur = nxt
+        return list(out)
 
     def _law_for(self, ti: int, live: tuple[bool, ...]):
         key = (ti, live)
@@ -255,32 +317,88 @@ class OpenLoop:
             self.masked[key] = law if all(live) else registry.mask_behind(law, live)
         return self.masked[key]
 
-    def _connected(self, t_: OpenType, ti: int, sel, drv, d_ids, v, h, v_ahead, u, d_slots, mode, missing):
-        """u of the vehicles ``sel`` (indices into the driven arrays) of a type whose law reads vehicles behind:
-        the live terms, the fallback for the missing ones (see the module docstring)."""
+    def _drive(self, k: int, t_: OpenType, ti: int, sel: np.ndarray, d_ids: list[str], d_slots: np.ndarray,
+               v: np.ndarray, vd: np.ndarray, h: np.ndarray, v_ahead: np.ndarray, u: np.ndarray,
+               mode: np.ndarray, missing: dict[str, float]) -> None:
+        """u of the driven vehicles ``sel`` (indices into the driven arrays) of type ``ti``: their law once per
+        group of vehicles that share the live pattern of their connected vehicles behind (the fallback for
+        the missing ones, see the module docstring) and, for a law with a state, their departure step (one
+        state array per such cohort, initialised together and updated together as in the closed loop)."""
+        law0 = t_.law
+        own = vd[sel]
+        n_ahead = law0.n_ahead
+        va = [] if n_ahead == 0 else [v_ahead[sel]]
+        if n_ahead > 1:
+            va += self._further_ahead(d_ids, sel, h, v, own, n_ahead)
+        vb: list[np.ndarray] = []
+        live = None
         c = t_.connected
-        if c.behind:
-            partners = [[self._behind(d_ids[i], c.behind, c.range)] for i in sel]
-        else:
-            partners = [[p if p in self.index else "" for p in c.ids] for i in sel]
-        own = v[drv[sel]]
-        live = np.array([[bool(p) for p in ps] for ps in partners], dtype=bool).reshape(sel.size, -1)
-        vb = np.array([[v[self.index[p]] if p else own[r] for p in ps] for r, ps in enumerate(partners)],
-                      dtype=float).reshape(sel.size, -1)
-        fallback = registry.info(t_.law).fallback
-        rows, inverse = np.unique(live, axis=0, return_inverse=True)
-        for g, row in enumerate(rows):
-            members = np.flatnonzero(inverse.ravel() == g)
-            key = tuple(bool(x) for x in row)
-            law = self._law_for(ti, key)
+        if law0.n_connected:
+            if c.behind:
+                partners = [self._behind(d_ids[i], c.positions, c.range) for i in sel]
+            else:
+                partners = [[p if p in self.index else "" for p in c.ids] for i in sel]
+            live = np.array([[bool(p) for p in ps] for ps in partners], dtype=bool).reshape(sel.size, -1)
+            vbm = np.array([[v[self.index[p]] if p else own[r] for p in ps] for r, ps in enumerate(partners)],
+                           dtype=float).reshape(sel.size, -1)
+            vb = list(vbm.T)
+        stateful = registry.info(law0).stateful
+        if live is None and not stateful:   # the common case: one call
+            u[d_slots[sel]] = law0.accel(h[sel], own, va, vb)
+            mode[sel] = t_.law_name
+            return
+        labels = np.zeros(sel.size, dtype=np.int64)
+        rows = None
+        if live is not None:
+            rows, inverse = np.unique(live, axis=0, return_inverse=True)
+            labels = inverse.ravel().astype(np.int64)
+        slots = d_slots[sel]
+        if stateful:
+            cohorts, c_inv = np.unique(self.slots.k_dep[slots], return_inverse=True)
+            labels = labels * cohorts.size + c_inv.ravel()
+            states = self._state_table(ti)
+        fallback = registry.info(law0).fallback
+        for g in np.unique(labels):
+            members = np.flatnonzero(labels == g)
+            key = (True,) if rows is None else tuple(bool(x) for x in rows[g // (cohorts.size if stateful else 1)])
+            law = law0 if rows is None else self._law_for(ti, key)
             idx = sel[members]
-            u[d_slots[idx]] = law.accel(h[idx], own[members], [v_ahead[idx]], [vb[members, m] for m in range(row.size)])
+            hm, vm = h[idx], own[members]
+            vam = [x[members] for x in va]
+            vbm_ = [x[members] for x in vb]
+            if stateful:
+                js = slots[members]
+                if self.slots.k_dep[js[0]] == k:   # departed this step: the state from this first snapshot
+                    states[js] = law.init_state(hm, vm, vam, self.dt)
+                st = states[js]
+                um = law.accel(hm, vm, vam, vbm_, state=st)
+                states[js] = law.update(st, hm, vm, vam, um, self.dt)
+            else:
+                um = law.accel(hm, vm, vam, vbm_)
+            u[d_slots[idx]] = um
+            if rows is None:
+                mode[idx] = t_.law_name
+                continue
             mode[idx] = t_.law_name if all(key) else (fallback if not any(key) else "partial")
             if not all(key):
                 for i in idx:
                     missing[d_ids[i]] = missing.get(d_ids[i], 0.0) + self.dt
-        for i in sel:
-            missing.setdefault(d_ids[i], 0.0)
+        if live is not None:
+            for i in sel:
+                missing.setdefault(d_ids[i], 0.0)
+
+    def _state_table(self, ti: int) -> np.ndarray:
+        """The state rows of type ``ti``'s stateful law, one per slot (grown with the slots)."""
+        table = self.states.get(ti)
+        cap = self.slots.cap
+        if table is None or table.shape[0] < cap:
+            shape = self.types[ti].law.init_state(np.zeros(1), np.zeros(1), [np.zeros(1)] * self.types[ti].law.n_ahead,
+                                                  self.dt).shape[1:]
+            new = np.zeros((cap,) + shape)
+            if table is not None:
+                new[: table.shape[0]] = table
+            self.states[ti] = table = new
+        return table
 
     def run(self, cmd: list[str]) -> OpenResult:
         api, sc, dt, sl = self.api, self.sc, self.dt, self.slots
@@ -337,13 +455,16 @@ class OpenLoop:
                 d_slots = slots[drv]
                 m = drv.size
                 lanes = list(map(api.vehicle.getLaneID, d_ids)) if (self.record or m) else []
-                leaders = list(map(api.vehicle.getLeader, d_ids, [LOOKAHEAD] * m))
+                self.lead_cache = {}
+                leaders = list(map(self._leader_of, d_ids))
+                vd = v[drv]
                 h = np.full(m, LOOKAHEAD)
-                v_ahead = v[drv].copy()
-                for i, got in enumerate(leaders):
-                    if got and got[0]:
-                        h[i] = got[1] + sl.min_gap[d_slots[i]]
-                        v_ahead[i] = api.vehicle.getSpeed(got[0])
+                v_ahead = vd.copy()
+                for i, (lid, gap) in enumerate(leaders):
+                    if lid:
+                        h[i] = gap + sl.min_gap[d_slots[i]]
+                        j = self.index.get(lid)
+                        v_ahead[i] = v[j] if j is not None else api.vehicle.getSpeed(lid)
                 u = np.zeros(sl.cap)
                 mode = np.empty(m, dtype=object)
                 d_typ = sl.type[d_slots]
@@ -355,12 +476,7 @@ class OpenLoop:
                         prescribed[sel] = True
                         mode[sel] = "prescribed"
                         continue
-                    vb: list[np.ndarray] = []
-                    if t_.law.n_connected:
-                        self._connected(t_, ti, sel, drv, d_ids, v, h, v_ahead, u, d_slots, mode, missing)
-                        continue
-                    u[d_slots[sel]] = t_.law.accel(h[sel], v[drv[sel]], [v_ahead[sel]], vb)
-                    mode[sel] = t_.law_name
+                    self._drive(k, t_, ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u, mode, missing)
                 for j in self.new:   # history of a new delay-line column
                     sl.delay.buffer[:, j] = u[j] if self.types[sl.type[j]].history == "hold" else 0.0
                 sl.delay.push(u)
@@ -369,7 +485,6 @@ class OpenLoop:
                     k_local = k - sl.k_dep[d_slots[prescribed]]
                     a[prescribed] = self.lead_accel[k_local]
                     u[d_slots[prescribed]] = a[prescribed]
-                vd = v[drv]
                 v_free = vd + a * dt
                 v_next = np.where(v_free < 0.0, 0.0, v_free)
                 a_real = np.where(v_free < 0.0, -vd / dt, a)

@@ -3,7 +3,8 @@
 An open scenario names a SUMO configuration (``[sumo] config``, or ``net`` + ``routes``) and the vehicles
 whose longitudinal control we take over (``[[types]]``, by vType id or by vehicle ids). Each type has one law
 from :mod:`controllers.registry` (or ``law = "sumo"``: SUMO's own car following), its saturation limits, an
-optional dynamic connected vehicle behind (``connected = { behind = N, range = R }``), ``safety``,
+optional dynamic connected vehicle(s) behind (``connected = { behind = N | [N1, N2, ..], range = R }``),
+``safety``,
 ``lane_change`` and the delay-line ``history`` of a departing vehicle. ``[roles]`` instead assigns the CAV
 role at insertion by a seeded penetration rate. Every error is one line (:class:`ScenarioError`).
 """
@@ -55,9 +56,19 @@ class Connected:
     """The connected vehicle(s) behind a CAV: the ``behind``-th vehicle behind on its lane (dynamic), or fixed
     ``ids``; received while within ``range`` m (rear to rear along the road)."""
 
-    behind: int = 0
+    behind: int | tuple[int, ...] = 0   #: N (one vehicle), or the positions [5, 10] in the order of the gains
     ids: tuple[str, ...] = ()
     range: float = float("inf")
+
+    @property
+    def positions(self) -> tuple[int, ...]:
+        """The positions behind (1 = the follower) of the connected vehicles, in the order of the gains."""
+        return self.behind if isinstance(self.behind, tuple) else ((self.behind,) if self.behind else ())
+
+    @property
+    def count(self) -> int:
+        """How many connected vehicles (dynamic or fixed)."""
+        return len(self.positions) if self.behind else len(self.ids)
 
 
 @dataclass(frozen=True)
@@ -261,7 +272,7 @@ def _sumo_files(table: dict[str, Any], base: Path | None) -> SumoFiles:
         nets = value("net-file")
         if len(nets) != 1:
             raise ScenarioError(f"sumo.config = {table['config']!r}: must name exactly one net-file")
-        net = _path(f"sumo.config net-file", nets[0], cdir, "SUMO network")
+        net = _path("sumo.config net-file", nets[0], cdir, "SUMO network")
         routes = [_path("sumo.config route-files", f, cdir, "route file") for f in value("route-files")]
         additional = [_path("sumo.config additional-files", f, cdir, "additional file")
                       for f in value("additional-files")]
@@ -284,7 +295,7 @@ def _sumo_files(table: dict[str, Any], base: Path | None) -> SumoFiles:
     flow_ids: set[str] = set()
     routes_by_id: dict[str, list[str]] = {}
     for file in routes + additional:
-        root = _parse_xml(f"sumo route/additional file", file)
+        root = _parse_xml("sumo route/additional file", file)
         for el in root.iter():
             tag = el.tag
             if tag == "vType":
@@ -319,8 +330,15 @@ def _connected(where: str, value: Any) -> Connected:
     behind = value.get("behind", 0)
     ids = value.get("ids", [])
     if "behind" in value:
-        if isinstance(behind, bool) or not isinstance(behind, int) or not 1 <= behind <= BEHIND_MAX:
-            raise ScenarioError(f"{where}.connected.behind = {behind!r}: must be an integer in [1, {BEHIND_MAX}]")
+        items = behind if isinstance(behind, list) else [behind]
+        if not items or any(isinstance(b, bool) or not isinstance(b, int) or not 1 <= b <= BEHIND_MAX
+                            for b in items):
+            raise ScenarioError(f"{where}.connected.behind = {behind!r}: must be an integer in [1, {BEHIND_MAX}] "
+                                f"or a non-empty list of them (one per gain on vehicles behind)")
+        if len(set(items)) != len(items):
+            raise ScenarioError(f"{where}.connected.behind = {behind!r}: names a position twice")
+        if isinstance(behind, list):
+            behind = tuple(behind)
         if ids:
             raise ScenarioError(f"{where}.connected: give behind or ids, not both")
     if not isinstance(ids, list) or not all(isinstance(i, str) for i in ids):
@@ -377,16 +395,15 @@ def _type(i: int, entry: Any, files: SumoFiles, step: float) -> OpenType:
                                 f"({', '.join(k for k in entry if k != 'law')})")
     else:
         law = _law(where, role, entry)
-        info = registry.info(law)
-        if law.n_ahead != 1 or info.stateful:
-            raise ScenarioError(f"{where}.law = {law_name!r}: open mode drives laws that read one vehicle ahead "
-                                f"and carry no state (ovm, idm, cc, acc, tc, atc)")
+        if getattr(law, "ACCEL_FEEDBACK", False) and getattr(law, "gamma", 0.0) != 0.0:
+            raise ScenarioError(f"{where}.gamma = {law.gamma!r}: acceleration feedback on the vehicle ahead is "
+                                f"not in open mode yet (gamma = 0)")
         d, _ = _delay_steps(where, law.delay, step)
         if law.n_connected:
             if not (connected.behind or connected.ids):
                 raise ScenarioError(f"{where}.connected: law {law_name!r} reads a vehicle behind: set "
                                     f"connected = {{ behind = N, range = R }} or a list of ids")
-            n_conn = 1 if connected.behind else len(connected.ids)
+            n_conn = connected.count
             if n_conn != law.n_connected:
                 raise ScenarioError(f"{where}.connected: law {law_name!r} has {law.n_connected} gain(s) on "
                                     f"vehicles behind but {n_conn} connected vehicle(s)")

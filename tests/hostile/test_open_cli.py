@@ -72,3 +72,21 @@ def test_bad_connected_and_roles(workdir: Path) -> None:
     (workdir / "c.toml").write_text(text)
     assert_refused("run", ["c.toml", "--out", "out", "--engine", "array"], r"open scenarios run in SUMO only",
                    workdir, timeout=60)
+
+
+def test_bad_multi_behind_and_accel_feedback(workdir: Path) -> None:
+    """``behind`` as a list: one position per gain on vehicles behind, each in [1, 100], none twice; an
+    acceleration feedback (gamma) is not driven in open mode yet."""
+    text = BASE.format(config="c.sumocfg", vtype="car", extra="")
+    cases = [
+        ('law = "atc"\nbeta_b = [0.1, 0.2]\nconnected = { behind = [5] }',
+         r"connected: law 'atc' has 2 gain\(s\) on vehicles behind but 1 connected vehicle\(s\)"),
+        ('law = "ctc"\nconnected = { behind = [3, 3] }', r"connected\.behind = \[3, 3\]: names a position twice"),
+        ('law = "ctc"\nbetas_behind = [0.1, 0.1]\nconnected = { behind = [0, 101] }',
+         r"connected\.behind = \[0, 101\]: must be an integer in \[1, 100\] or a non-empty list"),
+        ('law = "ctc"\nconnected = { behind = [] }', r"connected\.behind = \[\]: must be an integer"),
+        ('law = "ccc"\ngamma = 0.5', r"gamma = 0\.5: acceleration feedback on the vehicle ahead is not in open mode"),
+    ]
+    for n, (law, pattern) in enumerate(cases):
+        (workdir / f"m{n}.toml").write_text(text.replace('role = "HV"\nlaw = "ovm"', 'role = "CAV"\n' + law))
+        assert_refused("run", [f"m{n}.toml", "--out", "out"], pattern, workdir, timeout=60)

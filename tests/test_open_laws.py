@@ -1,0 +1,324 @@
+"""Every registered law in open mode (issue 11) with real SUMO: laws reading several vehicles ahead (ccc, ctc:
+SUMO's leader chain), several connected vehicles behind (ctc, atc with a list beta_b: ``behind = [5, 10]``),
+laws with a state (pi_saturation: one state per vehicle from its departure, updated every step) and
+followerstopper; equivalence with the closed mode to 1e-6 m, and runs with departures in between."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controllers import registry
+from sumo_vring.loop import simulate
+from sumo_vring.open.loop import OpenLoop, sumo_command
+from sumo_vring.open.scenario import LOOKAHEAD, load_open
+from sumo_vring.prepare import prepare_run
+from sumo_vring.roads import locate
+from sumo_vring.scenario import load_scenario
+
+
+def run_open(path, overrides=()):
+    sc = load_open(path, list(overrides))
+    return OpenLoop(sc).run(sumo_command(sc, None))
+
+
+def _toml_value(x) -> str:
+    if isinstance(x, str):
+        return f'"{x}"'
+    if isinstance(x, (tuple, list)):
+        return "[" + ", ".join(_toml_value(y) for y in x) + "]"
+    return repr(float(x)) if isinstance(x, float) else repr(x)
+
+
+def _law_entries(law) -> list[str]:
+    """The TOML keys of a law object: its fields and range-policy keys that differ from the defaults."""
+    info = registry.info(law)
+    default = info.cls(policy=info.default_policy())
+    lines = [f'law = "{info.name}"']
+    for f in dataclasses.fields(law):
+        if f.name == "policy":
+            continue
+        if getattr(law, f.name) != getattr(default, f.name):
+            lines.append(f"{f.name} = {_toml_value(getattr(law, f.name))}")
+    for f in dataclasses.fields(law.policy):
+        if getattr(law.policy, f.name) != getattr(default.policy, f.name):
+            lines.append(f"{f.name} = {_toml_value(getattr(law.policy, f.name))}")
+    return lines
+
+
+def closed_as_open(preset, folder: Path, duration: float) -> tuple[Path, object]:
+    """A single-lane open scenario inserting the closed scenario's vehicles by a route file (as
+    tests/open_helpers.py does for fig5-atc), for any law: one ``[[types]]`` entry (by ids) per distinct
+    (role, law, connected positions), connected vehicles by their position behind. SUMO's collision check
+    counts only overlaps (``collision.mingap-factor`` 0), as the closed mode's h <= 0 does."""
+    sc = load_scenario(preset, [f"duration={duration}"])
+    run = prepare_run(sc)
+    edges = list(run.road.geometry.edges)
+    lines = ["<routes>", '  <vType id="car" length="5" minGap="2.5" maxSpeed="100" accel="3" decel="7" '
+             'emergencyDecel="9" sigma="0" speedDev="0"/>', f'  <route id="r" edges="{" ".join(edges)}"/>']
+    groups: dict[tuple, list[str]] = {}
+    for n, (veh, s, v) in enumerate(zip(sc.vehicles, run.s0, run.v0)):
+        assert veh.body.length == 5.0
+        e, pos = locate(run.road, s + veh.body.length + run.insert_shift, veh.id)
+        assert e == 0
+        lines.append(f'  <vehicle id="{veh.id}" type="car" route="r" depart="0" departLane="0" '
+                     f'departPos="{float(pos)!r}" departSpeed="{float(v)!r}"/>')
+        behind = tuple(sc.ids.index(c) - n for c in veh.connected)
+        groups.setdefault((veh.role, veh.law, behind, veh.body.a_min, veh.body.a_max, veh.history), []).append(veh.id)
+    lines.append("</routes>")
+    (folder / "chain.rou.xml").write_text("\n".join(lines) + "\n")
+    (folder / "chain.sumocfg").write_text(
+        "<configuration>\n  <input>\n"
+        f'    <net-file value="{run.road.net_file}"/>\n    <route-files value="chain.rou.xml"/>\n'
+        "  </input>\n  <processing>\n"
+        '    <insertion-checks value="none"/>\n    <time-to-teleport value="-1"/>\n'
+        '    <collision.action value="warn"/>\n    <collision.mingap-factor value="0"/>\n'
+        "  </processing>\n</configuration>\n")
+    toml = [f'name = "{sc.name}-open"', f"duration = {duration}", f"step = {sc.step}", "[sumo]",
+            'config = "chain.sumocfg"', "[lead]", f"accel = {[list(p) for p in sc.lead.accel]}"]
+    for (role, law, behind, a_min, a_max, history), ids in groups.items():
+        toml += ["[[types]]", f"ids = {_toml_value(ids)}", f'role = "{role}"']
+        if role == "lead":
+            continue
+        toml += _law_entries(law) + [f"a_min = {a_min!r}", f"a_max = {a_max!r}", f'history = "{history}"']
+        if behind:
+            toml.append(f"connected = {{ behind = {behind[0] if len(behind) == 1 else list(behind)} }}")
+    path = folder / f"{sc.name}-open.toml"
+    path.write_text("\n".join(toml) + "\n")
+    return path, run
+
+
+def assert_same_as_closed(res, run, closed) -> None:
+    assert res.status == closed.status == "ok", res.collisions
+    r = res.rows
+    K = closed.time.size
+    for j, vid in enumerate(run.scenario.ids):
+        m = r["id"] == vid
+        assert m.sum() == K
+        np.testing.assert_allclose(r["position"][m] - run.insert_shift, closed.position[:, j], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(r["speed"][m], closed.speed[:, j], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(r["accel_cmd"][m][1:], closed.accel_cmd[1:, j], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("preset", ["ccc", "ctc"])
+def test_multi_ahead_and_multi_behind_laws_reproduce_the_closed_mode(preset, tmp_path: Path) -> None:
+    """ccc reads 3 vehicles ahead (SUMO's leader chain), ctc 2 ahead and the 5th and 10th behind
+    (``behind = [5, 10]``, getFollower walked 10 times): the closed mode's trajectories to rounding."""
+    path, run = closed_as_open(preset, tmp_path, duration=20.0)
+    res = run_open(path)
+    closed = simulate(run.scenario, "sumo", prepared=run)
+    assert_same_as_closed(res, run, closed)
+    cav = res.rows["mode"][res.rows["id"] == "cav"]
+    assert set(cav) == {preset}
+    if preset == "ctc":
+        assert res.scenario.types[[t.role for t in res.scenario.types].index("CAV")].connected.behind == (5, 10)
+        assert res.feedback_missing_s == {"cav": 0.0}
+
+
+CLOSED_AV = """description = "a {law} AV in a human chain behind a braking lead (test)"
+duration = 20.0
+step = 0.01
+v_star = 20.0
+[network]
+kind = "straight"
+length = "auto"
+[lead]
+accel = [[0.0, -1.0], [6.0, 0.5], [14.0, 0.0]]
+[[vehicles]]
+id = "lead"
+role = "lead"
+[[vehicles]]
+id = "hv_a"
+role = "HV"
+count = 2
+[[vehicles]]
+id = "av"
+role = "AV"
+law = "{law}"
+{params}
+[[vehicles]]
+id = "hv"
+role = "HV"
+count = 4
+"""
+
+
+@pytest.mark.parametrize("law, params", [("pi_saturation", "window = 3.0"), ("followerstopper", "")])
+def test_stateful_and_velocity_laws_reproduce_the_closed_mode(law, params, tmp_path: Path) -> None:
+    """pi_saturation (a state: the speed history over ``window``, here 3 s so its ring buffer wraps many
+    times) and followerstopper: the state starts at the vehicle's first step from that snapshot and is
+    updated after every command, as the closed loop does."""
+    closed_toml = tmp_path / f"av-{law}.toml"
+    closed_toml.write_text(CLOSED_AV.format(law=law, params=params))
+    path, run = closed_as_open(closed_toml, tmp_path, duration=20.0)
+    res = run_open(path)
+    closed = simulate(run.scenario, "sumo", prepared=run)
+    assert_same_as_closed(res, run, closed)
+    assert set(res.rows["mode"][res.rows["id"] == "av"]) == {law}
+
+
+# ----------------------------------------------------------------------------------------------------------
+ONE_LANE_NOD = """<nodes><node id="a" x="0" y="0"/><node id="b" x="2000" y="0"/></nodes>"""
+ONE_LANE_EDG = """<edges><edge id="road" from="a" to="b" numLanes="1" speed="30"/></edges>"""
+ROUTES = """<routes>
+  <vType id="slow" length="5" maxSpeed="14" sigma="0" speedDev="0"/>
+  <vType id="car" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
+  <vType id="ccc" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
+  <vType id="ctc" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
+  <vType id="pi" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
+  <vType id="fs" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
+  <vType id="atcm" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
+  <flow id="s" type="slow" begin="0" end="1" number="1" from="road" to="road" departSpeed="14"/>
+  <flow id="h" type="car" begin="1" end="90" period="2.5" from="road" to="road" departSpeed="14"/>
+  <flow id="c" type="ccc" begin="3" end="90" period="11" from="road" to="road" departSpeed="14"/>
+  <flow id="t" type="ctc" begin="4.5" end="90" period="13" from="road" to="road" departSpeed="14"/>
+  <flow id="p" type="pi" begin="6" end="90" period="7.3" from="road" to="road" departSpeed="14"/>
+  <flow id="f" type="fs" begin="8" end="90" period="17" from="road" to="road" departSpeed="14"/>
+  <flow id="m" type="atcm" begin="9" end="90" period="19" from="road" to="road" departSpeed="14"/>
+</routes>
+"""
+OPEN = """name = "all-laws"
+duration = 120.0
+step = 0.1
+[sumo]
+config = "t.sumocfg"
+[[types]]
+vtype = "slow"
+role = "HV"
+law = "sumo"
+[[types]]
+vtype = "car"
+role = "HV"
+law = "ovm"
+safety = "sumo"
+[[types]]
+vtype = "ccc"
+role = "CAV"
+law = "ccc"
+betas = [0.3, 0.1, 0.2]
+safety = "sumo"
+[[types]]
+vtype = "ctc"
+role = "CAV"
+law = "ctc"
+betas = [0.3, 0.2]
+betas_behind = [0.1, 0.1]
+connected = { behind = [2, 4], range = 150.0 }
+safety = "sumo"
+[[types]]
+vtype = "pi"
+role = "AV"
+law = "pi_saturation"
+window = 4.0
+safety = "sumo"
+[[types]]
+vtype = "fs"
+role = "AV"
+law = "followerstopper"
+safety = "sumo"
+[[types]]
+vtype = "atcm"
+role = "CAV"
+law = "atc"
+beta_b = [0.1, 0.2]
+connected = { behind = [1, 3] }
+safety = "sumo"
+"""
+
+
+@pytest.fixture(scope="module")
+def all_laws(tmp_path_factory):
+    from sumo_vring.networks import netconvert_binary
+    d = tmp_path_factory.mktemp("all_laws")
+    (d / "t.nod.xml").write_text(ONE_LANE_NOD)
+    (d / "t.edg.xml").write_text(ONE_LANE_EDG)
+    subprocess.run([netconvert_binary(), "-n", "t.nod.xml", "-e", "t.edg.xml", "-o", "t.net.xml"], cwd=d,
+                   check=True, capture_output=True)
+    (d / "t.rou.xml").write_text(ROUTES)
+    (d / "t.sumocfg").write_text("""<configuration><input><net-file value="t.net.xml"/>
+<route-files value="t.rou.xml"/></input><processing><time-to-teleport value="-1"/>
+<collision.mingap-factor value="0"/></processing></configuration>
+""")
+    (d / "open.toml").write_text(OPEN)
+    return d, run_open(d / "open.toml")
+
+
+def test_every_law_drives_in_an_open_scenario_with_departures(all_laws) -> None:
+    """Vehicles of every law depart one after another behind a slow SUMO-driven vehicle on one lane (a dense
+    platoon: every type with ``safety = "sumo"``, as the shipped presets' humans): no collision, every law's vehicles appear, the connected ones start with nobody behind (their fallback /
+    "partial") and end with their full law."""
+    _, res = all_laws
+    assert res.status == "ok", res.collisions
+    r = res.rows
+    modes = {vt: set(r["mode"][np.char.startswith(r["id"].astype(str), vt + ".")]) for vt in "chtpfm"}
+    assert modes["c"] == {"ccc"} and modes["p"] == {"pi_saturation"} and modes["f"] == {"followerstopper"}
+    assert modes["h"] == {"ovm"}
+    assert {"ctc", "ccc"} <= modes["t"] and "partial" in modes["t"] | modes["m"]
+    assert {"atc", "acc"} <= modes["m"]
+    assert all(res.types[vt].vehicles >= 4 for vt in ("ccc", "ctc", "pi", "fs", "atcm"))
+
+
+def test_ccc_reads_the_leader_chain_and_own_speed_beyond_it(all_laws) -> None:
+    """Recompute each ccc command from the recorded rows: the speeds of the 1st, 2nd, 3rd vehicles ahead on
+    the single lane (ordered by position), the own speed for one that is missing or beyond LOOKAHEAD."""
+    d, res = all_laws
+    r = res.rows
+    law = next(t.law for t in res.scenario.types if t.vtype == "ccc")
+    checked = 0
+    for t in np.unique(r["time"])[::37]:
+        at = r["time"] == t
+        ids, pos, v, h, u = (r[k][at] for k in ("id", "position", "speed", "headway", "accel_cmd"))
+        front = pos + 5.0
+        order = np.argsort(-pos)     # the front-most first (every vehicle departed at 0 on one edge)
+        for rank, i in enumerate(order):
+            if not str(ids[i]).startswith("c."):
+                continue
+            ahead = order[:rank][::-1]       # nearest first
+            va = []
+            for m_ in range(3):
+                if m_ < ahead.size and pos[ahead[m_]] - front[i] <= LOOKAHEAD:
+                    va.append(v[ahead[m_]])
+                else:
+                    va.append(v[i])
+            hh = h[i] if np.isfinite(h[i]) else LOOKAHEAD
+            assert law.accel(hh, v[i], va) == pytest.approx(u[i], abs=1e-9)
+            checked += 1
+    assert checked > 20
+
+
+def test_pi_saturation_state_is_per_vehicle_from_its_departure(all_laws) -> None:
+    """Replay every pi_saturation vehicle's recorded rows through the law: its state starts from its first
+    row (init_state) and is updated after each command; the commands recorded are those. Vehicles depart
+    at different steps, so their speed-history ring buffers are out of phase (window = 4 s)."""
+    _, res = all_laws
+    r = res.rows
+    law = next(t.law for t in res.scenario.types if t.vtype == "pi")
+    by_time = {}
+    for idx in range(r["time"].size):
+        by_time.setdefault(round(float(r["time"][idx]), 6), []).append(idx)
+    vids = sorted({str(x) for x in r["id"] if str(x).startswith("p.")})
+    assert len(vids) >= 6
+    for vid in vids:
+        rows = np.flatnonzero(r["id"] == vid)
+        state = None
+        for idx in rows:
+            t = round(float(r["time"][idx]), 6)
+            others = by_time[t]
+            p = r["position"][idx]
+            ahead = [j for j in others if r["position"][j] > p]
+            h = r["headway"][idx]
+            if not np.isfinite(h):
+                h, v1 = LOOKAHEAD, r["speed"][idx]
+            else:
+                v1 = r["speed"][min(ahead, key=lambda j: r["position"][j])]
+            v = r["speed"][idx]
+            hh, vv, va = np.array([h]), np.array([v]), [np.array([v1])]
+            if state is None:
+                state = law.init_state(hh, vv, va, res.scenario.step)
+            u = law.accel(hh, vv, va, state=state)
+            assert u[0] == pytest.approx(r["accel_cmd"][idx], abs=1e-9), (vid, t)
+            state = law.update(state, hh, vv, va, u, res.scenario.step)
