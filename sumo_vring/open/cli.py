@@ -1,15 +1,17 @@
 """``run_scenario.py`` for open scenarios (a scenario file with a ``[sumo]`` table).
 
-    python run_scenario.py SCENARIO ... [--out DIR] [--set KEY=VALUE ...] [--fcd] [--emissions] [--no-plots]
+    python run_scenario.py SCENARIO ... [--out DIR] [--set KEY=VALUE ...] [--fcd] [--emissions] [--gui]
 
 Every scenario is loaded and validated before SUMO starts; each run goes to ``DIR/<name>/`` (replaced
 atomically) with ``trajectories.csv``, ``summary.json``, and every file SUMO writes (``fcd.xml`` with
-``--fcd``, ``emissions.xml`` with ``--emissions``, the configuration's own outputs).
+``--fcd``, ``emissions.xml`` with ``--emissions``, the configuration's own outputs). ``--gui`` runs the same
+loop in sumo-gui through TraCI (slower per call than libsumo; refused at once without a display).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Sequence
 
@@ -27,7 +29,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder (default: out)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--fcd", action="store_true", help="SUMO's FCD output (fcd.xml in the run folder)")
-    p.add_argument("--gui", action="store_true", help="(closed scenarios only)")
+    p.add_argument("--gui", action="store_true", help="run sumo-gui (through TraCI) instead of headless sumo")
     p.add_argument("--engine", default="sumo", help="open scenarios: sumo only")
     p.add_argument("--no-plots", action="store_true", help="(open runs write no figures yet)")
     p.add_argument("--emissions", action="store_true",
@@ -45,12 +47,13 @@ def open_given(argv: Sequence[str] | None) -> bool:
     return any(peek_is_open(name) for name in args.scenarios)
 
 
-def run_one(sc, root: OutputRoot, *, fcd: bool, emissions: bool) -> str:
+def run_one(sc, root: OutputRoot, *, fcd: bool, emissions: bool, gui: bool = False) -> str:
     from sumo_vring.open import export
-    from sumo_vring.open.loop import OpenLoop, sumo_command
+    from sumo_vring.open.loop import OpenLoop, gui_api, sumo_command
 
     with run_folder(root, sc.name) as folder:
-        res = OpenLoop(sc).run(sumo_command(sc, folder, fcd=fcd, emissions=emissions))
+        loop = OpenLoop(sc, api=gui_api() if gui else None)
+        res = loop.run(sumo_command(sc, folder, fcd=fcd, emissions=emissions, gui=gui))
         export.write_trajectories(res, folder / "trajectories.csv")
         energy = None
         if emissions:
@@ -75,8 +78,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                                 f"and closed ones in separate commands")
         if args.engine != "sumo":
             raise ScenarioError(f"--engine {args.engine}: open scenarios run in SUMO only (--engine sumo)")
-        if args.gui:
-            raise ScenarioError("--gui: not available for open scenarios yet: run headless")
+        if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise ScenarioError("--gui: no display (DISPLAY is not set): run headless without --gui, or under "
+                                "xvfb-run")
         scenarios = [load_open(name, args.overrides) for name in args.scenarios]
         names = [sc.name for sc in scenarios]
         if len(set(names)) != len(names):
@@ -85,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         failed = False
         with OutputRoot(args.out) as root:
             for sc in scenarios:
-                failed |= run_one(sc, root, fcd=args.fcd, emissions=args.emissions) != "ok"
+                failed |= run_one(sc, root, fcd=args.fcd, emissions=args.emissions, gui=args.gui) != "ok"
                 done.append(sc.name)
         print(f"output in {Path(args.out).resolve()}")
         return EXIT_RUN_FAILED if failed else EXIT_OK

@@ -91,14 +91,17 @@ class OpenResult:
 
 
 def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, emissions: bool = False,
-                 extra: tuple[str, ...] = ()) -> list[str]:
+                 extra: tuple[str, ...] = (), gui: bool = False) -> list[str]:
     """The SUMO command line: the user's configuration, our step and the ballistic update, every output file
-    (the configuration's own too) redirected into ``folder``."""
+    (the configuration's own too) redirected into ``folder``. ``gui``: sumo-gui, started at once and closed at
+    the end (run it through TraCI: :func:`gui_api`)."""
     from sumo_vring.engines.sumo import sumo_binary
     from sumo_vring.open.files import additional_copies, redirected_outputs
 
     f = sc.sumo
-    cmd = [sumo_binary()]
+    cmd = [sumo_binary(gui)]
+    if gui:
+        cmd += ["--start", "--quit-on-end"]
     cmd += ["-c", f.config] if f.config else ["-n", f.net, "-r", ",".join(f.routes)]
     adds = additional_copies(f.additional, folder)
     if adds:
@@ -112,6 +115,13 @@ def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, em
     if folder is not None and emissions:
         cmd += ["--emission-output", str(folder / "emissions.xml"), "--device.emissions.probability", "1"]
     return cmd + list(f.args) + list(extra)
+
+
+def gui_api():
+    """The API a ``gui`` run steps through: TraCI (libsumo runs SUMO in-process and cannot show sumo-gui), as
+    the closed mode's ``--gui`` does."""
+    import traci
+    return traci
 
 
 class _Slots:

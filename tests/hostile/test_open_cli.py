@@ -90,3 +90,18 @@ def test_bad_multi_behind_and_accel_feedback(workdir: Path) -> None:
     for n, (law, pattern) in enumerate(cases):
         (workdir / f"m{n}.toml").write_text(text.replace('role = "HV"\nlaw = "ovm"', 'role = "CAV"\n' + law))
         assert_refused("run", [f"m{n}.toml", "--out", "out"], pattern, workdir, timeout=60)
+
+
+def test_gui_without_display_fails_at_once(workdir: Path) -> None:
+    """--gui with an open scenario and no display: one line, exit 2, before SUMO starts, nothing written."""
+    import os
+    import subprocess
+
+    from harness import assert_one_line, command, snapshot
+    (workdir / "g.toml").write_text(BASE.format(config="c.sumocfg", vtype="car", extra=""))
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    before = snapshot(workdir)
+    proc = subprocess.run(command("run", "g.toml", "--gui", "--out", "out"), cwd=workdir, env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert_one_line(proc, r"--gui: no display")
+    assert snapshot(workdir) == before
