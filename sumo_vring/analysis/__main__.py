@@ -11,7 +11,9 @@ nothing written (a command's files are renamed into place together at the very e
 
 Input checked (bounds in :mod:`sumo_vring.analysis.params`): every number finite and within its bound; a
 parameter flag the controller does not have (``--beta-b`` with ACC, ``--alpha`` with TC/CC, ``--beta`` with
-a human ego ...) or that is an axis of the chart is an error; N in [0, 100]; at most 20 values of N per
+a human ego, ``--gamma`` (acceleration feedback [s], in [0, 1] as in controllers/validate.py) with anything but
+ACC, ATC, CCC ...) or that is an axis of the chart is an error; a ring whose neutral part is not stable
+(every vehicle gamma = 1) is refused by ``point``; N in [0, 100]; at most 20 values of N per
 chart; --size in [2, 1001]; frequencies in (0, 100] rad/s; at most 1000 --omega values; a --scenario of at
 most 101 vehicles besides the lead; --out / --plot must be (or be creatable as) a writable folder.
 """
@@ -26,7 +28,7 @@ from pathlib import Path
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.params import (BOUNDS, CONTROLLERS, N_MAX, N_VALUES_MAX, OMEGA_BOUND, OMEGA_MAX,
                                         OMEGAS_MAX, PARAM_NAMES, SIZE_MAX, USES, Bound, ChainParams,
-                                        check_controller, check_n, check_param, check_uses, check_value)
+                                        check_controller, check_n, check_uses, check_value)
 from sumo_vring.cli_common import run_command
 
 PROG = "python -m sumo_vring.analysis"
@@ -457,7 +459,8 @@ def _add_params(ap: argparse.ArgumentParser) -> None:
 
 
 LIMITS_HELP = (f"Limits: N in [0, {N_MAX}]; gains in {BOUNDS['alpha'].text()}, delays in {BOUNDS['tau'].text()}, "
-               f"kappa, kappa_h in {BOUNDS['kappa'].text()}; frequencies in {_FREQ.text()}. "
+               f"kappa, kappa_h in {BOUNDS['kappa'].text()}; gamma (acceleration feedback of acc, atc, ccc) in "
+               f"{BOUNDS['gamma'].text()}; frequencies in {_FREQ.text()}. "
                f"Bad input: one line, exit 2, nothing written. Ctrl-C: exit 130, SIGTERM: 143, nothing written.")
 
 

@@ -5,6 +5,10 @@ Each curve is returned in the coordinates of a chart plane: (beta, alpha), (beta
 chains, (beta_h, alpha_h). Frequencies Omega, omega in rad/s; K in [0, 2 pi) is the wave number of
 eq. (string_stability_limit): G(i omega) = e^{-i K}.
 
+The Appendix curves are for gamma = 0 (no acceleration feedback). With gamma != 0 (or gamma an axis) only
+the curves gamma does not enter are drawn: the s = 0 line and the ego's own plant boundary (ATC_plant_1, _2:
+the ego's D(s) has no gamma, which multiplies V_1 only); the ring and string curves are left to the grid.
+
 Derived here (not in the paper): for TC/CC (alpha = 0, the headway state dropped) the s = 0 plant
 boundary is beta = 0, since R(0) = beta for R(s) = s + e^{-s sigma} (beta + beta_B - beta_B Gamma(s)).
 """
@@ -126,6 +130,11 @@ def boundaries(controller: str, plane: tuple[str, str], p: ChainParams, n: int,
     xs = np.linspace(*xlim, 2)
     out: list[Curve] = []
     plane = tuple(plane)
+    if "gamma" in plane:
+        return []
+    if np.any(np.asarray(p.gamma) != 0.0):     # see the module docstring
+        return [c for c in boundaries(controller, plane, p.with_(gamma=0.0), n, xlim, ylim, omega_max, k_values)
+                if c.equation in ("ATC_plant_1", "ATC_plant_2")]
     with np.errstate(divide="ignore", invalid="ignore"):
         if controller in ("acc", "atc") and plane == ("beta", "alpha"):
             out.append(_line("plant0", xs, [0, 0], "ATC_plant_1"))

@@ -5,7 +5,8 @@ reads ``len(c_ahead)`` vehicles ahead (the lead counts as index -1 and is the in
 vehicles behind named by ``behind``. In a ring (eq. periodicBC_linear) vehicle 0 follows vehicle n-1.
 
 State per vehicle, in headway coordinates: (h~_k, v~_k), with h~_k' = v~_ahead - v~_k and
-v~_k'(t) = u~_k(t - tau_k). A vehicle whose law ignores the headway (c_h = 0: CC, TC) carries v~_k only;
+v~_k'(t) = u~_k(t - tau_k). A law with acceleration feedback (``c_accel`` = gamma) makes u~_k contain
+gamma v~_{k-1}'(t): the DDE is neutral, x' = ... + sum_k E_k x'(t - tau_k) (:class:`DDE`). A vehicle whose law ignores the headway (c_h = 0: CC, TC) carries v~_k only;
 otherwise its headway would be a neutral s = 0 mode that no speed transfer function sees.
 """
 
@@ -66,7 +67,10 @@ def chain_from_laws(laws: Sequence, v_star: float, behind: Sequence[Sequence[int
 
 @dataclass(frozen=True)
 class DDE:
-    """x' = A0 x + sum_k A[k] x(t - delays[k]) + B0 w + sum_k B[k] w(t - delays[k]); output y = v~_tail."""
+    """x' = A0 x + sum_k A[k] x(t - delays[k]) + B0 w + sum_k B[k] w(t - delays[k]); output y = v~_tail.
+
+    Neutral terms (acceleration feedback): + sum_k E[k] x'(t - delays[k]) + sum_k F[k] w'(t - delays[k]);
+    ``e`` and ``f`` are empty when there are none (a retarded DDE), else one matrix / vector per delay."""
 
     a0: np.ndarray
     delays: tuple[float, ...]
@@ -75,15 +79,26 @@ class DDE:
     b: tuple[np.ndarray, ...]
     out: int                                  #: state index of the tail speed
     speed_index: tuple[int, ...] = field(default=())
+    e: tuple[np.ndarray, ...] = ()            #: neutral E_k (same delays), () if none
+    f: tuple[np.ndarray, ...] = ()            #: neutral F_k of the input (same delays), () if none
+    f0: np.ndarray | None = None              #: undelayed F_0 w' of the input (a delay-0 link), None if none
 
     @property
     def dim(self) -> int:
         return self.a0.shape[0]
 
+    @property
+    def neutral(self) -> bool:
+        return any(np.any(ek != 0) for ek in self.e)
+
     def char_matrix(self, s) -> np.ndarray:
-        """Delta(s) = s I - A0 - sum_k A_k exp(-s tau_k), shape s.shape + (d, d)."""
+        """Delta(s) = s I - A0 - sum_k (A_k + s E_k) exp(-s tau_k), shape s.shape + (d, d)."""
         s = np.asarray(s, dtype=complex)[..., None, None]
         m = s * np.eye(self.dim) - self.a0
+        if self.e:
+            for tau, ak, ek in zip(self.delays, self.a, self.e):
+                m = m - (ak + s * ek) * np.exp(-s * tau)
+            return m
         for tau, ak in zip(self.delays, self.a):
             m = m - ak * np.exp(-s * tau)
         return m
@@ -91,13 +106,24 @@ class DDE:
     def char_matrix_derivative(self, s) -> np.ndarray:
         s = np.asarray(s, dtype=complex)[..., None, None]
         m = np.eye(self.dim) + 0.0 * s
+        if self.e:
+            for tau, ak, ek in zip(self.delays, self.a, self.e):
+                m = m + (tau * (ak + s * ek) - ek) * np.exp(-s * tau)
+            return m
         for tau, ak in zip(self.delays, self.a):
             m = m + tau * ak * np.exp(-s * tau)
         return m
 
     def input_vector(self, s) -> np.ndarray:
+        """B0 + sum_k (B_k + s F_k) exp(-s tau_k), shape s.shape + (d,)."""
         s = np.asarray(s, dtype=complex)[..., None]
         v = self.b0 + 0.0 * s
+        if self.f or self.f0 is not None:
+            if self.f0 is not None:
+                v = v + s * self.f0
+            for tau, bk, fk in zip(self.delays, self.b, self.f):
+                v = v + (bk + s * fk) * np.exp(-s * tau)
+            return v
         for tau, bk in zip(self.delays, self.b):
             v = v + bk * np.exp(-s * tau)
         return v
@@ -122,6 +148,9 @@ def chain_dde(chain: LinearChain) -> DDE:
     b0 = np.zeros(d)
     a = {tau: np.zeros((d, d)) for tau in delays}
     b = {tau: np.zeros(d) for tau in delays}
+    neutral = any(l.neutral for l in chain.links)
+    e = {tau: np.zeros((d, d)) for tau in delays}
+    f = {tau: np.zeros(d) for tau in delays}
 
     def ahead(k: int, m: int) -> int:   # index of the m-th vehicle ahead of k (-1: the lead input)
         j = k - 1 - m
@@ -146,8 +175,36 @@ def chain_dde(chain: LinearChain) -> DDE:
                 b[l.delay][vk] += c
         for c, jb in zip(l.c_behind, bk):
             a[l.delay][vk, idx_v[jb]] += c
-    if 0.0 in a:          # no delay (tau = 0): those terms are instantaneous, part of A0 and B0
-        a0, b0 = a0 + a.pop(0.0), b0 + b.pop(0.0)
+        if l.neutral:     # c_accel a~_1 = c_accel v~_1': the speed derivative of the vehicle ahead
+            j = ahead(k, 0)
+            if j >= 0:
+                e[l.delay][vk, idx_v[j]] += l.c_accel
+            else:
+                f[l.delay][vk] += l.c_accel
+    if not neutral:
+        if 0.0 in a:          # no delay (tau = 0): those terms are instantaneous, part of A0 and B0
+            a0, b0 = a0 + a.pop(0.0), b0 + b.pop(0.0)
+            delays = tuple(t for t in delays if t != 0.0)
+        return DDE(a0, delays, tuple(a[t] for t in delays), b0, tuple(b[t] for t in delays), idx_v[-1],
+                   tuple(idx_v))
+    if 0.0 in a:
+        # tau = 0: (I - E_0) x' = A0 x + ... (+ F_0 w'); premultiplying every term by (I - E_0)^-1 keeps the
+        # roots and the transfer function (Delta -> M Delta, B -> M B), and leaves an explicit neutral DDE
+        e0 = e.pop(0.0)
+        mass = np.eye(d) - e0
+        if abs(np.linalg.det(mass)) < 1e-12:
+            raise AnalysisError("chain: acceleration feedback without delay closes a loop of gains 1 "
+                                "(I - E_0 singular): the equations do not determine the accelerations")
+        inv = np.linalg.inv(mass)
+        a0, b0 = inv @ (a0 + a.pop(0.0)), inv @ (b0 + b.pop(0.0))
+        f0 = f.pop(0.0)
         delays = tuple(t for t in delays if t != 0.0)
+        a = {t: inv @ a[t] for t in delays}
+        b = {t: inv @ b[t] for t in delays}
+        e = {t: inv @ e[t] for t in delays}
+        f = {t: inv @ f[t] for t in delays}
+        f0 = inv @ f0               # an undelayed lead acceleration term (input only, no root)
+    else:
+        f0 = np.zeros(d)
     return DDE(a0, delays, tuple(a[t] for t in delays), b0, tuple(b[t] for t in delays), idx_v[-1],
-               tuple(idx_v))
+               tuple(idx_v), tuple(e[t] for t in delays), tuple(f[t] for t in delays), f0)

@@ -12,6 +12,11 @@ where the phase is accumulated on a frequency grid up to omega_end, beyond which
 < w^deg is guaranteed by a bound on the coefficients (so no further winding), plus the exact residual
 phase to the asymptote. R(0) = 0 (the s = 0 boundary, e.g. alpha = 0 for ATC) counts as unstable.
 
+With acceleration feedback (gamma, a neutral term) R(s)/s^deg no longer tends to 1 but stays near
+1 - P e^{-s T} (P: the product of |gamma| around a ring, 0 on a straight road); the count stays exact while
+|R/s^deg - 1| < 1 beyond omega_end, which :func:`_neutral_end` picks from a coefficient bound (pixels where no
+omega_end up to NEUTRAL_END_MAX achieves it, e.g. a ring of gamma = 1 vehicles, count -1: not stable).
+
 String stability. |G(i w)|^2 = |num|^2 / |R|^2 on a dense grid of (0, omega_max], refined by a vectorised
 golden-section search around the grid maximum of every pixel whose maximum exceeds GAIN_REFINE, plus the
 omega -> 0 condition (ln G)''(0) > 0 (P(0) > 0), see :mod:`stability`.
@@ -28,7 +33,7 @@ from sumo_vring.analysis.params import OMEGA_MAX, SIZE_MAX, ChainParams, check_n
 from sumo_vring.analysis.stability import LOWFREQ_STEP, check_omega_range
 from sumo_vring.analysis import ego_chain as ec
 from sumo_vring.analysis.closed_forms import ego_chain
-from sumo_vring.analysis.ego_chain import EgoChain, expand, is_grid, own_parts, take
+from sumo_vring.analysis.ego_chain import EgoChain, expand, is_grid, map_coefficients, own_parts, take
 from sumo_vring.atomic import replacing
 
 STRING_POINTS = 400      #: linear frequency points on (0, omega_max] for |G| [-]
@@ -91,13 +96,66 @@ def _grid_params(p: ChainParams, plane, xs, ys) -> ChainParams:
 
 def _omega_end(chain: EgoChain) -> float:
     """Beyond this [rad/s], |R(i w) - (i w)^deg| < w^deg/2 and every neighbour's |T(i w)| <= 1: no root of R
-    on the axis, no more winding (a bound on the coefficients of every link)."""
+    on the axis, no more winding (a bound on the coefficients of every link). With acceleration feedback
+    (a neutral link) see :func:`_neutral_end`."""
+    if any(l.neutral for l in chain.links):
+        return _neutral_end(chain)[0]
     b = c = 0.0
     for l in chain.links:
         coeffs = [np.abs(np.asarray(x, float)) for x in (l.c_v, *l.c_ahead, *l.c_behind)]
         b = max(b, float(np.max(sum(coeffs) + np.abs(np.asarray(l.c_h, float)))))
         c = max(c, float(np.max(np.abs(np.asarray(l.c_h, float)))))
     return max(2.0 * OMEGA_MAX, 2.0 * (b + np.sqrt(b * b + 4 * c)) + 1.0)
+
+
+NEUTRAL_END_MAX = 2000.0   #: the largest omega_end tried for a chain with acceleration feedback [rad/s]
+
+
+def _radius_bound(chain: EgoChain, big: float):
+    """(B, P): on |s| = big, Re s >= 0, |R(s) / s^deg - 1| <= B (per pixel), and P = lim B (the neutral part:
+    |gamma| of the ego times those of its followers around a ring, 0 on a straight road). Each link's terms
+    over s^deg are bounded by |e^{-s tau}| <= 1: |D/s^deg - 1| <= |c_v|/W + |c_h|/W^2, |num_1/s^deg| <=
+    |c_accel| + |c_a1|/W + |c_h|/W^2, |num_m/s^deg|, |back_n/s^deg| <= |c|/W, |T_j| <= |num_1|/(1 - delta)."""
+    a = lambda x: np.abs(np.asarray(x, float))
+
+    def delta(l):
+        return a(l.c_v) / big + a(l.c_h) / big**2
+
+    def num1(l):
+        return a(l.c_accel) + a(l.c_ahead[0]) / big + a(l.c_h) / big**2
+
+    q = [1.0]
+    for l in chain.behind:
+        d = delta(l)
+        q.append(q[-1] * np.where(d < 1.0, num1(l) / np.maximum(1.0 - d, 1e-300), np.inf))
+    ego = chain.ego
+    b = delta(ego)
+    for d, c in zip(chain.connected, ego.c_behind):
+        b = b + a(c) / big * q[d]
+    p = 0.0
+    if chain.ring:
+        n = chain.n
+        for m, c in enumerate(ego.c_ahead, start=1):
+            b = b + (num1(ego) if m == 1 else a(c) / big) * q[n + 1 - m]
+        p = a(ego.c_accel)
+        for l in chain.behind:
+            p = p * a(l.c_accel)
+    return b, p
+
+
+def _neutral_end(chain: EgoChain) -> tuple[float, np.ndarray]:
+    """(omega_end, resolved) for a chain with acceleration feedback: the argument principle of the module
+    docstring is exact when |R(s)/s^deg - 1| < 1 on and beyond |s| = omega_end in Re s >= 0 (then
+    R/s^deg stays in the disc around 1: no zero, no winding, the residual phase is exact). omega_end is the
+    first of 2 OMEGA_MAX * 1.25^k with B <= (1 + P)/2 at every pixel (:func:`_radius_bound`; B decreases
+    with the radius), at most NEUTRAL_END_MAX; ``resolved`` marks the pixels with B < 1 there (P >= 1, a ring
+    whose every vehicle has gamma = 1, never is: its neutral roots reach the axis)."""
+    big = 2.0 * OMEGA_MAX
+    while True:
+        b, p = _radius_bound(chain, big)
+        if big >= NEUTRAL_END_MAX or bool(np.all((b <= (1.0 + p) / 2.0) | (p >= 1.0))):
+            return big, np.asarray((b < 1.0) & (p < 1.0))
+        big = min(big * 1.25, NEUTRAL_END_MAX)
 
 
 def _resolve(r_at, pix, a, b, fa, fb, unresolved, depth):
@@ -197,9 +255,7 @@ def _golden_peak(chain: EgoChain, lo, hi):
 
 def _flat(link, idx):
     """The coefficients at the pixels ``idx`` (a tuple of index arrays): grid fields indexed, 1-d."""
-    t = lambda x: np.asarray(x)[idx] if np.ndim(x) == 2 else x
-    return type(link)(t(link.c_h), t(link.c_v), tuple(map(t, link.c_ahead)), tuple(map(t, link.c_behind)),
-                      t(link.delay), link.headway_term)
+    return map_coefficients(link, lambda x: np.asarray(x)[idx] if np.ndim(x) == 2 else x)
 
 
 def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: ChainParams = ChainParams(),
@@ -254,6 +310,7 @@ def _classify_chain(chain, label, plane, x, y, omega_max, paper_decomposition, p
     n = chain.n
     ring = chain.ring
     w_end = _omega_end(chain)
+    neutral_ok = _neutral_end(chain)[1] if any(l.neutral for l in chain.links) else np.True_
     w_str = np.linspace(omega_max / STRING_POINTS, omega_max, STRING_POINTS)
     w_low = np.geomspace(1e-3, w_str[0], LOW_POINTS, endpoint=False)
     w_tail = np.arange(omega_max + WIND_STEP, w_end + WIND_STEP, WIND_STEP)
@@ -313,6 +370,7 @@ def _classify_chain(chain, label, plane, x, y, omega_max, paper_decomposition, p
 
             rd0, dd = own_parts(ego, np.zeros(1, complex))
             zd[sl] = _count_rhp(rd_at, np.broadcast_to(rd0, r0.shape), w, w_end, np.broadcast_to(dd, r0.shape))[0]
+    r0_ok &= np.broadcast_to(neutral_ok, shape)       # acceleration feedback: no exact count, see _neutral_end
     unstable = np.where(r0_ok & (zn >= 0), z + zn, -1)
     plant = (unstable == 0) & r0_ok
     if chain.ego.headway_term:      # alpha kappa = 0: the s = 0 boundary (ATC_plant_1), not stable

@@ -6,7 +6,8 @@ Its parameters are a :class:`~sumo_vring.analysis.params.ChainParams` (fields ma
 together, for charts); the controller names the paper's special case (eqs. ACC_matrices, ATC_matrices; TC
 and CC are the alpha = 0 cases, 'human' puts a human driver in the ego's place):
 
-* link TF, eqs. (HV_TF), (ACC_TF):  T(s) = (c_a s + c_h) / (s^2 e^{s tau} - c_v s + c_h)
+* link TF, eqs. (HV_TF), (ACC_TF):  T(s) = (gamma s^2 + c_a s + c_h) / (s^2 e^{s tau} - c_v s + c_h)
+  (gamma: the acceleration feedback of ACC/ATC, 0 in the paper and by default)
   e.g. T_H(s) = (beta_H s + alpha_H kappa_H) / (s^2 e^{s tau} + (alpha_H + beta_H) s + alpha_H kappa_H)
 * ATC, eq. (ATC_TF): T_F = (beta s + alpha kappa) / D_FB, T_B = beta_B s / D_FB
 * Gamma(s) = T_H(s)^N, eq. (HV_H2TTF)
@@ -33,14 +34,14 @@ def t_h(s, alpha_h, beta_h, kappa_h, tau) -> ArrayC:
     return link_tf(s, alpha_h * np.asarray(kappa_h), -(np.asarray(alpha_h) + beta_h), beta_h, tau)[0]
 
 
-def t_acc(s, alpha, beta, kappa, sigma) -> ArrayC:
-    """ACC link TF T(s), eq. (ACC_TF)."""
-    return link_tf(s, alpha * np.asarray(kappa), -(np.asarray(alpha) + beta), beta, sigma)[0]
+def t_acc(s, alpha, beta, kappa, sigma, gamma=0.0) -> ArrayC:
+    """ACC link TF T(s), eq. (ACC_TF); with acceleration feedback gamma [s] the numerator gains gamma s^2."""
+    return link_tf(s, alpha * np.asarray(kappa), -(np.asarray(alpha) + beta), beta, sigma, 0.0, gamma)[0]
 
 
-def t_atc(s, alpha, beta, beta_b, kappa, sigma) -> tuple[ArrayC, ArrayC]:
-    """ATC link TFs (T_F(s), T_B(s)), eq. (ATC_TF)."""
-    return link_tf(s, alpha * np.asarray(kappa), -(np.asarray(alpha) + beta + beta_b), beta, sigma, beta_b)
+def t_atc(s, alpha, beta, beta_b, kappa, sigma, gamma=0.0) -> tuple[ArrayC, ArrayC]:
+    """ATC link TFs (T_F(s), T_B(s)), eq. (ATC_TF); gamma as in :func:`t_acc` (T_F only)."""
+    return link_tf(s, alpha * np.asarray(kappa), -(np.asarray(alpha) + beta + beta_b), beta, sigma, beta_b, gamma)
 
 
 def gamma(s, n: int, p: ChainParams) -> ArrayC:
@@ -51,7 +52,8 @@ def gamma(s, n: int, p: ChainParams) -> ArrayC:
 
 def ego_coefficients(controller: str, p: ChainParams):
     """(c_h, c_v, c_a, c_b, delay) of the ego for each controller (eqs. ACC_matrices, ATC_matrices;
-    TC/CC are the alpha = 0 cases; 'human' puts a human driver in the ego's place)."""
+    TC/CC are the alpha = 0 cases; 'human' puts a human driver in the ego's place). The acceleration
+    feedback is :func:`ego_accel`."""
     p = forced(check_controller(controller), p)
     if controller == "human":
         a, b = np.asarray(p.alpha_h, float), np.asarray(p.beta_h, float)
@@ -60,18 +62,25 @@ def ego_coefficients(controller: str, p: ChainParams):
     return a * p.kappa, -(a + b + bb), b, bb, p.sigma
 
 
+def ego_accel(controller: str, p: ChainParams):
+    """c_accel = gamma [s] of the ego (ACC, ATC; 0 for TC, CC and a human ego): a float 0.0 if gamma is 0."""
+    g = forced(check_controller(controller), p).gamma
+    return 0.0 if np.ndim(g) == 0 and float(g) == 0.0 else np.asarray(g, float)
+
+
 def ego_link(controller: str, p: ChainParams) -> LinearLink:
     """The ego's coefficients as a LinearLink (array fields for a chart); c_behind = (beta_B,) for ATC/TC."""
     c_h, c_v, c_a, c_b, delay = ego_coefficients(controller, p)
     behind = () if controller in ("acc", "cc", "human") else (c_b,)
-    return LinearLink(c_h, c_v, (c_a,), behind, delay, has_headway_term(controller))
+    return LinearLink(c_h, c_v, (c_a,), behind, delay, has_headway_term(controller), ego_accel(controller, p))
 
 
 def link_from_gains(alpha: float, beta: float, kappa: float, delay: float,
-                    beta_b: tuple[float, ...] = ()) -> LinearLink:
-    """Closed-form coefficients of eqs. (ACC_matrices)/(ATC_matrices): c_h = alpha kappa, c_v = -(alpha + beta + sum beta_B)."""
+                    beta_b: tuple[float, ...] = (), gamma: float = 0.0) -> LinearLink:
+    """Closed-form coefficients of eqs. (ACC_matrices)/(ATC_matrices): c_h = alpha kappa, c_v = -(alpha + beta + sum beta_B),
+    c_accel = gamma."""
     return LinearLink(c_h=alpha * kappa, c_v=-(alpha + beta + sum(beta_b)), c_ahead=(beta,),
-                      c_behind=tuple(beta_b), delay=delay)
+                      c_behind=tuple(beta_b), delay=delay, c_accel=gamma)
 
 
 def human_link(alpha_h, beta_h, kappa_h, tau) -> LinearLink:
@@ -90,7 +99,7 @@ def chain_parts(controller: str, p: ChainParams, n: int, s):
     """
     c_h, c_v, c_a, c_b, delay = ego_coefficients(controller, p)
     with np.errstate(invalid="ignore", divide="ignore"):
-        _, num, den, back = link_parts(s, c_h, c_v, c_a, c_b, delay)
+        _, num, den, back = link_parts(s, c_h, c_v, c_a, c_b, delay, ego_accel(controller, p))
         g = gamma(s, n, p)
     degree = np.where(np.asarray(c_h) != 0.0, 2, 1)
     if np.all(np.asarray(c_b) == 0.0):

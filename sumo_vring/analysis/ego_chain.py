@@ -97,25 +97,28 @@ class EgoChain:
 def _scalar(l: LinearLink) -> LinearLink:
     f = lambda x: float(np.asarray(x))
     return LinearLink(f(l.c_h), f(l.c_v), tuple(map(f, l.c_ahead)), tuple(map(f, l.c_behind)), f(l.delay),
-                      bool(l.headway_term))
+                      bool(l.headway_term), f(l.c_accel))
+
+
+def map_coefficients(link: LinearLink, t) -> LinearLink:
+    """The link with t applied to every coefficient (c_h, c_v, c_ahead, c_behind, delay, c_accel)."""
+    return LinearLink(t(link.c_h), t(link.c_v), tuple(map(t, link.c_ahead)), tuple(map(t, link.c_behind)),
+                      t(link.delay), link.headway_term, t(link.c_accel))
 
 
 def take(link: LinearLink, index) -> LinearLink:
     """The link's coefficients at some pixels: 2-d (grid) fields indexed by ``index``, others kept."""
-    t = lambda x: np.asarray(x)[index] if np.ndim(x) == 2 else x
-    return LinearLink(t(link.c_h), t(link.c_v), tuple(map(t, link.c_ahead)), tuple(map(t, link.c_behind)),
-                      t(link.delay), link.headway_term)
+    return map_coefficients(link, lambda x: np.asarray(x)[index] if np.ndim(x) == 2 else x)
 
 
 def expand(link: LinearLink) -> LinearLink:
     """Array fields get a trailing frequency axis."""
-    t = lambda x: np.asarray(x)[..., None] if np.ndim(x) else x
-    return LinearLink(t(link.c_h), t(link.c_v), tuple(map(t, link.c_ahead)), tuple(map(t, link.c_behind)),
-                      t(link.delay), link.headway_term)
+    return map_coefficients(link, lambda x: np.asarray(x)[..., None] if np.ndim(x) else x)
 
 
 def is_grid(link: LinearLink) -> bool:
-    return any(np.ndim(x) == 2 for x in (link.c_h, link.c_v, link.delay, *link.c_ahead, *link.c_behind))
+    return any(np.ndim(x) == 2 for x in (link.c_h, link.c_v, link.delay, link.c_accel, *link.c_ahead,
+                                          *link.c_behind))
 
 
 def _products(links, s, cache):

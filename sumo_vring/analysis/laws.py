@@ -4,7 +4,8 @@ the chart parameters (names of :class:`~sumo_vring.analysis.params.ChainParams`)
 (:func:`linearise.unchecked`: arrays, negative gains and tau = 0 allowed; the simulation bounds stay the
 simulation's).
 
-Parameter names on a law: a field of that name (``alpha``, ``beta``, ``sigma``, ``beta_b``); ``beta`` on a law
+Parameter names on a law: a field of that name (``alpha``, ``beta``, ``sigma``, ``beta_b``, ``gamma``: the
+acceleration feedback of ACC, CCC, ATC); ``beta`` on a law
 with ``betas`` (CCC, CTC) is beta_1; ``beta_b`` on a law with a tuple ``beta_b`` (ATC_multi) or
 ``betas_behind`` (TC, CTC) sets every gain on the connected vehicles behind; ``kappa`` replaces the range-policy
 gradient: c_h = alpha kappa (eq. ACC_matrices; laws with a headway gain alpha only). The humans (OVM) take
@@ -27,7 +28,7 @@ from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import linearise, unchecked
 from sumo_vring.analysis.params import V_STAR, check_n
 
-EGO_PARAMS = ("alpha", "beta", "beta_b", "sigma", "kappa")
+EGO_PARAMS = ("alpha", "beta", "beta_b", "sigma", "kappa", "gamma")
 HUMAN_PARAMS = {"alpha_h": "alpha", "beta_h": "beta", "tau": "tau", "kappa_h": "kappa"}
 
 
@@ -45,6 +46,8 @@ def law_params(law) -> tuple[str, ...]:
         out.append("beta_b")
     if "alpha" in f:
         out.append("kappa")
+    if "gamma" in f and getattr(law, "ACCEL_FEEDBACK", False):
+        out.append("gamma")
     return tuple(out)
 
 
@@ -64,6 +67,9 @@ def set_params(law, values: Mapping[str, object], who: str = "law"):
             kw["beta_b"] = (value,) * len(law.beta_b)
         elif name == "beta_b" and "beta_b" not in f and "betas_behind" in f:
             kw["betas_behind"] = (value,) * len(law.betas_behind)
+        elif name == "gamma" and not getattr(law, "ACCEL_FEEDBACK", False):
+            raise AnalysisError(f"{who} ({type(law).__name__}) has no acceleration feedback gamma; it has "
+                                f"{', '.join(law_params(law)) or 'none of the chart parameters'}")
         elif name in f:
             kw[name] = value
         else:

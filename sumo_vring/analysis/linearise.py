@@ -2,10 +2,13 @@
 
 For a law u = f(h, v, v_ahead, v_behind) the linearisation about h = h*(v*), every speed = v*, is
 
-    u~ = c_h h~ + c_v v~ + sum_m c_ahead[m] v~_m + sum_n c_behind[n] v~_n
+    u~ = c_h h~ + c_v v~ + sum_m c_ahead[m] v~_m + sum_n c_behind[n] v~_n + c_accel a~_1
 
 with partial derivatives taken by central differences of ``law.accel`` itself, so any law (OVM, ACC, ATC,
-a future IDM ...) gets its transfer functions without new algebra. For OVM this gives eq. (HV_matrices):
+a future IDM ...) gets its transfer functions without new algebra. ``c_accel`` = du/da_1 [s] is the
+acceleration feedback on the (realised) acceleration a_1 = v_1' of the vehicle ahead (``gamma`` of ACC, CCC,
+ATC; a law with ``ACCEL_FEEDBACK`` is called with ``a_ahead``); it makes the delayed equation neutral:
+v~_0'(t) = u~_0(t - tau) contains c_accel v~_1'(t - tau), see :mod:`sumo_vring.analysis.roots`. For OVM this gives eq. (HV_matrices):
 c_h = alpha_H kappa_H, c_v = -(alpha_H + beta_H), c_ahead = (beta_H,).
 """
 
@@ -19,6 +22,7 @@ from sumo_vring.analysis.errors import AnalysisError
 
 DIFF_STEP_H = 1e-4   #: central-difference step in the headway [m]
 DIFF_STEP_V = 1e-4   #: central-difference step in the speeds [m/s]
+DIFF_STEP_A = 1e-4   #: central-difference step in the acceleration of the vehicle ahead [m/s^2]
 
 
 @dataclass(frozen=True)
@@ -31,6 +35,12 @@ class LinearLink:
     c_behind: tuple[float, ...] = ()    #: du/dv_n of the connected vehicles behind [1/s]
     delay: float = 0.0                  #: response delay [s]
     headway_term: bool = True           #: the law has a headway gain (False: CC, TC)
+    c_accel: float = 0.0                #: du/da_1, the acceleration of the vehicle ahead [s] (gamma)
+
+    @property
+    def neutral(self) -> bool:
+        """The link feeds back the acceleration ahead (c_accel != 0): a neutral delay term."""
+        return bool(np.any(np.asarray(self.c_accel) != 0.0))
 
     @property
     def uses_headway(self) -> bool:
@@ -63,20 +73,24 @@ def linearise(law, v_star: float) -> LinearLink:
     """Central-difference partial derivatives of ``law.accel`` at h*(v*), all speeds v* [m/s].
 
     A stateful law (:class:`controllers.base.StatefulLaw`) is evaluated with ``state=None``, its equilibrium
-    state. The law's parameters may be arrays (from :func:`unchecked`): the coefficients are then arrays."""
+    state. The law's parameters may be arrays (from :func:`unchecked`): the coefficients are then arrays.
+    A law with acceleration feedback (``ACCEL_FEEDBACK``: ACC, CCC, ATC) is called with the accelerations
+    ahead a_ahead = 0 (the equilibrium) and c_accel is du/da_1 by central differences as well; any other
+    law is called without a_ahead and has c_accel = 0."""
     if not np.isfinite(v_star) or v_star <= 0.0:
         raise AnalysisError(f"v_star = {v_star!r}: must be a speed > 0 m/s")
-    if getattr(law, "ACCEL_FEEDBACK", False) and np.any(np.asarray(law.gamma) != 0.0):
-        raise AnalysisError(f"{type(law).__name__}.gamma = {law.gamma!r}: acceleration feedback (a neutral delay "
-                            f"term) is not part of the linear analysis: analyse it with gamma = 0")
     h0 = np.asarray(law.equilibrium_headway(v_star), dtype=float)
     na, nb = int(law.n_ahead), int(law.n_connected)
     ahead = [v_star] * na
     behind = [v_star] * nb
+    feedback = bool(getattr(law, "ACCEL_FEEDBACK", False)) and na >= 1
+    accels = [0.0] * na
 
-    def u(h=h0, v=v_star, a=None, b=None):
-        return np.asarray(law.accel(h, v, tuple(ahead if a is None else a), tuple(behind if b is None else b)),
-                          dtype=float)
+    def u(h=h0, v=v_star, a=None, b=None, acc=None):
+        va, vb = tuple(ahead if a is None else a), tuple(behind if b is None else b)
+        if feedback:
+            return np.asarray(law.accel(h, v, va, vb, a_ahead=tuple(accels if acc is None else acc)), dtype=float)
+        return np.asarray(law.accel(h, v, va, vb), dtype=float)
 
     def d(f_plus, f_minus, step: float):
         return (f_plus - f_minus) / (2.0 * step)
@@ -94,6 +108,12 @@ def linearise(law, v_star: float) -> LinearLink:
         plus[n] += DIFF_STEP_V
         minus[n] -= DIFF_STEP_V
         c_b.append(d(u(b=plus), u(b=minus), DIFF_STEP_V))
+    c_g = 0.0
+    if feedback:
+        plus, minus = list(accels), list(accels)
+        plus[0] += DIFF_STEP_A
+        minus[0] -= DIFF_STEP_A
+        c_g = d(u(acc=plus), u(acc=minus), DIFF_STEP_A)
 
     def rnd(x):   # exact zeros (CC has no headway term) stay exact; scalars stay floats
         x = np.where(np.abs(x) < 1e-9, 0.0, x)
@@ -104,4 +124,5 @@ def linearise(law, v_star: float) -> LinearLink:
     # a law without a headway gain alpha (CC, TC) has no headway term; IDM has none either but c_h != 0
     return LinearLink(c_h=c_h, c_v=rnd(c_v), c_ahead=tuple(map(rnd, c_a)), c_behind=tuple(map(rnd, c_b)),
                       delay=float(delay) if delay.ndim == 0 else delay,
-                      headway_term=bool(np.any(np.asarray(c_h) != 0.0)) or hasattr(law, "alpha"))
+                      headway_term=bool(np.any(np.asarray(c_h) != 0.0)) or hasattr(law, "alpha"),
+                      c_accel=rnd(np.asarray(c_g, dtype=float)))

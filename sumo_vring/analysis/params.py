@@ -8,7 +8,8 @@ policy gradients default to the table's "stability charts" row, kappa_H = 0.7 1/
 Bounds of the analysis (:data:`BOUNDS`, checked by :func:`check_value`; wider than the simulation's, since a
 linear analysis may take negative gains, e.g. Fig. 7's point E at alpha = -0.25 1/s): gains alpha, beta,
 beta_B, alpha_H, beta_H in [-10, 10] 1/s; delays sigma, tau in [0, 5] s (tau = 0: no delay); range-policy gradients kappa,
-kappa_H in [0, 10] 1/s. Sizes (:data:`N_MAX`, ...): at most N_MAX = 100 vehicles behind the ego (a chain or
+kappa_H in [0, 10] 1/s; the acceleration feedback gamma of ACC/ATC in [0, 1] s, the simulation's bound
+(controllers/validate.py LIMITS: at 1 a ring of such vehicles is neutral-unstable). Sizes (:data:`N_MAX`, ...): at most N_MAX = 100 vehicles behind the ego (a chain or
 ring of at most 101 vehicles).
 
 Convention at alpha = 0. A law with a headway term (ACC, ATC, a human driver) whose headway coefficient
@@ -26,6 +27,7 @@ from dataclasses import dataclass, fields, replace
 from numbers import Integral, Real
 
 from controllers import ATC, OVM
+from controllers.validate import LIMITS
 
 from sumo_vring.analysis.errors import AnalysisError
 
@@ -50,8 +52,8 @@ CONTROLLERS: tuple[str, ...] = ("acc", "atc", "tc", "cc", "human")
 
 #: parameters each controller's chain depends on (the rest are forced: ACC beta_b = 0, TC alpha = 0, ...)
 USES: dict[str, tuple[str, ...]] = {
-    "acc": ("alpha", "beta", "sigma", "kappa", "alpha_h", "beta_h", "tau", "kappa_h"),
-    "atc": ("alpha", "beta", "beta_b", "sigma", "kappa", "alpha_h", "beta_h", "tau", "kappa_h"),
+    "acc": ("alpha", "beta", "sigma", "kappa", "alpha_h", "beta_h", "tau", "kappa_h", "gamma"),
+    "atc": ("alpha", "beta", "beta_b", "sigma", "kappa", "alpha_h", "beta_h", "tau", "kappa_h", "gamma"),
     "tc": ("beta", "beta_b", "sigma", "alpha_h", "beta_h", "tau", "kappa_h"),
     "cc": ("beta", "sigma", "alpha_h", "beta_h", "tau", "kappa_h"),
     "human": ("alpha_h", "beta_h", "tau", "kappa_h"),
@@ -74,6 +76,7 @@ class ChainParams:
     beta_h: object = _OVM.beta      #: human speed-difference gain [1/s]
     tau: object = _OVM.tau          #: human delay [s]
     kappa_h: object = KAPPA_H_CHART  #: human range-policy gradient V_H'(h*) [1/s]
+    gamma: object = _ATC.gamma      #: ego acceleration feedback on the vehicle ahead, u += gamma a_1 [s]
 
     def with_(self, **changes) -> "ChainParams":
         return replace(self, **changes)
@@ -101,9 +104,11 @@ class Bound:
 _GAIN = Bound(-GAIN_BOUND, GAIN_BOUND, unit="1/s")
 _DELAY = Bound(0.0, DELAY_MAX, unit="s")
 _KAPPA = Bound(0.0, KAPPA_MAX, unit="1/s")
+_GAMMA = Bound(float(LIMITS["ACC.gamma"].lo), float(LIMITS["ACC.gamma"].hi), unit="s")
 #: allowed values of every chain parameter
 BOUNDS: dict[str, Bound] = {"alpha": _GAIN, "beta": _GAIN, "beta_b": _GAIN, "sigma": _DELAY, "kappa": _KAPPA,
-                            "alpha_h": _GAIN, "beta_h": _GAIN, "tau": _DELAY, "kappa_h": _KAPPA}
+                            "alpha_h": _GAIN, "beta_h": _GAIN, "tau": _DELAY, "kappa_h": _KAPPA,
+                            "gamma": _GAMMA}
 
 
 def check_value(field: str, value: object, bound: Bound) -> float:
@@ -168,12 +173,15 @@ def check_n(n: object, field: str = "N", n_max: int = N_MAX) -> int:
 
 
 def forced(controller: str, p: ChainParams) -> ChainParams:
-    """Apply the controller's special case: ACC beta_b = 0, TC alpha = 0, CC alpha = beta_b = 0 (Sec. 4)."""
+    """Apply the controller's special case: ACC beta_b = 0, TC alpha = 0, CC alpha = beta_b = 0 (Sec. 4);
+    gamma (acceleration feedback) only for ACC and ATC."""
     check_controller(controller)
     if controller == "acc":
         return p.with_(beta_b=0.0)
     if controller == "tc":
-        return p.with_(alpha=0.0)
+        return p.with_(alpha=0.0, gamma=0.0)
     if controller == "cc":
-        return p.with_(alpha=0.0, beta_b=0.0)
+        return p.with_(alpha=0.0, beta_b=0.0, gamma=0.0)
+    if controller == "human":
+        return p.with_(gamma=0.0)
     return p

@@ -7,10 +7,11 @@ from dataclasses import dataclass
 from sumo_vring.analysis.stability import (PLANT_UNSTABLE_COMPLEX, PLANT_UNSTABLE_REAL, STRING_STABLE,
                                            STRING_UNSTABLE_OMEGA, STRING_UNSTABLE_OMEGA0)
 
-#: default axis ranges [1/s] of each sweepable parameter (gains); delays in s, gradients in 1/s
+#: default axis ranges [1/s] of each sweepable parameter (gains); delays and gamma in s, gradients in 1/s
 PLANES: dict[str, tuple[float, float]] = {
     "alpha": (0.0, 2.0), "beta": (0.0, 2.0), "beta_b": (0.0, 1.0), "sigma": (0.0, 1.5),
     "kappa": (0.1, 1.5), "alpha_h": (0.0, 2.0), "beta_h": (0.0, 2.0), "tau": (0.0, 1.5), "kappa_h": (0.1, 1.5),
+    "gamma": (0.0, 1.0),
 }
 
 GRID = 201            #: points per axis

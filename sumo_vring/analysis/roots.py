@@ -25,6 +25,22 @@ Delta(s) = s I - A0 - sum_k A_k e^{-s tau_k}; roots of det Delta(s) = 0 in 1/s (
 3. Each of those eigenvalues is refined on its own by Newton on det Delta_B (f'/f = tr(Delta^{-1} Delta'),
    Jacobi's formula); one whose iteration does not converge close by is kept unrefined (``verified`` False).
 
+Neutral DDEs (acceleration feedback gamma = c_accel, :mod:`sumo_vring.analysis.linearise`). Then
+Delta(s) = s I - A0 - sum_k (A_k + s E_k) e^{-s tau_k}: the delayed command of a vehicle contains gamma times
+the speed derivative of the vehicle ahead. The collocation keeps the delayed outputs z = A_k[i] x + E_k[i] x'
+and imposes at theta = 0 the difference equation z(t) = C x + F (A0 x + sum z(t - tau)) (solved for z(t), the
+node theta = 0 being algebraic), so the same steps 1-3 apply. Besides finitely many roots to its right, a
+neutral equation has infinitely many roots whose real parts tend to those of the roots of the difference
+operator det(I - sum_k E_k e^{-s tau_k}) = 0 (Hale & Verduyn Lunel, ch. 9); :func:`neutral_bound` computes its
+largest real part exactly: -inf on a straight road (each vehicle feeds back only the one ahead: E is
+nilpotent), and on a ring (a single loop of feedback) ln|prod_k gamma_k| / sum_k tau_k, -inf if any vehicle
+of the ring has gamma = 0. :class:`Spectrum` reports it as ``neutral``; a neutral part with bound >= 0 (e.g. a
+ring of gamma = 1 vehicles: roots accumulate on the imaginary axis) is refused (AnalysisError): no finite set
+of rightmost roots describes it. Otherwise the returned roots are the rightmost roots found by collocation and
+Newton; those of the neutral chain lie within O(1/|Im s|) of the bound and only the lowest of them
+(|Im s| up to about NODES / tau_max) are among the collocation eigenvalues, so the supremum of Re s over all
+roots is max(roots[0].real, about ``neutral``).
+
 Convention (see :mod:`sumo_vring.analysis.params`): for a :class:`LinearChain`, every vehicle whose law has a
 headway term but c_h = 0 adds a marginal root s = 0 (its neutral headway; in a ring one such headway is the
 trivial one when no other vehicle carries a headway state). A bare :class:`DDE` has no such knowledge.
@@ -85,6 +101,8 @@ def generator_matrix(dde: DDE, n: int = NODES) -> np.ndarray:
     tau_max = max(dde.delays, default=0.0)
     if tau_max <= 0.0:
         raise AnalysisError("delays: the spectral method needs a delay > 0 s")
+    if dde.neutral:
+        return _neutral_generator(dde, n, tau_max)
     d_cheb, t = cheb(n)
     d_cheb = d_cheb * (2.0 / tau_max)                     # theta = tau_max (t - 1) / 2, t_0 = 1 is theta = 0
     dim = dde.dim
@@ -101,6 +119,79 @@ def generator_matrix(dde: DDE, n: int = NODES) -> np.ndarray:
     big[dim:, :dim] = np.kron(d_cheb[1:, :1], c)
     big[dim:, dim:] = np.kron(d_cheb[1:, 1:], np.eye(m))
     return big
+
+
+def _neutral_generator(dde: DDE, n: int, tau_max: float) -> np.ndarray:
+    """:func:`generator_matrix` of a neutral DDE: the outputs are z = C x + F x' (rows of A_k and E_k); with
+    x' = A0 x + R d (d: the delayed outputs, d = L0 z(t) + W Z from the nodes, R puts each into its row),
+    z(t) = C x + F (A0 x + R d) is solved for z(t) = (I - F R L0)^-1 ((C + F A0) x + F R W Z)."""
+    d_cheb, t = cheb(n)
+    d_cheb = d_cheb * (2.0 / tau_max)
+    dim = dde.dim
+    outs = [(k, i) for k in range(len(dde.delays))
+            for i in np.flatnonzero(np.any(dde.a[k] != 0, axis=1) | np.any(dde.e[k] != 0, axis=1))]
+    m = len(outs)
+    dtype = np.result_type(dde.a0, *dde.a, *dde.e)
+    c = np.array([dde.a[k][i] for k, i in outs], dtype).reshape(m, dim)
+    fm = np.array([dde.e[k][i] for k, i in outs], dtype).reshape(m, dim)
+    r = np.zeros((dim, m))
+    l0 = np.zeros(m)
+    w = np.zeros((m, n * m))
+    for out, (k, i) in enumerate(outs):
+        ell = _lagrange_row(t, 2.0 * (-dde.delays[k]) / tau_max + 1.0)
+        r[i, out] = 1.0
+        l0[out] = ell[0]
+        w[out, out::m] = ell[1:]
+    g = np.linalg.inv(np.eye(m) - fm @ r * l0[None, :])
+    z_x = g @ (c + fm @ dde.a0)                 # z(t) = z_x x + z_z Z
+    z_z = g @ (fm @ r @ w)
+    big = np.zeros((dim + n * m, dim + n * m), dtype)
+    big[:dim, :dim] = dde.a0 + r @ (l0[:, None] * z_x)
+    big[:dim, dim:] = r @ (l0[:, None] * z_z + w)
+    big[dim:, :dim] = np.kron(d_cheb[1:, :1], z_x)
+    big[dim:, dim:] = np.kron(d_cheb[1:, 1:], np.eye(m)) + np.kron(d_cheb[1:, :1], z_z)
+    return big
+
+
+def neutral_bound(dde: DDE) -> float:
+    """Largest real part of the roots of the difference operator det(I - sum_k E_k e^{-s tau_k}) [1/s]
+    (the asymptote of the neutral roots, see the module docstring); -inf for a retarded DDE or a nilpotent E.
+
+    Block by block (strongly connected components of the graph of the E_k): a block whose entries share one
+    delay tau gives max ln|mu| / tau over the eigenvalues mu != 0 of its E; a block that is a single loop
+    (each state feeds back exactly one other) gives ln|product of the loop gains| / (sum of its delays).
+    Any other block (several delays in a meshed loop) is refused (AnalysisError)."""
+    if not dde.neutral:
+        return float("-inf")
+    pattern = np.zeros((dde.dim, dde.dim), bool)
+    for ek in dde.e:
+        pattern |= ek != 0
+    _, labels = connected_components(csr_matrix(pattern), directed=True, connection="strong")
+    best = float("-inf")
+    for lab in np.unique(labels):
+        idx = np.flatnonzero(labels == lab)
+        subs = [(tau, ek[np.ix_(idx, idx)]) for tau, ek in zip(dde.delays, dde.e)]
+        subs = [(tau, ek) for tau, ek in subs if np.any(ek != 0)]
+        if not subs:
+            continue
+        total = sum((ek != 0).astype(int) for _, ek in subs)
+        if np.all(np.sum(total, axis=1) == 1) and np.all(total <= 1):     # a single loop: exact product
+            gain, delay = 1.0 + 0j, 0.0
+            for tau, ek in subs:
+                rows, cols = np.nonzero(ek)
+                gain *= np.prod(ek[rows, cols])
+                delay += tau * rows.size
+            best = max(best, float(np.log(abs(gain)) / delay))
+        elif len(subs) == 1:
+            tau, ek = subs[0]
+            mu = np.abs(np.linalg.eigvals(ek))
+            mu = mu[mu > 1e-14]
+            if mu.size:
+                best = max(best, float(np.log(mu.max()) / tau))
+        else:
+            raise AnalysisError("neutral terms at several delays in one meshed loop: their asymptotic root "
+                                "chain is not computed")
+    return best
 
 
 def spectral_roots(dde: DDE, n: int = NODES) -> np.ndarray:
@@ -136,30 +227,38 @@ class Spectrum:
     roots: np.ndarray       #: complex [1/s]
     mult: np.ndarray        #: multiplicity of each root
     verified: np.ndarray    #: Newton converged on det Delta at the root (False: collocation eigenvalue only)
+    neutral: float = float("-inf")   #: real part the neutral root chains tend to (:func:`neutral_bound`)
 
     def head(self, count: int) -> "Spectrum":
-        return Spectrum(self.roots[:count], self.mult[:count], self.verified[:count])
+        return Spectrum(self.roots[:count], self.mult[:count], self.verified[:count], self.neutral)
 
 
 def _sub_dde(dde: DDE, idx: np.ndarray) -> DDE:
     """The diagonal block of ``dde`` on the states ``idx`` (delays whose block is zero are dropped)."""
     a0 = dde.a0[np.ix_(idx, idx)]
+    zeros = np.zeros(idx.size)
+    if dde.neutral:
+        triples = [(tau, ak[np.ix_(idx, idx)], ek[np.ix_(idx, idx)]) for tau, ak, ek in zip(dde.delays, dde.a, dde.e)]
+        triples = [x for x in triples if np.any(x[1] != 0) or np.any(x[2] != 0)]
+        e = tuple(x[2] for x in triples)
+        return DDE(a0, tuple(x[0] for x in triples), tuple(x[1] for x in triples), zeros,
+                   tuple(zeros for _ in triples), 0, (), e if any(np.any(ek != 0) for ek in e) else ())
     pairs = [(tau, ak[np.ix_(idx, idx)]) for tau, ak in zip(dde.delays, dde.a)]
     pairs = [(tau, ak) for tau, ak in pairs if np.any(ak != 0)]
-    zeros = np.zeros(idx.size)
     return DDE(a0, tuple(t for t, _ in pairs), tuple(a for _, a in pairs), zeros, tuple(zeros for _ in pairs), 0)
 
 
 def _blocks(dde: DDE) -> list[tuple[DDE, int]]:
     """Distinct diagonal blocks of the block-triangular form of ``dde`` with how often each occurs."""
     pattern = dde.a0 != 0
-    for ak in dde.a:
+    for ak in dde.a + dde.e:
         pattern = pattern | (ak != 0)
     _, labels = connected_components(csr_matrix(pattern), directed=True, connection="strong")
     found: dict[bytes, list] = {}
     for lab in np.unique(labels):
         sub = _sub_dde(dde, np.flatnonzero(labels == lab))
-        key = repr(sub.delays).encode() + b"".join(np.ascontiguousarray(m).tobytes() for m in (sub.a0, *sub.a))
+        key = repr(sub.delays).encode() + b"".join(np.ascontiguousarray(m).tobytes()
+                                                   for m in (sub.a0, *sub.a, *sub.e))
         key += repr(sub.a0.shape).encode()
         if key in found:
             found[key][1] += 1
@@ -205,13 +304,23 @@ def _collect(parts: list[tuple[complex, int, bool]], count: int) -> Spectrum:
                     np.array([x[2] for x in merged], bool))
 
 
+def _check_neutral(bound: float) -> float:
+    if bound >= 0.0:
+        raise AnalysisError(f"acceleration feedback: the neutral part is not stable (its roots tend to Re s = "
+                            f"{bound:.6g} 1/s >= 0, e.g. gamma = 1 around a ring); no rightmost root exists")
+    return bound
+
+
 def dde_spectrum(dde: DDE, count: int = 6, n: int = NODES) -> Spectrum:
-    """The ``count`` rightmost distinct roots of a real DDE, blockwise (see the module docstring)."""
+    """The ``count`` rightmost distinct roots of a real DDE, blockwise (see the module docstring); a
+    neutral DDE also reports :func:`neutral_bound` (AnalysisError if it is >= 0)."""
+    bound = _check_neutral(neutral_bound(dde))
     parts = []
     keep = count + REFINE_EXTRA
     for sub, m in _blocks(dde):
         parts += [(s, m, ok) for s, ok in _factor_roots(sub, n, keep, conjugate_symmetric=True)]
-    return _collect(parts, count)
+    spec = _collect(parts, count)
+    return Spectrum(spec.roots, spec.mult, spec.verified, bound) if dde.neutral else spec
 
 
 # ---- chains and rings -------------------------------------------------------------------------------------
@@ -240,6 +349,10 @@ def _mode_dde(chain: LinearChain, k: int) -> DDE:
         a0 = np.zeros((1, 1), complex)
         a = np.array([[speed]], complex)
     zeros = np.zeros(a0.shape[0])
+    if link.neutral:                            # c_accel v'_ahead = c_accel omega^-1 v'
+        e = np.zeros_like(a)
+        e[-1, -1] = link.c_accel * omega ** -1
+        return DDE(a0, (float(link.delay),), (a,), zeros, (zeros,), 0, (), (e,))
     return DDE(a0, (float(link.delay),), (a,), zeros, (zeros,), 0)
 
 
@@ -259,7 +372,7 @@ def _ring_reduced(dde: DDE, chain: LinearChain) -> DDE:
 
     zeros = np.zeros(keep.size)
     return DDE(reduce(dde.a0), dde.delays, tuple(reduce(a) for a in dde.a), zeros, tuple(zeros for _ in dde.a),
-               0)
+               0, (), tuple(reduce(e) for e in dde.e))
 
 
 def _marginal_zeros(chain: LinearChain) -> int:
@@ -276,9 +389,12 @@ def _marginal_zeros(chain: LinearChain) -> int:
 
 def chain_spectrum(chain: LinearChain, count: int = 6, n: int = NODES) -> Spectrum:
     """The ``count`` rightmost distinct roots of a chain (or ring: trivial root removed), see the module
-    docstring; marginal roots s = 0 of neutral headways included."""
+    docstring; marginal roots s = 0 of neutral headways included. With acceleration feedback the spectrum
+    also reports the asymptote of the neutral roots (:func:`neutral_bound`; AnalysisError if it is >= 0)."""
     parts: list[tuple[complex, int, bool]] = []
     keep = count + REFINE_EXTRA
+    neutral = any(l.neutral for l in chain.links)
+    bound = _check_neutral(neutral_bound(chain_dde(chain))) if neutral else float("-inf")
     if _circulant(chain):
         m = chain.size
         for k in range(m // 2 + 1):
@@ -293,7 +409,8 @@ def chain_spectrum(chain: LinearChain, count: int = 6, n: int = NODES) -> Spectr
     zeros = _marginal_zeros(chain)
     if zeros:
         parts.append((0j, zeros, True))
-    return _collect(parts, count)
+    spec = _collect(parts, count)
+    return Spectrum(spec.roots, spec.mult, spec.verified, bound) if neutral else spec
 
 
 def rightmost_roots(system: LinearChain | DDE, count: int = 6, n: int = NODES, with_multiplicity: bool = False):

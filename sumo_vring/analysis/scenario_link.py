@@ -16,7 +16,7 @@ EGO_ROLES = ("AV", "CAV")
 #: chart parameter -> (roles it applies to, field of the law); kappa / kappa_h replace the gradient V'(h*)
 OVERRIDE_FIELDS: dict[str, tuple[tuple[str, ...], str]] = {
     "alpha": (EGO_ROLES, "alpha"), "beta": (EGO_ROLES, "beta"), "beta_b": (EGO_ROLES, "beta_b"),
-    "sigma": (EGO_ROLES, "sigma"), "kappa": (EGO_ROLES, "kappa"),
+    "sigma": (EGO_ROLES, "sigma"), "kappa": (EGO_ROLES, "kappa"), "gamma": (EGO_ROLES, "gamma"),
     "alpha_h": (HUMAN_ROLES, "alpha"), "beta_h": (HUMAN_ROLES, "beta"), "tau": (HUMAN_ROLES, "tau"),
     "kappa_h": (HUMAN_ROLES, "kappa"),
 }
@@ -40,6 +40,9 @@ def _override_law(v, changes: dict[str, float]):
     for name, value in changes.items():
         if name == "beta_b" and not hasattr(law, "beta_b") and len(getattr(law, "betas_behind", ())) == 1:
             kw["betas_behind"] = (value,)     # TC with one connected vehicle
+        elif name == "gamma" and not getattr(law, "ACCEL_FEEDBACK", False):   # (PISaturation's gamma is a width)
+            raise AnalysisError(f"--scenario: vehicle {v.id!r} ({type(law).__name__}) has no acceleration "
+                                f"feedback gamma")
         elif dataclasses.is_dataclass(law) and name in {f.name for f in dataclasses.fields(law)}:
             kw[name] = value
         else:
@@ -72,7 +75,8 @@ def scenario_chain(sc, overrides: Mapping[str, float] | None = None) -> LinearCh
     """Followers of the lead (straight road) or all vehicles (ring, no lead), linearised at v*.
 
     ``overrides``: chart parameters (names of :class:`ChainParams`) applied to every automated vehicle
-    (alpha, beta, beta_b, sigma, kappa) or every human driver (alpha_h, beta_h, tau, kappa_h) of the scenario.
+    (alpha, beta, beta_b, sigma, kappa, gamma) or every human driver (alpha_h, beta_h, tau, kappa_h) of the
+    scenario.
     """
     overrides = dict(overrides or {})
     for k in overrides:
@@ -114,7 +118,7 @@ def scenario_params(sc) -> tuple[str, ChainParams, int]:
     name = type(law).__name__.lower()
     if name not in ("acc", "atc", "tc", "cc"):
         raise AnalysisError(f"--scenario: ego law {type(law).__name__} has no chart; allowed: ACC, ATC, TC, CC")
-    kw = {k: getattr(law, k) for k in ("alpha", "beta", "beta_b", "sigma") if hasattr(law, k)}
+    kw = {k: getattr(law, k) for k in ("alpha", "beta", "beta_b", "sigma", "gamma") if hasattr(law, k)}
     if name == "tc":
         kw["beta_b"] = float(sum(law.betas_behind))
     p = p.with_(**kw, kappa=float(law.policy.slope(law.equilibrium_headway(sc.v_star))))

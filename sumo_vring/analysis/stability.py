@@ -31,7 +31,7 @@ from sumo_vring.analysis.params import (OMEGA_MAX, ChainParams, check_controller
                                         has_headway_term)
 from sumo_vring.analysis.roots import NODES, chain_spectrum, rightmost_roots
 from sumo_vring.analysis import ego_chain as ec
-from sumo_vring.analysis.closed_forms import ego_chain, ego_coefficients, head_to_tail, human_link
+from sumo_vring.analysis.closed_forms import ego_accel, ego_chain, ego_coefficients, head_to_tail, human_link
 from sumo_vring.analysis.transfer import chain_tf
 
 OMEGA_MIN = 1e-4          #: lower end of the string-stability frequency grid [rad/s]
@@ -248,7 +248,8 @@ class Decomposition:
 def decomposition(controller: str, p: ChainParams, n: int, nodes: int = NODES) -> Decomposition:
     n = check_n(n)
     c_h, c_v, c_a, c_b, delay = (float(np.asarray(x)) for x in ego_coefficients(controller, p))
-    ego_alone = LinearChain((LinearLink(c_h, c_v, (c_a,), (), delay, has_headway_term(controller)),))
+    ego_alone = LinearChain((LinearLink(c_h, c_v, (c_a,), (), delay, has_headway_term(controller),
+                                        float(np.asarray(ego_accel(controller, p)))),))
     human = LinearChain((_human(p),))
     full = params_chain(controller, p, n)
     pick = lambda c: complex(rightmost_roots(c, 1, nodes)[0])

@@ -2,12 +2,15 @@
 from the linear coefficients of a :class:`~sumo_vring.analysis.linearise.LinearLink` (any law, eq.
 ATC_TF_general):
 
-    D(s) V_0 = sum_m e^{-s tau} (c_a[m] s + c_h [m = 1]) V_m + sum_n e^{-s tau} c_b[n] s V_-n,
+    D(s) V_0 = sum_m e^{-s tau} (c_a[m] s + [m = 1] (c_h + c_g s^2)) V_m + sum_n e^{-s tau} c_b[n] s V_-n,
     D(s) = s^2 + e^{-s tau} (c_h - c_v s),
 
-so the per-predecessor transfer functions are T_0m = e^{-s tau} (c_a[m] s + c_h [m = 1]) / D(s) (m = 1..M,
-nearest vehicle ahead first; for CCC T_01 = (beta_1 s + alpha kappa) / ..., T_0m = beta_m s / ...) and
-T_0,-n = e^{-s tau} c_b[n] s / D(s) for the connected vehicles behind. The paper's closed forms (T_H, T,
+so the per-predecessor transfer functions are T_0m = e^{-s tau} (c_a[m] s + [m = 1] (c_h + c_g s^2)) / D(s)
+(m = 1..M, nearest vehicle ahead first; for CCC T_01 = (gamma s^2 + beta_1 s + alpha kappa) / ...,
+T_0m = beta_m s / ...) and T_0,-n = e^{-s tau} c_b[n] s / D(s) for the connected vehicles behind.
+c_g = c_accel [s] is the acceleration feedback u~ += c_g a~_1 with a~_1 = s V_1 (the realised acceleration
+of the vehicle ahead, delayed with the rest of the law): s V_0 = e^{-s tau} (c_h H + c_v V_0 + c_a V_1 +
+c_g s V_1), H = (V_1 - V_0) / s, times s. Hence |T_01(i omega)| -> |c_g| as omega -> infinity (neutral). The paper's closed forms (T_H, T,
 T_F, T_B, Gamma, G) are :mod:`sumo_vring.analysis.closed_forms`; a chain of any links: :func:`chain_tf`.
 
 Everything is written multiplied by e^{-s tau} so that nothing overflows for Re s > 0, and for laws with
@@ -26,32 +29,40 @@ from sumo_vring.analysis.chain import LinearChain, DDE, chain_dde
 ArrayC = np.ndarray
 
 
-def link_parts(s, c_h, c_v, c_a, c_b, delay):
-    """(E, num, den, back) with T_ahead = num/den, T_behind = back/den, E = e^{-s delay}; reduced if c_h == 0."""
+def link_parts(s, c_h, c_v, c_a, c_b, delay, c_g=0.0):
+    """(E, num, den, back) with T_ahead = num/den, T_behind = back/den, E = e^{-s delay}; reduced if c_h == 0.
+    ``c_g``: the acceleration feedback c_accel [s] (num gains e^{-s delay} c_g s^2, or c_g s if reduced)."""
     s = np.asarray(s, dtype=complex)
     c_h = np.asarray(c_h, dtype=float)
     e = np.exp(-s * delay)
     full = c_h != 0.0
+    accel = bool(np.any(np.asarray(c_g) != 0.0))
     if np.all(full):
-        return e, e * (c_a * s + c_h), s * s + e * (c_h - c_v * s), e * (c_b * s)
+        num = e * (c_a * s + c_h + c_g * s * s) if accel else e * (c_a * s + c_h)
+        return e, num, s * s + e * (c_h - c_v * s), e * (c_b * s)
     if not np.any(full):
-        return e, e * c_a, s - e * c_v, e * c_b
-    num = np.where(full, e * (c_a * s + c_h), e * c_a)
+        return e, (e * (c_a + c_g * s) if accel else e * c_a), s - e * c_v, e * c_b
+    if accel:
+        num = np.where(full, e * (c_a * s + c_h + c_g * s * s), e * (c_a + c_g * s))
+    else:
+        num = np.where(full, e * (c_a * s + c_h), e * c_a)
     den = np.where(full, s * s + e * (c_h - c_v * s), s - e * c_v)
     back = np.where(full, e * c_b * s, e * c_b)
     return e, num, den, back
 
 
-def link_tf(s, c_h, c_v, c_a, delay, c_b=0.0) -> tuple[ArrayC, ArrayC]:
-    """(T_ahead(s), T_behind(s)) of one vehicle from its linear coefficients, eq. (ATC_TF_general)."""
+def link_tf(s, c_h, c_v, c_a, delay, c_b=0.0, c_g=0.0) -> tuple[ArrayC, ArrayC]:
+    """(T_ahead(s), T_behind(s)) of one vehicle from its linear coefficients, eq. (ATC_TF_general);
+    ``c_g`` the acceleration feedback [s]."""
     with np.errstate(invalid="ignore", divide="ignore"):
-        _, num, den, back = link_parts(s, c_h, c_v, c_a, c_b, delay)
+        _, num, den, back = link_parts(s, c_h, c_v, c_a, c_b, delay, c_g)
         return num / den, back / den
 
 
 def link_terms(link, s):
     """(den, nums, backs) of a LinearLink (coefficients may be arrays): T_0m = nums[m-1] / den for the m-th
-    vehicle ahead, T_0,-n = backs[n] / den for the n-th connected vehicle behind (reduced by s if c_h = 0)."""
+    vehicle ahead, T_0,-n = backs[n] / den for the n-th connected vehicle behind (reduced by s if c_h = 0);
+    nums[0] carries the acceleration feedback c_accel s^2 (c_accel s if reduced)."""
     s = np.asarray(s, dtype=complex)
     c_h = np.asarray(link.c_h, dtype=float)
     e = np.exp(-s * np.asarray(link.delay, dtype=float))
@@ -59,6 +70,8 @@ def link_terms(link, s):
     den = np.where(full, s * s + e * (c_h - link.c_v * s), s - e * link.c_v)
     ds = np.where(full, s, 1.0 + 0.0 * s)     # the factor s of the speed terms (cancelled if c_h = 0)
     nums = tuple(e * (c * ds + (np.where(full, c_h, 0.0) if m == 0 else 0.0)) for m, c in enumerate(link.c_ahead))
+    if nums and link.neutral:                 # acceleration feedback on a_1 = s V_1: + c_accel s (s) V_1
+        nums = (nums[0] + e * (link.c_accel * s * ds),) + nums[1:]
     backs = tuple(e * c * ds for c in link.c_behind)
     return den, nums, backs
 
