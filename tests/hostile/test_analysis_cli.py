@@ -30,6 +30,9 @@ def workdir(tmp_path: Path) -> Path:
     (tmp_path / "big.toml").write_text(
         'name = "big"\nduration = 10.0\n[network]\nkind = "straight"\nlength = 100000.0\n'
         '[[vehicles]]\nid = "lead"\nrole = "lead"\n[[vehicles]]\nid = "hv"\nrole = "HV"\ncount = 150\n')
+    (tmp_path / "ring-gamma1.toml").write_text(
+        'name = "ring-gamma1"\nduration = 10.0\nv_star = 20.0\n[network]\nkind = "ring"\nlength = "auto"\n'
+        '[[vehicles]]\nid = "av"\nrole = "AV"\nlaw = "acc"\ngamma = 1.0\ncount = 4\n')
     (tmp_path / "old").mkdir()
     for name in CHART_FILES:
         (tmp_path / "old" / name).write_text(f"an earlier {name}\n")
@@ -70,6 +73,16 @@ CASES = [
     ("ccc-beta-b", ["point", "--controller", "ccc", "--beta-b", "0.1"], r"--beta-b: controller 'ccc' has no parameter beta_b"),
     ("ring-straight-scenario", ["chart", "--scenario", "fig1c", "--ring", *OUT], r"--ring: the scenario is on a straight road"),
     ("scenario-with-N", ["chart", "--scenario", "fig1c", "--N", "3", *OUT], r"--N: with --scenario only the scenario's own N = 10"),
+    # issue 9: acceleration feedback gamma (only ACC, ATC, CCC; [0, 1] s as in the simulation)
+    ("gamma-negative", ["point", "--controller", "acc", "--gamma", "-0.1"], r"--gamma = '-0\.1': must be a finite number in \[0, 1\] s"),
+    ("gamma-huge", ["point", "--controller", "atc", "--gamma", "1.5"], r"--gamma = '1\.5'.*\[0, 1\] s"),
+    ("gamma-nan", ["chart", "--gamma", "nan", *OUT], r"--gamma = 'nan'"),
+    ("tc-gamma", ["point", "--controller", "tc", "--gamma", "0.2"], r"--gamma: controller 'tc' has no parameter gamma"),
+    ("human-gamma", ["point", "--controller", "human", "--gamma", "0.2"], r"--gamma: controller 'human'"),
+    ("idm-gamma", ["point", "--controller", "idm", "--gamma", "0.2"], r"--gamma: controller 'idm' has no parameter gamma"),
+    ("pi-gamma", ["point", "--controller", "pi_saturation", "--gamma", "0.2"], r"--gamma: controller 'pi_saturation'"),
+    ("gamma-ring-neutral-unstable", ["point", "--scenario", "ring-gamma1.toml"], r"neutral part is not stable"),
+    ("scenario-gamma-on-ovm-ring", ["point", "--scenario", "ring-human", "--gamma", "0.2"], r"'gamma' applies to AV/CAV"),
     # section 5: delays and other numbers out of range, NaN, inf
     ("tau-negative", ["point", "--tau", "-1"], r"--tau = '-1': must be a finite number in \[0, 5\] s"),
     ("sigma-negative", ["point", "--sigma", "-0.1"], r"--sigma = '-0.1': must be a finite number in \[0, 5\] s"),
