@@ -31,6 +31,8 @@ Each step k (t_k = k dt after the first SUMO step):
 from __future__ import annotations
 
 import time as _time
+from collections import deque
+from itertools import repeat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -87,7 +89,9 @@ class OpenResult:
     rows: dict[str, np.ndarray] = field(default_factory=dict)
     sumo_args: list[str] = field(default_factory=list)
     max_vehicles: int = 0
-    step_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    step_times: np.ndarray = field(default_factory=lambda: np.zeros(0))   #: [s] per step (time_steps=True)
+    sumo_step_times: np.ndarray = field(default_factory=lambda: np.zeros(0))   #: [s] of simulationStep (time_steps=True)
+    vehicle_counts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  #: in the network, per step (time_steps=True)
 
 
 def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, emissions: bool = False,
@@ -178,8 +182,22 @@ class _Calls:
             return getattr(raw, f"vehicle_{name}", None) or getattr(veh, name)
         self.get_speed, self.get_distance, self.get_lane = pick("getSpeed"), pick("getDistance"), pick("getLaneID")
         self.get_leader, self.get_follower = pick("getLeader"), pick("getFollower")
+        if raw is None:   # TraCI's getLeader says None for no leader; the raw libsumo one ("", -1)
+            self.get_leader = lambda vid, dist, get=veh.getLeader: get(vid, dist) or ("", -1.0)
         self.set_speed = pick("setSpeed")
         self.min_gap, self.length = pick("getMinGap"), pick("getLength")
+
+
+class _EdgeOf(dict):
+    """lane id -> edge id, asked of SUMO once per lane ("" -> "")."""
+
+    def __init__(self, api: Any):
+        super().__init__({"": ""})
+        self.api = api
+
+    def __missing__(self, lane: str) -> str:
+        edge = self[lane] = self.api.lane.getEdgeID(lane)
+        return edge
 
 
 class OpenLoop:
@@ -198,9 +216,14 @@ class OpenLoop:
         delays = [t.law.delay for t in sc.types if t.law is not None] or [self.dt]
         self.slots = _Slots(256, max(delays), self.dt)
         self.lead_accel = sc.lead.accel_series(sc.n_steps + 2, self.dt)
+        self.multi_ahead = any(t.law is not None and t.law.n_ahead > 1 for t in sc.types)
         self.masked: dict[tuple[int, tuple[bool, ...]], Any] = {}
         self.states: dict[int, np.ndarray] = {}           # per stateful type: its state rows by slot
         self.lead_cache: dict[str, tuple[str, float]] = {}
+        self.follow_cache: dict[float, dict[str, tuple[str, float]]] = {}   # per lookahead, this step
+        self.len_gap: dict[str, tuple[float, float]] = {}   # minGap, length per vehicle in the network
+        self.edge_of = _EdgeOf(api)
+        self.roles = np.array([t.role for t in sc.types] + [""], dtype=object)   # by type index (-1: "")
         self._fn = _Calls(api)
 
     # ------------------------------------------------------------------------------------------------------
@@ -220,6 +243,7 @@ class OpenLoop:
         vtype = api.vehicle.getTypeID(vid)
         sl.type[j], sl.k_dep[j], sl.t_dep[j] = ti, k, t
         sl.min_gap[j], sl.length[j] = api.vehicle.getMinGap(vid), api.vehicle.getLength(vid)
+        self.len_gap[vid] = (float(sl.min_gap[j]), float(sl.length[j]))
         sl.w[j] = 0.0
         sl.odo0[j] = sl.odo_last[j] = api.vehicle.getDistance(vid)
         sl.s0[j] = api.vehicle.getLanePosition(vid) - sl.length[j]
@@ -243,22 +267,29 @@ class OpenLoop:
         self.ids.append(vid)
         self.slot_list.append(j)
 
-    def _arrive(self, vid: str, t: float) -> None:
-        i = self.index.pop(vid, None)
+    def _arrive(self, vid: str, t: float) -> bool:
+        """Close an arrived vehicle's totals and free its slot (the caller drops it from ids and index)."""
+        i = self.index.get(vid)
         if i is None:
-            return
+            return False
         j = self.slot_list[i]
         st = self.stats[self.vtype_of.pop(vid)]
         st.arrived += 1
         st.travel_time += t - self.slots.t_dep[j]
         st.travel_times.append(t - self.slots.t_dep[j])
         self._close_vehicle(j, st, t)
-        del self.ids[i], self.slot_list[i]
-        for n, other in enumerate(self.ids[i:], start=i):
-            self.index[other] = n
         self.slots.type[j] = -1
         self.slots.driven[j] = False
         self.slots.free.append(j)
+        self.len_gap.pop(vid, None)
+        return True
+
+    def _drop(self, gone: set[str]) -> None:
+        """Remove arrived vehicles from ids / slot_list (order kept) and rebuild the index once."""
+        keep = [i for i, x in enumerate(self.ids) if x not in gone]
+        self.ids = [self.ids[i] for i in keep]
+        self.slot_list = [self.slot_list[i] for i in keep]
+        self.index = {x: i for i, x in enumerate(self.ids)}
 
     def _close_vehicle(self, j: int, st: TypeStats, t: float) -> None:
         sl = self.slots
@@ -267,24 +298,29 @@ class OpenLoop:
         st.time_in_net += t - sl.t_dep[j]
 
     # ------------------------------------------------------------------------------------------------------
-    def _behind(self, vid: str, positions: tuple[int, ...], rng: float) -> list[str]:
-        """The vehicles at ``positions`` behind ``vid`` on its lane (1 = its follower) within ``rng`` m rear to
-        rear, "" for each that does not exist."""
-        get_follower, min_gap, length = self._fn.get_follower, self._fn.min_gap, self._fn.length
+    def _behind(self, vid: str, positions: tuple[int, ...], last: int, rng: float, look: float,
+                cache: dict[str, tuple[str, float]]) -> list[str]:
+        """The vehicles at ``positions`` behind ``vid`` on its lane (1 = its follower; ``last`` the farthest)
+        within ``rng`` m rear to rear, "" for each that does not exist; ``getFollower(x, look)`` once per
+        vehicle x and step (``cache``)."""
+        get_follower, len_gap = self._fn.get_follower, self.len_gap
         cur, dist = vid, 0.0
-        look = rng if np.isfinite(rng) else RANGE_MAX
-        found: dict[int, str] = {}
-        last = max(positions)
-        for n in range(1, last + 1):
-            got = get_follower(cur, look)
-            if not got or not got[0]:
+        chain: list[str] = []
+        for _ in range(last):
+            got = cache.get(cur)
+            if got is None:
+                got = cache[cur] = get_follower(cur, look)
+            nxt = got[0] if got else ""
+            if not nxt:
                 break
-            cur = got[0]
-            dist += got[1] + min_gap(cur) + length(cur)
+            lg = len_gap.get(nxt)
+            mg, ln = lg if lg is not None else (self._fn.min_gap(nxt), self._fn.length(nxt))
+            dist += got[1] + mg + ln
             if dist > rng:
                 break
-            found[n] = cur
-        return [found.get(n, "") for n in positions]
+            chain.append(nxt)
+            cur = nxt
+        return [chain[n - 1] if n <= len(chain) else "" for n in positions]
 
     def _leader_of(self, vid: str) -> tuple[str, float]:
         """SUMO's leader of ``vid`` within LOOKAHEAD and its gap (the follower's minGap omitted), ("", -1)
@@ -303,7 +339,7 @@ class OpenLoop:
         that does not exist there counts at the vehicle's own speed (its speed term vanishes, as for the
         nearest on a free road)."""
         out = np.repeat(own[None, :], n_ahead - 1, axis=0)
-        index, min_gap, length = self.index, self._fn.min_gap, self._fn.length
+        index, len_gap = self.index, self.len_gap
         for r, i in enumerate(sel):
             if h[i] >= LOOKAHEAD:
                 continue
@@ -312,7 +348,8 @@ class OpenLoop:
                 nxt, gap = self._leader_of(cur)
                 if not nxt:
                     break
-                dist += length(cur) + gap + min_gap(cur)
+                mg, ln = len_gap.get(cur) or (self._fn.min_gap(cur), self._fn.length(cur))
+                dist += ln + gap + mg
                 if dist > LOOKAHEAD:
                     break
                 j = index.get(nxt)
@@ -345,7 +382,10 @@ class OpenLoop:
         c = t_.connected
         if law0.n_connected:
             if c.behind:
-                partners = [self._behind(d_ids[i], c.positions, c.range) for i in sel]
+                pos = c.positions
+                look = c.range if np.isfinite(c.range) else RANGE_MAX
+                cache = self.follow_cache.setdefault(look, {})
+                partners = [self._behind(d_ids[i], pos, max(pos), c.range, look, cache) for i in sel]
             else:
                 partners = [[p if p in self.index else "" for p in c.ids] for i in sel]
             live = np.array([[bool(p) for p in ps] for ps in partners], dtype=bool).reshape(sel.size, -1)
@@ -424,6 +464,9 @@ class OpenLoop:
                                                   "headway", "energy", "mode", "lane", "edge")}
         K = sc.n_steps
         step_times = np.zeros(K + 1) if self.time_steps else None
+        sumo_times = np.zeros(K + 1)
+        fn = self._fn
+        counts = np.zeros(K + 1, dtype=int)
         started = _time.perf_counter()
         api.start(cmd)
         try:
@@ -432,18 +475,20 @@ class OpenLoop:
             for k in range(K + 1):
                 tick = _time.perf_counter()
                 t = t_begin + k * dt
-                for vid in api.simulation.getArrivedIDList():
-                    self._arrive(vid, t)
+                gone = {vid for vid in api.simulation.getArrivedIDList() if self._arrive(vid, t)}
+                if gone:
+                    self._drop(gone)
                 self.new = []
                 for vid in api.simulation.getDepartedIDList():
                     self._depart(vid, k, t)
                 res.teleports += api.simulation.getStartingTeleportNumber()
                 res.max_vehicles = max(res.max_vehicles, len(self.ids))
+                counts[k] = len(self.ids)
                 ids = self.ids
                 n = len(ids)
                 slots = np.array(self.slot_list, dtype=int)
-                v = np.fromiter(map(api.vehicle.getSpeed, ids), float, n)
-                odo = np.fromiter(map(api.vehicle.getDistance, ids), float, n)
+                v = np.fromiter(map(fn.get_speed, ids), float, n)
+                odo = np.fromiter(map(fn.get_distance, ids), float, n)
                 typ = sl.type[slots]
                 # totals of every present vehicle: energy of the step just done (measured speeds), stops, clamps
                 if k > 0 and n:
@@ -464,17 +509,20 @@ class OpenLoop:
                 d_ids = [ids[i] for i in drv]
                 d_slots = slots[drv]
                 m = drv.size
-                lanes = list(map(api.vehicle.getLaneID, d_ids)) if (self.record or m) else []
-                self.lead_cache = {}
-                leaders = list(map(self._leader_of, d_ids))
+                lanes = list(map(fn.get_lane, d_ids)) if self.record else []
+                # every driven vehicle's leader once (kept for the walks of laws reading several ahead)
+                leaders = list(map(fn.get_leader, d_ids, repeat(LOOKAHEAD, m)))
+                self.lead_cache = dict(zip(d_ids, leaders)) if self.multi_ahead else {}
+                self.follow_cache = {}
                 vd = v[drv]
-                h = np.full(m, LOOKAHEAD)
-                v_ahead = vd.copy()
-                for i, (lid, gap) in enumerate(leaders):
-                    if lid:
-                        h[i] = gap + sl.min_gap[d_slots[i]]
-                        j = self.index.get(lid)
-                        v_ahead[i] = v[j] if j is not None else api.vehicle.getSpeed(lid)
+                lids = [x[0] for x in leaders]
+                j_ahead = np.fromiter(map(self.index.get, lids, repeat(-1, m)), int, m)
+                has = np.fromiter(map(bool, lids), bool, m)
+                gaps = np.fromiter((x[1] for x in leaders), float, m)
+                h = np.where(has, gaps + sl.min_gap[d_slots], LOOKAHEAD)
+                v_ahead = np.where(has, v[j_ahead], vd)
+                for i in np.flatnonzero(has & (j_ahead < 0)):   # a leader not (yet) listed: ask SUMO
+                    v_ahead[i] = fn.get_speed(lids[i])
                 u = np.zeros(sl.cap)
                 mode = np.empty(m, dtype=object)
                 d_typ = sl.type[d_slots]
@@ -508,20 +556,19 @@ class OpenLoop:
                     h_all[drv[h >= LOOKAHEAD]] = np.nan
                     mode_all = np.array(["sumo"] * n, dtype=object)
                     mode_all[drv] = mode
-                    lane_all = np.array([""] * n, dtype=object)
+                    lane_all = np.full(n, "", dtype=object)
                     lane_all[drv] = lanes
                     und = np.flatnonzero(~sl.driven[slots] & (typ >= 0))
                     if und.size:
-                        lane_all[und] = list(map(api.vehicle.getLaneID, [ids[i] for i in und]))
+                        lane_all[und] = list(map(fn.get_lane, [ids[i] for i in und]))
                     rec["time"].append(np.full(listed.size, k * dt))
                     rec["id"].append(np.array(ids, dtype=object)[listed])
-                    rec["role"].append(np.array([self.types[x].role for x in typ[listed]], dtype=object))
+                    rec["role"].append(self.roles[typ[listed]])
                     for key, arr in (("position", pos), ("speed", v), ("accel_cmd", u_all), ("accel", a_all),
                                      ("headway", h_all), ("energy", sl.w[slots]), ("mode", mode_all),
                                      ("lane", lane_all)):
                         rec[key].append(arr[listed])
-                    rec["edge"].append(np.array([api.lane.getEdgeID(x) if x else "" for x in lane_all[listed]],
-                                                dtype=object))
+                    rec["edge"].append(np.array(list(map(self.edge_of.__getitem__, lane_all[listed])), dtype=object))
                 hit = np.flatnonzero(h <= 0.0)
                 sumo_hits = api.simulation.getCollidingVehiclesIDList()
                 if hit.size or sumo_hits:
@@ -533,18 +580,19 @@ class OpenLoop:
                             res.collisions.append({"time": k * dt, "vehicle": vid, "leader": "", "headway": None})
                     res.status = "collision"
                 res.steps_run = k
-                if step_times is not None:
-                    step_times[k] = _time.perf_counter() - tick
                 if k == K or res.status != "ok":
+                    if step_times is not None:
+                        step_times[k] = _time.perf_counter() - tick
                     break
                 sl.v_cmd[d_slots] = v_next
-                for _ in map(api.vehicle.setSpeed, d_ids, v_next.tolist()):
-                    pass
+                deque(map(fn.set_speed, d_ids, v_next.tolist()), maxlen=0)
                 # time in the network over the coming step, distance: from the odometers at the end
                 tick2 = _time.perf_counter()
                 api.simulationStep()
-                if step_times is not None:
-                    step_times[k] += _time.perf_counter() - tick2
+                if step_times is not None:   # the whole step: ours and SUMO's
+                    done = _time.perf_counter()
+                    step_times[k] = done - tick
+                    sumo_times[k] = done - tick2
             t_end = t_begin + res.steps_run * dt
             for vid in list(self.ids):   # vehicles still in the network: their totals so far
                 j = self.slot_list[self.index[vid]]
@@ -554,6 +602,8 @@ class OpenLoop:
         res.wall_time = _time.perf_counter() - started
         if step_times is not None:
             res.step_times = step_times[: res.steps_run + 1]
+            res.sumo_step_times = sumo_times[: res.steps_run + 1]
+            res.vehicle_counts = counts[: res.steps_run + 1]
         if self.record:
             res.rows = {k: (np.concatenate(v) if v else np.zeros(0)) for k, v in rec.items()}
         return res
