@@ -353,12 +353,13 @@ def _road_samples(rows: Mapping[str, np.ndarray], road: Road):
     return x, track, eidx
 
 
-def space_time_grid(rows, road: Road, duration: float) -> tuple[np.ndarray, np.ndarray]:
+def space_time_grid(rows, road: Road, duration: float, samples=None) -> tuple[np.ndarray, np.ndarray]:
     """Speed sums and sample counts per (track, CELL_M road cell, CELL_S time cell): arrays
-    [len(tracks), nx, nt]; the cell's mean speed is sum / count (one sample per vehicle per step)."""
+    [len(tracks), nx, nt]; the cell's mean speed is sum / count (one sample per vehicle per step).
+    ``samples``: :func:`_road_samples` of ``rows`` if already computed."""
     nx, nt = max(1, math.ceil(road.length / CELL_M)), max(1, math.ceil(duration / CELL_S))
     shape = (len(road.tracks), nx, nt)
-    x, track, _ = _road_samples(rows, road)
+    x, track, _ = samples if samples is not None else _road_samples(rows, road)
     keep = track >= 0
     if not keep.any():
         return np.zeros(shape), np.zeros(shape, dtype=np.int64)
@@ -379,8 +380,10 @@ def _num(x) -> float | None:
     return None if math.isnan(x) else x
 
 
-def point_row(plan_like: Mapping[str, Any], res, texts: Sequence[str], road: Road, warmup: float) -> dict:
-    """The study.csv row of a finished run (see docs/study.md for every column)."""
+def point_row(plan_like: Mapping[str, Any], res, texts: Sequence[str], road: Road, warmup: float,
+              samples=None) -> dict:
+    """The study.csv row of a finished run (see docs/study.md for every column); ``plan_like`` has the
+    ``vtypes`` and the ``cav_vtype``, ``samples`` is :func:`_road_samples` of the rows if already computed."""
     rows = res.rows
     vtypes, cav_vtype = plan_like["vtypes"], plan_like["cav_vtype"]
     st = res.types
@@ -389,7 +392,7 @@ def point_row(plan_like: Mapping[str, Any], res, texts: Sequence[str], road: Roa
     arrived = sum(s.arrived for s in st.values())
     vehicles = sum(s.vehicles for s in st.values())
     tt = sum(s.travel_time for s in st.values())
-    _, _, eidx = _road_samples(rows, road)
+    _, _, eidx = samples if samples is not None else _road_samples(rows, road)
     up = {road.edges.index(e) for e in road.upstream}
     mask = np.isin(eidx, list(up)) & (rows["time"] >= warmup - 1e-9) if rows else np.zeros(0, bool)
     speeds = rows["speed"][mask] if rows else np.zeros(0)
@@ -428,9 +431,10 @@ def run_point(sc, point: Point, road: Road, info: Mapping[str, Any]) -> dict[str
         res = OpenLoop(sc, record=True).run(sumo_command(sc, folder, extra=("--seed", str(point.seed))))
         texts = {name: (folder / name).read_text(encoding="utf-8") for name in road.detector_files
                  if (folder / name).is_file()}
-    row = point_row(info, res, list(texts.values()), road, float(info.get("warmup", 0.0)))
+    samples = _road_samples(res.rows, road)
+    row = point_row(info, res, list(texts.values()), road, float(info.get("warmup", 0.0)), samples)
     times = [t for s in res.types.values() for t in s.travel_times]
-    grid = space_time_grid(res.rows, road, sc.duration) if point.seed == 1 else None
+    grid = space_time_grid(res.rows, road, sc.duration, samples) if point.seed == 1 else None
     res.rows = {}
     return {"row": json.loads(json.dumps(row)), "travel_times": np.array(times, dtype=float), "grid": grid,
             "detectors": texts}
