@@ -288,6 +288,10 @@ def prepare(scenario: str, penetrations: Sequence[str | float], seeds: int, over
     if Path(scenario).suffix == ".toml" or Path(scenario).exists():
         scenario = str(Path(scenario).resolve())
     overrides = tuple(overrides)
+    for item in overrides:
+        key = item.split("=", 1)[0].strip()
+        if key in ("roles.cav", "roles.seed"):
+            raise StudyError(f"--set {key}: the study sets it per point (--penetration, --seeds)")
     scenarios = {}
     for p in pens:
         try:

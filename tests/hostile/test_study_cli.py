@@ -49,6 +49,8 @@ CASES = [
     ("road-edge", ["--road", "up,nosuch"], r"--road up,nosuch: the network highway-onramp\.net\.xml has no edge 'nosuch'"),
     ("road-gap", ["--road", "up,down"], r"--road up,down: no connection from edge 'up' to 'down'"),
     ("set-key", ["--set", "nosuch=1"], r"--set nosuch: unknown key"),
+    ("set-roles", ["--set", "roles.cav=0.3"], r"--set roles\.cav: the study sets it per point \(--penetration"),
+    ("sumo-seed", ["--set", 'sumo.args=["--seed", "3"]'], r"sumo\.args: the study sets SUMO's --seed per seed"),
     ("set-range", ["--set", "duration=-5"], r"scenario.duration = -5"),
     ("workers", ["--workers", "0"], r"--workers 0: must be >= 1"),
     ("unknown-flag", ["--grid", "a=1"], r"unrecognized arguments: --grid"),
