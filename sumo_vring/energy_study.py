@@ -205,7 +205,7 @@ def plot_savings(s: Savings, ax=None):
     return lines
 
 
-def _save(fig, path: Path) -> None:
+def save_figure(fig, path: Path) -> None:
     fig.tight_layout()
     with replacing(path) as tmp:
         fig.savefig(tmp, dpi=150)
@@ -248,12 +248,12 @@ def write_study(out: Path, m: EnergyMap, s: Savings, *, on_written: Callable[[],
         fig = Figure(figsize=(11, 4.2))
         plot_energy_map(m, fig.add_subplot(1, 2, 1))
         plot_energy_map(m, fig.add_subplot(1, 2, 2), quantity="ego_min_headway")
-        _save(fig, path)
+        save_figure(fig, path)
 
     def savings_png(path: Path) -> None:
         fig = Figure(figsize=(5.5, 4.2))
         plot_savings(s, fig.add_subplot())
-        _save(fig, path)
+        save_figure(fig, path)
 
     write_all(out, {"energy_map.csv": lambda path: write_map_csv(m, path),
                     "savings.csv": lambda path: write_savings_csv(s, path),

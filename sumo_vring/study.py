@@ -6,7 +6,7 @@ figures.
 Each point (penetration p, seed s) is the open scenario with ``roles.cav = p`` and ``roles.seed = s`` (which
 human departures become CAVs) and SUMO's ``--seed s`` (its own randomness: driver imperfection, departure
 lanes), run in one worker process (libsumo allows one SUMO per process) of the sweep machinery's executors: a
-local process pool (:func:`sumo_vring.sweep.check_workers`, ``_worker_init``), in this process with
+local process pool (:func:`sumo_vring.sweep.check_workers`, ``worker_init``), in this process with
 ``--workers 1`` (:class:`sumo_vring.sweep.InlineExecutor`), or a dask cluster with ``--scheduler``
 (:func:`sumo_vring.sweep.scheduler_executor`). The worker records the trajectories in memory
 (``OpenLoop(record=True)``) and returns only aggregates: the table row, the arrived vehicles' travel times and,
@@ -45,7 +45,7 @@ from sumo_vring.atomic import atomic_write
 from sumo_vring.cli_common import OneLineParser, run_command, signals_deferred
 from sumo_vring.errors import InputError, OutputError, ScenarioError
 from sumo_vring.outputs import OutputRoot, check_out, run_folder
-from sumo_vring.sweep import (InlineExecutor, _bar, _completed, _stop_pool, _worker_init, canonical,
+from sumo_vring.sweep import (InlineExecutor, progress_bar, completed, stop_pool, worker_init, canonical,
                               check_workers, scheduler_executor)
 
 __all__ = ["StudyError", "Road", "Point", "Plan", "road_of", "prepare", "run_point", "run_study",
@@ -640,7 +640,7 @@ def run_study(plan: Plan, out: str | Path, *, executor: Executor | None = None, 
         own = executor is None and bool(todo)
         if own:
             executor = (InlineExecutor() if workers == 1 else
-                        ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=_worker_init))
+                        ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=worker_init))
         futures: list[Future] = []
 
         def kept() -> str:
@@ -650,7 +650,7 @@ def run_study(plan: Plan, out: str | Path, *, executor: Executor | None = None, 
 
         state["kept"] = kept
         try:
-            with _bar(progress, total=len(plan.points), initial=len(plan.points) - len(todo), unit="run",
+            with progress_bar(progress, total=len(plan.points), initial=len(plan.points) - len(todo), unit="run",
                       desc=Path(plan.scenario).stem) as bar:
                 tasks: dict[Future, Point] = {}
 
@@ -659,7 +659,7 @@ def run_study(plan: Plan, out: str | Path, *, executor: Executor | None = None, 
                     tasks[fut] = pt
                     return fut
 
-                for fut in _completed(executor, todo, futures, submit):
+                for fut in completed(executor, todo, futures, submit):
                     pt = tasks[fut]
                     result = fut.result()
                     with signals_deferred():     # a point is stored whole, with the table and record
@@ -672,7 +672,7 @@ def run_study(plan: Plan, out: str | Path, *, executor: Executor | None = None, 
         except BaseException:
             if own and isinstance(executor, ProcessPoolExecutor):
                 with signals_deferred(deliver=False):
-                    _stop_pool(executor)
+                    stop_pool(executor)
             else:
                 for fut in futures:
                     fut.cancel()

@@ -1,5 +1,5 @@
 """Figures of the open-highway study (:mod:`sumo_vring.study`), with matplotlib's object API (no pyplot, so
-no GUI backend: the Agg canvas), saved as energy_study's figures are (:func:`sumo_vring.energy_study._save`).
+no GUI backend: the Agg canvas), saved as energy_study's figures are (:func:`sumo_vring.energy_study.save_figure`).
 
 * :func:`timespace_figure`: per penetration, seed 1: one panel per lane (track) of the main road, the mean
   speed in each cell (study.CELL_M x study.CELL_S) over road position (vertical) and time (horizontal);
@@ -17,7 +17,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sumo_vring.atomic import replacing
-from sumo_vring.energy_study import _save
+from sumo_vring.energy_study import save_figure
 
 #: the colour map of the speed heatmaps (as the ring time-space diagram of plots.py)
 CMAP = "RdYlGn"
@@ -44,7 +44,7 @@ def timespace_figure(path: Path, grid: tuple[np.ndarray, np.ndarray] | None, *, 
     if grid is None:
         axes[0].text(0.5, 0.5, "seed 1 not run", ha="center", va="center", transform=axes[0].transAxes)
         axes[0].set_title(title)
-        _save(fig, path)
+        save_figure(fig, path)
         return
     sums, counts = grid
     mean = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
@@ -98,7 +98,7 @@ def travel_time_figure(path: Path, pooled: Mapping[float, np.ndarray], *, title:
     if every.size:
         ecdf.legend(fontsize=8, loc="lower right")
     hist.set_title(title, fontsize=9)
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def energy_figure(path: Path, rows: Sequence[Mapping[str, Any]], dots: Mapping[str, Sequence[tuple[float, float]]],
@@ -120,4 +120,4 @@ def energy_figure(path: Path, rows: Sequence[Mapping[str, Any]], dots: Mapping[s
         ax.grid(alpha=0.3)
     panels[0][0].legend(fontsize=8)
     panels[0][0].set_title(title, fontsize=9)
-    _save(fig, path)
+    save_figure(fig, path)

@@ -55,7 +55,8 @@ from sumo_vring.outputs import OutputRoot, check_out
 from sumo_vring.scenario import Scenario, parse_value, read_raw, set_path
 
 __all__ = ["Axis", "Plan", "SweepResult", "SweepError", "InlineExecutor", "MAX_POINTS", "parse_axis",
-           "grid_points", "prepare", "run_sweep", "dask_client", "dask_executor", "main"]
+           "grid_points", "prepare", "run_sweep", "dask_client", "dask_executor", "progress_bar", "completed",
+           "stop_pool", "worker_init", "main"]
 
 CSV_NAME = "sweep.csv"
 META_NAME = "sweep.json"
@@ -205,7 +206,7 @@ def build_point(raw: Mapping[str, Any], base_dir: Path | None, point: Mapping[st
     return Scenario.from_dict(r, base_dir=base_dir)
 
 
-def _bar(progress: bool | None, **kw):
+def progress_bar(progress: bool | None, **kw):
     """A tqdm bar on stderr; ``progress`` True: always, None: only when stderr is a terminal, False: never."""
     from tqdm import tqdm
     return tqdm(file=sys.stderr, disable=None if progress is None else not progress, dynamic_ncols=True, **kw)
@@ -261,7 +262,7 @@ def prepare(scenario: str | Path, axes: Sequence[Axis | str], overrides: Iterabl
     raw, base_dir = read_base(scenario, overrides)
     points = grid_points(axes)
     scenarios: list[Scenario] = []
-    with _bar(progress, total=len(points), unit="point", desc="validating", delay=1.0, leave=False) as bar:
+    with progress_bar(progress, total=len(points), unit="point", desc="validating", delay=1.0, leave=False) as bar:
         for point in points:
             try:
                 scenarios.append(build_point(raw, base_dir, point))
@@ -365,7 +366,7 @@ class InlineExecutor(Executor):
         return fut
 
 
-def _worker_init() -> None:
+def worker_init() -> None:
     """Pool workers leave Ctrl-C to the main process (which stops them) and die quietly on SIGTERM.
 
     A worker is forked inside :func:`signals_deferred`: a SIGTERM it got before this ran is acted on now."""
@@ -376,7 +377,7 @@ def _worker_init() -> None:
     pending_signals.clear()
 
 
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
+def stop_pool(pool: ProcessPoolExecutor) -> None:
     """Interrupted: drop the queued tasks and end the running ones now instead of waiting for them.
 
     The futures are not cancelled from here: Python 3.11's pool manager thread would then mark them
@@ -614,7 +615,7 @@ def _tasks(plan: Plan, todo: Sequence[int], engine: str, workers: int, chunk_siz
     return tasks
 
 
-def _completed(executor: Executor, tasks: Sequence, futures: list[Future], submit) -> Iterator[Future]:
+def completed(executor: Executor, tasks: Sequence, futures: list[Future], submit) -> Iterator[Future]:
     """The futures of ``tasks`` as they complete (appended to ``futures`` as they are submitted).
 
     An :class:`InlineExecutor` computes at submit time, so each of its results is handed back before the
@@ -662,12 +663,12 @@ def run_sweep(scenario: str | Path | Plan, grid: Sequence[Axis | str] = (), *, o
         own = executor is None and bool(tasks)
         if own:
             executor = (InlineExecutor() if workers == 1 else
-                        ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_worker_init))
+                        ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=worker_init))
         futures: list[Future] = []
         try:
-            with _bar(progress, total=len(keys), initial=len(keys) - len(todo), unit="run",
+            with progress_bar(progress, total=len(keys), initial=len(keys) - len(todo), unit="run",
                       desc=Path(str(plan.scenario)).stem) as bar:
-                for fut in _completed(executor, tasks, futures,
+                for fut in completed(executor, tasks, futures,
                                       lambda task: executor.submit(run_points, plan.raw, plan.base_dir,
                                                                    [(i, plan.points[i]) for i in task], engine)):
                     rows = fut.result()
@@ -679,7 +680,7 @@ def run_sweep(scenario: str | Path | Plan, grid: Sequence[Axis | str] = (), *, o
         except BaseException:
             if own and isinstance(executor, ProcessPoolExecutor):
                 with signals_deferred(deliver=False):   # a second Ctrl-C must not stop the stopping
-                    _stop_pool(executor)                # (its manager thread cancels the queued tasks)
+                    stop_pool(executor)                # (its manager thread cancels the queued tasks)
             else:
                 for fut in futures:
                     fut.cancel()

@@ -184,10 +184,12 @@ def test_bad_identify_input_is_refused(workdir, case, args, pattern):
     assert_refused("identify", args, pattern, workdir)
 
 
-def test_the_analysis_refuses_acceleration_feedback(workdir):
+def test_the_analysis_refuses_acceleration_feedback_out_of_range(workdir):
+    # gamma is linearised (tests/test_analysis_gamma.py); 1 s and above is a neutral-unstable loop
     text = (ROOT / "sumo_vring" / "presets" / "fig5-atc.toml").read_text().replace("law = \"atc\"",
-                                                                                   "law = \"atc\"\ngamma = 0.3")
-    assert "gamma = 0.3" in text
+                                                                                   "law = \"atc\"\ngamma = 1.5")
+    assert "gamma = 1.5" in text
     path = workdir / "gamma.toml"
     path.write_text(text)
-    assert_refused("analysis", ["point", "--scenario", str(path), "--omega", "0.5"], r"ATC\.gamma = 0\.3", workdir)
+    assert_refused("analysis", ["point", "--scenario", str(path), "--omega", "0.5"],
+                   r"ATC\.gamma = 1\.5: must be in \[0, 1\] s", workdir)
