@@ -19,6 +19,7 @@ COMMANDS = {
     "sweep": ["-m", "sumo_vring.sweep"],
     "energy": ["-m", "sumo_vring.energy_study"],
     "analysis": ["-m", "sumo_vring.analysis"],
+    "study": ["-m", "sumo_vring.study"],
 }
 
 

@@ -12,13 +12,10 @@ import json
 import time
 from pathlib import Path
 
-import harness
 import pytest
 from harness import assert_refused, run, snapshot
 
 from sumo_vring.study import META_NAME, RUNS, prepare
-
-harness.COMMANDS.setdefault("study", ["-m", "sumo_vring.study"])
 
 SHORT = ["--set", "duration=10", "--no-progress"]
 
