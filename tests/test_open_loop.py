@@ -135,7 +135,7 @@ def test_lane_change_of_a_driven_vehicle_keeps_its_delay_line(two_lane_run) -> N
     assert changed, "no driven car changed lane"
     vid = changed[0]
     m = r["id"] == vid
-    t, v, a, h, lanes = r["time"][m], r["speed"][m], r["accel"][m], r["headway"][m], r["lane"][m]
+    t, a, h, lanes = r["time"][m], r["accel"][m], r["headway"][m], r["lane"][m]
     np.testing.assert_allclose(np.diff(t), 0.1, atol=1e-9)
     k = int(np.flatnonzero(lanes[1:] != lanes[:-1])[0])
     # realised accelerations move the speed exactly (no clamp right at the change would break this by > 1e-6)
@@ -176,3 +176,32 @@ def test_run_scenario_writes_open_outputs_inside_out(two_lane, tmp_path: Path) -
     for row in summary["types"].values():
         assert {"vehicles", "mean_travel_time_s", "mean_speed", "stops", "energy_per_km",
                 "emission_energy_per_km"} <= set(row)
+
+
+def test_followers_from_lane_lists_equal_sumos_get_follower(two_lane) -> None:
+    """The walk behind takes a same-lane follower and its gap from the lane's vehicle list and positions
+    (one getLastStepVehicleIDs per lane and step instead of a getFollower per hop): on the two-lane road with
+    lane changes, every answer equals SUMO's getFollower bit for bit."""
+    seen = {"asked SUMO": 0, "all": 0}
+
+    class Checked(OpenLoop):
+        def __init__(self, *args, **kw):
+            super().__init__(*args, **kw)
+            self.sumo_follower = self._fn.get_follower
+
+            def counted(vid, look):
+                seen["asked SUMO"] += 1
+                return self.sumo_follower(vid, look)
+            self._fn.get_follower = counted
+
+        def _follower(self, vid, look):
+            mine = super()._follower(vid, look)
+            sumo = tuple(self.sumo_follower(vid, look))
+            assert tuple(mine) == sumo, (vid, mine, sumo)
+            seen["all"] += 1
+            return mine
+
+    sc = load_open(two_lane / "open.toml", ["duration=100"])
+    res = Checked(sc).run(sumo_command(sc, None))
+    assert res.status == "ok"
+    assert seen["all"] > 1000 and seen["asked SUMO"] < 0.5 * seen["all"], seen

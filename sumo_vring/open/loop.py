@@ -43,6 +43,8 @@ from controllers import registry
 from sumo_vring.dynamics import DelayLine, saturate, split_delay
 from sumo_vring.open.scenario import LOOKAHEAD, RANGE_MAX, OpenScenario, OpenType
 
+#: a follower found in its lane's vehicle list farther than this asks SUMO's getFollower instead [m]
+SAME_LANE_GAP = 500.0
 #: speed below which a vehicle counts as stopped [m/s] (a stop: a fall below it from above it)
 STOP_SPEED = 0.1
 #: commanded and realised speeds differing by more than this count as a clamped step [m/s]
@@ -185,6 +187,8 @@ class _Calls:
         if raw is None:   # TraCI's getLeader says None for no leader; the raw libsumo one ("", -1)
             self.get_leader = lambda vid, dist, get=veh.getLeader: get(vid, dist) or ("", -1.0)
         self.set_speed = pick("setSpeed")
+        self.lane_position = pick("getLanePosition")
+        self.lane_vehicles = getattr(raw, "lane_getLastStepVehicleIDs", None) or api.lane.getLastStepVehicleIDs
         self.min_gap, self.length = pick("getMinGap"), pick("getLength")
 
 
@@ -220,6 +224,10 @@ class OpenLoop:
         self.masked: dict[tuple[int, tuple[bool, ...]], Any] = {}
         self.states: dict[int, np.ndarray] = {}           # per stateful type: its state rows by slot
         self.lead_cache: dict[str, tuple[str, float]] = {}
+        # this step's lanes, lane vehicle lists (rearmost first, with each vehicle's index) and lane positions
+        self.lane_of: dict[str, str] = {}
+        self.lane_order: dict[str, tuple[tuple[str, ...], dict[str, int]]] = {}
+        self.lane_pos: dict[str, float] = {}
         self.follow_cache: dict[float, dict[str, tuple[str, float]]] = {}   # per lookahead, this step
         self.len_gap: dict[str, tuple[float, float]] = {}   # minGap, length per vehicle in the network
         self.edge_of = _EdgeOf(api)
@@ -303,13 +311,13 @@ class OpenLoop:
         """The vehicles at ``positions`` behind ``vid`` on its lane (1 = its follower; ``last`` the farthest)
         within ``rng`` m rear to rear, "" for each that does not exist; ``getFollower(x, look)`` once per
         vehicle x and step (``cache``)."""
-        get_follower, len_gap = self._fn.get_follower, self.len_gap
+        len_gap = self.len_gap
         cur, dist = vid, 0.0
         chain: list[str] = []
         for _ in range(last):
             got = cache.get(cur)
             if got is None:
-                got = cache[cur] = get_follower(cur, look)
+                got = cache[cur] = self._follower(cur, look)
             nxt = got[0] if got else ""
             if not nxt:
                 break
@@ -321,6 +329,36 @@ class OpenLoop:
             chain.append(nxt)
             cur = nxt
         return [chain[n - 1] if n <= len(chain) else "" for n in positions]
+
+    def _follower(self, vid: str, look: float) -> tuple[str, float]:
+        """``getFollower(vid, look)``: from the lane's vehicles (one ``getLastStepVehicleIDs`` per lane and step,
+        rearmost first) when the follower is on the same lane and closer than SAME_LANE_GAP, with SUMO's gap
+        (its own arithmetic: (pos - pos_f) - length - minGap_f, equal bit for bit); otherwise (the vehicle is
+        the rearmost of its lane, the gap is large) SUMO's getFollower itself, which searches upstream lanes."""
+        fn, len_gap = self._fn, self.len_gap
+        lane = self.lane_of.get(vid)
+        if lane is None:
+            lane = self.lane_of[vid] = fn.get_lane(vid)
+        order = self.lane_order.get(lane)
+        if order is None:
+            on = fn.lane_vehicles(lane) if lane else ()
+            order = self.lane_order[lane] = (on, {x: i for i, x in enumerate(on)})
+        i = order[1].get(vid, 0)
+        if i > 0:
+            f = order[0][i - 1]
+            own, other = len_gap.get(vid), len_gap.get(f)
+            if own is not None and other is not None:
+                pos = self.lane_pos
+                p_own = pos.get(vid)
+                if p_own is None:
+                    p_own = pos[vid] = fn.lane_position(vid)
+                p_f = pos.get(f)
+                if p_f is None:
+                    p_f = pos[f] = fn.lane_position(f)
+                gap = p_own - p_f - own[1] - other[0]
+                if gap <= SAME_LANE_GAP and gap <= look:
+                    return (f, gap)
+        return fn.get_follower(vid, look)
 
     def _leader_of(self, vid: str) -> tuple[str, float]:
         """SUMO's leader of ``vid`` within LOOKAHEAD and its gap (the follower's minGap omitted), ("", -1)
@@ -513,12 +551,13 @@ class OpenLoop:
                 # every driven vehicle's leader once (kept for the walks of laws reading several ahead)
                 leaders = list(map(fn.get_leader, d_ids, repeat(LOOKAHEAD, m)))
                 self.lead_cache = dict(zip(d_ids, leaders)) if self.multi_ahead else {}
-                self.follow_cache = {}
+                self.follow_cache, self.lane_order, self.lane_pos = {}, {}, {}
+                self.lane_of = dict(zip(d_ids, lanes))
                 vd = v[drv]
-                lids = [x[0] for x in leaders]
+                lids, gaps = zip(*leaders) if m else ((), ())
                 j_ahead = np.fromiter(map(self.index.get, lids, repeat(-1, m)), int, m)
                 has = np.fromiter(map(bool, lids), bool, m)
-                gaps = np.fromiter((x[1] for x in leaders), float, m)
+                gaps = np.array(gaps, dtype=float)
                 h = np.where(has, gaps + sl.min_gap[d_slots], LOOKAHEAD)
                 v_ahead = np.where(has, v[j_ahead], vd)
                 for i in np.flatnonzero(has & (j_ahead < 0)):   # a leader not (yet) listed: ask SUMO
