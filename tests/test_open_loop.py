@@ -179,10 +179,10 @@ def test_run_scenario_writes_open_outputs_inside_out(two_lane, tmp_path: Path) -
 
 
 def test_followers_from_lane_lists_equal_sumos_get_follower(two_lane) -> None:
-    """The walk behind takes a same-lane follower and its gap from the lane's vehicle list and positions
+    """The walk behind takes same-lane followers and their gaps from the lane's vehicle list and positions
     (one getLastStepVehicleIDs per lane and step instead of a getFollower per hop): on the two-lane road with
-    lane changes, every answer equals SUMO's getFollower bit for bit."""
-    seen = {"asked SUMO": 0, "all": 0}
+    lane changes, every walk equals the plain walk of SUMO's getFollower (the reference below) bit for bit."""
+    seen = {"asked SUMO": 0, "walks": 0, "found": 0}
 
     class Checked(OpenLoop):
         def __init__(self, *args, **kw):
@@ -194,14 +194,24 @@ def test_followers_from_lane_lists_equal_sumos_get_follower(two_lane) -> None:
                 return self.sumo_follower(vid, look)
             self._fn.get_follower = counted
 
-        def _follower(self, vid, look):
-            mine = super()._follower(vid, look)
-            sumo = tuple(self.sumo_follower(vid, look))
-            assert tuple(mine) == sumo, (vid, mine, sumo)
-            seen["all"] += 1
+        def _behind(self, vid, positions, last, rng, look, cache):
+            mine = super()._behind(vid, positions, last, rng, look, cache)
+            cur, dist, found = vid, 0.0, {}
+            for n in range(1, last + 1):
+                got = self.sumo_follower(cur, look)
+                if not got or not got[0]:
+                    break
+                cur = got[0]
+                dist += got[1] + self.api.vehicle.getMinGap(cur) + self.api.vehicle.getLength(cur)
+                if dist > rng:
+                    break
+                found[n] = cur
+            assert mine == [found.get(n, "") for n in positions], (vid, mine, found)
+            seen["walks"] += 1
+            seen["found"] += len(found)
             return mine
 
     sc = load_open(two_lane / "open.toml", ["duration=100"])
     res = Checked(sc).run(sumo_command(sc, None))
     assert res.status == "ok"
-    assert seen["all"] > 1000 and seen["asked SUMO"] < 0.5 * seen["all"], seen
+    assert seen["walks"] > 500 and seen["found"] > 500 and seen["asked SUMO"] < 0.5 * seen["found"], seen

@@ -221,13 +221,13 @@ class OpenLoop:
         self.slots = _Slots(256, max(delays), self.dt)
         self.lead_accel = sc.lead.accel_series(sc.n_steps + 2, self.dt)
         self.multi_ahead = any(t.law is not None and t.law.n_ahead > 1 for t in sc.types)
+        self.walks_behind = any(t.law is not None and t.law.n_connected and t.connected.behind for t in sc.types)
         self.masked: dict[tuple[int, tuple[bool, ...]], Any] = {}
         self.states: dict[int, np.ndarray] = {}           # per stateful type: its state rows by slot
         self.lead_cache: dict[str, tuple[str, float]] = {}
-        # this step's lanes, lane vehicle lists (rearmost first, with each vehicle's index) and lane positions
+        # this step's lanes and lane vehicle lists (rearmost first, with each vehicle's index)
         self.lane_of: dict[str, str] = {}
         self.lane_order: dict[str, tuple[tuple[str, ...], dict[str, int]]] = {}
-        self.lane_pos: dict[str, float] = {}
         self.follow_cache: dict[float, dict[str, tuple[str, float]]] = {}   # per lookahead, this step
         self.len_gap: dict[str, tuple[float, float]] = {}   # minGap, length per vehicle in the network
         self.edge_of = _EdgeOf(api)
@@ -309,20 +309,50 @@ class OpenLoop:
     def _behind(self, vid: str, positions: tuple[int, ...], last: int, rng: float, look: float,
                 cache: dict[str, tuple[str, float]]) -> list[str]:
         """The vehicles at ``positions`` behind ``vid`` on its lane (1 = its follower; ``last`` the farthest)
-        within ``rng`` m rear to rear, "" for each that does not exist; ``getFollower(x, look)`` once per
-        vehicle x and step (``cache``)."""
-        len_gap = self.len_gap
+        within ``rng`` m rear to rear, "" for each that does not exist: SUMO's ``getFollower(x, look)`` walked
+        ``last`` times, answered from the lane's vehicle list while the follower is on the same lane (see
+        :meth:`_lane_order`; the gap with SUMO's own arithmetic, (pos - pos_f) - length - minGap_f, equal bit
+        for bit), by getFollower itself (once per vehicle and step: ``cache``) for the rearmost vehicle of a
+        lane (its follower may be upstream) or a gap beyond SAME_LANE_GAP or ``look``."""
+        fn, len_gap, lane_of, lane_order = self._fn, self.len_gap, self.lane_of, self.lane_order
         cur, dist = vid, 0.0
         chain: list[str] = []
-        for _ in range(last):
+        while len(chain) < last:
+            lane = lane_of.get(cur)
+            if lane is None:
+                lane = lane_of[cur] = fn.get_lane(cur)
+            order = lane_order.get(lane)
+            if order is None:
+                order = self._lane_order(lane)
+            on, where = order
+            i = where.get(cur, 0)
+            p_cur = None
+            while i > 0 and len(chain) < last:   # along the lane: the next vehicle back in its list
+                f = on[i - 1]
+                own, other = len_gap.get(cur), len_gap.get(f)
+                if own is None or other is None:
+                    break
+                if p_cur is None:
+                    p_cur = fn.lane_position(cur)
+                p_f = fn.lane_position(f)
+                gap = p_cur - p_f - own[1] - other[0]
+                if gap > SAME_LANE_GAP or gap > look:
+                    break
+                dist += gap + other[0] + other[1]
+                if dist > rng:
+                    return [chain[n - 1] if n <= len(chain) else "" for n in positions]
+                chain.append(f)
+                cur, p_cur, i = f, p_f, i - 1
+            if len(chain) >= last:
+                break
             got = cache.get(cur)
             if got is None:
-                got = cache[cur] = self._follower(cur, look)
+                got = cache[cur] = fn.get_follower(cur, look)
             nxt = got[0] if got else ""
             if not nxt:
                 break
             lg = len_gap.get(nxt)
-            mg, ln = lg if lg is not None else (self._fn.min_gap(nxt), self._fn.length(nxt))
+            mg, ln = lg if lg is not None else (fn.min_gap(nxt), fn.length(nxt))
             dist += got[1] + mg + ln
             if dist > rng:
                 break
@@ -330,35 +360,11 @@ class OpenLoop:
             cur = nxt
         return [chain[n - 1] if n <= len(chain) else "" for n in positions]
 
-    def _follower(self, vid: str, look: float) -> tuple[str, float]:
-        """``getFollower(vid, look)``: from the lane's vehicles (one ``getLastStepVehicleIDs`` per lane and step,
-        rearmost first) when the follower is on the same lane and closer than SAME_LANE_GAP, with SUMO's gap
-        (its own arithmetic: (pos - pos_f) - length - minGap_f, equal bit for bit); otherwise (the vehicle is
-        the rearmost of its lane, the gap is large) SUMO's getFollower itself, which searches upstream lanes."""
-        fn, len_gap = self._fn, self.len_gap
-        lane = self.lane_of.get(vid)
-        if lane is None:
-            lane = self.lane_of[vid] = fn.get_lane(vid)
-        order = self.lane_order.get(lane)
-        if order is None:
-            on = fn.lane_vehicles(lane) if lane else ()
-            order = self.lane_order[lane] = (on, {x: i for i, x in enumerate(on)})
-        i = order[1].get(vid, 0)
-        if i > 0:
-            f = order[0][i - 1]
-            own, other = len_gap.get(vid), len_gap.get(f)
-            if own is not None and other is not None:
-                pos = self.lane_pos
-                p_own = pos.get(vid)
-                if p_own is None:
-                    p_own = pos[vid] = fn.lane_position(vid)
-                p_f = pos.get(f)
-                if p_f is None:
-                    p_f = pos[f] = fn.lane_position(f)
-                gap = p_own - p_f - own[1] - other[0]
-                if gap <= SAME_LANE_GAP and gap <= look:
-                    return (f, gap)
-        return fn.get_follower(vid, look)
+    def _lane_order(self, lane: str) -> tuple[tuple[str, ...], dict[str, int]]:
+        """A lane's vehicles this step, rearmost first (``getLastStepVehicleIDs``), and each one's index."""
+        on = self._fn.lane_vehicles(lane) if lane else ()
+        order = self.lane_order[lane] = (on, {x: i for i, x in enumerate(on)})
+        return order
 
     def _leader_of(self, vid: str) -> tuple[str, float]:
         """SUMO's leader of ``vid`` within LOOKAHEAD and its gap (the follower's minGap omitted), ("", -1)
@@ -551,8 +557,8 @@ class OpenLoop:
                 # every driven vehicle's leader once (kept for the walks of laws reading several ahead)
                 leaders = list(map(fn.get_leader, d_ids, repeat(LOOKAHEAD, m)))
                 self.lead_cache = dict(zip(d_ids, leaders)) if self.multi_ahead else {}
-                self.follow_cache, self.lane_order, self.lane_pos = {}, {}, {}
-                self.lane_of = dict(zip(d_ids, lanes))
+                self.follow_cache, self.lane_order = {}, {}
+                self.lane_of = dict(zip(d_ids, lanes)) if self.walks_behind else {}
                 vd = v[drv]
                 lids, gaps = zip(*leaders) if m else ((), ())
                 j_ahead = np.fromiter(map(self.index.get, lids, repeat(-1, m)), int, m)
