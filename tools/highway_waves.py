@@ -3,23 +3,29 @@
     python tools/highway_waves.py OUT/highway-onramp/trajectories.csv [--png heat.png] [--t0 S]
     python tools/highway_waves.py --run highway-onramp [--set duration=600 ...] [--png heat.png]
 
-reads the ``up`` edge (the 2500 m of main road before the merge) of an open run's trajectories (or runs the
-preset through the library, sampling the ``up`` edge once a second without recording trajectories) and prints:
+reads the main road of an open run's trajectories.csv (or runs the preset through the library, sampling every
+vehicle off the ramp once a second without recording trajectories) and prints, for the ``up`` edge (the
+2466.5 m of main road before the merge; x = the route position, 0 = the start of ``up``):
 
-* ``speed_std``: standard deviation of the space-time mean speed field (cells of ``DX`` m x ``DT`` s over
-  ``[0, X_END]`` m, ``t >= t0``) [m/s]: ~0 for free flow or a uniform queue;
+* ``speed_std``: standard deviation of the space-time mean speed field (all lanes, cells of ``DX`` m x ``DT`` s
+  over ``[0, X_END]`` m, ``t >= t0``) [m/s]: ~0 for free flow or a uniform queue;
 * ``congested``: the fraction of those cells with a mean speed below ``V_JAM`` (10 m/s);
-* ``stop_and_go``: stop-and-go cycles, a vehicle's speed going from > ``V_HIGH`` (20 m/s) to < ``V_LOW``
-  (5 m/s) and back above ``V_HIGH`` while it is still on ``up`` before ``X_END`` (200 m before the merge, so a
-  queue discharging at the merge does not count): the cycles and the vehicles with at least one;
-* ``waves_at``: at virtual detectors every 500 m, the number of waves passing (the cell speed at the detector
-  falling below ``V_JAM`` after being above ``V_HIGH``);
-* ``front_speed_kmh``: the propagation speed of the speed pattern between detectors 500 m apart (the lag of the
-  peak of the cross-correlation of their speed series, pairs correlating >= 0.5), median over pairs [km/h]:
-  negative = upstream; stop-and-go waves typically travel at -15 .. -20 km/h;
-* ``upstream_reach_m``: the farthest distance upstream of the merge (2500 m) where a cell was jammed.
+* ``stop_and_go_cycles``, ``stop_and_go_vehicles``: a vehicle's speed going from > ``V_HIGH`` (20 m/s) to
+  < ``V_LOW`` (5 m/s) and back above ``V_HIGH`` while it is on ``up`` before ``X_END`` (200 m before the merge, so
+  a queue discharging at the merge does not count): the cycles, and the vehicles with at least one;
+* ``waves_at``: at virtual detectors every 500 m, per lane (0 = rightmost, the one the ramp merges into), the
+  waves passing: the lane's cell speed falling below ``V_JAM`` after being above ``V_HIGH``; a standing queue
+  gives at most 1;
+* ``front_speed_kmh``: the propagation speed of the speed pattern [km/h], negative = upstream (stop-and-go
+  waves typically travel at -15 .. -20 km/h): each lane's cell speeds minus their ``TREND`` s moving average
+  (the waves without the slow onset of the congestion), stacked along lines x = x_ref + c t over ``SEGMENT`` m
+  stretches; the c of ``SPEEDS`` whose stack has the largest variance (summed over stretches and lanes);
+* ``upstream_over_downstream``: that variance at the best upstream c over the best downstream c (>> 1: the
+  pattern travels upstream);
+* ``upstream_reach_m``: the farthest distance upstream of the merge where a cell was jammed (< ``V_JAM``).
 
-``--png``: the time-space heatmap of the cell speeds (x along ``up``, 0 = its start, the merge at 2500 m).
+``--png``: the time-space speed heatmap of the whole main road (up, acc, down: 0 .. 4000 m), all lanes and each
+lane.
 """
 
 from __future__ import annotations
@@ -57,7 +63,7 @@ class Samples:
     x: np.ndarray
     speed: np.ndarray
     edge: np.ndarray
-    lane: np.ndarray   #: main-road lane, 0 = rightmost (acc's lane 0 is the acceleration lane: -1), -1 inside junctions
+    lane: np.ndarray   #: main-road lane, 0 = rightmost; -1: the acceleration lane (acc_0) and junctions
 
     def select(self, keep: np.ndarray) -> "Samples":
         return Samples(self.time[keep], self.vid[keep], self.x[keep], self.speed[keep], self.edge[keep],
