@@ -444,7 +444,12 @@ class OpenLoop:
         labels = np.zeros(sel.size, dtype=np.int64)
         rows = None
         if live is not None:
-            rows, inverse = np.unique(live, axis=0, return_inverse=True)
+            if live.shape[1] <= 62:   # each pattern as one integer, column 0 the top bit (the rows' order)
+                codes = live.astype(np.int64) @ (np.int64(1) << np.arange(live.shape[1] - 1, -1, -1, dtype=np.int64))
+                _, first, inverse = np.unique(codes, return_index=True, return_inverse=True)
+                rows = live[first]
+            else:
+                rows, inverse = np.unique(live, axis=0, return_inverse=True)
             labels = inverse.ravel().astype(np.int64)
         slots = d_slots[sel]
         if stateful:
