@@ -16,7 +16,8 @@ Each step k (t_k = k dt after the first SUMO step):
    A law reading M > 1 vehicles ahead (ccc, ctc) walks the leader chain (each vehicle's ``getLeader`` once per
    step) while the m-th rear is within LOOKAHEAD of the own front; a missing one counts at the own speed;
 4. connected vehicles behind: ``behind = N`` (or a list of positions) walks ``getFollower`` on the CAV's lane
-   each step, and a term is live while its vehicle exists within ``range`` m (rear to rear); the others' gains
+   each step (answered from the lanes' vehicle lists while the follower is on the same lane, see
+   :meth:`OpenLoop._behind`), and a term is live while its vehicle exists within ``range`` m (rear to rear); the others' gains
    drop out (``registry.mask_behind``: "partial"; none live: the registered fallback, ATC -> ACC) and
    ``feedback_missing_s`` grows by dt;
 5. each type's law is called once with the arrays of all its vehicles (once per live pattern, and for a law
