@@ -172,6 +172,7 @@ ROUTES = """<routes>
   <vType id="pi" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
   <vType id="fs" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
   <vType id="atcm" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
+  <vType id="cruise" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
   <flow id="s" type="slow" begin="0" end="1" number="1" from="road" to="road" departSpeed="14"/>
   <flow id="h" type="car" begin="1" end="90" period="2.5" from="road" to="road" departSpeed="14"/>
   <flow id="c" type="ccc" begin="3" end="90" period="11" from="road" to="road" departSpeed="14"/>
@@ -179,6 +180,7 @@ ROUTES = """<routes>
   <flow id="p" type="pi" begin="6" end="90" period="7.3" from="road" to="road" departSpeed="14"/>
   <flow id="f" type="fs" begin="8" end="90" period="17" from="road" to="road" departSpeed="14"/>
   <flow id="m" type="atcm" begin="9" end="90" period="19" from="road" to="road" departSpeed="14"/>
+  <flow id="k" type="cruise" begin="10" end="90" period="17" from="road" to="road" departSpeed="14"/>
 </routes>
 """
 OPEN = """name = "all-laws"
@@ -227,6 +229,13 @@ law = "atc"
 beta_b = [0.1, 0.2]
 connected = { behind = [1, 3] }
 safety = "sumo"
+[[types]]
+vtype = "cruise"
+role = "AV"
+law = "cc"
+reference = "constant"
+v_ref = 13.0
+safety = "sumo"
 """
 
 
@@ -254,12 +263,12 @@ def test_every_law_drives_in_an_open_scenario_with_departures(all_laws) -> None:
     _, res = all_laws
     assert res.status == "ok", res.collisions
     r = res.rows
-    modes = {vt: set(r["mode"][np.char.startswith(r["id"].astype(str), vt + ".")]) for vt in "chtpfm"}
+    modes = {vt: set(r["mode"][np.char.startswith(r["id"].astype(str), vt + ".")]) for vt in "chtpfmk"}
     assert modes["c"] == {"ccc"} and modes["p"] == {"pi_saturation"} and modes["f"] == {"followerstopper"}
-    assert modes["h"] == {"ovm"}
+    assert modes["h"] == {"ovm"} and modes["k"] == {"cc"}    # cc with a constant reference reads none ahead
     assert {"ctc", "ccc"} <= modes["t"] and "partial" in modes["t"] | modes["m"]
     assert {"atc", "acc"} <= modes["m"]
-    assert all(res.types[vt].vehicles >= 4 for vt in ("ccc", "ctc", "pi", "fs", "atcm"))
+    assert all(res.types[vt].vehicles >= 4 for vt in ("ccc", "ctc", "pi", "fs", "atcm", "cruise"))
 
 
 def test_ccc_reads_the_leader_chain_and_own_speed_beyond_it(all_laws) -> None:
