@@ -19,14 +19,14 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from controllers import registry
-from controllers.validate import check_range
+from controllers.validate import LIMITS, check_limit, check_range
 from sumo_vring.dynamics import split_delay
 from sumo_vring.energy import EnergyModel
 from sumo_vring.errors import ScenarioError
 from sumo_vring.outputs import check_identifier
 from sumo_vring.scenario.load import parse_value
 from sumo_vring.scenario.parts import Body, LeadProfile
-from sumo_vring.scenario.validate import _law, _make, _number, _reject_unknown, _table
+from sumo_vring.scenario.validate import build_law, checked_number, make_checked, reject_unknown, sub_table
 
 TOP_KEYS = ("name", "description", "duration", "step", "sumo", "types", "roles", "lead", "energy")
 SUMO_KEYS = ("config", "net", "routes", "additional", "args")
@@ -42,11 +42,11 @@ OPEN_PRESETS = "sumo_vring.open.presets"
 #: law name meaning "leave SUMO's own car following"
 SUMO_LAW = "sumo"
 
-#: bounds of the open-mode parameters (documented in docs/open-world.md)
-BEHIND_MAX = 100          #: connected.behind: the N-th vehicle behind, 1..BEHIND_MAX
-RANGE_MAX = 10_000.0      #: connected.range [m]
-SEED_MAX = 2**32 - 1      #: roles.seed
-DURATION_MAX = 86_400.0   #: one simulated day [s]
+#: bounds of the open-mode parameters: entries of the one bound table (docs/limits.md)
+BEHIND_MAX = int(LIMITS["connected.behind"].hi)    #: connected.behind: the N-th vehicle behind, 1..BEHIND_MAX
+RANGE_MAX = LIMITS["connected.range"].hi           #: connected.range [m]
+SEED_MAX = int(LIMITS["roles.seed"].hi)            #: roles.seed
+DURATION_MAX = LIMITS["open.duration"].hi          #: one simulated day [s]
 #: how far ahead a driven vehicle looks for its leader [m]; nothing within it: free road (h = LOOKAHEAD)
 LOOKAHEAD = 1000.0
 
@@ -250,7 +250,7 @@ def _files_of(value: str) -> list[str]:
 
 
 def _sumo_files(table: dict[str, Any], base: Path | None) -> SumoFiles:
-    _reject_unknown("sumo", table, SUMO_KEYS)
+    reject_unknown("sumo", table, SUMO_KEYS)
     args = table.get("args", [])
     if not isinstance(args, list) or not all(isinstance(a, str) for a in args):
         raise ScenarioError(f"sumo.args = {args!r}: must be a list of SUMO option strings")
@@ -326,7 +326,7 @@ def _connected(where: str, value: Any) -> Connected:
     if not isinstance(value, dict):
         raise ScenarioError(f"{where}.connected = {value!r}: must be a table {{ behind = N, range = R }} "
                             f"or a list of vehicle ids")
-    _reject_unknown(f"{where}.connected", value, CONNECTED_KEYS)
+    reject_unknown(f"{where}.connected", value, CONNECTED_KEYS)
     behind = value.get("behind", 0)
     ids = value.get("ids", [])
     if "behind" in value:
@@ -362,7 +362,7 @@ def _type(i: int, entry: Any, files: SumoFiles, step: float) -> OpenType:
     if not isinstance(entry, dict):
         raise ScenarioError(f"types[{i}]: must be a table")
     entry = dict(entry)
-    _reject_unknown(f"types[{i}]", entry, TYPE_KEYS + tuple(_law_keys()))
+    reject_unknown(f"types[{i}]", entry, TYPE_KEYS + tuple(_law_keys()))
     vtype, ids = entry.pop("vtype", ""), entry.pop("ids", [])
     where = f"types[{vtype or i}]"
     if not isinstance(vtype, str) or not isinstance(ids, list) or not all(isinstance(x, str) for x in ids):
@@ -382,7 +382,7 @@ def _type(i: int, entry: Any, files: SumoFiles, step: float) -> OpenType:
     safety = _choice(f"{where}.safety", entry.pop("safety", "none"), SAFETY)
     lane_change = _choice(f"{where}.lane_change", entry.pop("lane_change", "sumo"), LANE_CHANGE)
     history = _choice(f"{where}.history", entry.pop("history", "zero"), HISTORY)
-    body = _make(Body, where, {k: entry.pop(k) for k in ("a_min", "a_max") if k in entry})
+    body = make_checked(Body, where, {k: entry.pop(k) for k in ("a_min", "a_max") if k in entry})
     law_name = entry.get("law", SUMO_LAW if role == "lead" else registry.default_for(role))
     law = None
     if role == "lead":
@@ -394,7 +394,7 @@ def _type(i: int, entry: Any, files: SumoFiles, step: float) -> OpenType:
             raise ScenarioError(f"{where}: law = 'sumo' leaves SUMO's car following: no law parameters "
                                 f"({', '.join(k for k in entry if k != 'law')})")
     else:
-        law = _law(where, role, entry)
+        law = build_law(where, role, entry)
         if getattr(law, "ACCEL_FEEDBACK", False) and getattr(law, "gamma", 0.0) != 0.0:
             raise ScenarioError(f"{where}.gamma = {law.gamma!r}: acceleration feedback on the vehicle ahead is "
                                 f"not in open mode yet (gamma = 0)")
@@ -440,13 +440,13 @@ def from_dict(raw: Mapping[str, Any], *, base_dir: Path | None = None) -> OpenSc
     """Validate a raw open scenario (see the module docstring); ScenarioError naming the field."""
     raw = {k: v for k, v in raw.items()}
     source = dict(raw)
-    _reject_unknown("scenario", raw, TOP_KEYS)
+    reject_unknown("scenario", raw, TOP_KEYS)
     name = check_identifier("scenario.name", str(raw.get("name", "scenario")), ScenarioError)
-    duration = _number("scenario.duration", raw.get("duration", 60.0))
+    duration = checked_number("scenario.duration", raw.get("duration", 60.0))
     if duration > DURATION_MAX:
         raise ScenarioError(f"scenario.duration = {duration!r}: must be in (0, {DURATION_MAX:g}] s in open mode")
-    step = _number("scenario.step", raw.get("step", 0.1))
-    files = _sumo_files(_table(raw, "sumo"), base_dir)
+    step = checked_number("scenario.step", raw.get("step", 0.1))
+    files = _sumo_files(sub_table(raw, "sumo"), base_dir)
     entries = raw.get("types")
     if not isinstance(entries, list) or not entries:
         raise ScenarioError("types: must list at least one [[types]] entry (the vehicles we drive)")
@@ -458,14 +458,14 @@ def from_dict(raw: Mapping[str, Any], *, base_dir: Path | None = None) -> OpenSc
         seen.add(t.vtype)
     roles = None
     if "roles" in raw:
-        table = _table(raw, "roles")
-        _reject_unknown("roles", table, ROLES_KEYS)
+        table = sub_table(raw, "roles")
+        reject_unknown("roles", table, ROLES_KEYS)
         seed = table.get("seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= SEED_MAX:
             raise ScenarioError(f"roles.seed = {seed!r}: must be an integer in [0, {SEED_MAX}]")
         cav = table.get("cav", 0.0)
         try:
-            check_range("roles", "cav", cav, 0.0, 1.0)
+            check_limit("roles", "cav", cav)
         except ValueError as exc:
             raise ScenarioError(str(exc)) from None
         cav_types = [t for t in types if t.role == "CAV"]
@@ -476,9 +476,9 @@ def from_dict(raw: Mapping[str, Any], *, base_dir: Path | None = None) -> OpenSc
             raise ScenarioError("roles: needs a [[types]] entry with role = 'HV' (the vehicles drawn from)")
         roles = Roles(seed=seed, cav=float(cav))
     if any(t.role == "lead" for t in types) or "lead" in raw:
-        lead = _make(LeadProfile, "lead", _table(raw, "lead"))
+        lead = make_checked(LeadProfile, "lead", sub_table(raw, "lead"))
     else:
         lead = LeadProfile()
-    energy = _make(EnergyModel, "energy", _table(raw, "energy"))
+    energy = make_checked(EnergyModel, "energy", sub_table(raw, "energy"))
     return OpenScenario(name=name, description=str(raw.get("description", "")), duration=duration, step=step,
                         sumo=files, types=types, roles=roles, lead=lead, energy=energy, source=source)

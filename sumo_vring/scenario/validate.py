@@ -42,14 +42,14 @@ if TYPE_CHECKING:
 ROAD_END_MARGIN = 50.0
 
 
-def _reject_unknown(where: str, table: Mapping[str, Any], allowed: Iterable[str]) -> None:
+def reject_unknown(where: str, table: Mapping[str, Any], allowed: Iterable[str]) -> None:
     allowed = tuple(allowed)
     for key in table:
         if key not in allowed:
             raise ScenarioError(f"{where}: unknown key {key!r}: allowed keys are {', '.join(allowed)}")
 
 
-def _number(where: str, value: Any) -> float:
+def checked_number(where: str, value: Any) -> float:
     """A top-level number checked against its LIMITS entry (``where`` = "scenario.<key>")."""
     owner, name = where.rsplit(".", 1)
     try:
@@ -59,16 +59,16 @@ def _number(where: str, value: Any) -> float:
     return float(value)
 
 
-def _table(raw: Mapping[str, Any], key: str) -> dict[str, Any]:
+def sub_table(raw: Mapping[str, Any], key: str) -> dict[str, Any]:
     table = raw.get(key, {})
     if not isinstance(table, dict):
         raise ScenarioError(f"{key}: must be a table, got {table!r}")
     return dict(table)
 
 
-def _make(cls, where: str, kwargs: dict[str, Any]):
+def make_checked(cls, where: str, kwargs: dict[str, Any]):
     fields = {f.name for f in dataclasses.fields(cls)}
-    _reject_unknown(where, kwargs, sorted(fields))
+    reject_unknown(where, kwargs, sorted(fields))
     try:
         return cls(**kwargs)
     except ScenarioError:
@@ -77,7 +77,7 @@ def _make(cls, where: str, kwargs: dict[str, Any]):
         raise ScenarioError(f"{where}: {exc}") from None
 
 
-def _law(where: str, role: str, params: dict[str, Any], group: str = "", group_keys: Iterable[str] = ()):
+def build_law(where: str, role: str, params: dict[str, Any], group: str = "", group_keys: Iterable[str] = ()):
     """Build the law of one vehicle from its merged parameters (law fields + policy fields); a key that
     came from the ``[human]`` / ``[automated]`` table (``group_keys``) is reported there."""
     name = params.pop("law", registry.default_for(role))
@@ -89,8 +89,8 @@ def _law(where: str, role: str, params: dict[str, Any], group: str = "", group_k
     policy_kw = {k: params.pop(k) for k in list(params) if k in policy_keys}
     allowed = list(law.parameters) + list(policy_keys) + list(BODY_KEYS) + list(ENTRY_KEYS)
     from_group = {k: v for k, v in params.items() if k in set(group_keys)}
-    _reject_unknown(f"{group} (law {name} of {where})", from_group, allowed)
-    _reject_unknown(f"{where} ({name})", params, allowed)
+    reject_unknown(f"{group} (law {name} of {where})", from_group, allowed)
+    reject_unknown(f"{where} ({name})", params, allowed)
     try:
         return registry.build(name, {k: params[k] for k in law.parameters if k in params}, policy_kw)
     except (TypeError, ValueError) as exc:
@@ -146,21 +146,21 @@ def _apply_n_behind(raw: dict[str, Any]) -> None:
 
 def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
     """The validated fields of a :class:`~sumo_vring.scenario.model.Scenario` from a raw dict (consumed)."""
-    _reject_unknown("scenario", raw, TOP_KEYS)
+    reject_unknown("scenario", raw, TOP_KEYS)
     composition = _apply_composition(raw)
     if "n_behind" in raw:
         _apply_n_behind(raw)
     name = str(raw.get("name", "scenario"))
     name = check_identifier("scenario.name", name, ScenarioError)
-    duration = _number("scenario.duration", raw.get("duration", 60.0))
-    step = _number("scenario.step", raw.get("step", 0.01))
-    v_star = _number("scenario.v_star", raw.get("v_star", 20.0))
+    duration = checked_number("scenario.duration", raw.get("duration", 60.0))
+    step = checked_number("scenario.step", raw.get("step", 0.01))
+    v_star = checked_number("scenario.v_star", raw.get("v_star", 20.0))
     collisions = raw.get("collisions", "stop")
     if collisions not in COLLISIONS:
         raise ScenarioError(f"scenario.collisions = {collisions!r}: must be one of {', '.join(map(repr, COLLISIONS))}")
 
-    net_raw = _table(raw, "network")
-    _reject_unknown("network", net_raw, ("kind", "length", "file", "speed"))
+    net_raw = sub_table(raw, "network")
+    reject_unknown("network", net_raw, ("kind", "length", "file", "speed"))
     net_file = str(net_raw.get("file", ""))
     if net_file and base_dir is not None and not Path(net_file).is_absolute():
         net_file = str((base_dir / net_file).resolve())
@@ -168,14 +168,14 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
         raise ScenarioError(f"network.file = {net_file!r}: file does not exist")
     if net_file:
         _check_network_file(net_file, net_raw.get("kind", "straight"))
-    network = _make(Network, "network", {"kind": net_raw.get("kind", "straight"),
+    network = make_checked(Network, "network", {"kind": net_raw.get("kind", "straight"),
                                          "length": net_raw.get("length", "auto"), "file": net_file,
                                          **({"speed": net_raw["speed"]} if "speed" in net_raw else {})})
 
-    lead = _make(LeadProfile, "lead", _table(raw, "lead"))
-    energy = _make(EnergyModel, "energy", _table(raw, "energy"))
-    perturbation = _make(Perturbation, "perturbation", _table(raw, "perturbation"))
-    defaults = {"human": _table(raw, "human"), "automated": _table(raw, "automated")}
+    lead = make_checked(LeadProfile, "lead", sub_table(raw, "lead"))
+    energy = make_checked(EnergyModel, "energy", sub_table(raw, "energy"))
+    perturbation = make_checked(Perturbation, "perturbation", sub_table(raw, "perturbation"))
+    defaults = {"human": sub_table(raw, "human"), "automated": sub_table(raw, "automated")}
     for group, table in defaults.items():
         for key in PER_VEHICLE:
             if key in table:
@@ -205,7 +205,7 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
         speeds_from = _speeds_from(where, entry.pop("speeds_from", None), role)
         history = entry.pop("history", None)
         if role == "lead":
-            _reject_unknown(where, entry, ("id", "role") + BODY_KEYS[:3])
+            reject_unknown(where, entry, ("id", "role") + BODY_KEYS[:3])
             for key in ("power_limit", "resistance"):
                 if key in body_kw:
                     raise ScenarioError(f"{where}.{key}: the lead follows its prescribed acceleration (no dynamics)")
@@ -221,7 +221,7 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
             params = {**{k: v for k, v in group.items() if k not in BODY_KEYS + ("history",)},
                       **{k: v for k, v in entry.items() if k not in ("id", "role")}}
             body_kw = {**{k: v for k, v in group.items() if k in BODY_KEYS}, **body_kw}
-            law = _law(where, role, params, "human" if role in HUMAN_ROLES else "automated",
+            law = build_law(where, role, params, "human" if role in HUMAN_ROLES else "automated",
                        [k for k in group if k not in entry])
             if history is None:
                 history = group.get("history", "hold" if initial is not None else "zero")
@@ -232,7 +232,7 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
                                 f"behind: a link needs one of {', '.join(readers)}")
         if law is not None:
             _check_law_fit(where, law, history, replay, speeds_from, step)
-        vehicles.append(VehicleSpec(id=entry["id"], role=role, law=law, body=_make(Body, where, body_kw),
+        vehicles.append(VehicleSpec(id=entry["id"], role=role, law=law, body=make_checked(Body, where, body_kw),
                                     connected=tuple(connected), link=link, replay=replay, initial=initial,
                                     history=history or "zero", headway_to=headway_to, speeds_from=speeds_from))
     vehicles = _resolve_auto(vehicles, network.is_ring)
@@ -261,7 +261,7 @@ def _initial(where: str, value: Any, replay) -> InitialState | None:
     if not isinstance(value, dict):
         raise ScenarioError(f"{where}.initial = {value!r}: must be 'recording' or a table like "
                             f"{{ speed = 12.3, headway = 30.2 }} or {{ speed = 12.3, position = -41.0 }}")
-    init = _make(InitialState, f"{where}.initial", {k: v for k, v in value.items()})
+    init = make_checked(InitialState, f"{where}.initial", {k: v for k, v in value.items()})
     if init.recording:
         raise ScenarioError(f"{where}.initial.recording: write initial = 'recording'")
     if replay is not None and init.speed is not None:
@@ -280,7 +280,7 @@ def _headway_to(where: str, value: Any, role: str) -> HeadwayTo | None:
                             f"offset = 90.0 }}")
     if "vehicle" not in value or "offset" not in value:
         raise ScenarioError(f"{where}.headway_to: needs vehicle and offset, got {', '.join(value) or 'nothing'}")
-    return _make(HeadwayTo, f"{where}.headway_to", dict(value))
+    return make_checked(HeadwayTo, f"{where}.headway_to", dict(value))
 
 
 def _speeds_from(where: str, value: Any, role: str) -> tuple[str, ...]:
@@ -318,11 +318,11 @@ def _apply_composition(raw: dict[str, Any]) -> dict[str, Any]:
     """Expand ``[composition]`` into ``vehicles`` in place (see sumo_vring.composition); the drawn record."""
     if "composition" not in raw:
         return {}
-    table = _table(raw, "composition")
+    table = sub_table(raw, "composition")
     if "vehicles" in raw:
         raise ScenarioError("composition: give either [composition] or [[vehicles]], not both")
-    ring = _table(raw, "network").get("kind", "straight") == "ring"
-    law = _table(raw, "automated").get("law", registry.default_for("CAV"))
+    ring = sub_table(raw, "network").get("kind", "straight") == "ring"
+    law = sub_table(raw, "automated").get("law", registry.default_for("CAV"))
     entries, record = expand(table, ring=ring, automated_law=law)
     del raw["composition"]
     raw["vehicles"] = entries
@@ -335,7 +335,7 @@ def _link(where: str, table: Any, step: float):
         return None
     if not isinstance(table, dict):
         raise ScenarioError(f"{where}.link = {table!r}: must be a table like {{ loss = 0.1, period = 0.1 }}")
-    spec = _make(LinkSpec, f"{where}.link", dict(table))
+    spec = make_checked(LinkSpec, f"{where}.link", dict(table))
     try:
         spec.check_timing(step, f"{where}.link")
     except ValueError as exc:
@@ -349,7 +349,7 @@ def _replay(where: str, spec: Any, base_dir: Path | None, duration: float, step:
     if spec is None:
         return None
     table = dict(spec) if isinstance(spec, dict) else {"file": spec}
-    _reject_unknown(f"{where}.replay", table, REPLAY_KEYS)
+    reject_unknown(f"{where}.replay", table, REPLAY_KEYS)
     file = table.get("file")
     if not isinstance(file, str) or not file:
         if isinstance(spec, dict):
