@@ -59,11 +59,14 @@ def test_table_has_a_row_per_point_with_the_columns(study):
         assert r["status"] == "ok" and r["collisions"] == "0"
         assert int(r["vehicles_human"]) + int(r["vehicles_cav"]) == int(r["vehicles"]) > 100
         assert float(r["throughput_veh_h"]) > 0 and float(r["speed_std"]) >= 0
-        assert 300 < float(r["energy_per_km"]) < 500 and 60 < float(r["mean_travel_time_s"]) < DURATION
+        # steady 30 m/s costs ~370 J/kg/km (eq. energy_consumption); stop-and-go adds, an order more would be a bug
+        assert 300 < float(r["energy_per_km"]) < 800 and 60 < float(r["mean_travel_time_s"]) < DURATION
     zero, cav = rows[0], rows[2]
     assert zero["vehicles_cav"] == "0" and zero["cav_share"] == "0.0"      # 0 % works: no CAV at all
     assert 0.1 < float(cav["cav_share"]) < 0.3
     assert rows[2]["vehicles_cav"] != rows[3]["vehicles_cav"] or rows[2]["energy_per_km"] != rows[3]["energy_per_km"]
+    # the demand is Poisson arrivals: SUMO's seed draws another realisation even without CAVs
+    assert rows[0]["vehicles"] != rows[1]["vehicles"] and rows[0]["energy_per_km"] != rows[1]["energy_per_km"]
 
 
 def _count(path: Path) -> float:

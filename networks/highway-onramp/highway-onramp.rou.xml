@@ -18,8 +18,8 @@
          merge breaks down from ~190 s and stop-and-go waves run upstream at ~-18 km/h.
          departSpeed="max": inserted at the fastest safe speed, so vehicles still enter once a wave reaches the
          entrance -->
-    <flow id="mainflow" type="human" route="main" begin="0" end="3600" vehsPerHour="5700" departLane="best"
+    <flow id="mainflow" type="human" route="main" begin="0" end="3600" period="exp(1.583333)" departLane="best"
           departSpeed="max" departPos="base"/>
-    <flow id="rampflow" type="human" route="onramp" begin="0" end="3600" vehsPerHour="1200" departLane="best"
+    <flow id="rampflow" type="human" route="onramp" begin="0" end="3600" period="exp(0.333333)" departLane="best"
           departSpeed="max" departPos="base"/>
 </routes>
