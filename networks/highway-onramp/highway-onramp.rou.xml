@@ -16,8 +16,9 @@
     <!-- 5700 veh/h on the main road (1900 per lane: free flow at ~29.8 m/s with the OVM) and 1200 veh/h on the
          ramp: the 3100 veh/h the merge lane gets exceed one lane's OVM capacity (~2300 veh/h at 21 m/s), the
          merge breaks down from ~190 s and stop-and-go waves run upstream at ~-18 km/h.
-         departSpeed="max": inserted at the fastest safe speed, so vehicles still enter once a wave reaches the
-         entrance -->
+         Poisson arrivals (period="exp(rate)", rate in veh/s: exponential headways), so SUMO's seed draws another
+         realisation of the demand. departSpeed="max": inserted at the fastest safe speed, so vehicles still enter
+         once a wave reaches the entrance -->
     <flow id="mainflow" type="human" route="main" begin="0" end="3600" period="exp(1.583333)" departLane="best"
           departSpeed="max" departPos="base"/>
     <flow id="rampflow" type="human" route="onramp" begin="0" end="3600" period="exp(0.333333)" departLane="best"
