@@ -1,7 +1,8 @@
 """Every registered law in open mode (issue 11) with real SUMO: laws reading several vehicles ahead (ccc, ctc:
 SUMO's leader chain), several connected vehicles behind (ctc, atc with a list beta_b: ``behind = [5, 10]``),
 laws with a state (pi_saturation: one state per vehicle from its departure, updated every step) and
-followerstopper; equivalence with the closed mode to 1e-6 m, and runs with departures in between."""
+followerstopper, the acceleration feedback gamma (a_1 of a driven leader, of a SUMO-driven one); equivalence
+with the closed mode to 1e-6 m, and runs with departures in between."""
 
 from __future__ import annotations
 
@@ -50,12 +51,13 @@ def _law_entries(law) -> list[str]:
     return lines
 
 
-def closed_as_open(preset, folder: Path, duration: float) -> tuple[Path, object]:
+def closed_as_open(preset, folder: Path, duration: float, overrides=()) -> tuple[Path, object]:
     """A single-lane open scenario inserting the closed scenario's vehicles by a route file (as
     tests/open_helpers.py does for fig5-atc), for any law: one ``[[types]]`` entry (by ids) per distinct
     (role, law, connected positions), connected vehicles by their position behind. SUMO's collision check
-    counts only overlaps (``collision.mingap-factor`` 0), as the closed mode's h <= 0 does."""
-    sc = load_scenario(preset, [f"duration={duration}"])
+    counts only overlaps (``collision.mingap-factor`` 0), as the closed mode's h <= 0 does. ``overrides``:
+    the closed scenario's ``--set`` items."""
+    sc = load_scenario(preset, [f"duration={duration}", *overrides])
     run = prepare_run(sc)
     edges = list(run.road.geometry.edges)
     lines = ["<routes>", '  <vType id="car" length="5" minGap="2.5" maxSpeed="100" accel="3" decel="7" '
@@ -331,3 +333,141 @@ def test_pi_saturation_state_is_per_vehicle_from_its_departure(all_laws) -> None
             u = law.accel(hh, vv, va, state=state)
             assert u[0] == pytest.approx(r["accel_cmd"][idx], abs=1e-9), (vid, t)
             state = law.update(state, hh, vv, va, u, res.scenario.step)
+
+
+# ----------------------------------------------------------------------------------------------------------
+CLOSED_GAMMA_HOLD = """description = "two ACC AVs in a row with history hold (gamma by --set; test)"
+duration = 20.0
+step = 0.01
+v_star = 20.0
+[network]
+kind = "straight"
+length = "auto"
+[lead]
+accel = [[0.0, -1.5], [5.0, 1.0], [12.0, 0.0]]
+[[vehicles]]
+id = "lead"
+role = "lead"
+[[vehicles]]
+id = "hv_a"
+role = "HV"
+count = 2
+[[vehicles]]
+id = "av_a"
+role = "AV"
+law = "acc"
+history = "hold"
+initial = { speed = 17.0, headway = 30.0 }
+[[vehicles]]
+id = "av_b"
+role = "AV"
+law = "acc"
+history = "hold"
+initial = { speed = 21.0, headway = 26.0 }
+[[vehicles]]
+id = "hv"
+role = "HV"
+count = 3
+"""
+
+
+@pytest.mark.parametrize("preset, gammas", [
+    ("fig5-atc", {"cav": 0.3}),              # ATC right behind the prescribed lead
+    ("ccc", {"cav": 0.3}),                   # CCC: a_1 of the HV ahead (driven, ovm) only
+    ("gamma-hold", {"av_a": 0.3, "av_b": 0.6}),   # ACC behind ACC off equilibrium, history = "hold"
+])
+def test_acceleration_feedback_reproduces_the_closed_mode(preset, gammas, tmp_path: Path) -> None:
+    """gamma != 0 (u += gamma a_1): a_1 is the realised acceleration over the coming step of the leader we
+    drive (its delayed saturated command, the prescribed lead's profile), known before the decision as in
+    the closed loop; a departing vehicle with history = "hold" holds its command with a_1 = 0 as the closed
+    mode does. The closed mode's trajectories to 1e-6 m and its commands to 1e-9; the feedback is really
+    on: the commands differ from those with gamma = 0."""
+    if preset == "gamma-hold":
+        preset = tmp_path / "gamma-hold.toml"
+        preset.write_text(CLOSED_GAMMA_HOLD)
+    path, run = closed_as_open(preset, tmp_path, duration=20.0,
+                               overrides=[f"{vid}.gamma={g}" for vid, g in gammas.items()])
+    assert path.read_text().count("gamma = ") == len(gammas)
+    res = run_open(path)
+    closed = simulate(run.scenario, "sumo", prepared=run)
+    assert_same_as_closed(res, run, closed)
+    base = simulate(load_scenario(preset, ["duration=20.0"] + [f"{vid}.gamma=0.0" for vid in gammas]), "array")
+    for vid in gammas:
+        j = run.scenario.ids.index(vid)
+        assert np.max(np.abs(closed.accel_cmd[1:, j] - base.accel_cmd[1:, j])) > 1e-3, vid
+
+
+SUMO_LEADER_ROUTES = """<routes>
+  <vType id="bg" length="5" maxSpeed="22" accel="1.5" decel="3" sigma="0.6" speedDev="0"/>
+  <vType id="acc" length="5" maxSpeed="40" sigma="0" speedDev="0"/>
+  <flow id="b" type="bg" begin="0" end="60" period="9" from="road" to="road" departSpeed="12"/>
+  <flow id="a" type="acc" begin="3" end="60" period="9" from="road" to="road" departSpeed="12"/>
+  <flow id="q" type="acc" begin="6" end="60" period="9" from="road" to="road" departSpeed="12"/>
+</routes>
+"""
+SUMO_LEADER_OPEN = """name = "gamma-sumo-leader"
+duration = 70.0
+step = 0.1
+[sumo]
+config = "t.sumocfg"
+[[types]]
+vtype = "bg"
+role = "HV"
+law = "sumo"
+[[types]]
+vtype = "acc"
+role = "AV"
+law = "acc"
+gamma = 0.4
+safety = "sumo"
+"""
+
+
+def test_acceleration_feedback_on_a_sumo_driven_leader_reads_getAcceleration(tmp_path: Path) -> None:
+    """ACC vehicles (gamma = 0.4) behind SUMO-driven background vehicles (``law = "sumo"``, Krauss with
+    dawdling: they change speed at random) and behind each other, on one lane. Recompute every command from
+    the recorded rows: the leader by position, a_1 of a SUMO-driven leader its acceleration over the last
+    step (SUMO's getAcceleration: (v_k - v_k-1) / dt of its recorded speeds), of a driven one its recorded
+    realised acceleration over the coming step, 0 beyond LOOKAHEAD."""
+    from sumo_vring.networks import netconvert_binary
+    (tmp_path / "t.nod.xml").write_text(ONE_LANE_NOD)
+    (tmp_path / "t.edg.xml").write_text(ONE_LANE_EDG)
+    subprocess.run([netconvert_binary(), "-n", "t.nod.xml", "-e", "t.edg.xml", "-o", "t.net.xml"], cwd=tmp_path,
+                   check=True, capture_output=True)
+    (tmp_path / "t.rou.xml").write_text(SUMO_LEADER_ROUTES)
+    (tmp_path / "t.sumocfg").write_text("""<configuration><input><net-file value="t.net.xml"/>
+<route-files value="t.rou.xml"/></input><processing><time-to-teleport value="-1"/>
+<collision.mingap-factor value="0"/></processing><random_number><seed value="7"/></random_number>
+</configuration>
+""")
+    (tmp_path / "open.toml").write_text(SUMO_LEADER_OPEN)
+    res = run_open(tmp_path / "open.toml")
+    assert res.status == "ok", res.collisions
+    r = res.rows
+    dt = res.scenario.step
+    law = next(t.law for t in res.scenario.types if t.vtype == "acc")
+    prev: dict[str, float] = {}
+    counts = {"sumo": 0, "driven": 0, "sumo_moving": 0}
+    times = np.unique(r["time"])
+    for t in times:
+        at = np.flatnonzero(r["time"] == t)
+        ids = r["id"][at].astype(str)
+        pos, v, h, u, a = (r[k][at] for k in ("position", "speed", "headway", "accel_cmd", "accel"))
+        order = np.argsort(-pos)
+        for rank, i in enumerate(order):
+            if ids[i].startswith("b.") or rank == 0 or not np.isfinite(h[i]):
+                continue
+            j = order[rank - 1]
+            if ids[j].startswith("b."):
+                if ids[j] not in prev:   # its first step: no speed of the step before in the rows
+                    continue
+                a1 = (v[j] - prev[ids[j]]) / dt
+                counts["sumo"] += 1
+                counts["sumo_moving"] += int(abs(a1) > 0.05)
+            else:
+                a1 = a[j]
+                counts["driven"] += 1
+            want = law.accel(h[i], v[i], [v[j]], a_ahead=[a1])
+            assert float(want) == pytest.approx(u[i], abs=1e-6), (t, ids[i], ids[j])
+        prev = {x: float(y) for x, y in zip(ids, v) if x.startswith("b.")}
+    assert counts["sumo"] > 500 and counts["driven"] > 500 and counts["sumo_moving"] > 100, counts

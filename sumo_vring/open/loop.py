@@ -26,6 +26,14 @@ Each step k (t_k = k dt after the first SUMO step):
    and ``saturate`` (eq. dyn), and ``setSpeed(v + a dt)`` (the ballistic update moves the vehicle by
    dt (v_k + v_{k+1}) / 2, as in the closed mode); a ``lead`` type follows the ``[lead]`` profile from its
    departure, without delay or saturation;
+   a law with acceleration feedback (acc, ccc, atc with ``gamma`` != 0: u += gamma a_1) is called after the
+   others, once the realised accelerations over [t_k, t_k+1) of every driven vehicle are known (every delay
+   is at least one step: the delay line's upcoming value, saturated; the prescribed lead's profile; the stop
+   at v = 0 included, as the closed mode's ``ballistic_step``). a_1 is that of the leader SUMO reports (the
+   headway's): a driven leader's, as above; a leader we do not drive (``law = "sumo"``, or no ``[[types]]``
+   entry): SUMO's ``getAcceleration``, its acceleration over the last step, the best available before
+   SUMO's next step; no leader within LOOKAHEAD: 0. ccc reads only a_1. A departing vehicle of such a law
+   with ``history = "hold"`` holds its command with a_1 = 0 (as the closed mode's hold);
 6. a headway <= 0 of a driven vehicle, or a collision SUMO reports, ends the run as ``collision``.
 """
 
@@ -188,6 +196,7 @@ class _Calls:
         if raw is None:   # TraCI's getLeader says None for no leader; the raw libsumo one ("", -1)
             self.get_leader = lambda vid, dist, get=veh.getLeader: get(vid, dist) or ("", -1.0)
         self.set_speed = pick("setSpeed")
+        self.get_accel = pick("getAcceleration")
         self.lane_position = pick("getLanePosition")
         self.lane_vehicles = getattr(raw, "lane_getLastStepVehicleIDs", None) or api.lane.getLastStepVehicleIDs
         self.min_gap, self.length = pick("getMinGap"), pick("getLength")
@@ -233,6 +242,9 @@ class OpenLoop:
         self.len_gap: dict[str, tuple[float, float]] = {}   # minGap, length per vehicle in the network
         self.edge_of = _EdgeOf(api)
         self.roles = np.array([t.role for t in sc.types] + [""], dtype=object)   # by type index (-1: "")
+        # by type index: whether its law feeds back the acceleration ahead (gamma != 0), as Chain.accel_feedback
+        self.feedback = np.array([t.law is not None and bool(getattr(t.law, "ACCEL_FEEDBACK", False))
+                                  and bool(np.any(np.asarray(t.law.gamma) != 0.0)) for t in sc.types], dtype=bool)
         self._fn = _Calls(api)
 
     # ------------------------------------------------------------------------------------------------------
@@ -411,11 +423,13 @@ class OpenLoop:
 
     def _drive(self, k: int, t_: OpenType, ti: int, sel: np.ndarray, d_ids: list[str], d_slots: np.ndarray,
                v: np.ndarray, vd: np.ndarray, h: np.ndarray, v_ahead: np.ndarray, u: np.ndarray,
-               mode: np.ndarray, missing: dict[str, float]) -> None:
+               mode: np.ndarray, missing: dict[str, float], a1: np.ndarray | None = None) -> None:
         """u of the driven vehicles ``sel`` (indices into the driven arrays) of type ``ti``: their law once per
         group of vehicles that share the live pattern of their connected vehicles behind (the fallback for
         the missing ones, see the module docstring) and, for a law with a state, their departure step (one
-        state array per such cohort, initialised together and updated together as in the closed loop)."""
+        state array per such cohort, initialised together and updated together as in the closed loop).
+        ``a1``: the acceleration of each driven vehicle's leader over the coming step, for a law with
+        acceleration feedback (``a_ahead``; None: none read)."""
         law0 = t_.law
         own = vd[sel]
         n_ahead = law0.n_ahead
@@ -438,8 +452,9 @@ class OpenLoop:
                            dtype=float).reshape(sel.size, -1)
             vb = list(vbm.T)
         stateful = registry.info(law0).stateful
+        fb = {} if a1 is None else {"a_ahead": [a1[sel]]}
         if live is None and not stateful:   # the common case: one call
-            u[d_slots[sel]] = law0.accel(h[sel], own, va, vb)
+            u[d_slots[sel]] = law0.accel(h[sel], own, va, vb, **fb)
             mode[sel] = t_.law_name
             return
         labels = np.zeros(sel.size, dtype=np.int64)
@@ -466,15 +481,16 @@ class OpenLoop:
             hm, vm = h[idx], own[members]
             vam = [x[members] for x in va]
             vbm_ = [x[members] for x in vb]
+            fbm = {} if a1 is None else {"a_ahead": [a1[idx]]}
             if stateful:
                 js = slots[members]
                 if self.slots.k_dep[js[0]] == k:   # departed this step: the state from this first snapshot
                     states[js] = law.init_state(hm, vm, vam, self.dt)
                 st = states[js]
-                um = law.accel(hm, vm, vam, vbm_, state=st)
+                um = law.accel(hm, vm, vam, vbm_, state=st, **fbm)
                 states[js] = law.update(st, hm, vm, vam, um, self.dt)
             else:
-                um = law.accel(hm, vm, vam, vbm_)
+                um = law.accel(hm, vm, vam, vbm_, **fbm)
             u[d_slots[idx]] = um
             if rows is None:
                 mode[idx] = t_.law_name
@@ -486,6 +502,49 @@ class OpenLoop:
         if live is not None:
             for i in sel:
                 missing.setdefault(d_ids[i], 0.0)
+
+    def _hold_of_feedback(self, k: int, later: np.ndarray, d_typ: np.ndarray, d_slots: np.ndarray,
+                          d_ids: list[str], v: np.ndarray, vd: np.ndarray, h: np.ndarray,
+                          v_ahead: np.ndarray) -> dict[int, float]:
+        """slot -> held command of the vehicles departing this step with ``history = "hold"`` whose law reads
+        a_1: their law with a_1 = 0, as the closed mode's hold (decided from the first snapshot before any
+        acceleration is known); their own command of this step then reads the realised a_1. (The laws with
+        acceleration feedback carry no state, so this extra call changes nothing else.)"""
+        new = np.zeros(self.slots.cap, dtype=bool)
+        new[self.new] = True
+        out: dict[int, float] = {}
+        zero_a = np.zeros(d_typ.size)
+        for ti in later:
+            if self.types[ti].history != "hold":
+                continue
+            sel = np.flatnonzero((d_typ == ti) & new[d_slots])
+            if sel.size:
+                u_h = np.zeros(self.slots.cap)
+                self._drive(k, self.types[ti], ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u_h,
+                            np.empty(d_typ.size, dtype=object), {}, zero_a)
+                out.update(zip(d_slots[sel].tolist(), u_h[d_slots[sel]].tolist()))
+        return out
+
+    def _leader_accel(self, drv: np.ndarray, n: int, j_ahead: np.ndarray, has: np.ndarray, lids,
+                      a_real: np.ndarray) -> np.ndarray:
+        """a_1 of every driven vehicle: its leader's realised acceleration over the coming step if we drive the
+        leader (``a_real``, by the leaders' indices), SUMO's ``getAcceleration`` of a leader we do not drive
+        (once per leader and step), 0 with no leader within LOOKAHEAD."""
+        m = drv.size
+        pos = np.full(n + 1, -1)     # index among the present vehicles -> among the driven ones (-1: not driven)
+        pos[drv] = np.arange(m)
+        p = pos[j_ahead]             # j_ahead = -1 (not listed) reads pos[n] = -1
+        a1 = np.where(has & (p >= 0), a_real[p], 0.0)
+        other = np.flatnonzero(has & (p < 0))
+        if other.size:
+            got: dict[str, float] = {}
+            for i in other:
+                lid = lids[i]
+                x = got.get(lid)
+                if x is None:
+                    x = got[lid] = self._fn.get_accel(lid)
+                a1[i] = x
+        return a1
 
     def _state_table(self, ti: int) -> np.ndarray:
         """The state rows of type ``ti``'s stateful law, one per slot (grown with the slots)."""
@@ -578,7 +637,9 @@ class OpenLoop:
                 mode = np.empty(m, dtype=object)
                 d_typ = sl.type[d_slots]
                 prescribed = np.zeros(m, dtype=bool)
-                for ti in np.unique(d_typ):
+                present = np.unique(d_typ)
+                later = present[self.feedback[present]]   # laws reading a_1: after the realised accelerations
+                for ti in present[~self.feedback[present]]:
                     t_ = self.types[ti]
                     sel = np.flatnonzero(d_typ == ti)
                     if t_.law is None:   # the prescribed lead
@@ -586,17 +647,28 @@ class OpenLoop:
                         mode[sel] = "prescribed"
                         continue
                     self._drive(k, t_, ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u, mode, missing)
-                for j in self.new:   # history of a new delay-line column
-                    sl.delay.buffer[:, j] = u[j] if self.types[sl.type[j]].history == "hold" else 0.0
-                sl.delay.push(u)
-                a = saturate(sl.delay.delayed()[d_slots], sl.a_min[d_slots], sl.a_max[d_slots])
+                if self.new:   # history of a new delay-line column
+                    held = (self._hold_of_feedback(k, later, d_typ, d_slots, d_ids, v, vd, h, v_ahead)
+                            if later.size else {})
+                    for j in self.new:
+                        sl.delay.buffer[:, j] = held.get(j, u[j]) if self.types[sl.type[j]].history == "hold" else 0.0
+                # the realised accelerations over [t_k, t_k+1): known before the commands (every delay >= 1 step)
+                a = saturate(sl.delay.upcoming()[d_slots], sl.a_min[d_slots], sl.a_max[d_slots])
                 if prescribed.any():
                     k_local = k - sl.k_dep[d_slots[prescribed]]
                     a[prescribed] = self.lead_accel[k_local]
-                    u[d_slots[prescribed]] = a[prescribed]
                 v_free = vd + a * dt
                 v_next = np.where(v_free < 0.0, 0.0, v_free)
                 a_real = np.where(v_free < 0.0, -vd / dt, a)
+                if later.size:
+                    a1 = self._leader_accel(drv, n, j_ahead, has, lids, a_real)
+                    for ti in later:
+                        sel = np.flatnonzero(d_typ == ti)
+                        self._drive(k, self.types[ti], ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u, mode,
+                                    missing, a1)
+                sl.delay.push(u)
+                if prescribed.any():
+                    u[d_slots[prescribed]] = a[prescribed]
                 if self.record:
                     listed = np.flatnonzero(typ >= 0)
                     pos = sl.s0[slots] + odo - sl.odo0[slots]

@@ -394,10 +394,7 @@ def _type(i: int, entry: Any, files: SumoFiles, step: float) -> OpenType:
             raise ScenarioError(f"{where}: law = 'sumo' leaves SUMO's car following: no law parameters "
                                 f"({', '.join(k for k in entry if k != 'law')})")
     else:
-        law = build_law(where, role, entry)
-        if getattr(law, "ACCEL_FEEDBACK", False) and getattr(law, "gamma", 0.0) != 0.0:
-            raise ScenarioError(f"{where}.gamma = {law.gamma!r}: acceleration feedback on the vehicle ahead is "
-                                f"not in open mode yet (gamma = 0)")
+        law = build_law(where, role, entry)   # gamma (acc, ccc, atc) in [0, 1] s: see sumo_vring.open.loop
         d, _ = _delay_steps(where, law.delay, step)
         if law.n_connected:
             if not (connected.behind or connected.ids):

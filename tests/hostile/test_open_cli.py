@@ -76,7 +76,7 @@ def test_bad_connected_and_roles(workdir: Path) -> None:
 
 def test_bad_multi_behind_and_accel_feedback(workdir: Path) -> None:
     """``behind`` as a list: one position per gain on vehicles behind, each in [1, 100], none twice; an
-    acceleration feedback (gamma) is not driven in open mode yet."""
+    acceleration feedback gamma outside [0, 1] s (the closed mode's bound)."""
     text = BASE.format(config="c.sumocfg", vtype="car", extra="")
     cases = [
         ('law = "atc"\nbeta_b = [0.1, 0.2]\nconnected = { behind = [5] }',
@@ -85,7 +85,9 @@ def test_bad_multi_behind_and_accel_feedback(workdir: Path) -> None:
         ('law = "ctc"\nbetas_behind = [0.1, 0.1]\nconnected = { behind = [0, 101] }',
          r"connected\.behind = \[0, 101\]: must be an integer in \[1, 100\] or a non-empty list"),
         ('law = "ctc"\nconnected = { behind = [] }', r"connected\.behind = \[\]: must be an integer"),
-        ('law = "ccc"\ngamma = 0.5', r"gamma = 0\.5: acceleration feedback on the vehicle ahead is not in open mode"),
+        ('law = "ccc"\ngamma = 1.5', r"types\[car\]: CCC\.gamma = 1\.5: must be in \[0, 1\] s"),
+        ('law = "atc"\ngamma = -0.1\nconnected = { behind = 3 }',
+         r"types\[car\]: ATC\.gamma = -0\.1: must be in \[0, 1\] s"),
     ]
     for n, (law, pattern) in enumerate(cases):
         (workdir / f"m{n}.toml").write_text(text.replace('role = "HV"\nlaw = "ovm"', 'role = "CAV"\n' + law))
