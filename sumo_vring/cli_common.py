@@ -57,10 +57,14 @@ def run_command(prog: str, body: Callable[[], int], *, kept: Callable[[], str] =
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt as exc:
-        # a second signal while cleaning up must not print a traceback either
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        print(f"{prog}: interrupted: {kept()}", file=sys.stderr)
+        # a second signal while saying what was kept must not print a traceback either; the handlers come
+        # back afterwards (a caller in the same process, e.g. a test, keeps its Ctrl-C)
+        previous = {signum: signal.signal(signum, signal.SIG_IGN) for signum in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            print(f"{prog}: interrupted: {kept()}", file=sys.stderr)
+        finally:
+            for signum, handler in previous.items():
+                signal.signal(signum, signal.SIG_DFL if handler is None else handler)
         return EXIT_SIGTERM if isinstance(exc, Terminated) else EXIT_SIGINT
     except BrokenPipeError:   # the reader went away (e.g. `| head`): stop quietly, as a shell tool does
         devnull = os.open(os.devnull, os.O_WRONLY)
