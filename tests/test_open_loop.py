@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from open_helpers import write_closed_as_open  # noqa: E402
+from open_helpers import assert_same_as_closed, closed_as_open  # noqa: E402
 
 from sumo_vring.loop import simulate  # noqa: E402
 from sumo_vring.open.loop import OpenLoop, sumo_command  # noqa: E402
@@ -31,18 +31,11 @@ def test_single_lane_open_scenario_reproduces_fig5_atc(tmp_path: Path) -> None:
     the 10th vehicle behind found by getFollower) gives the closed loop's trajectories. Both integrate
     eq. (dyn) with the same laws, delay lines and ballistic SUMO update from the same state, so they agree to
     rounding; 1e-6 m is the closed mode's own SUMO-vs-numpy tolerance."""
-    path, run = write_closed_as_open("fig5-atc", tmp_path, ["duration=30"], duration=30.0)
+    path, run = closed_as_open("fig5-atc", tmp_path, duration=30.0)
     res = run_open(path)
     closed = simulate(run.scenario, "sumo", prepared=run)
-    assert res.status == closed.status == "ok"
+    assert_same_as_closed(res, run, closed)
     r = res.rows
-    K = closed.time.size
-    for j, vid in enumerate(run.scenario.ids):
-        m = r["id"] == vid
-        assert m.sum() == K
-        np.testing.assert_allclose(r["position"][m] - run.insert_shift, closed.position[:, j], rtol=0, atol=1e-6)
-        np.testing.assert_allclose(r["speed"][m], closed.speed[:, j], rtol=0, atol=1e-9)
-        np.testing.assert_allclose(r["energy"][m], closed.energy[:, j], rtol=1e-9, atol=1e-9)
     assert set(r["mode"][r["id"] == "cav"]) == {"atc"}       # the CHV is within reach the whole run
     assert res.feedback_missing_s == {"cav": 0.0}
 
