@@ -426,7 +426,8 @@ def run_point(sc, point: Point, road: Road, info: Mapping[str, Any]) -> dict[str
     ``travel_times`` (of every arrived vehicle [s]), ``grid`` (seed 1: :func:`space_time_grid`) and
     ``detectors`` (the text of SUMO's detector files). SUMO writes into a temporary folder in ``info['scratch']``
     (DIR/runs, when this machine has it; else the system's temporary folder), removed afterwards."""
-    from sumo_vring.open.loop import OpenLoop, sumo_command
+    from sumo_vring.open.command import sumo_command
+    from sumo_vring.open.loop import OpenLoop
 
     scratch = info.get("scratch")
     where = scratch if scratch and os.path.isdir(scratch) else None

@@ -13,7 +13,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 import highway_waves  # noqa: E402
 
-from sumo_vring.open.loop import OpenLoop, sumo_command  # noqa: E402
+from sumo_vring.open.command import sumo_command  # noqa: E402
+from sumo_vring.open.loop import OpenLoop  # noqa: E402
 from sumo_vring.open.scenario import load_open  # noqa: E402
 
 PRESETS = ROOT / "sumo_vring" / "open" / "presets"

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from sumo_vring.loop import simulate
-from sumo_vring.open.loop import OpenLoop, sumo_command
+from sumo_vring.open.command import sumo_command
+from sumo_vring.open.loop import OpenLoop
 from sumo_vring.open.scenario import LOOKAHEAD, load_open
 from sumo_vring.scenario import load_scenario
 

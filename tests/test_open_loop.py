@@ -15,7 +15,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from open_helpers import assert_same_as_closed, closed_as_open  # noqa: E402
 
 from sumo_vring.loop import simulate  # noqa: E402
-from sumo_vring.open.loop import OpenLoop, sumo_command  # noqa: E402
+from sumo_vring.open.command import sumo_command  # noqa: E402
+from sumo_vring.open.loop import OpenLoop  # noqa: E402
 from sumo_vring.open.scenario import load_open  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

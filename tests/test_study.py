@@ -88,7 +88,8 @@ def test_throughput_is_the_downstream_detectors_count(study):
 
 def test_a_point_is_the_scenario_with_that_share_and_seed(study, tmp_path):
     """The point (0.2, seed 2) run here by hand: roles.cav, roles.seed and SUMO's --seed."""
-    from sumo_vring.open.loop import OpenLoop, sumo_command
+    from sumo_vring.open.command import sumo_command
+    from sumo_vring.open.loop import OpenLoop
     from sumo_vring.open.scenario import load_open
     sc = load_open("highway-onramp", [f"duration={DURATION}", "roles.cav=0.2", "roles.seed=2"])
     res = OpenLoop(sc, record=False).run(sumo_command(sc, tmp_path, extra=("--seed", "2")))

@@ -295,7 +295,8 @@ def heatmap(s: Samples, png: Path, title: str = "") -> None:
 def run_preset(name: str, overrides: list[str]):
     """Run an open scenario (preset name or TOML) through OpenLoop without trajectories: (result, samples)."""
     sys.path.insert(0, str(ROOT))
-    from sumo_vring.open.loop import OpenLoop, sumo_command
+    from sumo_vring.open.command import sumo_command
+    from sumo_vring.open.loop import OpenLoop
     from sumo_vring.open.scenario import load_open
 
     path = Path(name) if name.endswith(".toml") else ROOT / "sumo_vring" / "open" / "presets" / f"{name}.toml"

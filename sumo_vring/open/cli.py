@@ -49,7 +49,8 @@ def open_given(argv: Sequence[str] | None) -> bool:
 
 def run_one(sc, root: OutputRoot, *, fcd: bool, emissions: bool, gui: bool = False) -> str:
     from sumo_vring.open import export
-    from sumo_vring.open.loop import OpenLoop, gui_api, sumo_command
+    from sumo_vring.open.command import gui_api, sumo_command
+    from sumo_vring.open.loop import OpenLoop
 
     with run_folder(root, sc.name) as folder:
         loop = OpenLoop(sc, api=gui_api() if gui else None)

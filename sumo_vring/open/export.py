@@ -14,7 +14,7 @@ import numpy as np
 
 from sumo_vring.atomic import atomic_write
 from sumo_vring.export import COLUMNS, versions
-from sumo_vring.open.loop import OpenResult
+from sumo_vring.open.result import OpenResult
 
 OPEN_COLUMNS = COLUMNS + ("lane", "edge")
 DIGITS = 13

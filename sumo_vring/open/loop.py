@@ -42,15 +42,15 @@ from __future__ import annotations
 import time as _time
 from collections import deque
 from itertools import repeat
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from controllers import registry
-from sumo_vring.dynamics import DelayLine, saturate, split_delay
+from sumo_vring.dynamics import saturate, split_delay
+from sumo_vring.open.result import OpenResult, TypeStats
 from sumo_vring.open.scenario import LOOKAHEAD, RANGE_MAX, OpenScenario, OpenType
+from sumo_vring.open.slots import EdgeOf, Slots, SumoCalls
 
 #: a follower found in its lane's vehicle list farther than this asks SUMO's getFollower instead [m]
 SAME_LANE_GAP = 500.0
@@ -59,159 +59,6 @@ STOP_SPEED = 0.1
 #: commanded and realised speeds differing by more than this count as a clamped step [m/s]
 CLAMP_TOL = 1e-6
 SPEED_MODE_FREE, SPEED_MODE_SAFE = 0, 31
-
-
-@dataclass
-class TypeStats:
-    """Totals per SUMO vType (every vehicle of that vType, driven or not)."""
-
-    vehicles: int = 0
-    arrived: int = 0
-    travel_time: float = 0.0      #: sum over arrived vehicles [s]
-    distance: float = 0.0         #: [m]
-    time_in_net: float = 0.0      #: [s]
-    stops: int = 0
-    energy: float = 0.0           #: sum of w [J/kg]
-    clamped_steps: int = 0
-    mass: float = 1500.0          #: the vType's mass [kg] (SUMO's default 1500)
-    travel_times: list[float] = field(default_factory=list)
-
-    def as_dict(self) -> dict[str, Any]:
-        km = self.distance / 1000.0
-        return {"vehicles": self.vehicles, "arrived": self.arrived,
-                "mean_travel_time_s": self.travel_time / self.arrived if self.arrived else None,
-                "mean_speed": self.distance / self.time_in_net if self.time_in_net else None,
-                "stops": self.stops, "energy_per_km": self.energy / km if km > 0 else None,
-                "clamped_steps": self.clamped_steps}
-
-
-@dataclass
-class OpenResult:
-    """What an open run produced. ``rows`` (with ``record=True``) are the trajectories.csv columns."""
-
-    scenario: OpenScenario
-    status: str = "ok"
-    steps_run: int = 0
-    wall_time: float = 0.0
-    collisions: list[dict[str, Any]] = field(default_factory=list)
-    teleports: int = 0
-    types: dict[str, TypeStats] = field(default_factory=dict)
-    feedback_missing_s: dict[str, float] = field(default_factory=dict)
-    rows: dict[str, np.ndarray] = field(default_factory=dict)
-    sumo_args: list[str] = field(default_factory=list)
-    max_vehicles: int = 0
-    step_times: np.ndarray = field(default_factory=lambda: np.zeros(0))   #: [s] per step (time_steps=True)
-    sumo_step_times: np.ndarray = field(default_factory=lambda: np.zeros(0))   #: [s] of simulationStep (time_steps=True)
-    vehicle_counts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  #: in the network, per step (time_steps=True)
-
-
-def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, emissions: bool = False,
-                 extra: tuple[str, ...] = (), gui: bool = False) -> list[str]:
-    """The SUMO command line: the user's configuration, our step and the ballistic update, every output file
-    (the configuration's own too) redirected into ``folder``. ``gui``: sumo-gui, started at once and closed at
-    the end (run it through TraCI: :func:`gui_api`)."""
-    from sumo_vring.engines.sumo import sumo_binary
-    from sumo_vring.open.files import additional_copies, redirected_outputs
-
-    f = sc.sumo
-    cmd = [sumo_binary(gui)]
-    if gui:
-        cmd += ["--start", "--quit-on-end"]
-    cmd += ["-c", f.config] if f.config else ["-n", f.net, "-r", ",".join(f.routes)]
-    adds = additional_copies(f.additional, folder)
-    if adds:
-        cmd += ["-a", ",".join(adds)]
-    cmd += ["--step-length", repr(sc.step), "--step-method.ballistic", "true", "--no-step-log", "true",
-            "--no-warnings", "true"]
-    if f.config:
-        cmd += redirected_outputs(f.config, folder)
-    if folder is not None and fcd:
-        cmd += ["--fcd-output", str(folder / "fcd.xml"), "--device.fcd.period", repr(sc.step)]
-    if folder is not None and emissions:
-        cmd += ["--emission-output", str(folder / "emissions.xml"), "--device.emissions.probability", "1"]
-    return cmd + list(f.args) + list(extra)
-
-
-def gui_api():
-    """The API a ``gui`` run steps through: TraCI (libsumo runs SUMO in-process and cannot show sumo-gui), as
-    the closed mode's ``--gui`` does."""
-    import traci
-    return traci
-
-
-class _Slots:
-    """Per-vehicle state in slot-indexed arrays that grow as vehicles arrive (one column of the delay line
-    each)."""
-
-    def __init__(self, capacity: int, max_delay: float, dt: float):
-        self.dt, self.max_delay = dt, max_delay
-        self.free: list[int] = []
-        self.cap = 0
-        self.delay: DelayLine | None = None
-        self.arrays: dict[str, np.ndarray] = {}
-        self._grow(capacity)
-
-    FLOATS = ("min_gap", "length", "w", "s0", "odo0", "odo_last", "t_dep", "v_prev", "v_cmd", "a_min", "a_max")
-    INTS = ("type", "k_dep")
-
-    def _grow(self, cap: int) -> None:
-        old = self.cap
-        new = {k: np.zeros(cap) for k in self.FLOATS} | {k: np.full(cap, -1, dtype=int) for k in self.INTS}
-        new["driven"] = np.zeros(cap, dtype=bool)
-        for k, a in self.arrays.items():
-            new[k][:old] = a
-        self.arrays = new
-        line = DelayLine(np.full(cap, self.max_delay), self.dt, (cap,))
-        if self.delay is not None:
-            line.buffer[:, :old] = self.delay.buffer
-            line.d[:old], line.f[:old], line.k = self.delay.d, self.delay.f, self.delay.k
-        self.delay = line
-        self.free.extend(range(cap - 1, old - 1, -1))
-        self.cap = cap
-
-    def take(self) -> int:
-        if not self.free:
-            self._grow(2 * self.cap)
-        return self.free.pop()
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        try:
-            return self.__dict__["arrays"][name]
-        except KeyError:
-            raise AttributeError(name) from None
-
-
-class _Calls:
-    """The per-vehicle getters the loop calls: libsumo's raw functions where it has them (half the cost of
-    the ``libsumo.vehicle`` wrappers, see :mod:`sumo_vring.engines.sumo`), else the API's (TraCI)."""
-
-    def __init__(self, api: Any):
-        raw = getattr(api, "_libsumo", None)
-        veh = api.vehicle
-
-        def pick(name: str):
-            return getattr(raw, f"vehicle_{name}", None) or getattr(veh, name)
-        self.get_speed, self.get_distance, self.get_lane = pick("getSpeed"), pick("getDistance"), pick("getLaneID")
-        self.get_leader, self.get_follower = pick("getLeader"), pick("getFollower")
-        if raw is None:   # TraCI's getLeader says None for no leader; the raw libsumo one ("", -1)
-            self.get_leader = lambda vid, dist, get=veh.getLeader: get(vid, dist) or ("", -1.0)
-        self.set_speed = pick("setSpeed")
-        self.get_accel = pick("getAcceleration")
-        self.lane_position = pick("getLanePosition")
-        self.lane_vehicles = getattr(raw, "lane_getLastStepVehicleIDs", None) or api.lane.getLastStepVehicleIDs
-        self.min_gap, self.length = pick("getMinGap"), pick("getLength")
-
-
-class _EdgeOf(dict):
-    """lane id -> edge id, asked of SUMO once per lane ("" -> "")."""
-
-    def __init__(self, api: Any):
-        super().__init__({"": ""})
-        self.api = api
-
-    def __missing__(self, lane: str) -> str:
-        edge = self[lane] = self.api.lane.getEdgeID(lane)
-        return edge
 
 
 class OpenLoop:
@@ -228,7 +75,7 @@ class OpenLoop:
         self.cav_index = next((i for i, t in enumerate(sc.types) if t.role == "CAV"), None)
         self.rng = np.random.default_rng(sc.roles.seed) if sc.roles is not None else None
         delays = [t.law.delay for t in sc.types if t.law is not None] or [self.dt]
-        self.slots = _Slots(256, max(delays), self.dt)
+        self.slots = Slots(256, max(delays), self.dt)
         self.lead_accel = sc.lead.accel_series(sc.n_steps + 2, self.dt)
         self.multi_ahead = any(t.law is not None and t.law.n_ahead > 1 for t in sc.types)
         self.walks_behind = any(t.law is not None and t.law.n_connected and t.connected.behind for t in sc.types)
@@ -240,12 +87,12 @@ class OpenLoop:
         self.lane_order: dict[str, tuple[tuple[str, ...], dict[str, int]]] = {}
         self.follow_cache: dict[float, dict[str, tuple[str, float]]] = {}   # per lookahead, this step
         self.len_gap: dict[str, tuple[float, float]] = {}   # minGap, length per vehicle in the network
-        self.edge_of = _EdgeOf(api)
+        self.edge_of = EdgeOf(api)
         self.roles = np.array([t.role for t in sc.types] + [""], dtype=object)   # by type index (-1: "")
         # by type index: whether its law feeds back the acceleration ahead (gamma != 0), as Chain.accel_feedback
         self.feedback = np.array([t.law is not None and bool(getattr(t.law, "ACCEL_FEEDBACK", False))
                                   and bool(np.any(np.asarray(t.law.gamma) != 0.0)) for t in sc.types], dtype=bool)
-        self._fn = _Calls(api)
+        self._fn = SumoCalls(api)
 
     # ------------------------------------------------------------------------------------------------------
     def _classify(self, vid: str, vtype: str) -> int:
