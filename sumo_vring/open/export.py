@@ -76,6 +76,7 @@ def summary(res: OpenResult, emissions: dict[str, float] | None = None) -> dict[
         "settings": {"engine": "sumo", "duration": sc.duration, "step": sc.step, "steps_run": res.steps_run,
                      "sumo_config": sc.sumo.config, "sumo_net": sc.sumo.net, "sumo_args": res.sumo_args,
                      "max_vehicles": res.max_vehicles,
+                     "energy": {"a_r": sc.energy.a_r, "c_r": sc.energy.c_r},
                      "roles": None if sc.roles is None else {"seed": sc.roles.seed, "cav": sc.roles.cav},
                      "types": [{"vtype": t.vtype, "ids": list(t.ids), "role": t.role, "law": t.law_name,
                                 "safety": t.safety, "lane_change": t.lane_change, "history": t.history,
