@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sumo_vring.study import (CSV_NAME, RUNS, SUMMARY_NAME, InlineExecutor, Point, main, prepare, road_of,
-                              run_study, throughput)
+from sumo_vring.study import CSV_NAME, RUNS, SUMMARY_NAME, Point, main, prepare, road_of, run_study, throughput
+from sumo_vring.sweep import InlineExecutor
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 140
@@ -191,8 +191,8 @@ def test_an_interrupted_study_keeps_its_finished_points_and_resumes(tmp_path):
 
 
 def test_interrupted_command_says_what_it_kept(tmp_path, monkeypatch, capsys):
-    import sumo_vring.study as study
-    monkeypatch.setattr(study, "InlineExecutor", lambda: _StopAfter(1))
+    import sumo_vring.study.run as study_run
+    monkeypatch.setattr(study_run, "InlineExecutor", lambda: _StopAfter(1))
     code = main(["highway-onramp", "--penetration", "0", "--seeds", "2", "--set", "duration=10", "--workers", "1",
                  "--no-progress", "--out", str(tmp_path / "o")])
     assert code == 130

@@ -1,0 +1,161 @@
+"""Running a study: the points over a sweep executor (pool, in-process, dask), then the table and figures
+published together."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from sumo_vring.atomic import atomic_write
+from sumo_vring.cli_common import signals_deferred
+from sumo_vring.errors import OutputError
+from sumo_vring.outputs import check_out, OutputRoot
+from sumo_vring.sweep import completed, InlineExecutor, progress_bar, stop_pool, worker_init
+from sumo_vring.study.names import (CELL_M, CELL_S, CSV_NAME, ENERGY_PNG, META_NAME, RUNS, SCRATCH, SUMMARY_NAME,
+                                    TRAVEL_PNG)
+from sumo_vring.study.plan import Plan, Point
+from sumo_vring.study.point import run_point
+from sumo_vring.study.store import (check_meta, Finished, output_files, read_finished, store_point, summary_rows,
+                                    timespace_name, write_summary, write_table)
+
+
+def _clean_scratch(runs: Path, owner: int) -> None:
+    """Remove the temporary SUMO folders this study's workers left in DIR/runs (a stopped worker cannot)."""
+    with contextlib.suppress(OSError):
+        for entry in runs.iterdir():
+            if entry.name.startswith(f"{SCRATCH}{owner}-") and entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    plan: Plan
+    done: dict[Point, Finished]
+    computed: int
+    out: Path
+
+
+def check_study_out(out: str | Path, plan: Plan) -> Path:
+    """``out`` can hold this study (OutputError / StudyError, one line, nothing created)."""
+    if isinstance(out, str) and not out.strip():
+        raise OutputError(f"--out {out!r}: must name a folder")
+    out = check_out(out, folders=(RUNS,), files=(META_NAME,) + output_files(plan))
+    if (out / RUNS).is_dir():
+        for point in plan.points:
+            entry = out / RUNS / point.name
+            if entry.is_symlink() or (entry.exists() and not entry.is_dir()):
+                raise OutputError(f"--out {str(out)!r}: {str(entry)!r} exists and is not a folder: a run "
+                                  f"folder must go there")
+    check_meta(out, plan.meta())
+    return out
+
+
+def run_study(plan: Plan, out: str | Path, *, executor: Executor | None = None, workers: int | None = None,
+              progress: bool | None = False, state: dict | None = None) -> StudyResult:
+    """Run the points of ``plan`` not yet in ``out/runs`` and publish the table and figures (see the module
+    docstring). ``state['kept']`` says what stays on disk if this is interrupted."""
+    out = check_study_out(out, plan)
+    state = state if state is not None else {}
+    done = read_finished(out, plan)
+    todo = [pt for pt in plan.points if pt not in done]
+    owner = os.getpid()
+    info = {"scratch": str((out / RUNS).absolute()), "owner": owner, "warmup": plan.warmup,
+            "vtypes": plan.vtypes, "cav_vtype": plan.cav_vtype}
+    workers = workers or os.cpu_count() or 1
+    with OutputRoot(out), OutputRoot(out / RUNS) as runs:
+        try:                        # make --out now, so an unusable location fails before the study runs
+            runs.ensure()
+            tempfile.TemporaryFile(dir=out / RUNS).close()
+        except OSError as exc:
+            raise OutputError(f"--out {str(out)!r}: cannot write there: {exc.strerror or exc}") from None
+        own = executor is None and bool(todo)
+        if own:
+            executor = (InlineExecutor() if workers == 1 else
+                        ProcessPoolExecutor(max_workers=min(workers, len(todo)), initializer=worker_init))
+        futures: list[Future] = []
+
+        def kept() -> str:
+            n = sum(1 for pt in plan.points if pt in done)
+            return (f"{n} finished run{'' if n == 1 else 's'} kept in {out}: re-run the same command to resume"
+                    if n else "nothing written")
+
+        state["kept"] = kept
+        try:
+            with progress_bar(progress, total=len(plan.points), initial=len(plan.points) - len(todo), unit="run",
+                      desc=Path(plan.scenario).stem) as bar:
+                tasks: dict[Future, Point] = {}
+
+                def submit(pt: Point) -> Future:
+                    fut = executor.submit(run_point, plan.scenario_of(pt), pt, plan.road, info)
+                    tasks[fut] = pt
+                    return fut
+
+                for fut in completed(executor, todo, futures, submit):
+                    pt = tasks[fut]
+                    result = fut.result()
+                    with signals_deferred():     # a point is stored whole, with the table and record
+                        if not (out / META_NAME).exists():
+                            atomic_write(out / META_NAME, lambda fh: fh.write(json.dumps(plan.meta(), indent=1)
+                                                                              + "\n"))
+                        done[pt] = store_point(runs, pt, result, plan)
+                        write_table(out / CSV_NAME, plan, done)
+                    bar.update()
+        except BaseException:
+            if own and isinstance(executor, ProcessPoolExecutor):
+                with signals_deferred(deliver=False):
+                    stop_pool(executor)
+            else:
+                for fut in futures:
+                    fut.cancel()
+            raise
+        finally:
+            if own:
+                executor.shutdown(wait=True, cancel_futures=True)
+            _clean_scratch(out / RUNS, owner)
+        publish(out, plan, done, on_written=lambda: state.update(
+            kept=lambda: f"the complete study was already written to {out}"))
+    return StudyResult(plan, done, computed=len(todo), out=out)
+
+
+def publish(out: Path, plan: Plan, done: Mapping[Point, Finished], *, on_written=lambda: None) -> None:
+    """study.csv, study_summary.csv and the figures, all together (:func:`energy_study.write_all`)."""
+    from sumo_vring.study import plots as study_plots
+    from sumo_vring.energy_study import write_all
+
+    rows = summary_rows(plan, done)
+    stem = Path(plan.scenario).stem
+    pooled = {p: np.concatenate([np.zeros(0)] + [done[pt].travel_times for pt in plan.points
+                                                 if pt.penetration == p and pt in done]) for p in plan.penetrations}
+    dots = {m: [(pt.penetration, done[pt].row[m]) for pt in plan.points if pt in done
+                and done[pt].row["status"] == "ok" and done[pt].row.get(m) is not None]
+            for m in ("energy_per_km", "throughput_veh_h")}
+    labels = [plan.road.track_label(k) for k in range(len(plan.road.tracks))]
+
+    def timespace(p: float):
+        finished = done.get(Point(p, 1))
+        return lambda path: study_plots.timespace_figure(
+            path, None if finished is None else finished.grid, cell_m=CELL_M, cell_s=CELL_S,
+            starts=plan.road.starts, labels=labels, title=f"{stem}: CAV share {p:g}, seed 1")
+
+    writers = {CSV_NAME: lambda path: write_table(path, plan, done),
+               SUMMARY_NAME: lambda path: write_summary(path, rows),
+               ENERGY_PNG: lambda path: study_plots.energy_figure(path, rows, dots, title=f"{stem}: seeds "
+                                                                                          f"1..{plan.seeds}"),
+               TRAVEL_PNG: lambda path: study_plots.travel_time_figure(
+                   path, pooled, title=f"{stem}: travel times (seeds 1..{plan.seeds} pooled)")}
+    for p in plan.penetrations:
+        writers[timespace_name(p)] = timespace(p)
+    check_out(out, folders=(RUNS,), files=output_files(plan))     # still usable after the long computation?
+    try:
+        write_all(out, writers, on_written=on_written)
+    except OSError as exc:
+        raise OutputError(f"--out {str(out)!r}: cannot write the study: {exc.strerror or exc}") from None
