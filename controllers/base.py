@@ -89,6 +89,12 @@ def speed_feedback(v, speeds: Sequence[ArrayLike], gains: Sequence[float], v_max
     return total
 
 
+def reads_accel_ahead(law) -> bool:
+    """Whether ``law`` feeds back the acceleration ahead: a law with ``ACCEL_FEEDBACK`` (ACC, CCC, ATC) whose
+    ``gamma`` is not 0 (for a batch, in any run); the engines then pass it ``a_ahead``."""
+    return bool(getattr(law, "ACCEL_FEEDBACK", False) and np.any(np.asarray(law.gamma) != 0.0))
+
+
 def accel_feedback(law_name: str, gamma, a_ahead: Sequence[ArrayLike]):
     """gamma a_1: the acceleration feedback of eqs. (ACC), (CCC), (ATC) extended as in CCC with acceleration
     feedback (u += gamma a_1, a_1 the acceleration of the vehicle ahead [m/s^2], gamma [s]); 0 when gamma = 0,

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from controllers import registry
+from controllers.base import reads_accel_ahead
 from sumo_vring.dynamics import VehicleDynamics
 from sumo_vring.errors import ScenarioError
 
@@ -130,8 +131,7 @@ class Chain:
     @cached_property
     def _accel_groups(self) -> tuple[bool, ...]:
         """Per group: whether its law feeds back the acceleration ahead (a gamma that is not 0)."""
-        return tuple(bool(getattr(g.law, "ACCEL_FEEDBACK", False) and np.any(np.asarray(g.law.gamma) != 0.0))
-                     for g in self.groups)
+        return tuple(reads_accel_ahead(g.law) for g in self.groups)
 
     @property
     def accel_feedback(self) -> bool:

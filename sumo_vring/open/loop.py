@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from controllers import registry
+from controllers.base import reads_accel_ahead
 from sumo_vring.dynamics import saturate, split_delay
 from sumo_vring.open.result import OpenResult, TypeStats
 from sumo_vring.open.scenario import LOOKAHEAD, RANGE_MAX, OpenScenario, OpenType
@@ -89,9 +90,8 @@ class OpenLoop:
         self.len_gap: dict[str, tuple[float, float]] = {}   # minGap, length per vehicle in the network
         self.edge_of = EdgeOf(api)
         self.roles = np.array([t.role for t in sc.types] + [""], dtype=object)   # by type index (-1: "")
-        # by type index: whether its law feeds back the acceleration ahead (gamma != 0), as Chain.accel_feedback
-        self.feedback = np.array([t.law is not None and bool(getattr(t.law, "ACCEL_FEEDBACK", False))
-                                  and bool(np.any(np.asarray(t.law.gamma) != 0.0)) for t in sc.types], dtype=bool)
+        # by type index: whether its law feeds back the acceleration ahead (gamma != 0)
+        self.feedback = np.array([t.law is not None and reads_accel_ahead(t.law) for t in sc.types], dtype=bool)
         self._fn = SumoCalls(api)
 
     # ------------------------------------------------------------------------------------------------------
@@ -460,7 +460,6 @@ class OpenLoop:
                         st.clamped_steps += int(clamped[i])
                 sl.v_prev[slots] = v
                 sl.odo_last[slots] = odo
-                self.t_now = t
                 drv = np.flatnonzero(sl.driven[slots])
                 d_ids = [ids[i] for i in drv]
                 d_slots = slots[drv]
