@@ -10,6 +10,7 @@ with, from the Appendix table,
 and two more shapes of Orosz & Molnar, *Dynamics and Control of Connected Vehicles* (2025), Sec. 2.1:
 
 * cubic:  F(h) = v_max x^2 (3 - 2 x), x = (h - h_st) / (h_go - h_st)  (smooth at h_st and h_go);
+* cos:    F(h) = v_max (1 - cos(pi x)) / 2  (the book's 'cos' policy, smooth at h_st and h_go);
 * idm:    the equilibrium of the intelligent driver model, V(h) solving (h_st + V / kappa) / sqrt(1 - (V / v_max)^4)
   = h for h > h_st (time gap 1 / kappa; h_go is not used), which reaches v_max only as h -> inf.
 
@@ -26,8 +27,8 @@ import numpy as np
 
 from controllers.validate import check_limit
 
-Shape = Literal["linear", "quadratic", "cubic", "idm"]
-SHAPES: tuple[str, ...] = ("linear", "quadratic", "cubic", "idm")
+Shape = Literal["linear", "quadratic", "cubic", "cos", "idm"]
+SHAPES: tuple[str, ...] = ("linear", "quadratic", "cubic", "cos", "idm")
 #: bisection steps of the idm shape's V(h): the bracket [0, v_max] shrinks below 1e-15 v_max
 _IDM_BISECTIONS = 52
 
@@ -63,6 +64,8 @@ class RangePolicy:
             f = x
         elif self.shape == "quadratic":
             f = 1.0 - (1.0 - x) ** 2
+        elif self.shape == "cos":
+            f = 0.5 * (1.0 - np.cos(np.pi * x))
         else:   # cubic
             f = x * x * (3.0 - 2.0 * x)
         return self.v_max * f
@@ -82,6 +85,8 @@ class RangePolicy:
             d = np.ones_like(x)
         elif self.shape == "quadratic":
             d = 2.0 * (1.0 - x)
+        elif self.shape == "cos":
+            d = 0.5 * np.pi * np.sin(np.pi * x)
         else:   # cubic
             d = 6.0 * x * (1.0 - x)
         return np.where(inside, self.v_max * d / (self.h_go - self.h_st), 0.0)
@@ -100,6 +105,8 @@ class RangePolicy:
             x = y
         elif self.shape == "quadratic":
             x = 1.0 - np.sqrt(1.0 - y)
+        elif self.shape == "cos":
+            x = np.arccos(1.0 - 2.0 * y) / np.pi
         else:   # cubic: the root of 3 x^2 - 2 x^3 = y in [0, 1] (trigonometric form)
             x = 0.5 - np.sin(np.arcsin(1.0 - 2.0 * y) / 3.0)
         return self.h_st + x * (self.h_go - self.h_st)

@@ -100,10 +100,14 @@ LIMITS: dict[str, Bound] = {
     "link.delay": Bound(0.0, 60.0, unit="s"),
     "link.period": Bound(0.0, 60.0, unit="s", note="0 or >= the step"),
     "link.timeout": Bound(0.0, 3600.0, unit="s", note="and >= delay + period"),
-    # open scenarios (sumo_vring/open/scenario.py: a user's SUMO configuration)
+    # open scenarios (sumo_vring/scenario/open.py: a user's SUMO configuration)
     "open.duration": Bound(0.0, 86_400.0, lo_open=True, unit="s", note="open scenarios: one simulated day"),
-    "connected.behind": Bound(1.0, 100.0, note="an integer (or a list of them): the N-th vehicle behind on the lane"),
+    "connected.behind": Bound(1.0, 100.0,
+                              note="an integer (or a list of them): the N-th candidate behind by connected.pick"),
     "connected.range": Bound(0.0, 10_000.0, lo_open=True, unit="m", note="rear to rear along the road"),
+    "connected.at_least": Bound(0.0, 10_000.0, unit="m", note="pick = \"distance\": rear to rear along the road"),
+    "open.headway_transition": Bound(0.0, 60.0, unit="s", note="0: off; the time constant of a headway jump's "
+                                     "transition (cut-in, cut-out)"),
     "roles.seed": Bound(0.0, 2.0**32 - 1, note="an integer"),
     "roles.cav": Bound(0.0, 1.0, note="the share of departing HVs that become CAVs"),
 }

@@ -5,7 +5,8 @@ reads ``len(c_ahead)`` vehicles ahead (the lead counts as index -1 and is the in
 vehicles behind named by ``behind``. In a ring (eq. periodicBC_linear) vehicle 0 follows vehicle n-1.
 
 State per vehicle, in headway coordinates: (h~_k, v~_k), with h~_k' = v~_ahead - v~_k and
-v~_k'(t) = u~_k(t - tau_k). A law with acceleration feedback (``c_accel`` = gamma) makes u~_k contain
+v~_k'(t) = u~_k(t - tau_k) (- d_k v~_k with road resistance); a law with an integral state adds z~_k,
+z~_k' = int_h h~_k + int_v v~_k, read by u~_k as c_int z~_k. A law with acceleration feedback (``c_accel`` = gamma) makes u~_k contain
 gamma v~_{k-1}'(t): the DDE is neutral, x' = ... + sum_k E_k x'(t - tau_k) (:class:`DDE`). A vehicle whose law ignores the headway (c_h = 0: CC, TC) carries v~_k only;
 otherwise its headway would be a neutral s = 0 mode that no speed transfer function sees.
 """
@@ -38,7 +39,7 @@ class LinearChain:
         if len(behind) != n:
             raise AnalysisError(f"chain.behind: needs one entry per vehicle ({n}), got {len(behind)}")
         for k, (l, b) in enumerate(zip(links, behind)):
-            coefficients = (l.c_h, l.c_v, *l.c_ahead, *l.c_behind)
+            coefficients = (l.c_h, l.c_v, *l.c_ahead, *l.c_behind, l.c_int, l.int_h, l.int_v, l.drag)
             if not all(np.isfinite(c) for c in coefficients):
                 raise AnalysisError(f"chain vehicle {k}: coefficients {coefficients} must be finite")
             if not (np.isfinite(l.delay) and l.delay >= 0.0):
@@ -82,6 +83,7 @@ class DDE:
     e: tuple[np.ndarray, ...] = ()            #: neutral E_k (same delays), () if none
     f: tuple[np.ndarray, ...] = ()            #: neutral F_k of the input (same delays), () if none
     f0: np.ndarray | None = None              #: undelayed F_0 w' of the input (a delay-0 link), None if none
+    integral_index: tuple[int, ...] = ()      #: state indices of integral states (neither speed nor headway)
 
     @property
     def dim(self) -> int:
@@ -134,6 +136,7 @@ def chain_dde(chain: LinearChain) -> DDE:
     n = chain.size
     idx_h: list[int | None] = []
     idx_v: list[int] = []
+    idx_z: list[int | None] = []
     d = 0
     for l in chain.links:
         if l.uses_headway:
@@ -143,6 +146,11 @@ def chain_dde(chain: LinearChain) -> DDE:
             idx_h.append(None)
         idx_v.append(d)
         d += 1
+        if l.integral:           # the law's integral state z, z' = int_h h + int_v v (undelayed)
+            idx_z.append(d)
+            d += 1
+        else:
+            idx_z.append(None)
     delays = tuple(sorted({float(l.delay) for l in chain.links}))
     a0 = np.zeros((d, d))
     b0 = np.zeros(d)
@@ -167,6 +175,14 @@ def chain_dde(chain: LinearChain) -> DDE:
                 b0[hk] += 1.0
             a[l.delay][vk, hk] += l.c_h
         a[l.delay][vk, vk] += l.c_v
+        if l.drag != 0.0:        # road resistance acts on the speed at once: v' = -d v + u(t - delay)
+            a0[vk, vk] -= l.drag
+        zk = idx_z[k]
+        if zk is not None:
+            a[l.delay][vk, zk] += l.c_int
+            a0[zk, vk] += l.int_v
+            if hk is not None:
+                a0[zk, hk] += l.int_h
         for m, c in enumerate(l.c_ahead):
             j = ahead(k, m)
             if j >= 0:
@@ -186,7 +202,7 @@ def chain_dde(chain: LinearChain) -> DDE:
             a0, b0 = a0 + a.pop(0.0), b0 + b.pop(0.0)
             delays = tuple(t for t in delays if t != 0.0)
         return DDE(a0, delays, tuple(a[t] for t in delays), b0, tuple(b[t] for t in delays), idx_v[-1],
-                   tuple(idx_v))
+                   tuple(idx_v), integral_index=tuple(z for z in idx_z if z is not None))
     if 0.0 in a:
         # tau = 0: (I - E_0) x' = A0 x + ... (+ F_0 w'); premultiplying every term by (I - E_0)^-1 keeps the
         # roots and the transfer function (Delta -> M Delta, B -> M B), and leaves an explicit neutral DDE
@@ -207,4 +223,5 @@ def chain_dde(chain: LinearChain) -> DDE:
     else:
         f0 = np.zeros(d)
     return DDE(a0, delays, tuple(a[t] for t in delays), b0, tuple(b[t] for t in delays), idx_v[-1],
-               tuple(idx_v), tuple(e[t] for t in delays), tuple(f[t] for t in delays), f0)
+               tuple(idx_v), tuple(e[t] for t in delays), tuple(f[t] for t in delays), f0,
+               tuple(z for z in idx_z if z is not None))

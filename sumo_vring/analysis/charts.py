@@ -3,7 +3,8 @@
 Classes: 0 plant unstable, 1 plant stable but string unstable, 2 string stable.
 
 Plant stability. The whole chain's characteristic function factors as D_H(s)^N R(s) (D_H: one human,
-R: the (virtual-)ring function of :func:`ego_chain.parts`; for the paper's laws :func:`closed_forms.chain_parts`). The number of roots with Re s > 0 is
+R: the (virtual-)ring function of :func:`ego_chain.parts`; for the paper's laws it is
+:func:`closed_forms.chain_parts`). The number of roots with Re s > 0 is
 counted by the argument principle on the imaginary axis (Mikhailov/Stepan):
 
     Z = N Z_H + (deg/2 - Delta_{omega: 0 -> inf} arg R(i omega) / pi),
@@ -24,16 +25,16 @@ omega -> 0 condition (ln G)''(0) > 0 (P(0) > 0), see :mod:`stability`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from sumo_vring.analysis.errors import AnalysisError
-from sumo_vring.analysis.params import OMEGA_MAX, SIZE_MAX, ChainParams, check_n, check_param, check_params
+from sumo_vring.analysis.params import OMEGA_MAX, SIZE_MAX
 from sumo_vring.analysis.stability import LOWFREQ_STEP, check_omega_range
-from sumo_vring.analysis import ego_chain as ec
-from sumo_vring.analysis.closed_forms import ego_chain
-from sumo_vring.analysis.ego_chain import EgoChain, expand, is_grid, map_coefficients, own_parts, take
+import sumo_vring.analysis.ego_chain as ec
+from sumo_vring.analysis.ego_chain import (EgoChain, coefficients, expand, is_grid, map_coefficients, own_parts,
+                                           take)
 from sumo_vring.atomic import replacing
 
 STRING_POINTS = 400      #: linear frequency points on (0, omega_max] for |G| [-]
@@ -61,7 +62,6 @@ class ChartGrid:
     max_gain: np.ndarray             #: sup |G(i w)| over (0, omega_max] (nan where plant unstable)
     unstable_roots: np.ndarray       #: number of roots with Re s > 0 of the whole chain; -1: a root on the
                                      #: imaginary axis (a plant boundary) or no reliable count
-    params: ChainParams = field(default_factory=ChainParams)
     paper_classes: np.ndarray | None = None   #: same with the paper's decomposition (plant part)
 
     def to_npz(self, path) -> None:
@@ -90,10 +90,6 @@ class ChartGrid:
                    header=f"{self.plane[0]},{self.plane[1]},class,max_gain,unstable_roots", comments="")
 
 
-def _grid_params(p: ChainParams, plane, xs, ys) -> ChainParams:
-    return p.with_(**{plane[0]: xs, plane[1]: ys})
-
-
 def _omega_end(chain: EgoChain) -> float:
     """Beyond this [rad/s], |R(i w) - (i w)^deg| < w^deg/2 and every neighbour's |T(i w)| <= 1: no root of R
     on the axis, no more winding (a bound on the coefficients of every link). With acceleration feedback
@@ -103,6 +99,9 @@ def _omega_end(chain: EgoChain) -> float:
     b = c = 0.0
     for l in chain.links:
         coeffs = [np.abs(np.asarray(x, float)) for x in (l.c_v, *l.c_ahead, *l.c_behind)]
+        if l.extended:      # the s^2 form: c_int int_h / s^3, c_int int_v / s^2 and d / s, each below its / W
+            coeffs += [np.abs(np.asarray(x, float)) for x in (np.asarray(l.c_int) * l.int_h,
+                                                               np.asarray(l.c_int) * l.int_v, l.drag)]
         b = max(b, float(np.max(sum(coeffs) + np.abs(np.asarray(l.c_h, float)))))
         c = max(c, float(np.max(np.abs(np.asarray(l.c_h, float)))))
     return max(2.0 * OMEGA_MAX, 2.0 * (b + np.sqrt(b * b + 4 * c)) + 1.0)
@@ -119,10 +118,15 @@ def _radius_bound(chain: EgoChain, big: float):
     a = lambda x: np.abs(np.asarray(x, float))
 
     def delta(l):
-        return a(l.c_v) / big + a(l.c_h) / big**2
+        extra = 0.0
+        if l.extended:     # the s^2 form of transfer._extended_terms, over s^3
+            ci = np.asarray(l.c_int, float)
+            extra = a(l.drag) / big + a(ci * l.int_v) / big**2 + a(ci * l.int_h) / big**3
+        return a(l.c_v) / big + a(l.c_h) / big**2 + extra
 
     def num1(l):
-        return a(l.c_accel) + a(l.c_ahead[0]) / big + a(l.c_h) / big**2
+        extra = a(np.asarray(l.c_int, float) * l.int_h) / big**3 if l.integral else 0.0
+        return a(l.c_accel) + a(l.c_ahead[0]) / big + a(l.c_h) / big**2 + extra
 
     q = [1.0]
     for l in chain.behind:
@@ -136,10 +140,11 @@ def _radius_bound(chain: EgoChain, big: float):
     if chain.ring:
         n = chain.n
         for m, c in enumerate(ego.c_ahead, start=1):
-            b = b + (num1(ego) if m == 1 else a(c) / big) * q[n + 1 - m]
+            b = b + (num1(ego) if m == 1 else a(c) / big) * q[ec.ahead_in_ring(m, n)[1]]
         p = a(ego.c_accel)
         for l in chain.behind:
             p = p * a(l.c_accel)
+        p = p ** chain.copies
     return b, p
 
 
@@ -186,15 +191,16 @@ def _resolve(r_at, pix, a, b, fa, fb, unresolved, depth):
     return out
 
 
-def _count_rhp(r_at, r0, w, w_end, degree, r=None):
+def _count_rhp(r_at, r0, w, w_end, degree, r=None, rounded=True):
     """Roots of R with Re s > 0 by the argument principle (module docstring): Z = deg/2 - Delta arg R / pi on
     the grid 0, w[0], ..., w[-1] = w_end, every increment resolved (:func:`_resolve`). ``r_at(index, w)``
     gives R at the frequencies ``w`` (last axis) for the pixels ``index`` (a tuple of index arrays into the
-    shape of ``r0``); ``r``: R on ``w`` if already known. Returns (Z, unresolved)."""
+    shape of ``r0``); ``r``: R on ``w`` if already known. Returns (Z, unresolved); ``rounded`` False: Z
+unrounded (for a function without conjugate symmetry, the half of the count that [0, inf) sees)."""
     r0 = np.asarray(r0, complex)
     if r0.ndim == 0:                     # one pixel: as an array of one
         z, unresolved = _count_rhp(lambda i, ww: r_at((), ww), r0.reshape(1), w, w_end, degree,
-                                   None if r is None else np.reshape(r, (1,) + w.shape))
+                                   None if r is None else np.reshape(r, (1,) + w.shape), rounded)
         return z[0], unresolved[0]
     lead = r0.shape
     if r is None:
@@ -217,6 +223,8 @@ def _count_rhp(r_at, r0, w, w_end, degree, r=None):
         a = np.where(k == 0, 0.0, w[np.maximum(k - 1, 0)])
         d[sel] = _resolve(r_at, sel[:-1], a, w[k], fa[finite], r[sel], unresolved, 1)
     dphi = d.sum(axis=-1) - np.angle(r[..., -1] / (1j * w_end) ** degree)
+    if not rounded:      # a complex R (a ring mode): half of its count on (-inf, inf), see _ring_modes
+        return degree / 2.0 - dphi / np.pi, unresolved
     return np.rint(degree / 2.0 - dphi / np.pi).astype(int), unresolved
 
 
@@ -258,20 +266,30 @@ def _flat(link, idx):
     return map_coefficients(link, lambda x: np.asarray(x)[idx] if np.ndim(x) == 2 else x)
 
 
-def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: ChainParams = ChainParams(),
-             omega_max: float = OMEGA_MAX, paper_decomposition: bool = False, ring: bool = False) -> ChartGrid:
-    """Classify the grid x (plane[0]) by y (plane[1]) for the controller followed by N humans (``ring``: the
-    ego and N humans on a ring, classes 0 ring unstable / 2 ring stable), from the closed-form coefficients
-    (:func:`closed_forms.ego_chain`) through :func:`classify_chain`.
+def grid_values(plane: tuple[str, str], x, y) -> dict[str, np.ndarray]:
+    """The two axes as (len(y), len(x)) arrays, the values a chart passes to :func:`laws.law_chain`:
+    ``law_chain(name, n, {**fixed, **grid_values(plane, x, y)})``."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    shape = (y.size, x.size)
+    return {plane[0]: np.broadcast_to(x[None, :], shape), plane[1]: np.broadcast_to(y[:, None], shape)}
 
-    Convention at alpha = 0 (see :mod:`sumo_vring.analysis.params`): a pixel where the ego (ACC, ATC, human)
-    or the humans have a zero headway coefficient (alpha kappa = 0, alpha_H kappa_H = 0) is on the s = 0
-    plant boundary: plant unstable (class 0)."""
-    n = check_n(n)
+
+def classify(chain: EgoChain, plane: tuple[str, str], x, y, omega_max: float = OMEGA_MAX,
+             paper_decomposition: bool = False) -> ChartGrid:
+    """Classify the grid x (plane[0]) by y (plane[1]) of an :class:`EgoChain` whose coefficients are
+    (len(y), len(x)) arrays where they depend on the axes, scalars elsewhere (:func:`grid_values`): any
+    linearised law (:func:`laws.law_chain`) or a scenario's chain.
+
+    On a ring (``chain.ring``) the classes are 0 ring unstable, 2 ring stable (eq. ring_chareq: the roots of
+    R(s) / s, the trivial s = 0 removed); max_gain is nan there (no head-to-tail transfer function).
+
+    Convention at alpha = 0 (see :mod:`sumo_vring.analysis.params`): a pixel where the ego or its neighbours
+    have a zero headway coefficient (alpha kappa = 0, alpha_H kappa_H = 0) is on the s = 0 plant boundary:
+    plant unstable (class 0)."""
+    if not isinstance(chain, EgoChain):
+        raise AnalysisError(f"classify: needs an EgoChain (laws.law_chain), got {type(chain).__name__}")
     if len(plane) != 2 or plane[0] == plane[1]:
         raise AnalysisError(f"plane = {plane!r}: must name two different parameters")
-    for name in plane:
-        check_param(controller, name)
     check_omega_range(0.0, omega_max)
     x = np.asarray(x, float)
     y = np.asarray(y, float)
@@ -279,33 +297,52 @@ def classify(controller: str, plane: tuple[str, str], x, y, n: int, params: Chai
         raise AnalysisError(f"grid: x and y must be 1-d with 2 to {SIZE_MAX} values each")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise AnalysisError("grid: x and y must be finite")
-    check_params(params)      # the fixed (scalar) parameters; the axes are the caller's
+    for l in chain.links:
+        for c in coefficients(l):
+            if np.ndim(c) not in (0, 2) or (np.ndim(c) == 2 and np.shape(c) != (y.size, x.size)):
+                raise AnalysisError(f"classify: coefficients must be scalars or ({y.size}, {x.size}) arrays "
+                                    f"(the grid of y by x), got shape {np.shape(c)}")
     with np.errstate(all="ignore"):       # overflow of |G| = |T| |T_H|^N at large N is inf, not a warning
-        return _classify(controller, tuple(plane), x, y, n, params, omega_max, paper_decomposition, ring)
+        return _classify_chain(chain, chain.name, tuple(plane), x, y, omega_max, paper_decomposition)
 
 
-def _classify(controller, plane, x, y, n, params, omega_max, paper_decomposition, ring=False) -> ChartGrid:
-    shape = (y.size, x.size)
-    xs, ys = np.broadcast_to(x[None, :], shape), np.broadcast_to(y[:, None], shape)
-    chain = ego_chain(controller, _grid_params(params, plane, xs, ys), n, ring)
-    return classify_chain(chain, controller, plane, x, y, omega_max, paper_decomposition, params)
+def _ring_modes(pc: EgoChain, w, w_end, degree):
+    """(Z, resolved) of a ring of K = pc.copies units: the sum over its Fourier modes k of the roots of R_k
+    (:func:`ego_chain.parts` with ``mode``) with Re s > 0, the trivial root of mode 0 removed (R_0 / s). Modes
+    0 and K/2 are real functions (their count as for one unit); R_{K-k}(i w) is the conjugate of R_k(-i w),
+    so the phases of R_k and R_{K-k} on [0, inf) together are R_k's on (-inf, inf): Z_k + Z_{K-k} is the sum
+    of their unrounded half counts. A root at s = 0 of a mode k != 0, or an unresolved phase, is no count."""
+    size = pc.copies
+    total = np.zeros(np.shape(degree), int)
+    resolved = np.ones(np.shape(degree), bool)
+    zero = np.zeros(1, complex)
+    for k in range(size // 2 + 1):
+        pair = 0 < k and 2 * k != size
+        halves = []
+        for kk in ((k, size - k) if pair else (k,)):
+            def r_of(c, s, kk=kk):
+                r = ec.parts(c, s, kk)[1]
+                return r / s if kk == 0 else r
+
+            def r_at(i, ww, kk=kk):
+                return r_of(pc.map_links(lambda l: expand(take(l, i))), 1j * ww, kk)
+
+            r = r_of(pc.map_links(expand), 1j * w)
+            if kk == 0:
+                step = 1e-6
+                r0 = (ec.parts(pc, np.array(step + 0j), 0)[1] - ec.parts(pc, np.array(-step + 0j), 0)[1]) / (2 * step)
+                deg = degree - 1
+            else:
+                r0, deg = ec.parts(pc, zero, kk)[1], degree
+            r0 = np.broadcast_to(r0, np.shape(degree))
+            u, unresolved = _count_rhp(r_at, r0, w, w_end, deg, r, rounded=not pair)
+            resolved &= (np.abs(r0) > 1e-12) & ~unresolved
+            halves.append(u)
+        total += np.rint(halves[0] + halves[1]).astype(int) if pair else halves[0]
+    return total, resolved
 
 
-def classify_chain(chain: EgoChain, label: str, plane: tuple[str, str], x, y, omega_max: float = OMEGA_MAX,
-                   paper_decomposition: bool = False, params: ChainParams | None = None) -> ChartGrid:
-    """Classify the grid of an :class:`EgoChain` whose coefficients are (len(y), len(x)) arrays where they
-    depend on the axes (scalars elsewhere): any linearised law, or the closed forms (:func:`classify`).
-
-    On a ring (``chain.ring``) the classes are 0 ring unstable, 2 ring stable (eq. ring_chareq: the roots of
-    R(s) / s, the trivial s = 0 removed); max_gain is nan there (no head-to-tail transfer function)."""
-    x = np.asarray(x, float)
-    y = np.asarray(y, float)
-    with np.errstate(all="ignore"):
-        return _classify_chain(chain, label, tuple(plane), x, y, omega_max, paper_decomposition,
-                               ChainParams() if params is None else params)
-
-
-def _classify_chain(chain, label, plane, x, y, omega_max, paper_decomposition, params) -> ChartGrid:
+def _classify_chain(chain, label, plane, x, y, omega_max, paper_decomposition) -> ChartGrid:
     shape = (y.size, x.size)
     n = chain.n
     ring = chain.ring
@@ -325,7 +362,7 @@ def _classify_chain(chain, label, plane, x, y, omega_max, paper_decomposition, p
     r0_ok = np.zeros(shape, bool)
     neighbours: dict[int, tuple] = {}
     for l in chain.ahead + chain.behind:
-        neighbours.setdefault(id(l), [l, 0])[1] += 1
+        neighbours.setdefault(id(l), [l, 0])[1] += chain.copies     # every unit of a ring has its own
     fixed = [(l, m) for l, m in neighbours.values() if not is_grid(l)]
     varying = [(l, m) for l, m in neighbours.values() if is_grid(l)]
     for l, m in fixed:
@@ -353,8 +390,11 @@ def _classify_chain(chain, label, plane, x, y, omega_max, paper_decomposition, p
         deg = ec.parts(pc, np.zeros(1, complex))[2] - (1 if ring else 0)
         r0 = np.broadcast_to(r0, (sl.stop - sl.start, x.size))
         deg = np.broadcast_to(deg, r0.shape)
-        z[sl], unresolved = _count_rhp(r_at, r0, w, w_end, deg, r)
-        r0_ok[sl] = (np.abs(r0) > 1e-12) & ~unresolved
+        if ring and chain.copies > 1:
+            z[sl], r0_ok[sl] = _ring_modes(pc, w, w_end, deg + 1)
+        else:
+            z[sl], unresolved = _count_rhp(r_at, r0, w, w_end, deg, r)
+            r0_ok[sl] = (np.abs(r0) > 1e-12) & ~unresolved
         if not ring:
             ratio = np.abs(num[..., in_str]) / np.abs(r[..., in_str])
             gmax[sl] = ratio.max(axis=-1)
@@ -374,13 +414,13 @@ def _classify_chain(chain, label, plane, x, y, omega_max, paper_decomposition, p
     unstable = np.where(r0_ok & (zn >= 0), z + zn, -1)
     plant = (unstable == 0) & r0_ok
     if chain.ego.headway_term:      # alpha kappa = 0: the s = 0 boundary (ATC_plant_1), not stable
-        plant &= np.asarray(chain.ego.c_h) != 0.0
+        plant &= np.asarray(chain.ego.uses_headway)
     for l, _ in neighbours.values():     # alpha_H kappa_H = 0: the humans' s = 0 boundary
         if l.headway_term:
             plant &= np.asarray(l.c_h) != 0.0
     if ring:
         classes = np.where(plant, STRING_STABLE, PLANT_UNSTABLE).astype(np.int8)
-        return ChartGrid(label, tuple(plane), x, y, n, classes, np.full(shape, np.nan), unstable, params, None)
+        return ChartGrid(label, tuple(plane), x, y, n, classes, np.full(shape, np.nan), unstable, None)
     # refine the peak of every plant-stable pixel near or above |G| = 1
     w_grid = w[in_str]
     need = plant & (gmax > GAIN_REFINE)
@@ -401,5 +441,4 @@ def _classify_chain(chain, label, plane, x, y, omega_max, paper_decomposition, p
         paper_plant = plant & (zd == 0) & (zh_all == 0)
         paper = np.where(paper_plant & string, STRING_STABLE, np.where(paper_plant, STRING_UNSTABLE, PLANT_UNSTABLE))
         paper = paper.astype(np.int8)
-    return ChartGrid(label, tuple(plane), x, y, n, classes, np.where(plant, gmax, np.nan), unstable,
-                     params, paper)
+    return ChartGrid(label, tuple(plane), x, y, n, classes, np.where(plant, gmax, np.nan), unstable, paper)

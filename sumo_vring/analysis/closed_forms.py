@@ -1,10 +1,9 @@
-"""Closed-form transfer functions of the paper's chain (Example 4, Sec. 5): the fast path of the charts and
-the cross-check of the linearisation.
+"""The paper's closed-form transfer functions (Example 4, Sec. 5), as pure functions of its symbols
+(scipy.signal style: arrays in, arrays out, s in 1/s): the boundary curves (:mod:`boundaries`) and the tests'
+cross-check of the linearised laws (``tests/analysis/test_linear_links.py``: the same transfer functions and
+charts to round-off). Systems are built by :func:`sumo_vring.analysis.laws.law_chain`, never from here.
 
-The chain is an ego vehicle followed by N identical human drivers; for ATC/TC the ego reads vehicle -N.
-Its parameters are a :class:`~sumo_vring.analysis.params.ChainParams` (fields may be arrays, broadcast
-together, for charts); the controller names the paper's special case (eqs. ACC_matrices, ATC_matrices; TC
-and CC are the alpha = 0 cases, 'human' puts a human driver in the ego's place):
+The chain is an ego vehicle followed by N identical human drivers; for ATC/TC the ego reads vehicle -N:
 
 * link TF, eqs. (HV_TF), (ACC_TF):  T(s) = (gamma s^2 + c_a s + c_h) / (s^2 e^{s tau} - c_v s + c_h)
   (gamma: the acceleration feedback of ACC/ATC, 0 in the paper and by default)
@@ -13,19 +12,17 @@ and CC are the alpha = 0 cases, 'human' puts a human driver in the ego's place):
 * Gamma(s) = T_H(s)^N, eq. (HV_H2TTF)
 * head-to-tail, eqs. (ACC_H2TTF), (ATC_H2TTF): G = T_F Gamma / (1 - T_B Gamma)
 
-:func:`ego_link` and :func:`human_link` give the same chain as :class:`~sumo_vring.analysis.linearise.LinearLink`
-coefficients (c_h = alpha kappa, c_v = -(alpha + beta + beta_B), ...), which is what the charts and points
-compute with (:mod:`sumo_vring.analysis.ego_chain`); ``tests/analysis/test_closed_forms.py`` checks that the
-linearised laws give the same transfer functions and charts to round-off. Frequencies omega in rad/s.
+The paper's special cases are values of the symbols (Sec. 4): ACC is beta_B = 0, TC is alpha = 0, CC both,
+and a human ego has the humans' symbols (:func:`sumo_vring.analysis.laws.symbols` gives them for a law).
+Frequencies omega in rad/s.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from sumo_vring.analysis.ego_chain import EgoChain
 from sumo_vring.analysis.linearise import LinearLink
-from sumo_vring.analysis.params import ChainParams, check_controller, check_n, forced, has_headway_term
+from sumo_vring.analysis.params import check_n
 from sumo_vring.analysis.transfer import ArrayC, link_parts, link_tf
 
 
@@ -44,35 +41,9 @@ def t_atc(s, alpha, beta, beta_b, kappa, sigma, gamma=0.0) -> tuple[ArrayC, Arra
     return link_tf(s, alpha * np.asarray(kappa), -(np.asarray(alpha) + beta + beta_b), beta, sigma, beta_b, gamma)
 
 
-def gamma(s, n: int, p: ChainParams) -> ArrayC:
+def gamma(s, n: int, alpha_h, beta_h, kappa_h, tau) -> ArrayC:
     """Gamma(s) = T_H(s)^N of N identical human drivers, eq. (HV_H2TTF)."""
-    n = check_n(n)
-    return t_h(s, p.alpha_h, p.beta_h, p.kappa_h, p.tau) ** n
-
-
-def ego_coefficients(controller: str, p: ChainParams):
-    """(c_h, c_v, c_a, c_b, delay) of the ego for each controller (eqs. ACC_matrices, ATC_matrices;
-    TC/CC are the alpha = 0 cases; 'human' puts a human driver in the ego's place). The acceleration
-    feedback is :func:`ego_accel`."""
-    p = forced(check_controller(controller), p)
-    if controller == "human":
-        a, b = np.asarray(p.alpha_h, float), np.asarray(p.beta_h, float)
-        return a * p.kappa_h, -(a + b), b, 0.0 * a, p.tau
-    a, b, bb = np.asarray(p.alpha, float), np.asarray(p.beta, float), np.asarray(p.beta_b, float)
-    return a * p.kappa, -(a + b + bb), b, bb, p.sigma
-
-
-def ego_accel(controller: str, p: ChainParams):
-    """c_accel = gamma [s] of the ego (ACC, ATC; 0 for TC, CC and a human ego): a float 0.0 if gamma is 0."""
-    g = forced(check_controller(controller), p).gamma
-    return 0.0 if np.ndim(g) == 0 and float(g) == 0.0 else np.asarray(g, float)
-
-
-def ego_link(controller: str, p: ChainParams) -> LinearLink:
-    """The ego's coefficients as a LinearLink (array fields for a chart); c_behind = (beta_B,) for ATC/TC."""
-    c_h, c_v, c_a, c_b, delay = ego_coefficients(controller, p)
-    behind = () if controller in ("acc", "cc", "human") else (c_b,)
-    return LinearLink(c_h, c_v, (c_a,), behind, delay, has_headway_term(controller), ego_accel(controller, p))
+    return t_h(s, alpha_h, beta_h, kappa_h, tau) ** check_n(n)
 
 
 def link_from_gains(alpha: float, beta: float, kappa: float, delay: float,
@@ -85,39 +56,33 @@ def link_from_gains(alpha: float, beta: float, kappa: float, delay: float,
 
 def human_link(alpha_h, beta_h, kappa_h, tau) -> LinearLink:
     """One human driver, eq. (HV_matrices): c_h = alpha_H kappa_H, c_v = -(alpha_H + beta_H), c_ahead = beta_H
-    (arrays allowed: a chart's pixels)."""
+    (arrays allowed)."""
     a_h, b_h = np.asarray(alpha_h, float), np.asarray(beta_h, float)
     return LinearLink(a_h * kappa_h, -(a_h + b_h), (b_h,), (), tau)
 
 
-def chain_parts(controller: str, p: ChainParams, n: int, s):
-    """(num, R, degree) with G(s) = num / R for the ego + N humans (+ tail connected for ATC/TC).
+def chain_parts(s, n: int, *, alpha, beta, beta_b, kappa, sigma, alpha_h, beta_h, kappa_h, tau, gamma=0.0):
+    """(num, R, degree) with G(s) = num / R for the ego + N humans, the ego connected to vehicle -N.
 
     R(s) = e^{-s sigma} D_FB(s) - e^{-s sigma} beta_B s Gamma(s) is the (virtual-)ring characteristic
     function divided by D_H^N (second line of eq. ATC_plant_stability_decomposition); ``degree`` is its
-    leading power of s (2, or 1 when c_h = 0 and s was cancelled).
+    leading power of s (2, or 1 when c_h = alpha kappa = 0 and s was cancelled).
     """
-    c_h, c_v, c_a, c_b, delay = ego_coefficients(controller, p)
+    a, b, bb = np.asarray(alpha, float), np.asarray(beta, float), np.asarray(beta_b, float)
+    c_h = a * kappa
+    c_g = 0.0 if np.ndim(gamma) == 0 and float(gamma) == 0.0 else np.asarray(gamma, float)
     with np.errstate(invalid="ignore", divide="ignore"):
-        _, num, den, back = link_parts(s, c_h, c_v, c_a, c_b, delay, ego_accel(controller, p))
-        g = gamma(s, n, p)
+        _, num, den, back = link_parts(s, c_h, -(a + b + bb), b, bb, sigma, c_g)
+        g = t_h(s, alpha_h, beta_h, kappa_h, tau) ** check_n(n)
     degree = np.where(np.asarray(c_h) != 0.0, 2, 1)
-    if np.all(np.asarray(c_b) == 0.0):
+    if np.all(bb == 0.0):
         return num * g, den, degree
     return num * g, den - back * g, degree
 
 
-def head_to_tail(controller: str, p: ChainParams, n: int, s) -> ArrayC:
-    """G(s) of eq. (ACC_H2TTF) / (ATC_H2TTF) for the controller followed by N human drivers."""
-    num, r, _ = chain_parts(controller, p, n, s)
+def head_to_tail(s, n: int, **symbols) -> ArrayC:
+    """G(s) of eq. (ACC_H2TTF) / (ATC_H2TTF) for the ego followed by N human drivers (symbols of
+    :func:`chain_parts`)."""
+    num, r, _ = chain_parts(s, n, **symbols)
     with np.errstate(invalid="ignore", divide="ignore"):
         return num / r
-
-
-def ego_chain(controller: str, p: ChainParams, n: int, ring: bool = False) -> EgoChain:
-    """The paper's chain as LinearLink coefficients: the ego (:func:`ego_link`), N identical humans
-    (:func:`human_link`), ATC/TC connected to vehicle -N (on a ring: N + 1 vehicles, the ego follows the last)."""
-    n = check_n(n)
-    ego = ego_link(controller, forced(controller, p))
-    human = human_link(p.alpha_h, p.beta_h, p.kappa_h, p.tau)
-    return EgoChain(ego, (), (human,) * n, (n,) * len(ego.c_behind), ring)

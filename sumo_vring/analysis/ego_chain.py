@@ -8,14 +8,16 @@ the ego reads M <= k + 1 vehicles ahead (``ego.c_ahead``, nearest first; the (k 
 the connected vehicles behind at the distances ``connected`` (``ego.c_behind``, 1..N). On a ring
 (``ring=True``, no ``ahead``) the ego and its N followers close the loop: the m-th vehicle ahead of the ego is
 behind[N - m]. Every link is a :class:`~sumo_vring.analysis.linearise.LinearLink` whose coefficients may be
-arrays (one value per chart pixel, broadcast together); they come from the paper's closed forms
-(:mod:`sumo_vring.analysis.closed_forms`, the fast path) or from linearising any registered law.
+arrays (one value per chart pixel, broadcast together); they come from linearising the registered laws
+(:func:`sumo_vring.analysis.laws.law_chain`, or a scenario's vehicles).
 
 With T_j the link TF of each neighbour (:func:`~sumo_vring.analysis.transfer.link_terms`), P_m = prod_{j >= m}
 T(ahead[j - 1]) (V_m = P_m V_L, P_{k+1} = 1) and Q_n = prod_{j <= n} T(behind[j - 1]) (V_-n = Q_n V_0):
 
 * straight: G = V_-N / V_L = Q_N sum_m num_m P_m / R,  R = den - sum_n back_n Q_{connected[n]};
-* ring:     R = den - sum_m num_m Q_{N+1-m} - sum_n back_n Q_{connected[n]} (R(0) = 0: the trivial root).
+* ring:     R = den - sum_m num_m Q_{N+1-m} - sum_n back_n Q_{connected[n]} (R(0) = 0: the trivial root);
+  a ring of K identical units (``copies``: K egos, each followed by its N humans) factors into K Fourier
+  modes, :func:`parts` with ``mode``.
 
 The characteristic function of the whole chain is prod_j D_j(s) R(s) (the ego's row is the only one that
 reaches back: Schur complement), so its unstable roots are those of R plus each neighbour's own
@@ -31,7 +33,7 @@ import numpy as np
 from sumo_vring.analysis.chain import LinearChain
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import LinearLink
-from sumo_vring.analysis.transfer import link_terms
+from sumo_vring.analysis.transfer import degree as link_degree, link_terms
 
 COEFFS = ("c_h", "c_v", "delay")
 
@@ -43,6 +45,8 @@ class EgoChain:
     behind: tuple[LinearLink, ...] = ()    #: followers, nearest first
     connected: tuple[int, ...] = ()        #: distance behind (1..N) of each ego.c_behind entry
     ring: bool = False
+    name: str = ""                         #: the ego's law (:func:`laws.law_chain`), the label of its charts
+    copies: int = 1                        #: ring only: K identical units (ego + its N followers) around it
 
     def __post_init__(self) -> None:
         n, m = len(self.behind), len(self.ego.c_ahead)
@@ -52,11 +56,16 @@ class EgoChain:
         for d in self.connected:
             if not 0 <= d <= n:
                 raise AnalysisError(f"chain: connected vehicle at distance {d} behind, only {n} follow the ego")
+        if not (isinstance(self.copies, int) and self.copies >= 1):
+            raise AnalysisError(f"chain: copies = {self.copies!r}: must be an integer >= 1")
+        if self.copies > 1 and not self.ring:
+            raise AnalysisError("chain: several copies of the ego's unit only on a ring")
         if self.ring:
             if self.ahead:
                 raise AnalysisError("ring: the vehicles ahead of the ego are its followers; give none 'ahead'")
-            if m > n:
-                raise AnalysisError(f"ring: the ego reads {m} vehicles ahead, the ring has {n} besides it")
+            if m > self.copies * (n + 1) - 1:
+                raise AnalysisError(f"ring: the ego reads {m} vehicles ahead, the ring has "
+                                    f"{self.copies * (n + 1) - 1} besides it")
         elif m > len(self.ahead) + 1:
             raise AnalysisError(f"chain: the ego reads {m} vehicles ahead, only {len(self.ahead) + 1} "
                                 f"(incl. the lead) exist; put {m - 1} vehicles between the lead and the ego")
@@ -88,22 +97,27 @@ class EgoChain:
         conn = [(d, c) for d, c in conn if d != 0]
         ego = replace(ego, c_v=float(ego.c_v) + folded, c_behind=tuple(float(c) for _, c in conn))
         k = len(self.ahead)
-        links = tuple(reversed(self.ahead)) + (ego,) + self.behind
-        behind = [()] * len(links)
-        behind[k] = tuple(k + d for d, _ in conn)
+        unit = tuple(reversed(self.ahead)) + (ego,) + self.behind
+        links, behind = (), []
+        for c in range(self.copies):          # a ring of K units: unit c starts at c (N + 1)
+            start = len(links)
+            links += unit
+            row = [()] * len(unit)
+            row[k] = tuple(start + k + d for d, _ in conn)
+            behind += row
         return LinearChain(tuple(_scalar(l) for l in links), tuple(behind), self.ring)
 
 
 def _scalar(l: LinearLink) -> LinearLink:
-    f = lambda x: float(np.asarray(x))
-    return LinearLink(f(l.c_h), f(l.c_v), tuple(map(f, l.c_ahead)), tuple(map(f, l.c_behind)), f(l.delay),
-                      bool(l.headway_term), f(l.c_accel))
+    return replace(map_coefficients(l, lambda x: float(np.asarray(x))), headway_term=bool(l.headway_term))
 
 
 def map_coefficients(link: LinearLink, t) -> LinearLink:
-    """The link with t applied to every coefficient (c_h, c_v, c_ahead, c_behind, delay, c_accel)."""
+    """The link with t applied to every coefficient (c_h, c_v, c_ahead, c_behind, delay, c_accel, c_int,
+    int_h, int_v, drag)."""
     return LinearLink(t(link.c_h), t(link.c_v), tuple(map(t, link.c_ahead)), tuple(map(t, link.c_behind)),
-                      t(link.delay), link.headway_term, t(link.c_accel))
+                      t(link.delay), link.headway_term, t(link.c_accel), t(link.c_int), t(link.int_h),
+                      t(link.int_v), t(link.drag))
 
 
 def take(link: LinearLink, index) -> LinearLink:
@@ -116,9 +130,14 @@ def expand(link: LinearLink) -> LinearLink:
     return map_coefficients(link, lambda x: np.asarray(x)[..., None] if np.ndim(x) else x)
 
 
+def coefficients(link: LinearLink) -> tuple:
+    """Every coefficient of the link (scalars or arrays)."""
+    return (link.c_h, link.c_v, link.delay, link.c_accel, link.c_int, link.int_h, link.int_v, link.drag,
+            *link.c_ahead, *link.c_behind)
+
+
 def is_grid(link: LinearLink) -> bool:
-    return any(np.ndim(x) == 2 for x in (link.c_h, link.c_v, link.delay, link.c_accel, *link.c_ahead,
-                                          *link.c_behind))
+    return any(np.ndim(x) == 2 for x in coefficients(link))
 
 
 def _products(links, s, cache):
@@ -133,9 +152,21 @@ def _products(links, s, cache):
     return out
 
 
-def parts(chain: EgoChain, s):
+def ahead_in_ring(m: int, n: int) -> tuple[int, int]:
+    """The m-th vehicle ahead of an ego on a ring of units (ego + n followers): (q, p) with q = ceil(m / (n + 1))
+    units back, the p = q (n + 1) - m -th follower of that unit's ego (p = 0: the ego)."""
+    q = -(-m // (n + 1))
+    return q, q * (n + 1) - m
+
+
+def parts(chain: EgoChain, s, mode: int = 0):
     """(num, R, degree): G(s) = num / R on a straight road (num = 0 on a ring), R of the module docstring,
-    ``degree`` its leading power of s (2, or 1 where the ego's c_h = 0 and s was cancelled)."""
+    ``degree`` its leading power of s (3 with an integral state, 2, or 1 where the ego's c_h = 0 and s was
+    cancelled). On a ring of K = ``chain.copies`` units, R of Fourier mode ``mode`` (0..K-1): with
+    w = e^{i 2 pi mode / K} the m-th vehicle ahead, q units back at position p (:func:`ahead_in_ring`), has
+    the speed Q_p w^{-q} V_0, so R_k = den - sum_m num_m Q_p w^{-q} - sum_n back_n Q_{connected[n]}; the
+    characteristic function of the ring is prod_k R_k times the followers' own D_j^K (K = 1: the module
+    docstring's R)."""
     s = np.asarray(s, dtype=complex)
     cache: dict = {}
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
@@ -146,8 +177,10 @@ def parts(chain: EgoChain, s):
             r = r - b * q(d)
         if chain.ring:
             n = chain.n
+            w = np.exp(2j * np.pi * mode / chain.copies)
             for m, a in enumerate(nums, start=1):
-                r = r - a * q(n + 1 - m)
+                back_units, pos = ahead_in_ring(m, n)
+                r = r - a * q(pos) * (w ** (-back_units) if mode else 1.0)
             num = np.zeros_like(r)
         else:
             k = len(chain.ahead)
@@ -159,7 +192,7 @@ def parts(chain: EgoChain, s):
             for m, a in enumerate(nums, start=1):
                 total = total + a * pm[m]
             num = q(chain.n) * total
-    degree = np.where(np.asarray(chain.ego.c_h) != 0.0, 2, 1)
+    degree = link_degree(chain.ego)
     return num, r, degree
 
 
@@ -183,4 +216,4 @@ def head_to_tail(chain: EgoChain, s):
 def own_parts(link: LinearLink, s):
     """(D_j(s) in the normalised form of :func:`parts`, degree) of one neighbour by itself."""
     den, _, _ = link_terms(link, s)
-    return den, np.where(np.asarray(link.c_h) != 0.0, 2, 1)
+    return den, link_degree(link)

@@ -7,7 +7,9 @@ For a law u = f(h, v, v_ahead, v_behind) the linearisation about h = h*(v*), eve
 with partial derivatives taken by central differences of ``law.accel`` itself, so any law (OVM, ACC, ATC,
 a future IDM ...) gets its transfer functions without new algebra. ``c_accel`` = du/da_1 [s] is the
 acceleration feedback on the (realised) acceleration a_1 = v_1' of the vehicle ahead (``gamma`` of ACC, CCC,
-ATC; a law with ``ACCEL_FEEDBACK`` is called with ``a_ahead``); it makes the delayed equation neutral:
+ATC; a law with ``ACCEL_FEEDBACK`` is called with ``a_ahead``); a law with one integral state z
+(``LINEAR_STATE``, e.g. the book's ACC with an integral term) adds u~ += c_int z~, z~' = int_h h~ + int_v v~;
+``drag`` (the vehicle's road resistance, set by the chain, not the law) v~' = -d v~ + ... . ``c_accel`` makes the delayed equation neutral:
 v~_0'(t) = u~_0(t - tau) contains c_accel v~_1'(t - tau), see :mod:`sumo_vring.analysis.roots`. For OVM this gives eq. (HV_matrices):
 c_h = alpha_H kappa_H, c_v = -(alpha_H + beta_H), c_ahead = (beta_H,).
 """
@@ -36,6 +38,10 @@ class LinearLink:
     delay: float = 0.0                  #: response delay [s]
     headway_term: bool = True           #: the law has a headway gain (False: CC, TC)
     c_accel: float = 0.0                #: du/da_1, the acceleration of the vehicle ahead [s] (gamma)
+    c_int: float = 0.0                  #: du/dz of the law's integral state z [1/s^2] (eta), 0: none
+    int_h: float = 0.0                  #: dz/dt per unit headway h~ [1/s] (kappa for z' = V(h) - v)
+    int_v: float = 0.0                  #: dz/dt per unit own speed v~ [-] (-1 for z' = V(h) - v)
+    drag: float = 0.0                   #: d [1/s], the vehicle's linearised resistance: v~' = -d v~ + u~(t - delay)
 
     @property
     def neutral(self) -> bool:
@@ -43,15 +49,29 @@ class LinearLink:
         return bool(np.any(np.asarray(self.c_accel) != 0.0))
 
     @property
+    def integral(self) -> bool:
+        """The law feeds back an integral state z (c_int != 0): one more state, z' = int_h h~ + int_v v~."""
+        return bool(np.any(np.asarray(self.c_int) != 0.0))
+
+    @property
+    def extended(self) -> bool:
+        """An integral state or a drag term (beyond the paper's links: see :mod:`sumo_vring.analysis.transfer`)."""
+        return self.integral or bool(np.any(np.asarray(self.drag) != 0.0))
+
+    @property
     def uses_headway(self) -> bool:
-        """False when c_h = 0: the chain then carries no headway state for this vehicle."""
-        return self.c_h != 0.0
+        """False when c_h = 0 and no integral reads h: the chain then carries no headway state for it."""
+        if not self.integral:
+            return self.c_h != 0.0
+        return np.logical_or(np.asarray(self.c_h) != 0.0, np.asarray(self.int_h) != 0.0)
 
     @property
     def neutral_headway(self) -> bool:
-        """A law with a headway term but c_h = alpha kappa = 0: its headway is a marginal s = 0 mode
-        (the s = 0 plant boundary, see :mod:`sumo_vring.analysis.params`)."""
-        return self.headway_term and self.c_h == 0.0
+        """A law with a headway term but c_h = alpha kappa = 0 (and no integral of it): its headway is a
+        marginal s = 0 mode (the s = 0 plant boundary, see :mod:`sumo_vring.analysis.params`)."""
+        if not self.integral:
+            return self.headway_term and self.c_h == 0.0
+        return self.headway_term and np.logical_not(self.uses_headway)
 
 
 def unchecked(law, **changes):
@@ -120,9 +140,36 @@ def linearise(law, v_star: float) -> LinearLink:
         return float(x) if x.ndim == 0 else x
 
     c_h = rnd(c_h)
+    c_int = int_h = int_v = 0.0
+    if getattr(law, "LINEAR_STATE", False):
+        c_int, int_h, int_v = _integral(law, h0, v_star, ahead, behind, d, rnd)
     delay = np.asarray(law.delay, dtype=float)
     # a law without a headway gain alpha (CC, TC) has no headway term; IDM has none either but c_h != 0
     return LinearLink(c_h=c_h, c_v=rnd(c_v), c_ahead=tuple(map(rnd, c_a)), c_behind=tuple(map(rnd, c_b)),
                       delay=float(delay) if delay.ndim == 0 else delay,
                       headway_term=bool(np.any(np.asarray(c_h) != 0.0)) or hasattr(law, "alpha"),
-                      c_accel=rnd(np.asarray(c_g, dtype=float)))
+                      c_accel=rnd(np.asarray(c_g, dtype=float)), c_int=c_int, int_h=int_h, int_v=int_v)
+
+
+DIFF_STEP_Z = 1e-4   #: central-difference step in an integral state [its unit]
+
+
+def _integral(law, h0, v_star, ahead, behind, d, rnd):
+    """(c_int, int_h, int_v) of a law with one integral state (``LINEAR_STATE``: its state's last axis holds
+    z, with update z += r(h, v) dt): c_int = du/dz at the equilibrium state, r's partial derivatives by
+    central differences of one step of ``update`` with dt = 1 s (r is its rate)."""
+    va, vb = tuple(ahead), tuple(behind)
+    z0 = np.asarray(law.init_state(h0, v_star, va, 1.0), dtype=float)
+
+    def u_at(z):
+        return np.asarray(law.accel(h0, v_star, va, vb, state=z), dtype=float)
+
+    c_int = d(u_at(z0 + DIFF_STEP_Z), u_at(z0 - DIFF_STEP_Z), DIFF_STEP_Z)
+
+    def rate(h=h0, v=v_star):
+        z = np.array(z0, copy=True)
+        return (np.asarray(law.update(z, h, v, va, 0.0, 1.0), dtype=float) - z0)[..., 0]
+
+    int_h = d(rate(h=h0 + DIFF_STEP_H), rate(h=h0 - DIFF_STEP_H), DIFF_STEP_H)
+    int_v = d(rate(v=v_star + DIFF_STEP_V), rate(v=v_star - DIFF_STEP_V), DIFF_STEP_V)
+    return rnd(np.asarray(c_int, float)), rnd(np.asarray(int_h, float)), rnd(np.asarray(int_v, float))

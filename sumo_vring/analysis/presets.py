@@ -1,9 +1,15 @@
-"""Chart presets regenerating the paper's Figs. 7 and 8 (parameter ranges in 1/s)."""
+"""Chart presets regenerating the paper's Figs. 7 and 8 (parameter ranges in 1/s).
+
+Every panel is ``law_chain(controller, n, {**paper_chart(controller), **fixed, axes})``: the paper's charts
+take the Appendix table's chart row (:data:`sumo_vring.analysis.laws.PAPER_CHART`: kappa_H = 0.7, kappa =
+0.6 1/s), not the laws' own gradients at v*.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from sumo_vring.analysis.laws import PAPER_CHART, paper_chart, split_key  # noqa: F401  (the preset's values)
 from sumo_vring.analysis.stability import (PLANT_UNSTABLE_COMPLEX, PLANT_UNSTABLE_REAL, STRING_STABLE,
                                            STRING_UNSTABLE_OMEGA, STRING_UNSTABLE_OMEGA0)
 
@@ -13,6 +19,17 @@ PLANES: dict[str, tuple[float, float]] = {
     "kappa": (0.1, 1.5), "alpha_h": (0.0, 2.0), "beta_h": (0.0, 2.0), "tau": (0.0, 1.5), "kappa_h": (0.1, 1.5),
     "gamma": (0.0, 1.0),
 }
+
+DEFAULT_RANGE = (0.0, 2.0)   #: axis range of a parameter PLANES does not name (e.g. betas[1])
+
+
+def plane_range(name: str) -> tuple[float, float]:
+    """The default axis range of a parameter (``betas[1]``: that of ``beta``)."""
+    base, index = split_key(name)
+    if base in ("betas", "betas_behind"):
+        base = "beta" if base == "betas" else "beta_b"
+    return PLANES.get(base, DEFAULT_RANGE)
+
 
 GRID = 201            #: points per axis
 FIXED_ALPHA = 0.1     #: "a fixed, reasonably small gain alpha" for the ATC (beta, beta_B) row [1/s]
@@ -28,7 +45,11 @@ class Panel:
     ylim: tuple[float, float] | None = None   #: axis range of plane[1]; None: PLANES
 
     def limits(self) -> tuple[tuple[float, float], tuple[float, float]]:
-        return self.xlim or PLANES[self.plane[0]], self.ylim or PLANES[self.plane[1]]
+        return self.xlim or plane_range(self.plane[0]), self.ylim or plane_range(self.plane[1])
+
+    def values(self, given: dict | None = None) -> dict:
+        """The panel's fixed values: the paper's chart row, then ``given``, then the preset's own."""
+        return {**paper_chart(self.controller), **(given or {}), **dict(self.fixed)}
 
 
 @dataclass(frozen=True)
@@ -52,7 +73,7 @@ class Preset:
 
 
 #: Fig. 7's points A-E in the (beta, alpha) plane [1/s] of ACC, N = 0, table parameters. Picked from the
-#: computed classification (26 x 26 map of analyse_point on [-0.5, 2]^2, every 3 x 3 neighbourhood at
+#: computed classification (26 x 26 map of stability.analyse on [-0.5, 2]^2, every 3 x 3 neighbourhood at
 #: +-0.05 1/s in the same regime); tests/analysis/test_plots_cli.py asserts each regime. Real roots cross
 #: only through s = 0, i.e. alpha kappa = 0, so E needs alpha < 0 and the Fig. 7 chart extends below 0.
 FIG7_POINTS = (

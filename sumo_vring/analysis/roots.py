@@ -195,9 +195,18 @@ def neutral_bound(dde: DDE) -> float:
 
 
 def spectral_roots(dde: DDE, n: int = NODES) -> np.ndarray:
-    """Eigenvalues of the collocated generator (or of A0 if there is no delay), by decreasing real part."""
+    """Eigenvalues of the collocated generator (or of the ODE's matrix if every delay is 0), by decreasing real
+    part."""
     if not any(np.any(ak != 0) for ak in dde.a):
         ev = np.linalg.eigvals(dde.a0)
+    elif max(dde.delays, default=0.0) <= 0.0:
+        # every delay is 0 (tau = 0: a ring mode of undelayed drivers): an ODE, (I - sum E) x' = (A0 + sum A) x
+        a = dde.a0 + sum(dde.a)
+        mass = np.eye(dde.dim) - sum(dde.e) if dde.e else None
+        if mass is not None and abs(np.linalg.det(mass)) < 1e-12:
+            raise AnalysisError("acceleration feedback without delay closes a loop of gains 1 (I - E singular): "
+                                "the equations do not determine the accelerations")
+        ev = np.linalg.eigvals(a if mass is None else np.linalg.solve(mass, a))
     else:
         ev = np.linalg.eigvals(generator_matrix(dde, n))
     return ev[np.argsort(-ev.real, kind="stable")]
@@ -328,8 +337,8 @@ def dde_spectrum(dde: DDE, count: int = 6, n: int = NODES) -> Spectrum:
 def _circulant(chain: LinearChain) -> bool:
     """A ring of identical vehicles with identical connections (block circulant Delta)."""
     m = chain.size
-    if not chain.ring or m < 2 or any(l != chain.links[0] for l in chain.links):
-        return False
+    if not chain.ring or m < 2 or any(l != chain.links[0] for l in chain.links) or chain.links[0].extended:
+        return False      # (an integral state or drag: the general path; _mode_dde has the paper's links only)
     offsets = [tuple((j - k) % m for j in b) for k, b in enumerate(chain.behind)]
     return all(o == offsets[0] for o in offsets)
 
@@ -360,7 +369,7 @@ def _ring_reduced(dde: DDE, chain: LinearChain) -> DDE:
     """Remove the trivial root of a ring whose every vehicle carries a headway state (module docstring):
     coordinates with z = sum h in place of the last headway h_j; the reduced Delta drops row and column j and
     subtracts column j from the other headway columns."""
-    heads = np.array([i for i in range(dde.dim) if i not in dde.speed_index])
+    heads = np.array([i for i in range(dde.dim) if i not in dde.speed_index and i not in dde.integral_index])
     j = int(heads[-1])
     others = heads[heads != j]
     keep = np.array([i for i in range(dde.dim) if i != j])
@@ -372,7 +381,8 @@ def _ring_reduced(dde: DDE, chain: LinearChain) -> DDE:
 
     zeros = np.zeros(keep.size)
     return DDE(reduce(dde.a0), dde.delays, tuple(reduce(a) for a in dde.a), zeros, tuple(zeros for _ in dde.a),
-               0, (), tuple(reduce(e) for e in dde.e))
+               0, (), tuple(reduce(e) for e in dde.e),
+               integral_index=tuple(i - (i > j) for i in dde.integral_index))
 
 
 def _marginal_zeros(chain: LinearChain) -> int:

@@ -9,6 +9,9 @@
   (ln G)''(0) > 0 (|G(i omega)|^2 = 1 - (ln G)''(0) omega^2 + O(omega^4), G real on the real axis);
 * ring stability, eq. (ring_chareq): roots of G(s) = 1 other than the trivial s = 0.
 
+Entry points: :func:`analyse` (one system in, a :class:`PointResult` out) and :func:`curves` (what the
+``--plot`` figures draw); the system comes from :func:`sumo_vring.analysis.laws.law_chain`.
+
 Convention at alpha = 0 (see :mod:`sumo_vring.analysis.params`): a headway gain of zero (alpha = 0 for ACC/ATC,
 alpha_H = 0 for a human driver, or kappa = 0) is a marginal root s = 0, the s = 0 plant boundary: such a
 point is not plant stable, and its rightmost root is s = 0 unless another root lies further right.
@@ -27,11 +30,9 @@ from scipy.optimize import minimize_scalar
 from sumo_vring.analysis.chain import LinearChain, chain_dde
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import LinearLink
-from sumo_vring.analysis.params import (OMEGA_MAX, ChainParams, check_controller, check_n, check_params,
-                                        has_headway_term)
+from sumo_vring.analysis.params import OMEGA_MAX
 from sumo_vring.analysis.roots import NODES, chain_spectrum, rightmost_roots
-from sumo_vring.analysis import ego_chain as ec
-from sumo_vring.analysis.closed_forms import ego_accel, ego_chain, ego_coefficients, head_to_tail, human_link
+import sumo_vring.analysis.ego_chain as ec
 from sumo_vring.analysis.transfer import chain_tf
 
 OMEGA_MIN = 1e-4          #: lower end of the string-stability frequency grid [rad/s]
@@ -48,6 +49,7 @@ STRING_UNSTABLE_OMEGA0 = "string unstable at omega -> 0"  # B
 STRING_STABLE = "string stable"                           # C
 STRING_UNSTABLE_OMEGA = "string unstable at omega > 0"    # D
 PLANT_UNSTABLE_REAL = "plant unstable, real root"         # E
+RING_STABLE = "ring stable"                               # a ring (no G, no string stability)
 
 
 def check_omega_range(omega_min: float, omega_max: float) -> None:
@@ -98,19 +100,21 @@ class PointResult:
     gain: tuple[float, ...]          #: |G(i omega)| at the requested omegas
     rightmost_root: tuple[float, float]  #: [Re, Im >= 0] of the rightmost chain root [1/s]
     plant_stable: bool
-    string_stable: bool
+    string_stable: bool | None       #: None on a ring: no head-to-tail transfer function
     low_frequency_index: float       #: (ln G)''(0) [s^2], > 0 <=> P(0) > 0
     roots: tuple[tuple[float, float], ...] = ()
 
     @property
     def regime(self) -> str:
-        """Which of the paper's Fig. 7 cases A-E the point is (ring chains: plant stable is string stable).
+        """Which of the paper's Fig. 7 cases A-E the point is (a stable ring: :data:`RING_STABLE`).
 
         Plant unstable: a complex rightmost pair (A) or a real rightmost root (E). Plant stable: string
         stable (C), otherwise omega -> 0 string unstable if (ln G)''(0) < 0 (B), else |G| > 1 at some omega > 0 (D).
         """
         if not self.plant_stable:
             return PLANT_UNSTABLE_COMPLEX if self.rightmost_root[1] > 0.0 else PLANT_UNSTABLE_REAL
+        if self.string_stable is None:
+            return RING_STABLE
         if self.string_stable:
             return STRING_STABLE
         return STRING_UNSTABLE_OMEGA0 if self.low_frequency_index < 0.0 else STRING_UNSTABLE_OMEGA
@@ -147,7 +151,7 @@ def analyse_chain(chain: LinearChain, omegas: Sequence[float] = (), omega_max: f
     tup = tuple((float(r.real), float(r.imag)) for r in roots)
     if chain.ring:
         nan = float("nan")
-        return PointResult(nan, nan, (), (float(lam.real), float(abs(lam.imag))), plant, plant, nan, tup)
+        return PointResult(nan, nan, (), (float(lam.real), float(abs(lam.imag))), plant, None, nan, tup)
     if g is None:
         dde = chain_dde(chain)
         g = lambda s: chain_tf(dde, s)
@@ -189,48 +193,30 @@ def chain_curves(chain: LinearChain, omega_min: float = 0.0, omega_max: float = 
     return PointCurves(roots, w, np.abs(g(1j * w)))
 
 
-def point_curves(controller: str, p: ChainParams, n: int, omega_min: float = 0.0, omega_max: float = OMEGA_MAX,
-                 count: int = ROOTS_PLOTTED, nodes: int = NODES) -> PointCurves:
-    """:func:`chain_curves` of :func:`params_chain` (G in closed form)."""
-    check_controller(controller)
-    return chain_curves(params_chain(controller, p, n), omega_min, omega_max, count, nodes,
-                        g=lambda s: head_to_tail(controller, p, n, s))
+def _prepared(chain: "LinearChain | ec.EgoChain") -> tuple[LinearChain, Callable | None]:
+    """(the LinearChain, G(s) from the EgoChain's structure or None: from the DDE)."""
+    if isinstance(chain, ec.EgoChain):
+        return chain.linear_chain(), (None if chain.ring else (lambda s: ec.head_to_tail(chain, s)))
+    if isinstance(chain, LinearChain):
+        return chain, None
+    raise AnalysisError(f"analyse: needs an EgoChain (laws.law_chain) or a LinearChain, got {type(chain).__name__}")
 
 
-def params_chain(controller: str, p: ChainParams, n: int, ring: bool = False) -> LinearChain:
-    """Ego (controller) followed by N identical humans; ATC/TC connect to vehicle -N (for N = 0 the
-    feedback term beta_B (v_0 - v_0) vanishes, so G = T, eq. Special cases). Parameters within
-    :data:`params.BOUNDS`."""
-    n = check_n(n)
-    check_params(p)
-    return ego_chain(controller, p, n, ring).linear_chain()
+def analyse(chain: "ec.EgoChain | LinearChain", omegas: Sequence[float] = (), omega_max: float = OMEGA_MAX,
+            omega_min: float = 0.0, nodes: int = NODES) -> PointResult:
+    """Plant and string stability (ring stability on a ring) of one system: the entry point of a point
+    (``python -m sumo_vring.analysis point`` prints it). An :class:`~sumo_vring.analysis.ego_chain.EgoChain`
+    (:func:`sumo_vring.analysis.laws.law_chain`) has G(s) from its structure (:func:`ego_chain.head_to_tail`),
+    a LinearChain (a scenario's chain of several laws) from its DDE (:func:`analyse_chain`)."""
+    linear, g = _prepared(chain)
+    return analyse_chain(linear, omegas, omega_max, omega_min, nodes, g=g)
 
 
-def _human(p: ChainParams) -> LinearLink:
-    """eq. (HV_matrices), scalar coefficients."""
-    return human_link(float(p.alpha_h), float(p.beta_h), float(p.kappa_h), float(p.tau))
-
-
-def analyse_ego_chain(chain: ec.EgoChain, omegas: Sequence[float] = (), omega_max: float = OMEGA_MAX,
-                      omega_min: float = 0.0, nodes: int = NODES) -> PointResult:
-    """:func:`analyse_chain` of an :class:`~sumo_vring.analysis.ego_chain.EgoChain` (any linearised law),
-    G(s) from its structure (:func:`ego_chain.head_to_tail`) instead of the DDE solve."""
-    return analyse_chain(chain.linear_chain(), omegas, omega_max, omega_min, nodes,
-                         g=None if chain.ring else (lambda s: ec.head_to_tail(chain, s)))
-
-
-def ego_chain_curves(chain: ec.EgoChain, omega_min: float = 0.0, omega_max: float = OMEGA_MAX) -> PointCurves:
-    return chain_curves(chain.linear_chain(), omega_min, omega_max,
-                        g=None if chain.ring else (lambda s: ec.head_to_tail(chain, s)))
-
-
-def analyse_point(controller: str, p: ChainParams, n: int, omegas: Sequence[float] = (),
-                  omega_max: float = OMEGA_MAX, omega_min: float = 0.0, nodes: int = NODES) -> PointResult:
-    """:func:`analyse_chain` of :func:`params_chain` (what ``python -m sumo_vring.analysis point`` prints);
-    G(s) from its closed form, eq. (ATC_H2TTF)."""
-    check_controller(controller)
-    return analyse_chain(params_chain(controller, p, n), omegas, omega_max, omega_min, nodes,
-                         g=lambda s: head_to_tail(controller, p, n, s))
+def curves(chain: "ec.EgoChain | LinearChain", omega_min: float = 0.0, omega_max: float = OMEGA_MAX,
+           count: int = ROOTS_PLOTTED, nodes: int = NODES) -> PointCurves:
+    """What ``point --plot`` draws for one system (:func:`chain_curves`; G as in :func:`analyse`)."""
+    linear, g = _prepared(chain)
+    return chain_curves(linear, omega_min, omega_max, count, nodes, g=g)
 
 
 @dataclass(frozen=True)
@@ -245,16 +231,21 @@ class Decomposition:
     chain_plant_stable: bool          #: chain_root.real < 0
 
 
-def decomposition(controller: str, p: ChainParams, n: int, nodes: int = NODES) -> Decomposition:
-    n = check_n(n)
-    c_h, c_v, c_a, c_b, delay = (float(np.asarray(x)) for x in ego_coefficients(controller, p))
-    ego_alone = LinearChain((LinearLink(c_h, c_v, (c_a,), (), delay, has_headway_term(controller),
-                                        float(np.asarray(ego_accel(controller, p)))),))
-    human = LinearChain((_human(p),))
-    full = params_chain(controller, p, n)
+def decomposition(chain: ec.EgoChain, nodes: int = NODES) -> Decomposition:
+    """Eq. (ATC_plant_stability_decomposition) of a straight :func:`~sumo_vring.analysis.laws.law_chain`: the ego
+    alone (its D(T_B): the speed gains behind stay in c_v), one of its followers alone, the whole chain."""
+    ego = chain.ego
+    f = lambda x: float(np.asarray(x))
+    ego_alone = LinearChain((LinearLink(f(ego.c_h), f(ego.c_v), tuple(map(f, ego.c_ahead[:1])), (), f(ego.delay),
+                                        bool(ego.headway_term), f(ego.c_accel)),))
+    humans = chain.behind + chain.ahead
+    full = chain.linear_chain()
     pick = lambda c: complex(rightmost_roots(c, 1, nodes)[0])
-    ego_r, hum_r, chain_r = pick(ego_alone), pick(human), pick(full)
+    ego_r, chain_r = pick(ego_alone), pick(full)
+    hum_r = pick(LinearChain((humans[0],))) if humans else complex(-np.inf)   # no human: no D_H
     # the virtual ring 1 - T_B Gamma = 0 has the same roots as the whole chain when beta_B != 0
+    c_b = sum(f(c) for c in ego.c_behind)
+    n = chain.n
     ring_r = chain_r if (c_b != 0.0 and n > 0) else complex(-np.inf)
     tup = lambda z: (float(z.real), float(abs(z.imag)))
     paper = ego_r.real < 0 and (n == 0 or hum_r.real < 0) and ring_r.real < 0

@@ -14,7 +14,9 @@ c_g s V_1), H = (V_1 - V_0) / s, times s. Hence |T_01(i omega)| -> |c_g| as omeg
 T_F, T_B, Gamma, G) are :mod:`sumo_vring.analysis.closed_forms`; a chain of any links: :func:`chain_tf`.
 
 Everything is written multiplied by e^{-s tau} so that nothing overflows for Re s > 0, and for laws with
-c_h = 0 (CC, TC) a common factor s is cancelled so that T(0) = 1 holds exactly.
+c_h = 0 (CC, TC) a common factor s is cancelled so that T(0) = 1 holds exactly. A link with an integral
+state (c_int: the book's ACC with an integral term) or a drag term d (road resistance) is written
+multiplied by s^2 instead: :func:`_extended_terms`.
 Frequencies omega are in rad/s; s = i omega on the imaginary axis.
 """
 
@@ -64,6 +66,8 @@ def link_terms(link, s):
     vehicle ahead, T_0,-n = backs[n] / den for the n-th connected vehicle behind (reduced by s if c_h = 0);
     nums[0] carries the acceleration feedback c_accel s^2 (c_accel s if reduced)."""
     s = np.asarray(s, dtype=complex)
+    if link.extended:
+        return _extended_terms(link, s)
     c_h = np.asarray(link.c_h, dtype=float)
     e = np.exp(-s * np.asarray(link.delay, dtype=float))
     full = c_h != 0.0
@@ -74,6 +78,40 @@ def link_terms(link, s):
         nums = (nums[0] + e * (link.c_accel * s * ds),) + nums[1:]
     backs = tuple(e * c * ds for c in link.c_behind)
     return den, nums, backs
+
+
+def _extended_terms(link, s):
+    """:func:`link_terms` of a link with an integral state or a drag term. The link's equation is
+    (s + d) V_0 = e^{-s tau} U, U = c_h H + c_v V_0 + sum_m c_a[m] V_m + sum_n c_b[n] V_-n + c_g s V_1 + c_int Z,
+    s H = V_1 - V_0, s Z = int_h H + int_v V_0; multiplied by s^2 (integral), s (c_h != 0) or 1 (c_h = 0):
+
+        den = q(s) (s + d) + e^{-s tau} (c_h s + c_int int_h - c_v s^2 - c_int int_v s)   (integral, q = s^2)
+        den = q(s) (s + d) + e^{-s tau} (c_h - c_v s)                                     (q = s; q = 1: c_h = 0)
+        nums[0] = e^{-s tau} (c_a[0] q + head + c_g s q), nums[m] = e^{-s tau} c_a[m] q, backs[n] = e^{-s tau} c_b[n] q
+
+    with head = c_h s + c_int int_h (integral), c_h or 0."""
+    c_h = np.asarray(link.c_h, dtype=float)
+    ci = np.asarray(link.c_int, dtype=float)
+    e = np.exp(-s * np.asarray(link.delay, dtype=float))
+    integ = ci != 0.0
+    full = c_h != 0.0
+    q = np.where(integ, s * s, np.where(full, s, 1.0 + 0.0 * s))
+    head = np.where(integ, c_h * s + ci * link.int_h, np.where(full, c_h, 0.0))
+    own = link.c_v * q + np.where(integ, ci * link.int_v * s, 0.0)
+    den = q * (s + np.asarray(link.drag, dtype=float)) + e * (head - own)
+    nums = tuple(e * (c * q + (head if m == 0 else 0.0)) for m, c in enumerate(link.c_ahead))
+    if nums and link.neutral:
+        nums = (nums[0] + e * (link.c_accel * s * q),) + nums[1:]
+    backs = tuple(e * c * q for c in link.c_behind)
+    return den, nums, backs
+
+
+def degree(link):
+    """The leading power of s in :func:`link_terms`'s den: 3 (integral), 2 (c_h != 0) or 1 (per pixel)."""
+    deg = np.where(np.asarray(link.c_h) != 0.0, 2, 1)
+    if link.integral:
+        deg = np.where(np.asarray(link.c_int) != 0.0, 3, deg)
+    return deg
 
 
 def predecessor_tfs(link, s) -> tuple[ArrayC, ...]:

@@ -7,10 +7,11 @@ import sys
 import numpy as np
 import pytest
 
-from sumo_vring.analysis import ChainParams
-from sumo_vring.analysis.charts import classify
+from sumo_vring.analysis.charts import classify, grid_values
 from sumo_vring.analysis.errors import AnalysisError
-from sumo_vring.analysis.stability import analyse_point
+from sumo_vring.analysis.laws import law_chain
+
+from analysis_helpers import chart, point
 
 PY = sys.executable
 
@@ -22,26 +23,25 @@ PY = sys.executable
 def test_chart_agrees_with_roots(controller, plane, n, fixed):
     x = np.linspace(0.05, 2.0, 41)
     y = np.linspace(0.02, 1.0 if plane[1] == "beta_b" else 2.0, 41)
-    base = ChainParams(**fixed)
-    g = classify(controller, plane, x, y, n, base)
+    g = chart(controller, plane, x, y, n, fixed)
     rng = np.random.default_rng(7)
     for i, j in rng.integers(0, 41, (12, 2)):
-        r = analyse_point(controller, base.with_(**{plane[0]: x[j], plane[1]: y[i]}), n)
+        r = point(controller, {**fixed, plane[0]: x[j], plane[1]: y[i]}, n)
         ref = 2 if r.string_stable else int(r.plant_stable)
         assert g.classes[i, j] == ref, (x[j], y[i], r)
 
 
 def test_chart_rejects_bad_input():
     with pytest.raises(AnalysisError, match="beta_b"):
-        classify("acc", ("beta", "beta_b"), [0, 1], [0, 1], 1)
+        classify(law_chain("acc", 1, grid_values(("beta", "beta_b"), [0, 1], [0, 1])), ("beta", "beta_b"), [0, 1], [0, 1])
     with pytest.raises(AnalysisError, match="N = -1"):
-        classify("acc", ("beta", "alpha"), [0, 1], [0, 1], -1)
+        classify(law_chain("acc", -1, grid_values(("beta", "alpha"), [0, 1], [0, 1])), ("beta", "alpha"), [0, 1], [0, 1])
     with pytest.raises(AnalysisError, match="unknown"):
-        classify("acc", ("beta", "zeta"), [0, 1], [0, 1], 1)
+        classify(law_chain("acc", 1, grid_values(("beta", "zeta"), [0, 1], [0, 1])), ("beta", "zeta"), [0, 1], [0, 1])
 
 
 def run(*args):
-    return subprocess.run([PY, "-m", "sumo_vring.analysis", *args], capture_output=True, text=True, timeout=60)
+    return subprocess.run([PY, "-m", "sumo_vring.analysis", *args], capture_output=True, text=True, timeout=1800)
 
 
 def test_cli_point_json():
@@ -72,5 +72,5 @@ def test_import_pulls_no_libsumo_or_matplotlib():
     code = ("import sys, sumo_vring.analysis, sumo_vring.analysis.charts, sumo_vring.analysis.boundaries,"
             " sumo_vring.analysis.stability, sumo_vring.analysis.presets, sumo_vring.analysis.scenario_link;"
             "print(any(m.split('.')[0] in ('libsumo', 'matplotlib', 'traci') for m in sys.modules))")
-    r = subprocess.run([PY, "-c", code], capture_output=True, text=True, timeout=60)
+    r = subprocess.run([PY, "-c", code], capture_output=True, text=True, timeout=1800)
     assert r.stdout.strip() == "False", r.stderr

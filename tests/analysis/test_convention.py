@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sumo_vring.analysis import ChainParams
 from sumo_vring.analysis.boundaries import boundaries
 from sumo_vring.analysis.chain import LinearChain
-from sumo_vring.analysis.charts import PLANT_UNSTABLE, classify
+from sumo_vring.analysis.charts import PLANT_UNSTABLE
 from sumo_vring.analysis.closed_forms import human_link, link_from_gains
 from sumo_vring.analysis.roots import chain_spectrum
-from sumo_vring.analysis.stability import analyse_chain, analyse_point
+from sumo_vring.analysis.stability import analyse_chain
 
-P = ChainParams()
+from analysis_helpers import P, chart, closed, point
+
 KAPPA_H = 0.6928203230
 
 
@@ -31,14 +31,14 @@ def test_zero_headway_gain_is_the_s0_boundary_in_point_and_chart(controller, n, 
     # at the table's other parameters every other root is in the left half plane (checked: the same point
     # with the gain at 0.05 instead of 0 is plant stable), so the rightmost root is exactly s = 0
     (name, _), = change.items()
-    near = analyse_point(controller, P.with_(**{name: 0.05}), n)
+    near = point(controller, {name: 0.05}, n)
     assert near.plant_stable
-    r = analyse_point(controller, P.with_(**change), n)
+    r = point(controller, change, n)
     assert not r.plant_stable and not r.string_stable
     assert r.rightmost_root == (0.0, 0.0)
     # the chart says the same: a 2 x 2 grid whose second column is the point
     axis = "beta" if controller != "human" else "beta_h"
-    g = classify(controller, (axis, name), [0.3, getattr(P, axis)], [0.0, 0.05], n, P)
+    g = chart(controller, (axis, name), [0.3, P[axis]], [0.0, 0.05], n)
     assert g.classes[0, 1] == PLANT_UNSTABLE
     assert g.classes[1, 1] == (2 if near.string_stable else 1)
 
@@ -46,22 +46,22 @@ def test_zero_headway_gain_is_the_s0_boundary_in_point_and_chart(controller, n, 
 def test_tc_and_cc_have_no_headway_term():
     # alpha is not a parameter of TC/CC: the table point is plant stable although their c_h is 0
     for controller in ("tc", "cc"):
-        r = analyse_point(controller, P, 2)
+        r = point(controller, {}, 2)
         assert r.plant_stable and r.rightmost_root[0] < -0.1
 
 
 def test_human_chart_row_alpha_h_0_is_a_plant_boundary_and_drawn_as_one():
     x = np.linspace(0.1, 1.5, 8)
-    g = classify("human", ("beta_h", "alpha_h"), x, [0.0, 0.2, 0.4], 1, P)
+    g = chart("human", ("beta_h", "alpha_h"), x, [0.0, 0.2, 0.4], 1)
     assert np.all(g.classes[0] == PLANT_UNSTABLE)
     for j, b in enumerate(x):      # the rows above agree with the point analysis
         for i, a in ((1, 0.2), (2, 0.4)):
-            r = analyse_point("human", P.with_(alpha_h=a, beta_h=b), 1)
+            r = point("human", dict(alpha_h=a, beta_h=b), 1)
             assert g.classes[i, j] == (2 if r.string_stable else int(r.plant_stable)), (a, b)
-    curves = boundaries("human", ("beta_h", "alpha_h"), P, 1, (0.0, 2.0), (0.0, 2.0))
+    curves = boundaries("human", ("beta_h", "alpha_h"), closed("human", P), 1, (0.0, 2.0), (0.0, 2.0))
     plant0 = [c for c in curves if c.kind == "plant0"]
     assert len(plant0) == 1 and np.all(plant0[0].y == 0.0)     # drawn at alpha_H = 0
-    curves = boundaries("acc", ("beta", "alpha"), P, 1, (0.0, 2.0), (0.0, 2.0))
+    curves = boundaries("acc", ("beta", "alpha"), closed("acc", P), 1, (0.0, 2.0), (0.0, 2.0))
     assert [np.all(c.y == 0.0) for c in curves if c.kind == "plant0"] == [True]
 
 

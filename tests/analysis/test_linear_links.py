@@ -10,13 +10,14 @@ from numpy.testing import assert_allclose
 from controllers import CCC, OVM
 from sumo_vring.analysis import closed_forms as cf
 from sumo_vring.analysis import ego_chain as ec
-from sumo_vring.analysis.charts import classify, classify_chain
+from sumo_vring.analysis.charts import classify, grid_values
 from sumo_vring.analysis.laws import law_chain
-from sumo_vring.analysis.linearise import linearise
-from sumo_vring.analysis.params import ChainParams
+from sumo_vring.analysis.linearise import LinearLink, linearise
 from sumo_vring.analysis.scenario_link import load, scenario_chain, scenario_ego_chain
-from sumo_vring.analysis.stability import analyse_ego_chain
+from sumo_vring.analysis.stability import analyse as analyse_ego_chain
 from sumo_vring.analysis.transfer import chain_tf, predecessor_tfs
+
+from analysis_helpers import P, closed, closed_chain
 
 S = 1j * np.linspace(0.01, 3.0, 40)
 #: the shipped OVM linearised at v* = 20 m/s: kappa_H = V_H'(h*) (the chart row's 0.7 is a different case)
@@ -28,19 +29,20 @@ KAPPA_H = float(OVM().policy.slope(OVM().equilibrium_headway(20.0)))
 def test_linearised_law_equals_closed_form(law, n):
     # central differences of laws that are linear in h and the speeds near h*: exact up to the step's
     # rounding, ~1e-11 relative; 1e-8 leaves room
-    p = ChainParams(kappa_h=KAPPA_H)
-    assert_allclose(ec.head_to_tail(law_chain(law, n), S), cf.head_to_tail(law, p, n, S), rtol=1e-8, atol=1e-10)
+    p = closed(law, {**P, "kappa_h": KAPPA_H})
+    assert_allclose(ec.head_to_tail(law_chain(law, n), S), cf.head_to_tail(S, n, **p), rtol=1e-8, atol=1e-10)
 
 
 def test_chart_from_linearised_law_equals_closed_form_chart():
     x, y = np.linspace(0.05, 1.5, 9), np.linspace(0.05, 1.2, 8)
-    p = ChainParams(kappa_h=KAPPA_H)
-    closed = classify("atc", ("beta", "alpha"), x, y, 2, p)
+    p = {**P, "kappa_h": KAPPA_H}
+    plane = ("beta", "alpha")
+    closed_grid = classify(closed_chain("atc", {**p, **grid_values(plane, x, y)}, 2), plane, x, y)
     xx, yy = np.meshgrid(x, y)
-    lin = classify_chain(law_chain("atc", 2, {"beta": xx, "alpha": yy}), "atc", ("beta", "alpha"), x, y)
-    assert (closed.classes == lin.classes).all()
-    assert (closed.unstable_roots == lin.unstable_roots).all()
-    assert_allclose(lin.max_gain, closed.max_gain, rtol=1e-7, equal_nan=True)   # round-off of the derivatives
+    lin = classify(law_chain("atc", 2, {"beta": xx, "alpha": yy}), ("beta", "alpha"), x, y)
+    assert (closed_grid.classes == lin.classes).all()
+    assert (closed_grid.unstable_roots == lin.unstable_roots).all()
+    assert_allclose(lin.max_gain, closed_grid.max_gain, rtol=1e-7, equal_nan=True)   # round-off of the derivatives
 
 
 def test_ccc_predecessor_tfs_match_the_linearised_eq_ccc():
@@ -77,27 +79,28 @@ def test_atc_multi_scenario_chain(tmp_path):
     assert_allclose(ec.head_to_tail(chain, S), chain_tf(scenario_chain(sc), S), rtol=1e-9, atol=1e-12)
     x, y = np.linspace(0.1, 1.0, 3), np.linspace(0.1, 1.0, 3)
     xx, yy = np.meshgrid(x, y)
-    grid = classify_chain(scenario_ego_chain(sc, {"beta": xx, "alpha": yy})[1], name, ("beta", "alpha"), x, y)
+    grid = classify(scenario_ego_chain(sc, {"beta": xx, "alpha": yy})[1], ("beta", "alpha"), x, y)
     assert grid.classes.shape == (3, 3)
 
 
 def test_no_delay_acc_alone_has_the_quadratics_roots():
     # sigma = 0, N = 0: s^2 + (alpha + beta) s + alpha kappa = 0 -> s = -0.45 +- i sqrt(0.24 - 0.45^2)
-    res = analyse_ego_chain(cf.ego_chain("acc", ChainParams(sigma=0.0), 0))
+    res = analyse_ego_chain(closed_chain("acc", {**P, "sigma": 0.0}, 0))
     assert_allclose(res.rightmost_root, (-0.45, np.sqrt(0.24 - 0.45**2)), atol=1e-9)
 
 
 def test_ring_chart_agrees_with_ring_points():
-    p = ChainParams()
+    p = P
     x, y = np.array([0.2, 0.6, 1.2]), np.array([0.1, 0.5])
-    grid = classify("acc", ("beta", "alpha"), x, y, 4, p, ring=True)
+    plane = ("beta", "alpha")
+    grid = classify(closed_chain("acc", {**p, **grid_values(plane, x, y)}, 4, ring=True), plane, x, y)
     for i, a in enumerate(y):
         for j, b in enumerate(x):
-            res = analyse_ego_chain(cf.ego_chain("acc", p.with_(alpha=a, beta=b), 4, ring=True))
+            res = analyse_ego_chain(closed_chain("acc", {**p, "alpha": a, "beta": b}, 4, ring=True))
             assert (grid.classes[i, j] == 2) == res.plant_stable
 
 
 def test_negative_gain_point():
     # alpha < 0: a real root crosses through s = 0 (Fig. 7, point E): plant unstable with a real root
-    res = analyse_ego_chain(cf.ego_chain("acc", ChainParams(alpha=-0.25, beta=1.0), 0))
+    res = analyse_ego_chain(closed_chain("acc", {**P, "alpha": -0.25, "beta": 1.0}, 0))
     assert not res.plant_stable and res.rightmost_root[1] == 0.0

@@ -10,13 +10,15 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sumo_vring.analysis import ChainParams
 from sumo_vring.analysis.__main__ import main
 from sumo_vring.analysis.chain import LinearChain
+from sumo_vring.analysis.closed_forms import human_link, link_from_gains
 from sumo_vring.analysis.presets import FIG7_POINTS, PRESETS
-from sumo_vring.analysis.scenario_link import scenario_chain, scenario_params
-from sumo_vring.analysis.stability import analyse_chain, analyse_point, params_chain
+from sumo_vring.analysis.scenario_link import scenario_chain
+from sumo_vring.analysis.stability import analyse_chain
 from sumo_vring.scenario import load_scenario
+
+from analysis_helpers import point
 
 JSON_KEYS = {"max_gain", "omega_peak", "gain", "rightmost_root", "plant_stable", "string_stable",
              "low_frequency_index", "predecessor_gain"}
@@ -42,7 +44,7 @@ def assert_same_point(d: dict, res) -> None:
 
 def fig7_result(letter: str):
     (pt,) = [p for p in FIG7_POINTS if p.letter == letter]
-    return pt, analyse_point("acc", ChainParams(beta=pt.x, alpha=pt.y), 0)
+    return pt, point("acc", dict(beta=pt.x, alpha=pt.y), 0)
 
 
 def test_fig7_point_a_plant_unstable_complex_pair():
@@ -133,8 +135,12 @@ def test_cli_point_scenario_kappa_h_override(capsys):
     assert_same_point(d, analyse_chain(LinearChain(links, base.behind), [0.5]))
     # independent route: the chart parameters of the scenario give the closed-form coefficients
     # (eqs. ATC_matrices, HV_matrices); central differences of the laws differ by rounding only (~1e-11)
-    controller, p, n = scenario_params(sc)
-    closed = params_chain(controller, p.with_(kappa_h=0.7), n)
+    vehicles = [v for v in sc.vehicles if v.role != "lead"]
+    ego, humans = vehicles[0].law, [v.law for v in vehicles[1:]]
+    kappa = float(ego.policy.slope(ego.equilibrium_headway(sc.v_star)))
+    closed = LinearChain((link_from_gains(ego.alpha, ego.beta, kappa, ego.sigma, (ego.beta_b,)),)
+                         + tuple(human_link(h.alpha, h.beta, 0.7, h.tau) for h in humans),
+                         ((len(vehicles) - 1,),) + ((),) * len(humans))
     assert closed.behind == base.behind
     for a, b in zip(scenario_chain(sc, {"kappa_h": 0.7}).links, closed.links):
         assert_allclose([a.c_h, a.c_v, *a.c_ahead, *a.c_behind, a.delay],

@@ -4,12 +4,27 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sumo_vring.analysis import ChainParams, chain_dde
-from sumo_vring.analysis.roots import ring_rightmost_root, rightmost_roots, spectral_roots
-from sumo_vring.analysis.stability import decomposition, params_chain
-from sumo_vring.analysis.closed_forms import t_atc, t_h
+from types import SimpleNamespace
 
-P = ChainParams()
+from sumo_vring.analysis import chain_dde
+from sumo_vring.analysis.roots import ring_rightmost_root, rightmost_roots, spectral_roots
+from sumo_vring.analysis.stability import decomposition
+from sumo_vring.analysis.chain import LinearChain
+from sumo_vring.analysis.closed_forms import human_link, link_from_gains, t_atc, t_h
+
+from sumo_vring.analysis.ego_chain import EgoChain
+
+from analysis_helpers import P as SYMBOLS
+
+P = SimpleNamespace(**SYMBOLS)       # the paper's symbols, as attributes for the formulas below
+
+
+def linear(controller, p, n):
+    """The ego (ATC, or ACC: beta_B = 0) and N humans from the closed-form coefficients (eqs. ATC_matrices,
+    HV_matrices), the tail connected for ATC."""
+    bb = (p.beta_b,) if controller == "atc" else ()
+    links = (link_from_gains(p.alpha, p.beta, p.kappa, p.sigma, bb),) + (human_link(p.alpha_h, p.beta_h, p.kappa_h, p.tau),) * n
+    return LinearChain(links, ((n,) if bb else (),) + ((),) * n)
 
 
 def quasi_poly(s, p, n):
@@ -33,9 +48,9 @@ def newton_scalar(f, s, h=1e-7, it=50):
 
 @pytest.mark.parametrize("n,beta_b", [(1, 0.2), (3, 0.2), (5, 0.4)])
 def test_spectral_roots_match_newton_on_quasi_polynomial(n, beta_b):
-    p = P.with_(beta_b=beta_b)
+    p = SimpleNamespace(**{**SYMBOLS, "beta_b": beta_b})
     f = lambda s: quasi_poly(s, p, n)
-    ev = spectral_roots(chain_dde(params_chain("atc", p, n)), 32)
+    ev = spectral_roots(chain_dde(linear("atc", p, n)), 32)
     ev = ev[ev.imag >= 0][:4]
     for s0 in ev:
         s_ref = newton_scalar(f, complex(s0))
@@ -45,13 +60,13 @@ def test_spectral_roots_match_newton_on_quasi_polynomial(n, beta_b):
 
 def test_refined_roots_are_roots():
     p = P
-    roots = rightmost_roots(chain_dde(params_chain("atc", p, 4)), 5)
+    roots = rightmost_roots(chain_dde(linear("atc", p, 4)), 5)
     assert_allclose(np.abs(quasi_poly(roots, p, 4)), 0.0, atol=1e-12)
 
 
 def test_multiple_human_root_is_exact():
     # ACC + N humans: D_H^N has the human root with multiplicity N (eq. ACC_plant_stability)
-    roots, mult = rightmost_roots(chain_dde(params_chain("acc", P, 4)), 3, with_multiplicity=True)
+    roots, mult = rightmost_roots(chain_dde(linear("acc", P, 4)), 3, with_multiplicity=True)
     dh = lambda s: s**2 + np.exp(-s * P.tau) * ((P.alpha_h + P.beta_h) * s + P.alpha_h * P.kappa_h)
     human = [r for r, m in zip(roots, mult) if m == 4]
     assert human and abs(dh(human[0])) < 1e-12
@@ -72,7 +87,8 @@ def test_decomposition_roots_are_roots_of_their_factors():
     # the chain's rightmost root solves the virtual ring 1 - T_B(s) Gamma(s) = 0, the ego's root
     # D_FB(s) = s^2 e^{s sigma} + (alpha + beta + beta_B) s + alpha kappa = 0, the human's D_H(s) = 0
     n = 4
-    d = decomposition("atc", P, n)
+    ego = link_from_gains(P.alpha, P.beta, P.kappa, P.sigma, (P.beta_b,))     # closed-form coefficients
+    d = decomposition(EgoChain(ego, (), (human_link(P.alpha_h, P.beta_h, P.kappa_h, P.tau),) * n, (n,)))
     lam = complex(*d.chain_root)
     _, tb = t_atc(lam, P.alpha, P.beta, P.beta_b, P.kappa, P.sigma)
     assert abs(1 - tb * t_h(lam, P.alpha_h, P.beta_h, P.kappa_h, P.tau) ** n) < 1e-9

@@ -5,11 +5,19 @@ import pytest
 from numpy.testing import assert_allclose
 
 from controllers import ACC, ATC, CC, OVM, TC
-from sumo_vring.analysis import (ChainParams, chain_from_laws, chain_tf, head_to_tail, linearise, t_acc, t_atc,
-                                 t_h)
-from sumo_vring.analysis.stability import low_frequency_index, params_chain
+from types import SimpleNamespace
 
-P = ChainParams()
+from sumo_vring.analysis import chain_from_laws, chain_tf, linearise, t_acc, t_atc, t_h
+from sumo_vring.analysis.stability import low_frequency_index
+
+from analysis_helpers import P as SYMBOLS, closed_chain
+from analysis_helpers import g as _g
+
+P = SimpleNamespace(**SYMBOLS)       # the paper's symbols, as attributes for the formulas below
+
+
+def head_to_tail(controller, p, n, s):
+    return _g(controller, vars(p), n, s)
 S = np.array([0.3j, 1.0 + 0.5j, 2.5j, -0.2 + 1j])
 
 
@@ -40,7 +48,7 @@ def test_hv_tf_matches_paper_formula():
 def test_general_chain_solve_equals_closed_form(controller):
     # eq. (ATC_H2TTF) G = T_F Gamma / (1 - T_B Gamma) vs the batched solve of the whole chain DDE
     g_closed = head_to_tail(controller, P, 3, S)
-    g_chain = chain_tf(params_chain(controller, P, 3), S)
+    g_chain = chain_tf(closed_chain(controller, SYMBOLS, 3).linear_chain(), S)
     assert_allclose(g_chain, g_closed, rtol=1e-10)
 
 
@@ -77,7 +85,7 @@ def test_linearisation_of_laws():
 def test_chain_of_law_objects_matches_closed_form():
     # ATC + 3 OVM with the tail connected: same G as eq. (ATC_H2TTF) with the linearised kappa's
     chain = chain_from_laws([ATC(), OVM(), OVM(), OVM()], 20.0)
-    p = P.with_(kappa=0.6, kappa_h=2 * 30 * np.sqrt(1 / 3) / 50)
+    p = SimpleNamespace(**{**SYMBOLS, "kappa": 0.6, "kappa_h": 2 * 30 * np.sqrt(1 / 3) / 50})
     assert_allclose(chain_tf(chain, S), head_to_tail("atc", p, 3, S), rtol=1e-7)
 
 
@@ -85,6 +93,6 @@ def test_chain_of_law_objects_matches_closed_form():
 def test_acc_n0_omega0_boundary(beta):
     # Appendix, "ACC without considering the traffic behind": omega = 0 boundary alpha = 2 (kappa - beta)
     a0 = 2 * (P.kappa - beta)
-    g = lambda a: (lambda s: head_to_tail("acc", P.with_(alpha=a, beta=beta), 0, s))
+    g = lambda a: (lambda s: head_to_tail("acc", SimpleNamespace(**{**SYMBOLS, **dict(alpha=a, beta=beta)}), 0, s))
     assert low_frequency_index(g(a0 * 1.05)) > 0 > low_frequency_index(g(a0 * 0.95))
     assert_allclose(low_frequency_index(g(a0), 1e-4), 0.0, atol=1e-6)  # O(step^2) truncation

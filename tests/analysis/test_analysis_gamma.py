@@ -22,14 +22,13 @@ import pytest
 
 from controllers import ACC, ATC, CCC, OVM
 from sumo_vring.analysis.chain import LinearChain, chain_dde, chain_from_laws
-from sumo_vring.analysis.charts import classify, classify_chain
+from sumo_vring.analysis.charts import classify
 from sumo_vring.analysis.closed_forms import t_acc
 from sumo_vring.analysis.ego_chain import EgoChain
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.linearise import LinearLink, linearise, unchecked
-from sumo_vring.analysis.params import ChainParams
 from sumo_vring.analysis.roots import chain_spectrum
-from sumo_vring.analysis.stability import analyse_point
+from analysis_helpers import P, chart, point
 from sumo_vring.analysis.transfer import chain_tf, predecessor_tfs
 
 V_STAR = 20.0
@@ -71,15 +70,16 @@ def test_acc_link_tf_against_the_formula(gamma, sigma):
     np.testing.assert_allclose(t_acc(1j * W, a, b, KAPPA, sigma, gamma), want, rtol=1e-12)
     link = linearise(ACC(alpha=a, beta=b, sigma=sigma, gamma=gamma), V_STAR)
     np.testing.assert_allclose(predecessor_tfs(link, 1j * W)[0], want, rtol=1e-9)
-    res = analyse_point("acc", ChainParams(alpha=a, beta=b, sigma=sigma, gamma=gamma), 0, omegas=list(W))
+    res = point("acc", dict(alpha=a, beta=b, sigma=sigma, gamma=gamma), 0, omegas=list(W))
     np.testing.assert_allclose(res.gain, np.abs(want), rtol=1e-9)
     assert abs(np.abs(want[-1]) - gamma) < 0.05       # |T(i w)| -> gamma: the neutral high-frequency gain
 
 
 def test_head_to_tail_with_gamma_against_the_product():
-    p = ChainParams(gamma=0.3)
-    want = t_hand(W, p.alpha, p.beta, p.kappa, p.sigma, 0.3) * th_hand(W, p.alpha_h, p.beta_h, p.kappa_h, p.tau) ** 2
-    res = analyse_point("acc", p, 2, omegas=list(W))
+    p = {**P, "gamma": 0.3}
+    want = (t_hand(W, p["alpha"], p["beta"], p["kappa"], p["sigma"], 0.3)
+            * th_hand(W, p["alpha_h"], p["beta_h"], p["kappa_h"], p["tau"]) ** 2)
+    res = point("acc", {"gamma": 0.3}, 2, omegas=list(W))
     np.testing.assert_allclose(res.gain, np.abs(want), rtol=1e-9)
 
 
@@ -109,8 +109,8 @@ def test_gamma_zero_is_the_retarded_analysis():
     assert link.c_accel == 0.0 and not link.neutral
     dde = chain_dde(chain_from_laws([ACC(), OVM(), OVM()], V_STAR))
     assert dde.e == () and dde.f == () and dde.f0 is None
-    a = analyse_point("atc", ChainParams(), 3, omegas=[0.5]).to_dict()
-    b = analyse_point("atc", ChainParams(gamma=0.0), 3, omegas=[0.5]).to_dict()
+    a = point("atc", {}, 3, omegas=[0.5]).to_dict()
+    b = point("atc", {"gamma": 0.0}, 3, omegas=[0.5]).to_dict()
     assert a == b
 
 
@@ -212,7 +212,7 @@ def test_neutral_ring_chart_agrees_with_the_roots():
     bb, gg = np.meshgrid(x, y)
     ego = linearise(unchecked(ACC(), beta=bb, gamma=gg), V_STAR)
     other = linearise(ACC(gamma=0.6), V_STAR)
-    grid = classify_chain(EgoChain(ego, (), (other,) * 5, (), True), "acc", ("beta", "gamma"), x, y)
+    grid = classify(EgoChain(ego, (), (other,) * 5, (), True, "acc"), ("beta", "gamma"), x, y)
     for i, g in enumerate(y):
         for j, b in enumerate(x):
             links = (linearise(ACC(beta=b, gamma=g), V_STAR),) + (other,) * 5
@@ -233,7 +233,7 @@ def test_gamma_enlarges_the_string_stable_region_at_a_small_delay():
     for g in (0.0, 0.2, 0.4):
         mag = np.abs(t_hand(w[None, None, :], aa[..., None], bb[..., None], KAPPA, 0.1, g)).max(axis=-1)
         hand = int((mag <= 1.0 + 1e-12).sum())
-        grid = classify("acc", ("beta", "alpha"), x, y, 0, ChainParams(sigma=0.1, gamma=g))
+        grid = chart("acc", ("beta", "alpha"), x, y, 0, dict(sigma=0.1, gamma=g))
         assert (grid.classes >= 1).all()
         assert abs(int((grid.classes == 2).sum()) - hand) <= 2
         counts.append(hand)
@@ -247,7 +247,7 @@ def test_cli_point_and_chart_of_a_scenario_with_gamma(tmp_path, capsys):
     import json
     from pathlib import Path
     from sumo_vring.analysis.__main__ import main
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     text = (root / "sumo_vring" / "presets" / "fig5-atc.toml").read_text().replace('law = "atc"',
                                                                                    'law = "atc"\ngamma = 0.3')
     assert "gamma = 0.3" in text
@@ -261,5 +261,6 @@ def test_cli_point_and_chart_of_a_scenario_with_gamma(tmp_path, capsys):
     assert main(["chart", "--scenario", str(path), "--size", "11", "--out", str(tmp_path / "chart")]) == 0
     assert main(["point", "--controller", "acc", "--gamma", "0.3", "--omega", "6"]) == 0
     out = json.loads(capsys.readouterr().out.splitlines()[-1])
-    p = ChainParams()
-    assert out["gain"][0] == pytest.approx(abs(t_hand(6.0, p.alpha, p.beta, p.kappa, p.sigma, 0.3)), rel=1e-9)
+    p = P
+    assert out["gain"][0] == pytest.approx(abs(t_hand(6.0, p["alpha"], p["beta"], p["kappa"], p["sigma"], 0.3)),
+                                           rel=1e-9)
