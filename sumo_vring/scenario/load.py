@@ -15,6 +15,44 @@ from sumo_vring.scenario.parts import PRESET_PACKAGE, TABLE_KEYS, TOP_KEYS, Lead
 
 #: tables of a vehicle entry that ``<vehicle id>.<table>.<key>`` sets one key of
 SUBTABLES = ("link", "replay", "initial", "headway_to")
+#: deepest nesting of tables and arrays a scenario may have (the deepest documented key has 4 levels, e.g.
+#: ``vehicles[i].replay.file`` or ``lead.accel[i][j]``): deeper input is refused before anything recurses on it
+NESTING_MAX = 16
+#: the UTF-8 byte-order mark some editors (Excel's "CSV UTF-8", Notepad) write at the start of a file
+BOM = "\ufeff"
+
+
+def nesting_depth(value: Any) -> int:
+    """Levels of tables and arrays in a parsed TOML value (0 for a scalar), walked without recursion."""
+    depth, level = 0, [(value, 0)]
+    while level:
+        item, d = level.pop()
+        if isinstance(item, (dict, list)):
+            depth = max(depth, d + 1)
+            if depth > NESTING_MAX:
+                return depth
+            level.extend((child, d + 1) for child in (item.values() if isinstance(item, dict) else item))
+    return depth
+
+
+def parse_toml(text: str, where: str) -> dict[str, Any]:
+    """Parse TOML text (a leading byte-order mark is dropped); ``where`` names the file or ``--set`` in the
+    one-line error for invalid TOML or nesting deeper than :data:`NESTING_MAX` levels."""
+    try:
+        raw = tomllib.loads(text.removeprefix(BOM))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{where}: invalid TOML: {exc}") from None
+    except RecursionError:   # tomllib recurses once per nested array or inline table
+        raw = None
+    return _shallow(raw, where)
+
+
+def _shallow(raw: dict[str, Any] | None, where: str) -> dict[str, Any]:
+    """``raw`` if it nests at most :data:`NESTING_MAX` levels (None: too deep for the parser itself)."""
+    if raw is None or nesting_depth(raw) > NESTING_MAX:
+        raise ScenarioError(f"{where}: tables and arrays nested more than {NESTING_MAX} levels deep (no scenario "
+                            f"key nests deeper than 4)")
+    return raw
 
 
 def preset_names() -> list[str]:
@@ -38,10 +76,7 @@ def read_raw(name_or_path: str | Path) -> tuple[dict[str, Any], Path | None]:
             raise ScenarioError(f"unknown scenario {str(name_or_path)!r}: must be a TOML file or one of "
                                 f"{', '.join(names)}")
         text, base = resources.files(PRESET_PACKAGE).joinpath(f"{name_or_path}.toml").read_text(), None
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario {str(name_or_path)!r}: invalid TOML: {exc}") from None
+    raw = parse_toml(text, f"scenario {str(name_or_path)!r}")
     raw.setdefault("name", path.stem if base is not None and path.suffix == ".toml" else str(name_or_path))
     return raw, base
 
@@ -54,12 +89,16 @@ def load_scenario(name_or_path: str | Path, overrides: Iterable[str] = ()) -> Sc
     return Scenario.from_dict(raw, base_dir=base)
 
 
-def parse_value(text: str) -> Any:
-    """A --set value as TOML (numbers, booleans, arrays, quoted strings), else the bare string."""
+def parse_value(text: str, where: str = "--set") -> Any:
+    """A --set value as TOML (numbers, booleans, arrays, quoted strings), else the bare string; nesting
+    deeper than :data:`NESTING_MAX` is refused naming ``where``."""
     try:
-        return tomllib.loads(f"v = {text}")["v"]
+        raw = tomllib.loads(f"v = {text}")
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raw = None
+    return _shallow(raw, where)["v"]
 
 
 def apply_override(raw: dict[str, Any], item: str) -> None:
@@ -71,7 +110,7 @@ def apply_override(raw: dict[str, Any], item: str) -> None:
     if "=" not in item:
         raise ScenarioError(f"--set {item!r}: must be KEY=VALUE")
     key, text = (part.strip() for part in item.split("=", 1))
-    set_path(raw, key, parse_value(text))
+    set_path(raw, key, parse_value(text, f"--set {key}"))
 
 
 def set_path(raw: dict[str, Any], key: str, value: Any) -> None:

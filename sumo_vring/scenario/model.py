@@ -9,7 +9,7 @@ from typing import Any, Mapping
 
 from sumo_vring.energy import EnergyModel
 from sumo_vring.errors import ScenarioError
-from sumo_vring.scenario import validate
+import sumo_vring.scenario.validate as validate
 from sumo_vring.scenario.parts import LeadProfile, Network, Perturbation, VehicleSpec
 
 

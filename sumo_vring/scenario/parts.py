@@ -29,7 +29,7 @@ ENTRY_KEYS = ("id", "role", "law", "count", "connected", "link", "replay", "init
 #: ``collisions = ...``: end the run at the first collision, or go on and list every one
 COLLISIONS = ("stop", "report")
 #: ``history = ...``: what a vehicle's delay line holds on [-tau, 0)
-HISTORIES = ("zero", "hold", "recording")
+HISTORIES = ("zero", "hold", "recording", "law")
 #: ``initial = "recording"``: start at the recorded speed and position
 RECORDING = "recording"
 #: ``connected = "auto"``: the farthest live CHV/CAV among link.max_behind vehicles behind (sumo_vring.connectivity)
@@ -93,14 +93,15 @@ class LeadProfile:
         check_limit("lead", "sine_omega", self.sine_omega)
 
     def speed_range(self, v0: float, duration: float) -> tuple[float, float]:
-        """Bounds of the lead's prescribed speed over [0, duration] starting from v0 [m/s] (the
-        sinusoid adds at most its amplitude either way; a lead that brakes to 0 stops there)."""
+        """Bounds of the lead's prescribed speed over [0, duration] starting from v0 [m/s]: the accel pieces
+        integrated as given (a negative low bound: the pieces would drive it backwards), the sinusoid adding
+        at most its amplitude either way."""
         v, lo, hi = v0, v0, v0
         bounds = [t for t, _ in self.accel if 0.0 < t < duration] + [duration]
         t_prev, a_prev = 0.0, 0.0
         for t_end in bounds:
             a_prev = next((a for t0, a in reversed(self.accel) if t0 <= t_prev + 1e-12), 0.0)
-            v = max(0.0, v + a_prev * (t_end - t_prev))
+            v = v + a_prev * (t_end - t_prev)
             lo, hi = min(lo, v), max(hi, v)
             t_prev = t_end
         amp = self.sine_amplitude if self.sine_omega > 0.0 else 0.0
@@ -203,7 +204,7 @@ class VehicleSpec:
     candidates: tuple[str, ...] = ()  #: connected = "auto": the CHV/CAV ids it may listen to, nearest first
     replay: Any = field(default=None, compare=False)  #: replay.Recording driving this vehicle (None: its law)
     initial: InitialState | None = None   #: its state at t = 0 (None: the equilibrium placement)
-    history: str = "zero"                 #: its delay line on [-tau, 0): "zero", "hold" or "recording"
+    history: str = "zero"                 #: its delay line on [-tau, 0): "zero", "hold", "recording" or "law"
     headway_to: HeadwayTo | None = None   #: a virtual headway (None: to the vehicle ahead)
     speeds_from: tuple[str, ...] = ()     #: ids whose speeds enter its law's beta terms (): the vehicles ahead
 

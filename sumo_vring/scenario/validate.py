@@ -12,11 +12,12 @@ from __future__ import annotations
 import dataclasses
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterable, Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from controllers import registry
+from controllers.policies import SHAPES
 from controllers.validate import LIMITS, VEHICLES_MAX, check_limit
 from sumo_vring import networks
 from sumo_vring.chain import Chain
@@ -24,77 +25,27 @@ from sumo_vring.composition import expand
 from sumo_vring.connectivity import LinkSpec
 from sumo_vring.energy import EnergyModel
 from sumo_vring.errors import ScenarioError
+from sumo_vring.history import check as check_histories
 from sumo_vring.outputs import check_identifier
 from sumo_vring.replay import check_covers, load_recording
-from sumo_vring.scenario.parts import (AUTO, AUTOMATED_ROLES, BODY_KEYS, COLLISIONS, ENTRY_KEYS, HISTORIES,
+from sumo_vring.scenario.parts import (AUTO, AUTOMATED_ROLES, BODY_KEYS, COLLISIONS, HISTORIES,
                                        HUMAN_ROLES, LANE_SPEED_MAX, PRESET_PACKAGE, RECORDING, ROLES, TOP_KEYS, Body,
                                        HeadwayTo, InitialState, LeadProfile, Network, Perturbation, VehicleSpec)
+from sumo_vring.scenario.tables import build_law, checked_number, make_checked, reject_unknown, sub_table
 
 #: keys of a vehicle entry only: a [human] / [automated] default would silently apply to every vehicle
 PER_VEHICLE = ("link", "replay", "initial", "headway_to", "speeds_from")
 #: keys of a replay table
-REPLAY_KEYS = ("file", "time", "speed", "position", "start", "end", "until")
+REPLAY_KEYS = ("file", "time", "speed", "position", "acceleration", "start", "end", "until")
 
 if TYPE_CHECKING:
     from sumo_vring.scenario.model import Scenario
 
+#: range-policy keys that only some shapes use: given for another shape they would do nothing
+SHAPE_KEYS = {"kappa": ("idm",), "h_go": tuple(shape for shape in SHAPES if shape != "idm")}
+
 #: margin kept between the lead's front and the end of a straight road after the run [m]
 ROAD_END_MARGIN = 50.0
-
-
-def reject_unknown(where: str, table: Mapping[str, Any], allowed: Iterable[str]) -> None:
-    allowed = tuple(allowed)
-    for key in table:
-        if key not in allowed:
-            raise ScenarioError(f"{where}: unknown key {key!r}: allowed keys are {', '.join(allowed)}")
-
-
-def checked_number(where: str, value: Any) -> float:
-    """A top-level number checked against its LIMITS entry (``where`` = "scenario.<key>")."""
-    owner, name = where.rsplit(".", 1)
-    try:
-        check_limit(owner, name, value)
-    except ValueError as exc:
-        raise ScenarioError(str(exc)) from None
-    return float(value)
-
-
-def sub_table(raw: Mapping[str, Any], key: str) -> dict[str, Any]:
-    table = raw.get(key, {})
-    if not isinstance(table, dict):
-        raise ScenarioError(f"{key}: must be a table, got {table!r}")
-    return dict(table)
-
-
-def make_checked(cls, where: str, kwargs: dict[str, Any]):
-    fields = {f.name for f in dataclasses.fields(cls)}
-    reject_unknown(where, kwargs, sorted(fields))
-    try:
-        return cls(**kwargs)
-    except ScenarioError:
-        raise
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"{where}: {exc}") from None
-
-
-def build_law(where: str, role: str, params: dict[str, Any], group: str = "", group_keys: Iterable[str] = ()):
-    """Build the law of one vehicle from its merged parameters (law fields + policy fields); a key that
-    came from the ``[human]`` / ``[automated]`` table (``group_keys``) is reported there."""
-    name = params.pop("law", registry.default_for(role))
-    allowed_laws = registry.laws_for(role)
-    if name not in allowed_laws:
-        raise ScenarioError(f"{where}.law = {name!r}: a {role} may use {', '.join(allowed_laws)}")
-    law = registry.get(name)
-    policy_keys = law.policy_keys()
-    policy_kw = {k: params.pop(k) for k in list(params) if k in policy_keys}
-    allowed = list(law.parameters) + list(policy_keys) + list(BODY_KEYS) + list(ENTRY_KEYS)
-    from_group = {k: v for k, v in params.items() if k in set(group_keys)}
-    reject_unknown(f"{group} (law {name} of {where})", from_group, allowed)
-    reject_unknown(f"{where} ({name})", params, allowed)
-    try:
-        return registry.build(name, {k: params[k] for k in law.parameters if k in params}, policy_kw)
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"{where}: {exc}") from None
 
 
 def _expand(raw: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
@@ -112,9 +63,9 @@ def _expand(raw: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
         check_identifier(f"vehicles[{i}].id", entry["id"], ScenarioError)
         if "count" in entry:
             count = entry["count"]
-            if isinstance(count, bool) or not isinstance(count, int) or not 0 <= count <= VEHICLES_MAX - len(out):
-                raise ScenarioError(f"{where}.count = {count!r}: must be an integer in [0, {VEHICLES_MAX - len(out)}] "
-                                    f"(at most {VEHICLES_MAX} vehicles in a scenario)")
+            if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= VEHICLES_MAX - len(out):
+                raise ScenarioError(f"{where}.count = {count!r}: must be an integer in [1, {VEHICLES_MAX - len(out)}] "
+                                    f"(a group of 0 would vanish; at most {VEHICLES_MAX} vehicles in a scenario)")
             for k in range(1, count + 1):
                 item = {key: val for key, val in entry.items() if key != "count"}
                 item["id"] = f"{entry['id']}{k}"
@@ -133,6 +84,8 @@ def _apply_n_behind(raw: dict[str, Any]) -> None:
         raise ScenarioError(f"n_behind = {n!r}: must be an integer in [1, {VEHICLES_MAX}]")
     entries = raw.get("vehicles", [])
     cav = [i for i, e in enumerate(entries) if e.get("role") == "CAV" and e.get("connected")]
+    for i in cav:
+        _connected(f"vehicles[{entries[i].get('id', i)}]", entries[i]["connected"])
     if len(cav) != 1 or len(entries[cav[0]]["connected"]) != 1:
         raise ScenarioError("n_behind: needs exactly one CAV with exactly one connected vehicle")
     target = entries[cav[0]]["connected"][0]
@@ -141,7 +94,10 @@ def _apply_n_behind(raw: dict[str, Any]) -> None:
     if not tail or len(groups) != 1 or tail[0] != cav[0] + 2:
         raise ScenarioError("n_behind: the chain must be CAV, one [[vehicles]] group with count, then the "
                             "connected vehicle")
-    entries[groups[0]]["count"] = n - 1
+    if n == 1:   # the CAV's connected vehicle is right behind it: the group goes
+        del entries[groups[0]]
+    else:
+        entries[groups[0]]["count"] = n - 1
 
 
 def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
@@ -150,8 +106,8 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
     composition = _apply_composition(raw)
     if "n_behind" in raw:
         _apply_n_behind(raw)
-    name = str(raw.get("name", "scenario"))
-    name = check_identifier("scenario.name", name, ScenarioError)
+    name = check_identifier("scenario.name", _string("scenario.name", raw.get("name", "scenario")), ScenarioError)
+    description = _string("scenario.description", raw.get("description", ""))
     duration = checked_number("scenario.duration", raw.get("duration", 60.0))
     step = checked_number("scenario.step", raw.get("step", 0.01))
     v_star = checked_number("scenario.v_star", raw.get("v_star", 20.0))
@@ -189,11 +145,7 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
         if role not in ROLES:
             raise ScenarioError(f"{where}.role = {role!r}: must be one of {', '.join(ROLES)}")
         body_kw = {k: entry.pop(k) for k in BODY_KEYS if k in entry}
-        connected = entry.pop("connected", [])
-        if isinstance(connected, str):
-            connected = [connected]
-        if not isinstance(connected, list) or not all(isinstance(c, str) for c in connected):
-            raise ScenarioError(f"{where}.connected = {connected!r}: must be a vehicle id, a list of ids or 'auto'")
+        connected = _connected(where, entry.pop("connected", []))
         if len(set(connected)) != len(connected):
             dup = next(c for c in connected if connected.count(c) > 1)
             raise ScenarioError(f"{where}.connected = {connected!r}: {dup!r} is listed twice: each connected "
@@ -218,27 +170,70 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
             law = None
         else:
             group = defaults["human" if role in HUMAN_ROLES else "automated"]
-            params = {**{k: v for k, v in group.items() if k not in BODY_KEYS + ("history",)},
-                      **{k: v for k, v in entry.items() if k not in ("id", "role")}}
             body_kw = {**{k: v for k, v in group.items() if k in BODY_KEYS}, **body_kw}
-            law = build_law(where, role, params, "human" if role in HUMAN_ROLES else "automated",
-                       [k for k in group if k not in entry])
+            law = vehicle_law(where, role, entry, group)
             if history is None:
                 history = group.get("history", "hold" if initial is not None else "zero")
             history = _history(where, history)
-        if link is not None and (law is None or law.n_connected == 0):
-            readers = [n for n, i in registry.laws().items() if i.reads_behind]
-            raise ScenarioError(f"{where}.link: law {registry.name_of(law) if law else None!r} reads no vehicle "
-                                f"behind: a link needs one of {', '.join(readers)}")
-        if law is not None:
-            _check_law_fit(where, law, history, replay, speeds_from, step)
+        check_vehicle_law(where, law, link, history, replay, speeds_from, step)
         vehicles.append(VehicleSpec(id=entry["id"], role=role, law=law, body=make_checked(Body, where, body_kw),
                                     connected=tuple(connected), link=link, replay=replay, initial=initial,
                                     history=history or "zero", headway_to=headway_to, speeds_from=speeds_from))
     vehicles = _resolve_auto(vehicles, network.is_ring)
     return dict(name=name, vehicles=tuple(vehicles), network=network, lead=lead, perturbation=perturbation,
                 energy=energy, duration=duration, step=step, v_star=v_star, collisions=collisions,
-                description=str(raw.get("description", "")), source=raw, composition=composition)
+                description=description, source=raw, composition=composition)
+
+
+def _check_shape_keys(where: str, law, given: Mapping[str, str]) -> None:
+    """A range-policy key given (``given``: key -> where it was written) for a shape that does not use it."""
+    shape = getattr(getattr(law, "policy", None), "shape", None)
+    for key, written in given.items():
+        if shape is not None and shape not in SHAPE_KEYS[key]:
+            raise ScenarioError(f"{written} = {getattr(law.policy, key)!r}: only used with shape = "
+                                f"{' or '.join(map(repr, SHAPE_KEYS[key]))}, but {where} has shape = {shape!r}: "
+                                f"remove it or set the shape")
+
+
+def _connected(where: str, value: Any) -> list[str]:
+    """``connected``: a list of vehicle ids, or "auto" (a bare id is refused: the list is the documented form)."""
+    if value == AUTO:
+        return [AUTO]
+    if not isinstance(value, list) or not all(isinstance(c, str) for c in value):
+        example = f"[{value!r}]" if isinstance(value, str) else "['chv']"
+        raise ScenarioError(f"{where}.connected = {value!r}: must be a list of vehicle ids (e.g. connected = "
+                            f"{example}) or 'auto'")
+    return value
+
+
+def _string(where: str, value: Any) -> str:
+    """A key documented as a string: a number or a table is refused, not turned into text."""
+    if not isinstance(value, str):
+        raise ScenarioError(f"{where} = {value!r}: must be a string (in quotes)")
+    return value
+
+
+def vehicle_law(where: str, role: str, entry: Mapping[str, Any], group: Mapping[str, Any]):
+    """The law of a non-lead vehicle: its entry's law keys (the per-vehicle keys already taken out) over its
+    ``[human]`` / ``[automated]`` table ``group``."""
+    params = {**{k: v for k, v in group.items() if k not in BODY_KEYS + ("history",)},
+              **{k: v for k, v in entry.items() if k not in ("id", "role")}}
+    group_name = "human" if role in HUMAN_ROLES else "automated"
+    shape_keys = {k: f"{group_name}.{k}" if k not in entry else f"{where}.{k}" for k in SHAPE_KEYS if k in params}
+    law = build_law(where, role, params, group_name, [k for k in group if k not in entry])   # pops from params
+    _check_shape_keys(where, law, shape_keys)
+    return law
+
+
+def check_vehicle_law(where: str, law, link, history: str, replay, speeds_from: tuple[str, ...],
+                      step: float) -> None:
+    """The vehicle's keys that depend on its law: a link needs a law that reads behind; :func:`_check_law_fit`."""
+    if link is not None and (law is None or law.n_connected == 0):
+        readers = [n for n, i in registry.laws().items() if i.reads_behind]
+        raise ScenarioError(f"{where}.link: law {registry.name_of(law) if law else None!r} reads no vehicle "
+                            f"behind: a link needs one of {', '.join(readers)}")
+    if law is not None:
+        _check_law_fit(where, law, history, replay, speeds_from, step)
 
 
 def _history(where: str, value: Any) -> str:
@@ -288,11 +283,10 @@ def _speeds_from(where: str, value: Any, role: str) -> tuple[str, ...]:
         return ()
     if role not in AUTOMATED_ROLES:
         raise ScenarioError(f"{where}.speeds_from: only an AV or CAV law takes it, not a {role}")
-    if isinstance(value, str):
-        value = [value]
     if not isinstance(value, list) or not value or not all(isinstance(c, str) for c in value):
+        example = f" (e.g. speeds_from = [{value!r}])" if isinstance(value, str) else ""
         raise ScenarioError(f"{where}.speeds_from = {value!r}: must be a list of vehicle ids, in the order of "
-                            f"the gains")
+                            f"the gains{example}")
     if len(set(value)) != len(value):
         raise ScenarioError(f"{where}.speeds_from = {value!r}: lists a vehicle twice")
     return tuple(value)
@@ -304,14 +298,8 @@ def _check_law_fit(where: str, law, history: str, replay, speeds_from: tuple[str
     if speeds_from and len(speeds_from) != law.n_ahead:
         raise ScenarioError(f"{where}.speeds_from = {list(speeds_from)}: law {name} reads {law.n_ahead} "
                             f"vehicle(s) ahead: give exactly {law.n_ahead} id(s)")
-    if history == "recording":
-        if replay is None:
-            raise ScenarioError(f"{where}.history = 'recording': needs the vehicle's replay (its recording)")
-        need = float(law.delay) + step
-        if replay.first > -need + 1e-9:
-            raise ScenarioError(f"{where}.history = 'recording': {replay.file!r} starts {-replay.first:g} s "
-                                f"before replay.start: must cover the {need:g} s of the delay line before it "
-                                f"(a later start, or history = 'hold')")
+    if history in ("recording", "law") and replay is None:   # the data each needs: history.check
+        raise ScenarioError(f"{where}.history = {history!r}: needs the vehicle's replay (its recording)")
 
 
 def _apply_composition(raw: dict[str, Any]) -> dict[str, Any]:
@@ -356,7 +344,7 @@ def _replay(where: str, spec: Any, base_dir: Path | None, duration: float, step:
             raise ScenarioError(f"{where}.replay.file = {file!r}: must be the path of a CSV recording")
         raise ScenarioError(f"{where}.replay = {file!r}: must be the path of a CSV recording")
     names = {}
-    for key in ("time", "speed", "position"):
+    for key in ("time", "speed", "position", "acceleration"):
         if key in table:
             if not isinstance(table[key], str) or not table[key].strip():
                 raise ScenarioError(f"{where}.replay.{key} = {table[key]!r}: must be a column name")
@@ -448,6 +436,14 @@ def _check_speeds(sc: Scenario) -> None:
         if hi > min(limit, sc.network.speed):
             raise ScenarioError(f"lead: its prescribed speed reaches {hi:.3g} m/s: must stay <= "
                                 f"{min(limit, sc.network.speed):g} m/s (network.speed)")
+        pieces_lo = LeadProfile(accel=sc.lead.accel).speed_range(sc.v_star, sc.duration)[0]
+        if pieces_lo < -1e-9:
+            t_zero, t_end = _lead_stop(sc.lead.accel, sc.v_star, sc.duration)
+            raise ScenarioError(f"lead.accel = {[list(p) for p in sc.lead.accel]}: the lead's prescribed speed "
+                                f"(from v_star = {sc.v_star:g} m/s) reaches 0 m/s at t = {t_zero:.4g} s and "
+                                f"{pieces_lo:.3g} m/s by t = {t_end:.4g} s: it must stay in [0, "
+                                f"{min(limit, sc.network.speed):g}] m/s (end the braking by t = {t_zero:.4g} s or "
+                                f"shorten the run)")
         if sc.lead.sine_amplitude > 0.0 and lo < 0.0:
             raise ScenarioError(f"lead.sine_amplitude = {sc.lead.sine_amplitude:g}: the lead's speed would go "
                                 f"below 0 m/s (min {lo:.3g}): must be <= its lowest speed without the sinusoid")
@@ -462,11 +458,24 @@ def _check_speeds(sc: Scenario) -> None:
                                     f"above the lane limit {min(limit, sc.network.speed):g} m/s (network.speed)")
 
 
+def _lead_stop(accel: tuple[tuple[float, float], ...], v0: float, duration: float) -> tuple[float, float]:
+    """When the lead's speed under the accel pieces (from ``v0``) first reaches 0, and when that piece ends [s]."""
+    v, t_prev = v0, 0.0
+    bounds = [t for t, _ in accel if 0.0 < t < duration] + [duration]
+    for t_end in bounds:
+        a = next((a for t0, a in reversed(accel) if t0 <= t_prev + 1e-12), 0.0)
+        if a < 0.0 and v + a * (t_end - t_prev) < 0.0:
+            return t_prev + v / -a, t_end
+        v, t_prev = v + a * (t_end - t_prev), t_end
+    return duration, duration
+
+
 def check(sc: Scenario) -> None:
     """Cross-field checks of a built scenario: structure, speeds, and whether its road holds it."""
     _check_structure(sc)
     _check_speeds(sc)
     _check_road(sc)
+    check_histories(sc, Chain(sc, lap_length=1.0) if sc.network.is_ring else Chain(sc))
 
 
 def _check_road(sc: Scenario) -> None:
@@ -519,9 +528,8 @@ def _check_structure(sc: Scenario) -> None:
     if not sc.network.is_ring and leads != [0] and not virtual:
         raise ScenarioError("vehicles: a straight road needs exactly one role = 'lead' vehicle, listed first "
                             "(or a first vehicle with headway_to: a virtual ring)")
-    n_min = 2 if not sc.network.is_ring else 2
-    if len(ids) < n_min:
-        raise ScenarioError(f"vehicles: need at least {n_min} vehicles, got {len(ids)}")
+    if len(ids) < 2:   # a straight road: the lead and a follower; a ring: two vehicles following each other
+        raise ScenarioError(f"vehicles: need at least 2 vehicles, got {len(ids)}")
     if sc.perturbation.vehicle and sc.perturbation.vehicle not in ids:
         raise ScenarioError(f"perturbation.vehicle = {sc.perturbation.vehicle!r}: must be one of {', '.join(ids)}")
     if sc.perturbation.vehicle and sc.vehicles[ids.index(sc.perturbation.vehicle)].initial is not None:

@@ -1,0 +1,67 @@
+"""Generic checks of TOML-shaped tables, shared by the closed and the open scenario validation: unknown keys,
+bounded numbers, sub-tables, dataclasses built with one-line errors, a law built from its parameters."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Iterable, Mapping
+
+from controllers import registry
+from controllers.validate import check_limit
+from sumo_vring.errors import ScenarioError
+from sumo_vring.scenario.parts import BODY_KEYS, ENTRY_KEYS
+
+
+def reject_unknown(where: str, table: Mapping[str, Any], allowed: Iterable[str]) -> None:
+    allowed = tuple(allowed)
+    for key in table:
+        if key not in allowed:
+            raise ScenarioError(f"{where}: unknown key {key!r}: allowed keys are {', '.join(allowed)}")
+
+
+def checked_number(where: str, value: Any) -> float:
+    """A top-level number checked against its LIMITS entry (``where`` = "scenario.<key>")."""
+    owner, name = where.rsplit(".", 1)
+    try:
+        check_limit(owner, name, value)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    return float(value)
+
+
+def sub_table(raw: Mapping[str, Any], key: str) -> dict[str, Any]:
+    table = raw.get(key, {})
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{key}: must be a table, got {table!r}")
+    return dict(table)
+
+
+def make_checked(cls, where: str, kwargs: dict[str, Any]):
+    fields = {f.name for f in dataclasses.fields(cls)}
+    reject_unknown(where, kwargs, sorted(fields))
+    try:
+        return cls(**kwargs)
+    except ScenarioError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+
+
+def build_law(where: str, role: str, params: dict[str, Any], group: str = "", group_keys: Iterable[str] = ()):
+    """Build the law of one vehicle from its merged parameters (law fields + policy fields); a key that
+    came from the ``[human]`` / ``[automated]`` table (``group_keys``) is reported there."""
+    name = params.pop("law", registry.default_for(role))
+    allowed_laws = registry.laws_for(role)
+    if name not in allowed_laws:
+        raise ScenarioError(f"{where}.law = {name!r}: a {role} may use {', '.join(allowed_laws)}")
+    law = registry.get(name)
+    policy_keys = law.policy_keys()
+    policy_kw = {k: params.pop(k) for k in list(params) if k in policy_keys}
+    allowed = list(law.parameters) + list(policy_keys) + list(BODY_KEYS) + list(ENTRY_KEYS)
+    from_group = {k: v for k, v in params.items() if k in set(group_keys)}
+    reject_unknown(f"{group} (law {name} of {where})", from_group, allowed)
+    reject_unknown(f"{where} ({name})", params, allowed)
+    try:
+        return registry.build(name, {k: params[k] for k in law.parameters if k in params}, policy_kw)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
