@@ -8,7 +8,8 @@ It is not a measurement: three vehicles of this project's own model (a prescribe
 with alpha = 0.3 1/s, beta = 0.6 1/s, sigma = 0.45 s and a power limit of 10 W/kg, a human driver with the
 Appendix OVM) drive 70 s on the array engine at 100 Hz from equilibrium at 20 m/s; their speeds and
 positions are then degraded like field data by sumo_vring.synthetic (10 Hz, 12 drop-outs of 0.2-0.7 s,
-speed noise 0.05 m/s, GPS-like position noise 0.2 m, seed 7) and written on a clock that starts at
+speed noise 0.05 m/s, GPS-like position noise 0.2 m, an IMU-like acceleration with noise 0.02 m/s^2,
+seed 7) and written on a clock that starts at
 3600 s, with positions from an arbitrary origin, to 3 decimals. docs/real-data.md replays, compares and
 identifies against it.
 """
@@ -49,10 +50,11 @@ def table() -> str:
     r = simulate(truth_scenario(), engine="array")
     cols: dict[str, np.ndarray] = {}
     for i, vid in enumerate(VEHICLES):
-        g = degrade(r.time, r.speed[:, i], r.position[:, i], DEGRADATION, stream=i)
+        g = degrade(r.time, r.speed[:, i], r.position[:, i], DEGRADATION, stream=i, accel=r.accel[:, i])
         cols["time_s"] = g["time"] + CLOCK
         cols[f"{vid}_speed_mps"] = g["speed"]
         cols[f"{vid}_position_m"] = g["position"] + ORIGIN
+        cols[f"{vid}_accel_mps2"] = g["accel"]
     lines = ["# synthetic recording made by sumo-vring's own model (tools/make_realdata_demo.py): not a measurement",
              ",".join(cols)]
     data = np.column_stack(list(cols.values()))

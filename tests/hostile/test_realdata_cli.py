@@ -80,8 +80,18 @@ SET_CASES = [
     ("replay-until-on-lead", "realdata-demo", ["lead.replay.until=5"], r"vehicles\[lead\]\.replay\.until"),
     ("replay-file-empty", "realdata-demo", ['cav.replay.file=""'], r"replay\.file"),
     ("replayed-initial-speed", "realdata-demo", ["cav.initial={speed=20.0}"], r"vehicles\[cav\]\.initial\.speed"),
-    ("recorded-history-too-short", "realdata-demo", ["cav.replay.start=3600.2", "lead.replay.start=3600.2",
-                                                     "hv.replay.start=3600.2"], r"history = 'recording'"),
+    # history = "law" reads the recorded states from sigma (0.6 s = 60 steps) before the law starts: 0.2 s are not
+    ("law-history-too-short", "realdata-demo", ["cav.replay.start=3600.2", "lead.replay.start=3600.2",
+                                                "hv.replay.start=3600.2", "cav.replay.until=0", 'cav.history="law"'],
+     r"vehicles\[cav\]\.history = 'law': needs 0\.6 s of 'cav''s recording before replay\.start.* has 0\.2 s"),
+    # "recording" with a delay between steps reads a_rec(t) from t = (f - 1) dt: one row before the start
+    ("recorded-history-too-short", "realdata-demo", ["cav.replay.start=3600", "lead.replay.start=3600",
+                                                     "hv.replay.start=3600", "cav.replay.until=0", "cav.sigma=0.605"],
+     r"vehicles\[cav\]\.history = 'recording'.*from t = -0\.005 s \(0\.005 s before replay\.start"),
+    ("law-history-unreplayed", "fig5-atc", ['cav.history="law"'], r"vehicles\[cav\]\.history = 'law'.*replay"),
+    ("history-unknown-word", "realdata-demo", ['cav.history="measured"'], r"vehicles\[cav\]\.history.*'law'"),
+    ("replay-acceleration-column", "realdata-demo", ['cav.replay.acceleration="imu"'],
+     r"vehicles\[cav\]\.replay\.acceleration = 'imu'"),
     ("recording-too-short", "realdata-demo", ["duration=70"], r"covers .*: must reach duration = 70 s"),
     ("initial-as-default", "realdata-demo", ['human.initial="recording"'], r"human\.initial"),
 ]
@@ -109,7 +119,7 @@ def demo_run(tmp_path_factory) -> Path:
     """A run folder of the worked example (array engine)."""
     top = tmp_path_factory.mktemp("demo")
     proc = subprocess.run([sys.executable, str(ROOT / "run_scenario.py"), "realdata-demo", "--engine", "array",
-                           "--no-plots", "--out", str(top)], capture_output=True, text=True, timeout=300)
+                           "--no-plots", "--out", str(top)], capture_output=True, text=True, timeout=harness.HANG)
     assert proc.returncode == 0, proc.stderr
     return top / "realdata-demo"
 
@@ -122,6 +132,19 @@ def cmpdir(workdir: Path, demo_run: Path) -> Path:
     (workdir / "broken").mkdir()
     (workdir / "broken" / "trajectories.csv").write_bytes(b"\x00\xff garbage\n1,2\n")
     (workdir / "garbage.csv").write_bytes(b"\x89PNG\r\n\x00\x00")
+    # issue 20 section 3: a corrupt trajectories.csv, a corrupt summary.json, energy coefficients that are not
+    (workdir / "corrupt").mkdir()
+    (workdir / "corrupt" / "trajectories.csv").write_text("time,id\n1,2,3\nx\n")
+    text = (demo_run / "trajectories.csv").read_text().splitlines()
+    for name, lines in (("ragged", text[:50] + ["0.5,cav,AV,1.0"] + text[50:60]),
+                        ("notnumber", text[:40] + [text[40].replace(",cav,", ",cav,").split(",", 1)[0] + ",cav,AV,abc"
+                                                    + "," * (text[0].count(",") - 3)] + text[41:60])):
+        (workdir / name).mkdir()
+        (workdir / name / "trajectories.csv").write_text("\n".join(lines) + "\n")
+    for name, summary in (("badsummary", '{"settings": {"energy": '), ("badenergy", '{"settings": {"energy": "x"}}'),
+                          ("nosettings", "[1, 2]")):
+        shutil.copytree(demo_run, workdir / name)
+        (workdir / name / "summary.json").write_text(summary)
     return workdir
 
 
@@ -141,6 +164,28 @@ COMPARE_CASES = [
     ("window-reversed", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--window", "10", "5"], r"--window"),
     ("window-after-run", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--window", "100", "200"], r"--window"),
     ("out-is-file", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--out", "a_file"], r"--out"),
+    # issue 20 section 3: readers of a run folder name the file and the line
+    ("trajectories-corrupt", ["corrupt", "rec.csv", "--vehicle", "cav", *COLUMNS],
+     r"corrupt/trajectories\.csv': line 1: missing columns position, speed, accel, headway"),
+    ("trajectories-ragged", ["ragged", "rec.csv", "--vehicle", "cav", *COLUMNS],
+     r"ragged/trajectories\.csv': line 51: 4 fields, the header has 10"),
+    ("trajectories-not-a-number", ["notnumber", "rec.csv", "--vehicle", "cav", *COLUMNS],
+     r"notnumber/trajectories\.csv': line 41: position = 'abc': not a number"),
+    ("summary-corrupt", ["badsummary", "rec.csv", "--vehicle", "cav", *COLUMNS],
+     r"badsummary/summary\.json': cannot read"),
+    ("summary-energy-not-a-table", ["badenergy", "rec.csv", "--vehicle", "cav", *COLUMNS],
+     r"badenergy/summary\.json': settings\.energy = \"x\": must be a table"),
+    ("summary-not-a-table", ["nosettings", "rec.csv", "--vehicle", "cav", *COLUMNS],
+     r"nosettings/summary\.json': has no settings table"),
+    ("headway-column", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--headway", "gap"], r"--headway = 'gap'"),
+    ("acceleration-column", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--acceleration", "imu"],
+     r"--acceleration = 'imu'"),
+    ("derivative-unknown", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--derivative", "spline"],
+     r"--derivative 'spline'"),
+    ("savgol-window-even", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--derivative", "savgol",
+                            "--savgol-window", "10"], r"--savgol-window 10: must be an odd number"),
+    ("savgol-order-too-high", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--derivative", "savgol",
+                               "--savgol-window", "5", "--savgol-order", "5"], r"--savgol-order 5"),
 ]
 
 
@@ -169,12 +214,18 @@ IDENTIFY_CASES = [
     ("time-column", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", "--recording", str(DEMO_CSV),
                      "--time", "clock"], r"--time = 'clock'"),
     ("start-late", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha", *FIT[:-1], "9999"], r"--start"),
+    # only what the law uses: the demo's ACC has a linear range policy, which has no kappa
+    ("fit-unused-kappa", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha,kappa", *FIT],
+     r"--fit 'kappa': not a number vehicles\[cav\] \(acc, shape linear\) uses"),
+    ("fit-index-out-of-range", ["ccc", "--vehicle", "cav", "--fit", "betas[7]", *FIT], r"--fit 'betas\[7\]'"),
+    ("fit-list-whole", ["ccc", "--vehicle", "cav", "--fit", "betas", *FIT], r"--fit 'betas'.*name an entry, betas\[0\]"),
 ]
 
 
 def test_an_interrupted_fit_says_so_and_writes_nothing(workdir):
+    # the signal comes once the fit is under way (more CPU used than three start-ups: harness.working)
     res = harness.interrupt("identify", ["realdata-demo", "--vehicle", "cav", "--fit", "alpha,beta", *FIT], workdir,
-                            signal.SIGINT, after=3.0)
+                            signal.SIGINT)
     harness.assert_one_line(res, r"interrupted: nothing written", code=130)
     assert sorted(p.name for p in workdir.iterdir()) == ["a_file", "out"]
 
@@ -193,3 +244,43 @@ def test_the_analysis_refuses_acceleration_feedback_out_of_range(workdir):
     path.write_text(text)
     assert_refused("analysis", ["point", "--scenario", str(path), "--omega", "0.5"],
                    r"ATC\.gamma = 1\.5: must be in \[0, 1\] s", workdir)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# issue 20 section 3: recordings as Excel writes them, and large ones
+def test_a_recording_with_a_byte_order_mark_is_read_as_without(cmpdir):
+    (cmpdir / "bom.csv").write_bytes(b"\xef\xbb\xbf" + DEMO_CSV.read_bytes())
+    plain = harness.run("compare", "run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--out", "f1", cwd=cmpdir)
+    bom = harness.run("compare", "run", "bom.csv", "--vehicle", "cav", *COLUMNS, "--out", "f2", cwd=cmpdir)
+    assert plain.returncode == bom.returncode == 0, bom.stderr
+    assert bom.stdout == plain.stdout
+    # in a replay table too (the header's first name is 'time_s', not '\ufefftime_s')
+    (cmpdir / "bom.csv").write_bytes(b"\xef\xbb\xbf" + b"time,speed\n0,20\n100,20\n")
+    res = harness.run("run", "fig1c", "--out", "out2", "--no-plots", "--set", "duration=10", "--set",
+                      f'lead.replay="{cmpdir / "bom.csv"}"', cwd=cmpdir)
+    assert res.returncode == 0, res.stderr
+
+
+def test_a_large_replay_csv_is_read_with_a_bounded_footprint(tmp_path):
+    """3e6 rows (about 60 MB) with an unused column: read into float arrays, not Python rows. Measured: the
+    reader's peak is about twice the file (numpy's loadtxt holds the columns it reads); it was 25 times."""
+    import numpy as np
+    path = tmp_path / "big.csv"
+    n = 3_000_000
+    t = np.arange(n) * 0.01
+    with path.open("w") as fh:
+        fh.write("time,speed,note\n")
+        np.savetxt(fh, np.column_stack([t, 20.0 + np.sin(t), np.zeros(n)]), fmt="%.2f,%.3f,%d")
+    size = path.stat().st_size
+    assert size > 50e6
+    code = ("import resource, sys\n"
+            "from sumo_vring.replay import load_recording\n"
+            "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+            f"rec = load_recording({str(path)!r})\n"
+            "peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+            "print(rec.time.size, (peak - base) * 1024)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=1800, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    rows, grown = map(float, proc.stdout.split())
+    assert rows == n
+    assert grown < 3.0 * size, (grown / 1e6, size / 1e6)   # the old reader: ~25 x the file
