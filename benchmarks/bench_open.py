@@ -43,7 +43,7 @@ from sumo_vring.networks import NETCONVERT_OPTIONS, netconvert_binary  # noqa: E
 from sumo_vring.open.command import sumo_command  # noqa: E402
 from sumo_vring.open.loop import OpenLoop  # noqa: E402
 from sumo_vring.open.network import HIGHWAY_DIR, STEM  # noqa: E402
-from sumo_vring.open.scenario import load_open  # noqa: E402
+from sumo_vring.scenario.open import load_open  # noqa: E402
 
 #: the filled main road: one vehicle per lane every SPACING m at FILL_SPEED (OVM equilibrium ~25 m/s there)
 SPACING, FILL_SPEED, LANES = 52.0, 25.0, 3

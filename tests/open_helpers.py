@@ -63,10 +63,13 @@ def closed_as_open(preset, folder: Path, duration: float, overrides=()) -> tuple
         "<configuration>\n  <input>\n"
         f'    <net-file value="{run.road.net_file}"/>\n    <route-files value="chain.rou.xml"/>\n'
         "  </input>\n  <processing>\n"
+        '    <step-method.ballistic value="true"/>\n'
         '    <insertion-checks value="none"/>\n    <time-to-teleport value="-1"/>\n'
         '    <collision.action value="warn"/>\n    <collision.mingap-factor value="0"/>\n'
         "  </processing>\n</configuration>\n")
-    toml = [f'name = "{sc.name}-open"', f"duration = {duration}", f"step = {sc.step}", "[sumo]",
+    # the open run takes exactly duration / step SUMO steps and records the state before each: one step more
+    # records the closed run's states at t = 0 .. duration
+    toml = [f'name = "{sc.name}-open"', f"duration = {duration + sc.step!r}", f"step = {sc.step}", "[sumo]",
             'config = "chain.sumocfg"', "[lead]", f"accel = {[list(p) for p in sc.lead.accel]}"]
     for (role, law, behind, a_min, a_max, history), ids in groups.items():
         toml += ["[[types]]", f"ids = {_toml_value(ids)}", f'role = "{role}"']

@@ -61,7 +61,7 @@ def _range_scenario():
     raw = {"name": "v2x-range", "duration": 50.0, "v_star": 20.0,
            "lead": {"accel": [[0.0, 1.0], [5.0, 0.0], [20.0, -1.0], [25.0, 0.0]]},
            "vehicles": [{"id": "lead", "role": "lead"},
-                        {"id": "cav", "role": "CAV", "law": "atc", "connected": "chv",
+                        {"id": "cav", "role": "CAV", "law": "atc", "connected": ["chv"],
                          "link": {"range": 140.0, "period": 0.1, "timeout": 0.3}},
                         {"id": "hv", "role": "HV", "count": 3}, {"id": "chv", "role": "CHV"}]}
     return Scenario.from_dict(raw)

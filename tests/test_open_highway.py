@@ -15,7 +15,7 @@ import highway_waves  # noqa: E402
 
 from sumo_vring.open.command import sumo_command  # noqa: E402
 from sumo_vring.open.loop import OpenLoop  # noqa: E402
-from sumo_vring.open.scenario import load_open  # noqa: E402
+from sumo_vring.scenario.open import load_open  # noqa: E402
 
 PRESETS = ROOT / "sumo_vring" / "open" / "presets"
 

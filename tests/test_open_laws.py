@@ -15,7 +15,7 @@ import pytest
 from sumo_vring.loop import simulate
 from sumo_vring.open.command import sumo_command
 from sumo_vring.open.loop import OpenLoop
-from sumo_vring.open.scenario import LOOKAHEAD, load_open
+from sumo_vring.scenario.open import LOOKAHEAD, load_open
 from sumo_vring.scenario import load_scenario
 
 from open_helpers import assert_same_as_closed, closed_as_open

@@ -17,7 +17,7 @@ from open_helpers import assert_same_as_closed, closed_as_open  # noqa: E402
 from sumo_vring.loop import simulate  # noqa: E402
 from sumo_vring.open.command import sumo_command  # noqa: E402
 from sumo_vring.open.loop import OpenLoop  # noqa: E402
-from sumo_vring.open.scenario import load_open  # noqa: E402
+from sumo_vring.scenario.open import load_open  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -160,11 +160,13 @@ def test_run_scenario_writes_open_outputs_inside_out(two_lane, tmp_path: Path) -
                            str(out), "--set", "duration=20", "--fcd", "--emissions"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     folder = out / "twolane"
-    assert sorted(p.name for p in folder.iterdir()) == ["emissions.xml", "fcd.xml", "summary.json",
+    # SUMO's own records (issue 17): its log, statistics and collision outputs, beside ours
+    assert sorted(p.name for p in folder.iterdir()) == ["collisions.xml", "emissions.xml", "fcd.xml",
+                                                         "statistics.xml", "summary.json", "sumo.log",
                                                          "trajectories.csv"]
     assert sorted(p.name for p in two_lane.iterdir()) == before
     header = (folder / "trajectories.csv").read_text().splitlines()[0]
-    assert header.endswith(",mode,lane,edge")
+    assert header.endswith(",mode,lane,edge,vtype")
     summary = json.loads((folder / "summary.json").read_text())
     assert set(summary["types"]) == {"bg", "car", "cav"}
     for row in summary["types"].values():
@@ -205,7 +207,8 @@ def test_followers_from_lane_lists_equal_sumos_get_follower(two_lane) -> None:
             seen["found"] += len(found)
             return mine
 
-    sc = load_open(two_lane / "open.toml", ["duration=100"])
+    # the lane rule found anew every step (pick = "lane", follow = false): a walk per CAV and step
+    sc = load_open(two_lane / "open.toml", ["duration=100", "cav.connected.pick=lane", "cav.connected.follow=false"])
     res = Checked(sc).run(sumo_command(sc, None))
     assert res.status == "ok"
     assert seen["walks"] > 500 and seen["found"] > 500 and seen["asked SUMO"] < 0.5 * seen["found"], seen

@@ -25,12 +25,12 @@ ROOT = Path(__file__).resolve().parents[1]
 DURATION = 140
 ARGS = ["highway-onramp", "--penetration", "0", "0.2", "--seeds", "2", "--set", f"duration={DURATION}",
         "--no-progress"]
-FIGURES = ("timespace_p0.0.png", "timespace_p0.2.png", "travel_time.png", "energy_per_km.png")
+FIGURES = ("timespace_p0.0.png", "timespace_p0.2.png", "travel_time.png", "energy_per_km.png", "tradeoff.png")
 
 
 def _study(out: Path, *extra: str) -> subprocess.CompletedProcess:
     proc = subprocess.run([sys.executable, "-m", "sumo_vring.study", *ARGS, "--out", str(out), *extra],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return proc
 
@@ -48,8 +48,16 @@ def study(tmp_path_factory) -> Path:
     return out
 
 
+def _driven(path: Path) -> list[dict[str, str]]:
+    """The rows of the driven points (without the configuration as written)."""
+    return [r for r in _rows(path) if r["setting"] != "as-written"]
+
+
 def test_table_has_a_row_per_point_with_the_columns(study):
-    rows = _rows(study / CSV_NAME)
+    everything = _rows(study / CSV_NAME)
+    assert [(r["setting"], r["penetration"], r["seed"]) for r in everything[:2]] == [("as-written", "", "1"),
+                                                                                      ("as-written", "", "2")]
+    rows = everything[2:]
     assert [(r["penetration"], r["seed"]) for r in rows] == [("0.0", "1"), ("0.0", "2"), ("0.2", "1"), ("0.2", "2")]
     for col in ("status", "collisions", "teleports", "throughput_veh_h", "mean_travel_time_s", "speed_std",
                 "energy_per_km", "vehicles", "arrived", "cav_share", "vehicles_human", "vehicles_cav",
@@ -82,7 +90,8 @@ def _count(path: Path) -> float:
 
 def test_throughput_is_the_downstream_detectors_count(study):
     for r in _rows(study / CSV_NAME):
-        folder = study / RUNS / f"p{r['penetration']}-s{r['seed']}"
+        folder = study / RUNS / (f"p{r['penetration']}-s{r['seed']}" if r["penetration"] else
+                                 f"as-written-s{r['seed']}")
         assert float(r["throughput_veh_h"]) == pytest.approx(_count(folder / "detectors.xml"), rel=1e-12)
 
 
@@ -90,10 +99,10 @@ def test_a_point_is_the_scenario_with_that_share_and_seed(study, tmp_path):
     """The point (0.2, seed 2) run here by hand: roles.cav, roles.seed and SUMO's --seed."""
     from sumo_vring.open.command import sumo_command
     from sumo_vring.open.loop import OpenLoop
-    from sumo_vring.open.scenario import load_open
+    from sumo_vring.scenario.open import load_open
     sc = load_open("highway-onramp", [f"duration={DURATION}", "roles.cav=0.2", "roles.seed=2"])
     res = OpenLoop(sc, record=False).run(sumo_command(sc, tmp_path, extra=("--seed", "2")))
-    row = _rows(study / CSV_NAME)[3]
+    row = _driven(study / CSV_NAME)[3]
     kept = study / RUNS / "p0.2-s2" / "detectors.xml"
     intervals = [[el.attrib for el in ET.parse(f).getroot().iter("interval")] for f in (tmp_path / "detectors.xml", kept)]
     assert intervals[0] == intervals[1] and len(intervals[0]) == 9 * 3     # (the header comment has the date)
@@ -104,22 +113,36 @@ def test_a_point_is_the_scenario_with_that_share_and_seed(study, tmp_path):
     assert float(row["energy_per_km"]) == pytest.approx(total, rel=1e-12)
 
 
-def test_summary_is_mean_and_std_over_the_seeds(study):
+#: Student t quantile t_{0.975, 1} (two-sided 95 %, one degree of freedom), from any t table
+T_975_DF1 = 12.7062047
+
+
+def test_summary_is_mean_std_and_95_interval_over_the_seeds(study):
     rows = _rows(study / CSV_NAME)
     summary = _rows(study / SUMMARY_NAME)
-    assert [s["penetration"] for s in summary] == ["0.0", "0.2"]
+    assert [(s["setting"], s["penetration"]) for s in summary] == [("as-written", ""), ("", "0.0"), ("", "0.2")]
     for s in summary:
-        mine = [r for r in rows if r["penetration"] == s["penetration"]]
+        mine = [r for r in rows if r["penetration"] == s["penetration"] and r["setting"] == s["setting"]]
         assert s["runs"] == s["ok_runs"] == "2"
-        for m in ("energy_per_km", "throughput_veh_h", "speed_std", "mean_travel_time_s"):
+        metrics = ("throughput_veh_h", "mean_travel_time_s", "stopped_vehicles", "travel_time_through_s")
+        if s["setting"] != "as-written":
+            metrics += ("energy_per_km", "speed_std")
+        for m in metrics:
+            if any(r[m] == "" for r in mine):           # e.g. no through trip finished in a run
+                assert s[f"{m}_ci95"] == "" or len([r for r in mine if r[m] != ""]) > 1
+                continue
             vals = [float(r[m]) for r in mine]
             assert float(s[f"{m}_mean"]) == pytest.approx(np.mean(vals), rel=1e-12)
-            assert float(s[f"{m}_std"]) == pytest.approx(np.std(vals, ddof=1), rel=1e-9, abs=1e-12)
+            std = np.std(vals, ddof=1)
+            assert float(s[f"{m}_std"]) == pytest.approx(std, rel=1e-9, abs=1e-12)
+            # 95 % Student t interval over 2 seeds: t_{0.975, 1} std / sqrt(2)
+            assert float(s[f"{m}_ci95"]) == pytest.approx(T_975_DF1 * std / math.sqrt(2), rel=1e-6, abs=1e-12)
 
 
 def test_figures_are_written_and_runs_keep_only_aggregates(study):
     for name in FIGURES:
         assert (study / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    assert len(list((study / RUNS).iterdir())) == 6           # 2 x (as written, 0, 0.2)
     for folder in (study / RUNS).iterdir():
         assert sorted(p.name for p in folder.iterdir()) == ["aggregates.npz", "detectors.xml", "result.json"]
         assert sum(p.stat().st_size for p in folder.iterdir()) < 200_000        # no trajectories on disk
@@ -136,7 +159,7 @@ def test_same_inputs_give_the_same_table(study, tmp_path):
         assert (tmp_path / "inline" / name).read_bytes() == (study / name).read_bytes(), name
     before = (study / CSV_NAME).read_bytes()
     again = _study(study, "--workers", "2")                                  # resumed: nothing to run
-    assert "(0 computed, 4 resumed, 0 not ok)" in again.stdout
+    assert "(0 computed, 6 resumed, 0 not ok)" in again.stdout
     assert (study / CSV_NAME).read_bytes() == before
 
 
@@ -149,7 +172,7 @@ def test_road_of_the_shipped_highway():
     assert road.starts[0] == 0 and 2466 < road.starts[1] < 2475 and 2790 < road.starts[2] < 2810
     assert road.detectors == ("down_0", "down_1", "down_2") and road.detector_files == ("detectors.xml",)
     with pytest.raises(ValueError, match=r"--road up,down: no connection from edge 'up' to 'down'"):
-        road_of(plan.scenarios[0.1], ["up", "down"])
+        road_of(plan.scenarios[("", 0.1)], ["up", "down"])
 
 
 def test_throughput_of_a_detector_file():
@@ -180,13 +203,13 @@ def test_an_interrupted_study_keeps_its_finished_points_and_resumes(tmp_path):
     out = tmp_path / "out"
     with pytest.raises(KeyboardInterrupt):
         run_study(plan, out, executor=_StopAfter(3))
-    assert sorted(p.name for p in (out / RUNS).iterdir()) == ["p0.0-s1", "p0.0-s2", "p0.5-s1"]
+    assert sorted(p.name for p in (out / RUNS).iterdir()) == ["as-written-s1", "as-written-s2", "p0.0-s1"]
     assert len(_rows(out / CSV_NAME)) == 3 and not (out / "travel_time.png").exists()
     assert not [p for p in out.rglob(".*")], "temporary files left"
     res = run_study(plan, out, executor=InlineExecutor())
-    assert res.computed == 1 and len(_rows(out / CSV_NAME)) == 4 and (out / "travel_time.png").exists()
+    assert res.computed == 3 and len(_rows(out / CSV_NAME)) == 6 and (out / "travel_time.png").exists()
     fresh = run_study(plan, tmp_path / "fresh", executor=InlineExecutor())
-    assert fresh.computed == 4
+    assert fresh.computed == 6
     assert (tmp_path / "fresh" / CSV_NAME).read_bytes() == (out / CSV_NAME).read_bytes()
 
 
@@ -199,4 +222,100 @@ def test_interrupted_command_says_what_it_kept(tmp_path, monkeypatch, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"sumo_vring.study: interrupted: 1 finished run kept in {tmp_path / 'o'}: re-run the same "
                    f"command to resume"]
-    assert Point(0.0, 1).name == "p0.0-s1" and (tmp_path / "o" / RUNS / "p0.0-s1").is_dir()
+    assert Point(None, 1).name == "as-written-s1" and (tmp_path / "o" / RUNS / "as-written-s1").is_dir()
+    assert Point(0.0, 1).name == "p0.0-s1" and Point(0.1, 2, "g3").name == "g3-p0.1-s2"
+
+
+def test_the_configuration_as_written_is_plain_sumo(study, tmp_path):
+    """as-written-s1 against ``sumo -c`` of the shipped files run here (SUMO's own step, Krauss, seed 1, the
+    study's end time): the same trips, arrivals and travel times (from SUMO's tripinfo output, parsed here)."""
+    import shutil
+    from sumo_vring.engines.sumo import sumo_binary
+    net = tmp_path / "net"                       # a copy: its detector file writes next to itself
+    shutil.copytree(ROOT / "networks" / "highway-onramp", net)
+    trips = tmp_path / "trips.xml"
+    proc = subprocess.run([sumo_binary(False), "-c", str(net / "highway-onramp.sumocfg"), "--seed", "1", "--end",
+                           str(float(DURATION)), "--tripinfo-output", str(trips),
+                           "--tripinfo-output.write-unfinished", "true", "--no-step-log", "true"],
+                          capture_output=True, text=True, timeout=1800)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    infos = list(ET.parse(trips).getroot().iter("tripinfo"))
+    done = [float(t.get("duration")) for t in infos if float(t.get("arrival")) >= 0]
+    row = _rows(study / CSV_NAME)[0]
+    assert row["setting"] == "as-written" and row["seed"] == "1"
+    assert int(row["vehicles"]) == len(infos) and int(row["arrived"]) == len(done) > 0
+    assert float(row["mean_travel_time_s"]) == pytest.approx(np.mean(done), rel=1e-12)
+    assert int(row["stopped_vehicles"]) == sum(1 for t in infos if int(t.get("waitingCount")) > 0)
+    assert row["energy_per_km"] == "" and row["cav_share"] == "0.0"
+
+
+def test_trip_columns_by_route_class():
+    from sumo_vring.study.point import trip_columns
+    road = prepare("highway-onramp", [0.1], 1, ["duration=20"]).road
+    text = ('<tripinfos>'
+            '<tripinfo id="a" departLane="up_0" arrivalLane="down_1" arrival="100" duration="90" timeLoss="10" '
+            'waitingCount="0" routeLength="3500"><emissions fuel_abs="200000" CO2_abs="600000"/></tripinfo>'
+            '<tripinfo id="b" departLane="up_2" arrivalLane="down_2" arrival="130" duration="110" timeLoss="30" '
+            'waitingCount="2" routeLength="3500"><emissions fuel_abs="300000" CO2_abs="900000"/></tripinfo>'
+            '<tripinfo id="c" departLane="ramp_0" arrivalLane="down_0" arrival="120" duration="60" timeLoss="5" '
+            'waitingCount="1" routeLength="1000"><emissions fuel_abs="100000" CO2_abs="300000"/></tripinfo>'
+            '<tripinfo id="d" departLane="up_1" arrivalLane="" arrival="-1" duration="-1" timeLoss="4" '
+            'waitingCount="0" routeLength="2000"><emissions fuel_abs="100000" CO2_abs="200000"/></tripinfo>'
+            '</tripinfos>')
+    c = trip_columns(text, road)
+    assert (c["trips_through"], c["travel_time_through_s"], c["time_loss_through_s"]) == (2, 100.0, 20.0)
+    assert (c["trips_onramp"], c["travel_time_onramp_s"], c["time_loss_onramp_s"]) == (1, 60.0, 5.0)
+    assert (c["trips_offramp"], c["travel_time_offramp_s"]) == (0, None)
+    assert c["stopped_vehicles"] == 2
+    # 700 g of fuel and 2000 g of CO2 over 10 km (every trip, the unfinished one with its distance so far)
+    assert c["fuel_g_per_km"] == pytest.approx(70.0) and c["co2_g_per_km"] == pytest.approx(200.0)
+
+
+def test_leaving_times_from_records():
+    from sumo_vring.study.point import leaving_throughput, leaving_times
+    rows = {"time": np.array([0, 0, 1, 1, 2, 2, 3], dtype=float),
+            "id": np.array(["a", "b", "a", "b", "b", "c", "c"]),
+            "edge": np.array(["down", "up", "down", "down", "x", "down", "down"])}
+    # a: last on down at 1, gone afterwards (arrived); b: down at 1, then on x (moved on); c: still there at 3
+    assert leaving_times(rows, "down", 3.0) == [1.0, 1.0]
+    assert leaving_throughput([1.0, 1.0], 3.0) == pytest.approx(2 * 3600 / 3)
+    assert leaving_throughput([1.0, 2.5], 3.0, warmup=2.0) == pytest.approx(1 * 3600 / 1)
+
+
+def test_a_network_without_detectors_finds_its_road_and_counts_vehicles_leaving(tmp_path):
+    """The shipped highway's net and routes without its detector file: the road is found (the longest path of
+    the widest, fastest edges) and the throughput is the vehicles leaving its last edge; every vehicle of the
+    shipped demand ends its route there, so that is the arrivals per hour."""
+    net = ROOT / "networks" / "highway-onramp"
+    (tmp_path / "bare.toml").write_text(
+        f'duration = 150.0\nstep = 0.1\n[sumo]\nnet = "{net / "highway-onramp.net.xml"}"\n'
+        f'routes = "{net / "highway-onramp.rou.xml"}"\n'
+        '[[types]]\nvtype = "human"\nrole = "HV"\nlaw = "ovm"\nsafety = "sumo"\n'
+        '[[types]]\nvtype = "cav"\nrole = "CAV"\nlaw = "acc"\nsafety = "sumo"\n[roles]\ncav = 0.0\n')
+    plan = prepare(tmp_path / "bare.toml", [0.0], 1)
+    assert plan.road.edges == ("up", "acc", "down") and plan.road.detectors == ()
+    assert plan.road.merges == ("acc",)
+    out = tmp_path / "out"
+    run_study(plan, out, executor=InlineExecutor())
+    for r in _rows(out / CSV_NAME):
+        assert int(r["arrived"]) > 0
+        assert float(r["throughput_veh_h"]) == pytest.approx(int(r["arrived"]) * 3600 / 150.0, rel=0.01)
+    assert json.loads((out / "study.json").read_text())["throughput"].startswith("vehicles leaving edge down")
+
+
+def test_a_grid_over_the_cav_type_crosses_penetrations_and_runs_the_baseline_once(tmp_path):
+    plan = prepare("highway-onramp", [0, 0.5], 1, ["duration=20"], grid=["cav.h_go=40,55", "cav.beta_b=0.1"])
+    assert [a.key for a in plan.axes] == ["cav.h_go", "cav.beta_b"]
+    assert [p.name for p in plan.points] == ["as-written-s1", "g0-p0.0-s1", "g0-p0.5-s1", "g1-p0.5-s1"]
+    for tag, h_go in (("g0", 40), ("g1", 55)):
+        law = plan.scenario_of(Point(0.5, 1, tag)).cav_type().law
+        assert (law.policy.h_go, law.beta_b) == (h_go, 0.1)
+    out = tmp_path / "out"
+    run_study(plan, out, executor=InlineExecutor())
+    rows = _rows(out / CSV_NAME)
+    assert [(r["setting"], r["cav.h_go"], r["penetration"]) for r in rows] == [
+        ("as-written", "", ""), ("g0", "40", "0.0"), ("g0", "40", "0.5"), ("g1", "55", "0.5")]
+    assert sorted(p.name for p in out.glob("timespace_*.png")) == ["timespace_g0-p0.0.png", "timespace_g0-p0.5.png",
+                                                                    "timespace_g1-p0.5.png"]
+    assert (out / "tradeoff.png").read_bytes()[:4] == b"\x89PNG"
+    assert json.loads((out / "study.json").read_text())["grid"] == {"cav.h_go": ["40", "55"], "cav.beta_b": ["0.1"]}

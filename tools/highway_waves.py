@@ -297,7 +297,7 @@ def run_preset(name: str, overrides: list[str]):
     sys.path.insert(0, str(ROOT))
     from sumo_vring.open.command import sumo_command
     from sumo_vring.open.loop import OpenLoop
-    from sumo_vring.open.scenario import load_open
+    from sumo_vring.scenario.open import load_open
 
     path = Path(name) if name.endswith(".toml") else ROOT / "sumo_vring" / "open" / "presets" / f"{name}.toml"
     sc = load_open(path, overrides)

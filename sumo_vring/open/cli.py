@@ -13,13 +13,15 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 from sumo_vring.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_command
 from sumo_vring.errors import ScenarioError
 from sumo_vring.outputs import OutputRoot, check_out, run_folder
 
 PROG = "run_scenario.py"
+#: one scenario as the front door read it: (raw, base, kind)
+Reading = tuple[dict[str, Any], Path | None, str]
 
 
 def parser() -> argparse.ArgumentParser:
@@ -37,43 +39,67 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def open_given(argv: Sequence[str] | None) -> bool:
-    """Whether the command line names an open scenario (then :func:`main` runs it)."""
-    from sumo_vring.open.scenario import peek_is_open
+def read_all(names: Sequence[str]) -> list[Reading] | ScenarioError:
+    """Every scenario read once by the front door (:func:`sumo_vring.scenario.reader.read_scenario`), or the
+    first error (raised later, inside the command's one-line error handling)."""
+    from sumo_vring.scenario.reader import read_scenario
     try:
-        args, _ = parser().parse_known_args(argv)
-    except SystemExit:
-        return False
-    return any(peek_is_open(name) for name in args.scenarios)
+        return [read_scenario(name) for name in names]
+    except ScenarioError as exc:
+        return exc
 
 
 def run_one(sc, root: OutputRoot, *, fcd: bool, emissions: bool, gui: bool = False) -> str:
+    """Run one open scenario into ``root/<name>/``: a first line saying what the scenario changes in the user's
+    configuration (when it changes anything), SUMO's messages in the run folder's log, one line when SUMO
+    reported collisions, emergency stops or brakings, and the closing line."""
     from sumo_vring.open import export
     from sumo_vring.open.command import gui_api, sumo_command
     from sumo_vring.open.loop import OpenLoop
+    from sumo_vring.open.records import safety_line, safety_records
 
+    if sc.changes:
+        print(f"{sc.name}: {'; '.join(sc.changes)}", flush=True)
     with run_folder(root, sc.name) as folder:
         loop = OpenLoop(sc, api=gui_api() if gui else None)
-        res = loop.run(sumo_command(sc, folder, fcd=fcd, emissions=emissions, gui=gui))
+        cmd = sumo_command(sc, folder, fcd=fcd, emissions=emissions, gui=gui)
+        res = loop.run(cmd)   # SUMO's messages: in the run folder's sumo.log
+        res.safety = safety_records(folder, cmd, res.vehicle_types)
+        res.sumo_args = relative_to(cmd[1:], folder)
         export.write_trajectories(res, folder / "trajectories.csv")
         energy = None
         if emissions:
             energy = export.emission_energy(folder / "emissions.xml",
                                             {vt: st.mass for vt, st in res.types.items()}, sc.step)
         export.write_summary(res, folder / "summary.json", energy)
-    note = "" if res.status == "ok" else f"  ** {res.status.upper()} at t = {res.steps_run * sc.step:.2f} s **"
+    line = safety_line(sc.name, res.safety)
+    if line:
+        print(line, flush=True)
+    note = "" if res.status == "ok" else f"  ** {res.status.upper()} at t = {sc.begin + res.steps_run * sc.step:.2f} s **"
     print(f"{sc.name}: {res.status}, {res.steps_run} steps in {res.wall_time:.2f} s -> {root.path / sc.name}{note}",
           flush=True)
     return res.status
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def relative_to(args: Sequence[str], folder: Path) -> list[str]:
+    """``args`` with the (temporary) run folder's paths made relative to it, so that the summary names the
+    files of the final folder and two identical runs record identical arguments."""
+    prefix = str(folder) + os.sep
+    return [a.replace(prefix, "") for a in args]
+
+
+def main(argv: Sequence[str] | None = None, read: Sequence[Reading] | ScenarioError | None = None) -> int:
+    """Run open scenarios; ``read``: the scenarios already read by the front door (:func:`read_all`), else
+    they are read here."""
     args = parser().parse_args(argv)
     done: list[str] = []
 
     def body() -> int:
-        from sumo_vring.open.scenario import load_open, peek_is_open
-        closed = [n for n in args.scenarios if not peek_is_open(n)]
+        from sumo_vring.scenario.open import open_from_raw
+        readings = read_all(args.scenarios) if read is None else read
+        if isinstance(readings, ScenarioError):
+            raise readings
+        closed = [n for n, (_, _, kind) in zip(args.scenarios, readings) if kind != "open"]
         if closed:
             raise ScenarioError(f"scenario {closed[0]!r} is a closed scenario: run open scenarios ([sumo] table) "
                                 f"and closed ones in separate commands")
@@ -82,7 +108,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             raise ScenarioError("--gui: no display (DISPLAY is not set): run headless without --gui, or under "
                                 "xvfb-run")
-        scenarios = [load_open(name, args.overrides) for name in args.scenarios]
+        scenarios = [open_from_raw(raw, base, args.overrides) for raw, base, _ in readings]
         names = [sc.name for sc in scenarios]
         if len(set(names)) != len(names):
             raise ScenarioError(f"scenario {next(n for n in names if names.count(n) > 1)!r} given twice")

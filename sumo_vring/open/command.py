@@ -4,18 +4,27 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sumo_vring.open.scenario import OpenScenario
+from sumo_vring.scenario.open import OpenScenario
+
+#: the files of SUMO's own records that every run with a folder writes (unless the user names them)
+LOG_FILE = "sumo.log"                #: every SUMO message, warning and error (--log)
+STATISTICS_FILE = "statistics.xml"   #: --statistic-output: totals, collisions, emergency stops and brakings
+COLLISIONS_FILE = "collisions.xml"   #: --collision-output: every collision with both vehicles' types
 
 
 def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, emissions: bool = False,
                  extra: tuple[str, ...] = (), gui: bool = False) -> list[str]:
-    """The SUMO command line: the user's configuration, our step and the ballistic update, every output file
-    (the configuration's own too) redirected into ``folder``. ``gui``: sumo-gui, started at once and closed at
-    the end (run it through TraCI: :func:`gui_api`)."""
+    """The SUMO command line: the user's configuration as it is, the scenario's step and end when they differ
+    from it (``sc.changes`` says so), every output file (the configuration's and ``[sumo] args``'s) redirected
+    into ``folder``, SUMO's log, statistics and collision records there (docs/open-world.md). The integration
+    method stays the configuration's. ``gui``: sumo-gui, started at once and closed at the end (run it through
+    TraCI: :func:`gui_api`). Without a folder every output goes to the null device and warnings are off."""
     from sumo_vring.engines.sumo import sumo_binary
     from sumo_vring.open.files import additional_copies, redirected_outputs
+    from sumo_vring.scenario.sumo_options import given, redirected_args
 
     f = sc.sumo
+    user = given(f.args) | set(extra_names(extra))
     cmd = [sumo_binary(gui)]
     if gui:
         cmd += ["--start", "--quit-on-end"]
@@ -23,15 +32,40 @@ def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, em
     adds = additional_copies(f.additional, folder)
     if adds:
         cmd += ["-a", ",".join(adds)]
-    cmd += ["--step-length", repr(sc.step), "--step-method.ballistic", "true", "--no-step-log", "true",
-            "--no-warnings", "true"]
+    own_step = f.step_length
+    if own_step is None or sc.step != own_step:
+        cmd += ["--step-length", repr(sc.step)]
+    end = sc.begin + sc.duration
+    if f.end is None or end != f.end:
+        cmd += ["--end", repr(end)]
+    ours: list[tuple[str, str]] = [("no-step-log", "true")]
+    if folder is None:
+        ours += [("no-warnings", "true")]
+    else:
+        ours += [("log", str(folder / LOG_FILE)), ("statistic-output", str(folder / STATISTICS_FILE)),
+                 ("collision-output", str(folder / COLLISIONS_FILE))]
+        if fcd:
+            ours += [("fcd-output", str(folder / "fcd.xml")), ("device.fcd.period", repr(sc.step))]
+        if emissions:
+            ours += [("emission-output", str(folder / "emissions.xml")), ("device.emissions.probability", "1")]
+    taken = set(user)
     if f.config:
-        cmd += redirected_outputs(f.config, folder)
-    if folder is not None and fcd:
-        cmd += ["--fcd-output", str(folder / "fcd.xml"), "--device.fcd.period", repr(sc.step)]
-    if folder is not None and emissions:
-        cmd += ["--emission-output", str(folder / "emissions.xml"), "--device.emissions.probability", "1"]
-    return cmd + list(f.args) + list(extra)
+        configured = redirected_outputs(f.config, folder)
+        for name, value in zip(configured[::2], configured[1::2]):
+            if name[2:] not in taken:
+                cmd += [name, value]
+                taken.add(name[2:])
+    if {"log", "message-log", "error-log"} & taken:   # the user's logs replace ours
+        ours = [(n, v) for n, v in ours if n != "log"]
+    for name, value in ours:
+        if name not in taken:
+            cmd += [f"--{name}", value]
+    return cmd + redirected_args(f.args, folder) + list(extra)
+
+
+def extra_names(extra: tuple[str, ...]) -> list[str]:
+    """The option names of extra command-line items (a benchmark's or study's own options)."""
+    return [x.lstrip("-").split("=", 1)[0] for x in extra if x.startswith("--")]
 
 
 def gui_api():

@@ -1,10 +1,11 @@
-"""Outputs of an open run: ``trajectories.csv`` (the closed mode's columns plus ``lane`` and ``edge``) and
+"""Outputs of an open run: ``trajectories.csv`` (the closed mode's columns plus ``lane``, ``edge`` and ``vtype``) and
 ``summary.json`` (with ``types``: per SUMO vType its vehicles, mean travel time, mean speed, stops, the paper's
 energy per km and, with ``--emissions``, SUMO's emission energy per km), written atomically."""
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -12,32 +13,76 @@ from typing import Any
 
 import numpy as np
 
+from sumo_vring import csvtext
 from sumo_vring.atomic import atomic_write
 from sumo_vring.export import COLUMNS, versions
 from sumo_vring.open.result import OpenResult
 
-OPEN_COLUMNS = COLUMNS + ("lane", "edge")
+OPEN_COLUMNS = COLUMNS + ("lane", "edge", "vtype")
 DIGITS = 13
+
+
+NUMBERS = ("time", "position", "speed", "accel_cmd", "accel", "headway", "energy")
+TEXTS = ("id", "role", "mode", "lane", "edge", "vtype")
+#: rows formatted at a time
+BLOCK_ROWS = 200_000
 
 
 def _fmt(x: float) -> str:
     return "" if x != x else f"{x:.{DIGITS}g}"
 
 
+def _csv_fields(values: list[str]) -> list[str]:
+    """Text fields as ``csv.writer`` writes them in a row (QUOTE_MINIMAL, "\\n" line ends), each asked of
+    csv.writer itself (a lone empty field it would quote stays empty, as within a row)."""
+    buffer = io.StringIO()
+    w = csv.writer(buffer, lineterminator="\n")
+    out = []
+    for v in values:
+        if v == "":
+            out.append("")
+            continue
+        buffer.seek(0)
+        buffer.truncate()
+        w.writerow([v])
+        out.append(buffer.getvalue()[:-1])
+    return out
+
+
+def _block(r: dict[str, np.ndarray], lo: int, hi: int) -> bytes:
+    """Rows lo .. hi - 1 of trajectories.csv: numbers as ``%.13g`` ("" for NaN), csvtext's writers."""
+    numbers = np.stack([np.asarray(r[k][lo:hi], dtype=float) for k in NUMBERS], axis=-1)
+    tables, codes = [], []
+    for k in TEXTS:
+        values, inverse = np.unique(np.asarray(r[k][lo:hi], dtype=object).astype(str), return_inverse=True)
+        tables.append(_csv_fields(values.tolist()))
+        codes.append(np.asarray(inverse).reshape(-1))
+    spec = [0, -1, -2, 1, 2, 3, 4, 5, 6, -3, -4, -5, -6]
+    if csvtext.use_compiled(hi - lo):
+        first = np.cumsum([0] + [len(t) for t in tables[:-1]])
+        texts = np.stack([c + f for c, f in zip(codes, first)], axis=-1)
+        return csvtext.rows_compiled(numbers, texts, [x for t in tables for x in t], spec)
+    text = [csvtext.strings(t) for t in tables]
+    fields = []
+    for k in spec:
+        if k >= 0:
+            fields.append(csvtext.g13(numbers[:, k]))
+        else:
+            (chars, size), code = text[-1 - k], codes[-1 - k]
+            fields.append((chars[code], size[code]))
+    return csvtext.rows(fields)
+
+
 def write_trajectories(res: OpenResult, path: Path) -> Path:
-    """One row per listed vehicle per step, in the order SUMO inserted them."""
+    """One row per listed vehicle per step, in the order SUMO inserted them (the text ``csv.writer`` wrote
+    from ``_fmt`` per value, built a block of rows at a time by :mod:`sumo_vring.csvtext`)."""
     r = res.rows
 
     def write(handle) -> None:
-        w = csv.writer(handle, lineterminator="\n")
-        w.writerow(OPEN_COLUMNS)
+        handle.write(",".join(OPEN_COLUMNS) + "\n")
         n = r["time"].size if r else 0
-        numeric = {k: [_fmt(x) for x in r[k].tolist()] for k in
-                   ("time", "position", "speed", "accel_cmd", "accel", "headway", "energy")} if n else {}
-        for i in range(n):
-            w.writerow([numeric["time"][i], r["id"][i], r["role"][i], numeric["position"][i], numeric["speed"][i],
-                        numeric["accel_cmd"][i], numeric["accel"][i], numeric["headway"][i], numeric["energy"][i],
-                        r["mode"][i], r["lane"][i], r["edge"][i]])
+        for lo in range(0, n, BLOCK_ROWS):
+            handle.write(_block(r, lo, min(n, lo + BLOCK_ROWS)).decode())
     return atomic_write(path, write)
 
 
@@ -71,17 +116,24 @@ def summary(res: OpenResult, emissions: dict[str, float] | None = None) -> dict[
         types[vt] = row
     return {
         "scenario": sc.name, "description": sc.description, "mode": "open", "status": res.status,
-        "collisions": res.collisions, "teleports": res.teleports,
-        "feedback_missing_s": res.feedback_missing_s, "types": types,
-        "settings": {"engine": "sumo", "duration": sc.duration, "step": sc.step, "steps_run": res.steps_run,
+        "collisions": res.collisions, "teleports": res.teleports, "sumo_safety": res.safety,
+        "feedback_missing_s": res.feedback_missing_s, "connected_time_s": res.connected_time_s,
+        "connected_live": res.connected_live(), "connected_live_share": res.connected_live_share(), "types": types,
+        "settings": {"engine": "sumo", "begin": sc.begin, "duration": sc.duration, "step": sc.step,
+                     "steps_run": res.steps_run, "changed": list(sc.changes),
+                     "step_method": "ballistic" if sc.sumo.ballistic else "euler", "record": sc.record,
+                     "derived_cav_vtypes": dict(sc.derived_cav),
                      "sumo_config": sc.sumo.config, "sumo_net": sc.sumo.net, "sumo_args": res.sumo_args,
                      "max_vehicles": res.max_vehicles,
                      "energy": {"a_r": sc.energy.a_r, "c_r": sc.energy.c_r},
                      "roles": None if sc.roles is None else {"seed": sc.roles.seed, "cav": sc.roles.cav},
                      "types": [{"vtype": t.vtype, "ids": list(t.ids), "role": t.role, "law": t.law_name,
-                                "safety": t.safety, "lane_change": t.lane_change, "history": t.history,
+                                "members": list(t.members), "safety": t.safety, "lane_change": t.lane_change,
+                                "history": t.history, "speed_limit": t.speed_limit,
                                 "connected": {"behind": t.connected.behind, "ids": list(t.connected.ids),
-                                              "range": t.connected.range if np.isfinite(t.connected.range) else None},
+                                              "range": t.connected.range if np.isfinite(t.connected.range) else None,
+                                              "pick": t.connected.pick, "follow": t.connected.follow,
+                                              "at_least": t.connected.at_least},
                                 "a_min": t.body.a_min, "a_max": t.body.a_max} for t in sc.types]},
         "versions": versions(), "source": sc.source,
     }

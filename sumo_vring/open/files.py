@@ -1,7 +1,8 @@
 """Keeping every file SUMO writes inside the run folder.
 
 A user's configuration may ask SUMO for outputs (``<output>`` options such as ``tripinfo-output``, logs) and
-its additional files may declare detectors or meandata with a ``file`` attribute; SUMO would write them beside
+its additional files may declare detectors or meandata with a ``file`` attribute (a timedEvent ``dest``, a
+calibrator ``output``); SUMO would write them beside
 the user's files. :func:`redirected_outputs` gives the command-line options that send each configured output
 to the run folder under its own base name, and :func:`additional_copies` rewrites, into the run folder, a
 copy of each additional file that writes something (the user's files are only read). Without a run folder
@@ -14,8 +15,9 @@ import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-#: configuration options (besides every ``*-output``) whose value is a file SUMO writes
-WRITTEN = {"log", "message-log", "error-log", "netstate-dump", "full-output", "output-file"}
+#: attributes of additional-file elements that name a file SUMO writes (detectors and meandata: file,
+#: timedEvent: dest, calibrators: output)
+WRITING_ATTRIBUTES = ("file", "dest", "output")
 
 
 def _target(folder: Path | None, value: str) -> str:
@@ -23,14 +25,17 @@ def _target(folder: Path | None, value: str) -> str:
 
 
 def redirected_outputs(config: str, folder: Path | None) -> list[str]:
-    """``--<option> <run folder>/<name>`` for every output file the configuration asks for."""
+    """``--<option> <run folder>/<name>`` for every output file the configuration asks for (every option that
+    writes a file by SUMO's own option list: :func:`sumo_vring.scenario.sumo_options.writes_file`)."""
+    from sumo_vring.scenario.sumo_options import lookup, writes_file
     root = ET.parse(config).getroot()
     out: list[str] = []
     for section in root:
         for el in section:
             tag, value = el.tag, el.get("value", "")
-            if value and (tag.endswith("-output") or tag in WRITTEN):
-                out += [f"--{tag}", _target(folder, value)]
+            opt = lookup(tag)
+            if value and opt is not None and writes_file(opt):
+                out += [f"--{opt.name}", _target(folder, value)]
     return out
 
 
@@ -42,12 +47,13 @@ def additional_copies(files: tuple[str, ...], folder: Path | None) -> list[str]:
     out = []
     for i, file in enumerate(files):
         tree = ET.parse(file)
-        writers = [el for el in tree.getroot().iter() if el.get("file")]
+        writers = [(el, a) for el in tree.getroot().iter() for a in WRITING_ATTRIBUTES
+                   if el.get(a) and not (a == "file" and el.tag == "include")]
         if not writers:
             out.append(file)
             continue
-        for el in writers:
-            el.set("file", os.devnull if folder is None else Path(el.get("file")).name)
+        for el, a in writers:
+            el.set(a, os.devnull if folder is None else Path(el.get(a)).name)
         where = folder if folder is not None else cache_dir()
         copy = where / f"input-{i}-{Path(file).name}"
         tree.write(copy, encoding="utf-8", xml_declaration=True)

@@ -1,7 +1,8 @@
 """The open-world stepping loop over libsumo: SUMO keeps the network, demand and lane changing; we drive the
 longitudinal motion of the vehicles the scenario's ``[[types]]`` designate.
 
-Each step k (t_k = k dt after the first SUMO step):
+SUMO is stepped exactly ``sc.n_steps`` times; snapshot k is the state after its k-th step, at t_k = begin + k dt
+(the state before the next one). Each step k:
 
 1. arrived vehicles are dropped (their slot freed, their totals added to their vType's);
 2. departed vehicles get a slot: their type (by id, else by vType; with ``[roles]`` an HV becomes a CAV with the
@@ -15,16 +16,21 @@ Each step k (t_k = k dt after the first SUMO step):
    v_ahead = v);
    A law reading M > 1 vehicles ahead (ccc, ctc) walks the leader chain (each vehicle's ``getLeader`` once per
    step) while the m-th rear is within LOOKAHEAD of the own front; a missing one counts at the own speed;
-4. connected vehicles behind: ``behind = N`` (or a list of positions) walks ``getFollower`` on the CAV's lane
-   each step (answered from the lanes' vehicle lists while the follower is on the same lane, see
-   :meth:`OpenLoop._behind`), and a term is live while its vehicle exists within ``range`` m (rear to rear); the others' gains
-   drop out (``registry.mask_behind``: "partial"; none live: the registered fallback, ATC -> ACC) and
-   ``feedback_missing_s`` grows by dt;
+   a type with ``headway_transition`` > 0 has its laws read the headway with each jump (cut-in, cut-out)
+   absorbed and decaying (:mod:`sumo_vring.open.cut_in`); the collision check and the records keep h;
+4. connected vehicles behind: ``behind = N`` (or a list of positions) chooses them by the type's
+   ``connected.pick`` and follows them by id (:mod:`sumo_vring.open.partners`; the lane rule walks
+   ``getFollower`` on the CAV's lane, :meth:`sumo_vring.engines.adapter.Walks.followers`); a term is live while
+   its vehicle is behind within ``range`` m (rear to rear along the road); the others' gains drop out
+   (``registry.mask_behind``: "partial"; none live: the registered fallback, ATC -> ACC) and
+   ``feedback_missing_s`` grows by dt (``connected_time_s`` by dt for every such vehicle);
 5. each type's law is called once with the arrays of all its vehicles (once per live pattern, and for a law
    with a state once per cohort departed in the same step: its state from ``init_state`` at the departure,
    then ``accel(state=)`` and ``update`` every step as in the closed loop), the commands go through the delay line
-   and ``saturate`` (eq. dyn), and ``setSpeed(v + a dt)`` (the ballistic update moves the vehicle by
-   dt (v_k + v_{k+1}) / 2, as in the closed mode); a ``lead`` type follows the ``[lead]`` profile from its
+   and ``saturate`` (eq. dyn), and ``setSpeed(v + a dt)`` (SUMO's ballistic update moves the vehicle by
+   dt (v_k + v_{k+1}) / 2, as in the closed mode; its Euler update, the default, by dt v_{k+1}: the
+   configuration's choice); with ``speed_limit = "lane"`` each vehicle's law has the v_max min(law's, lane's,
+   vType's) (:meth:`OpenLoop._drive_capped`); a ``lead`` type follows the ``[lead]`` profile from its
    departure, without delay or saturation;
    a law with acceleration feedback (acc, ccc, atc with ``gamma`` != 0: u += gamma a_1) is called after the
    others, once the realised accelerations over [t_k, t_k+1) of every driven vehicle are known (every delay
@@ -39,27 +45,65 @@ Each step k (t_k = k dt after the first SUMO step):
 
 from __future__ import annotations
 
+import dataclasses
+import os
+import sys
+import tempfile
 import time as _time
+from contextlib import contextmanager
 from collections import deque
 from itertools import repeat
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
 from controllers import registry
 from controllers.base import reads_accel_ahead
 from sumo_vring.dynamics import saturate, split_delay
+from sumo_vring.engines.adapter import SumoCalls, Walks, collision_record, headway
+from sumo_vring.open.cut_in import transition
+from sumo_vring.open.partners import Partners, RoadBehind
 from sumo_vring.open.result import OpenResult, TypeStats
-from sumo_vring.open.scenario import LOOKAHEAD, RANGE_MAX, OpenScenario, OpenType
-from sumo_vring.open.slots import EdgeOf, Slots, SumoCalls
+from sumo_vring.open.slots import EdgeOf, Slots
+from sumo_vring.scenario.open import LOOKAHEAD, RANGE_MAX, OpenScenario, OpenType
+from sumo_vring.scenario.sumo_files import is_sumo_error, sumo_error
 
-#: a follower found in its lane's vehicle list farther than this asks SUMO's getFollower instead [m]
-SAME_LANE_GAP = 500.0
 #: speed below which a vehicle counts as stopped [m/s] (a stop: a fall below it from above it)
 STOP_SPEED = 0.1
 #: commanded and realised speeds differing by more than this count as a clamped step [m/s]
 CLAMP_TOL = 1e-6
 SPEED_MODE_FREE, SPEED_MODE_SAFE = 0, 31
+
+
+@contextmanager
+def captured_stderr() -> Iterator[Any]:
+    """File descriptor 2 into a temporary file while SUMO runs in-process: libsumo prints SUMO's warnings and
+    errors there (besides ``--log``, which SUMO flushes only at exit); the caller reads SUMO's reason for an
+    error from it. Restored before any error is reported."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as capture:
+        try:
+            os.dup2(capture.fileno(), 2)
+            yield capture
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+#: the colour of a derived CAV vType (RGBA)
+DERIVED_CAV_COLOUR = (255, 0, 0, 255)
+
+
+def vtype_index(types) -> dict[str, int]:
+    """SUMO vType -> index of its [[types]] entry: every member of an entry naming a vTypeDistribution, and
+    an entry naming the vType itself (which wins over its distribution's)."""
+    out: dict[str, int] = {}
+    for i, t in enumerate(types):
+        for m in t.members:
+            out.setdefault(m, i)
+    for i, t in enumerate(types):
+        if t.vtype:
+            out[t.vtype] = i
+    return out
 
 
 class OpenLoop:
@@ -71,7 +115,7 @@ class OpenLoop:
         self.api, self.sc, self.record, self.time_steps = api, sc, record, time_steps
         self.dt = sc.step
         self.types = sc.types
-        self.by_vtype = {t.vtype: i for i, t in enumerate(sc.types) if t.vtype}
+        self.by_vtype = vtype_index(sc.types)
         self.by_id = {vid: i for i, t in enumerate(sc.types) for vid in t.ids}
         self.cav_index = next((i for i, t in enumerate(sc.types) if t.role == "CAV"), None)
         self.rng = np.random.default_rng(sc.roles.seed) if sc.roles is not None else None
@@ -82,26 +126,56 @@ class OpenLoop:
         self.walks_behind = any(t.law is not None and t.law.n_connected and t.connected.behind for t in sc.types)
         self.masked: dict[tuple[int, tuple[bool, ...]], Any] = {}
         self.states: dict[int, np.ndarray] = {}           # per stateful type: its state rows by slot
-        self.lead_cache: dict[str, tuple[str, float]] = {}
-        # this step's lanes and lane vehicle lists (rearmost first, with each vehicle's index)
-        self.lane_of: dict[str, str] = {}
-        self.lane_order: dict[str, tuple[tuple[str, ...], dict[str, int]]] = {}
-        self.follow_cache: dict[float, dict[str, tuple[str, float]]] = {}   # per lookahead, this step
         self.len_gap: dict[str, tuple[float, float]] = {}   # minGap, length per vehicle in the network
         self.edge_of = EdgeOf(api)
         self.roles = np.array([t.role for t in sc.types] + [""], dtype=object)   # by type index (-1: "")
         # by type index: whether its law feeds back the acceleration ahead (gamma != 0)
         self.feedback = np.array([t.law is not None and reads_accel_ahead(t.law) for t in sc.types], dtype=bool)
         self._fn = SumoCalls(api)
+        self.capped: dict[tuple[int, float], Any] = {}    # (type, v_max) -> its law with that v_max
+        self.vtype_speed: dict[str, float] = {}           # vType -> maxSpeed
+        self.type_speed: dict[str, float] = {}            # driven vehicle -> its vType's maxSpeed
+        self.speed_capped = np.array([t.law is not None and t.speed_limit == "lane" for t in sc.types] + [False])
+        self.record_all = sc.record == "all"
+        self.walks = Walks(self._fn, self.len_gap)   # this step's leader and follower walks (the adapter's)
+        # per type index: headway_transition T [s] (0: off), and this step's headways for the laws (None: h)
+        self.tau = np.array([t.headway_transition for t in sc.types] + [0.0], dtype=float)
+        self.h_law: np.ndarray | None = None
+        self.conn_k: dict[str, int] = {}          # per vehicle with connected terms: the last step counted
+        self.conn_time: dict[str, float] = {}     # ... and its time with them in the network [s]
+        self.partners = Partners(RoadBehind(api, self._fn), self._lane_walk, self._is_cav, lambda: self.index,
+                                 self._length_of)
+
+    def _lane_walk(self, vid: str, positions: tuple[int, ...], last: int, rng: float, look: float) -> list[str]:
+        return self._behind(vid, positions, last, rng, look, self.walks.follow_cache.setdefault(look, {}))
+
+    def _is_cav(self, vid: str) -> bool:
+        i = self.index.get(vid)
+        return i is not None and self.roles[self.slots.type[self.slot_list[i]]] == "CAV"
+
+    def _length_of(self, vid: str) -> float:
+        lg = self.len_gap.get(vid)
+        return lg[1] if lg is not None else self._fn.length(vid)
 
     # ------------------------------------------------------------------------------------------------------
     def _classify(self, vid: str, vtype: str) -> int:
+        """The [[types]] index of a departing vehicle (-1: none): by id, else by its vType (a distribution's
+        member belongs to the distribution's entry unless it has its own); with ``[roles]`` an HV/CHV becomes a
+        CAV with its vType's rate (one seeded draw per departing vehicle of such a type) and gets the CAV vType
+        (the declared one, or the copy of its own vType derived at start: :meth:`_derive_cav_types`)."""
         i = self.by_id.get(vid, self.by_vtype.get(vtype, -1))
         if self.rng is not None and i >= 0 and self.types[i].role in ("HV", "CHV") and not self.types[i].ids:
-            if self.rng.random() < self.sc.roles.cav:
+            if self.rng.random() < self.sc.roles.rate(vtype, self.types[i].vtype):
                 i = self.cav_index
-                self.api.vehicle.setType(vid, self.types[i].vtype)
+                self.api.vehicle.setType(vid, self.sc.derived_cav.get(vtype, self.types[i].vtype))
         return i
+
+    def _derive_cav_types(self) -> None:
+        """The CAV vTypes the SUMO files do not declare: a copy of each convertible human vType under its
+        derived id (``sc.derived_cav``), coloured red so that sumo-gui tells them apart."""
+        for human, cav in self.sc.derived_cav.items():
+            self.api.vehicletype.copy(human, cav)
+            self.api.vehicletype.setColor(cav, DERIVED_CAV_COLOUR)
 
     def _depart(self, vid: str, k: int, t: float) -> None:
         api, sl = self.api, self.slots
@@ -128,6 +202,12 @@ class OpenLoop:
             sl.delay.d[j], sl.delay.f[j] = d[0], f[0]
             self.new.append(j)
         self.vtype_of[vid] = vtype
+        self.all_vtypes[vid] = vtype
+        if sl.driven[j]:
+            top = self.vtype_speed.get(vtype)
+            if top is None:
+                top = self.vtype_speed[vtype] = api.vehicletype.getMaxSpeed(vtype)
+            self.type_speed[vid] = top
         if vtype not in self.stats:
             self.stats[vtype] = TypeStats(mass=api.vehicletype.getMass(vtype))
         self.stats[vtype].vehicles += 1
@@ -150,6 +230,8 @@ class OpenLoop:
         self.slots.driven[j] = False
         self.slots.free.append(j)
         self.len_gap.pop(vid, None)
+        self.type_speed.pop(vid, None)
+        self.partners.forget(vid)
         return True
 
     def _drop(self, gone: set[str]) -> None:
@@ -168,73 +250,8 @@ class OpenLoop:
     # ------------------------------------------------------------------------------------------------------
     def _behind(self, vid: str, positions: tuple[int, ...], last: int, rng: float, look: float,
                 cache: dict[str, tuple[str, float]]) -> list[str]:
-        """The vehicles at ``positions`` behind ``vid`` on its lane (1 = its follower; ``last`` the farthest)
-        within ``rng`` m rear to rear, "" for each that does not exist: SUMO's ``getFollower(x, look)`` walked
-        ``last`` times, answered from the lane's vehicle list while the follower is on the same lane (see
-        :meth:`_lane_order`; the gap with SUMO's own arithmetic, (pos - pos_f) - length - minGap_f, equal bit
-        for bit), by getFollower itself (once per vehicle and step: ``cache``) for the rearmost vehicle of a
-        lane (its follower may be upstream) or a gap beyond SAME_LANE_GAP or ``look``."""
-        fn, len_gap, lane_of, lane_order = self._fn, self.len_gap, self.lane_of, self.lane_order
-        cur, dist = vid, 0.0
-        chain: list[str] = []
-        while len(chain) < last:
-            lane = lane_of.get(cur)
-            if lane is None:
-                lane = lane_of[cur] = fn.get_lane(cur)
-            order = lane_order.get(lane)
-            if order is None:
-                order = self._lane_order(lane)
-            on, where = order
-            i = where.get(cur, 0)
-            p_cur = None
-            while i > 0 and len(chain) < last:   # along the lane: the next vehicle back in its list
-                f = on[i - 1]
-                own, other = len_gap.get(cur), len_gap.get(f)
-                if own is None or other is None:
-                    break
-                if p_cur is None:
-                    p_cur = fn.lane_position(cur)
-                p_f = fn.lane_position(f)
-                gap = p_cur - p_f - own[1] - other[0]
-                if gap > SAME_LANE_GAP or gap > look:
-                    break
-                dist += gap + other[0] + other[1]
-                if dist > rng:
-                    return [chain[n - 1] if n <= len(chain) else "" for n in positions]
-                chain.append(f)
-                cur, p_cur, i = f, p_f, i - 1
-            if len(chain) >= last:
-                break
-            got = cache.get(cur)
-            if got is None:
-                got = cache[cur] = fn.get_follower(cur, look)
-            nxt = got[0] if got else ""
-            if not nxt:
-                break
-            lg = len_gap.get(nxt)
-            mg, ln = lg if lg is not None else (fn.min_gap(nxt), fn.length(nxt))
-            dist += got[1] + mg + ln
-            if dist > rng:
-                break
-            chain.append(nxt)
-            cur = nxt
-        return [chain[n - 1] if n <= len(chain) else "" for n in positions]
-
-    def _lane_order(self, lane: str) -> tuple[tuple[str, ...], dict[str, int]]:
-        """A lane's vehicles this step, rearmost first (``getLastStepVehicleIDs``), and each one's index."""
-        on = self._fn.lane_vehicles(lane) if lane else ()
-        order = self.lane_order[lane] = (on, {x: i for i, x in enumerate(on)})
-        return order
-
-    def _leader_of(self, vid: str) -> tuple[str, float]:
-        """SUMO's leader of ``vid`` within LOOKAHEAD and its gap (the follower's minGap omitted), ("", -1)
-        when none; once per vehicle and step."""
-        got = self.lead_cache.get(vid)
-        if got is None:
-            got = self._fn.get_leader(vid, LOOKAHEAD)
-            got = (got[0], got[1]) if got and got[0] else ("", -1.0)
-            self.lead_cache[vid] = got
-        return got
+        """The lane rule's walk behind ``vid``: :meth:`sumo_vring.engines.adapter.Walks.followers`."""
+        return self.walks.followers(vid, positions, last, rng, look, cache)
 
     def _further_ahead(self, d_ids: list[str], sel: np.ndarray, h: np.ndarray, v: np.ndarray, own: np.ndarray,
                        n_ahead: int) -> list[np.ndarray]:
@@ -243,42 +260,92 @@ class OpenLoop:
         that does not exist there counts at the vehicle's own speed (its speed term vanishes, as for the
         nearest on a free road)."""
         out = np.repeat(own[None, :], n_ahead - 1, axis=0)
-        index, len_gap = self.index, self.len_gap
+        index = self.index
         for r, i in enumerate(sel):
             if h[i] >= LOOKAHEAD:
                 continue
-            cur, dist = self._leader_of(d_ids[i])[0], h[i]
-            for m in range(n_ahead - 1):
-                nxt, gap = self._leader_of(cur)
-                if not nxt:
-                    break
-                mg, ln = len_gap.get(cur) or (self._fn.min_gap(cur), self._fn.length(cur))
-                dist += ln + gap + mg
-                if dist > LOOKAHEAD:
-                    break
+            for m, nxt in enumerate(self.walks.further_ahead(d_ids[i], h[i], n_ahead - 1, LOOKAHEAD)):
                 j = index.get(nxt)
                 out[m, r] = v[j] if j is not None else self._fn.get_speed(nxt)
-                cur = nxt
         return list(out)
 
-    def _law_for(self, ti: int, live: tuple[bool, ...]):
-        key = (ti, live)
+    def _headway_for_laws(self, k: int, d_slots: np.ndarray, h: np.ndarray, vd: np.ndarray,
+                          v_ahead: np.ndarray) -> np.ndarray | None:
+        """The headways the laws read this step: h, with each jump of a type with ``headway_transition`` > 0
+        absorbed as :mod:`sumo_vring.open.cut_in` says (None when no such vehicle is driven)."""
+        sl = self.slots
+        tau = self.tau[sl.type[d_slots]]
+        on = np.flatnonzero(tau > 0)
+        out = None
+        if on.size:
+            js = d_slots[on]
+            h_law, e = transition(h[on], sl.h_prev[js], sl.dv_prev[js], sl.h_off[js], sl.k_dep[js] == k, self.dt,
+                                  tau[on])
+            sl.h_off[js] = e
+            out = h.copy()
+            out[on] = h_law
+            sl.h_prev[js], sl.dv_prev[js] = h[on], v_ahead[on] - vd[on]
+        return out
+
+    def _law_for(self, ti: int, live: tuple[bool, ...], base: Any = None):
+        law = self.types[ti].law if base is None else base
+        key = (ti, law.policy.v_max, live)
         if key not in self.masked:
-            law = self.types[ti].law
             self.masked[key] = law if all(live) else registry.mask_behind(law, live)
         return self.masked[key]
 
+    # ------------------------------------------------------------------------------------------------------
+    def _speed_caps(self, d_ids: list[str], lanes: list[str]) -> np.ndarray:
+        """Each driven vehicle's speed limit [m/s]: the smaller of its lane's (``lane.getMaxSpeed``, once per
+        lane and step) and its vType's maxSpeed (read at its departure)."""
+        get = self.api.lane.getMaxSpeed
+        lane_speed = {lane: (get(lane) if lane else np.inf) for lane in set(lanes)}
+        n = len(d_ids)
+        return np.minimum(np.fromiter(map(lane_speed.__getitem__, lanes), float, n),
+                          np.fromiter(map(self.type_speed.__getitem__, d_ids), float, n))
+
+    def _capped_law(self, ti: int, v_max: float):
+        """Type ``ti``'s law with the range policy's v_max lowered to ``v_max`` (a constant set speed v_ref
+        above it too), built once per (type, v_max)."""
+        key = (ti, v_max)
+        law = self.capped.get(key)
+        if law is None:
+            base = self.types[ti].law
+            changes: dict[str, Any] = {"policy": dataclasses.replace(base.policy, v_max=v_max)}
+            if getattr(base, "v_ref", None) is not None and base.v_ref > v_max:
+                changes["v_ref"] = v_max
+            law = self.capped[key] = dataclasses.replace(base, **changes)
+        return law
+
+    def _drive_capped(self, k: int, t_: OpenType, ti: int, sel: np.ndarray, *rest: Any,
+                      a1: np.ndarray | None = None) -> None:
+        """:meth:`_drive` with ``speed_limit = "lane"``: the vehicles ``sel`` grouped by their v_max = min(the
+        law's v_max, the lane's speed limit, the vType's maxSpeed), each group with its law at that v_max."""
+        if not self.speed_capped[ti]:
+            self._drive(k, t_, ti, sel, *rest, a1)
+            return
+        own = t_.law.policy.v_max
+        eff = np.minimum(self.caps[sel], own)
+        if np.all(eff == own):
+            self._drive(k, t_, ti, sel, *rest, a1)
+            return
+        for c in np.unique(eff):
+            part = sel[eff == c]
+            self._drive(k, t_, ti, part, *rest, a1, law=None if c == own else self._capped_law(ti, float(c)))
+
     def _drive(self, k: int, t_: OpenType, ti: int, sel: np.ndarray, d_ids: list[str], d_slots: np.ndarray,
                v: np.ndarray, vd: np.ndarray, h: np.ndarray, v_ahead: np.ndarray, u: np.ndarray,
-               mode: np.ndarray, missing: dict[str, float], a1: np.ndarray | None = None) -> None:
+               mode: np.ndarray, missing: dict[str, float], a1: np.ndarray | None = None, law: Any = None) -> None:
         """u of the driven vehicles ``sel`` (indices into the driven arrays) of type ``ti``: their law once per
         group of vehicles that share the live pattern of their connected vehicles behind (the fallback for
         the missing ones, see the module docstring) and, for a law with a state, their departure step (one
         state array per such cohort, initialised together and updated together as in the closed loop).
         ``a1``: the acceleration of each driven vehicle's leader over the coming step, for a law with
-        acceleration feedback (``a_ahead``; None: none read)."""
-        law0 = t_.law
+        acceleration feedback (``a_ahead``; None: none read). ``law``: the type's law with a lower v_max
+        (:meth:`_drive_capped`), else its own."""
+        law0 = t_.law if law is None else law
         own = vd[sel]
+        h_in = h if self.h_law is None else self.h_law   # the laws' headways (cut_in.py); h for the walks
         n_ahead = law0.n_ahead
         va = [] if n_ahead == 0 else [v_ahead[sel]]
         if n_ahead > 1:
@@ -287,11 +354,9 @@ class OpenLoop:
         live = None
         c = t_.connected
         if law0.n_connected:
-            if c.behind:
-                pos = c.positions
+            if c.behind:   # chosen by c.pick, followed by id with c.follow (open/partners.py)
                 look = c.range if np.isfinite(c.range) else RANGE_MAX
-                cache = self.follow_cache.setdefault(look, {})
-                partners = [self._behind(d_ids[i], pos, max(pos), c.range, look, cache) for i in sel]
+                partners = [self.partners.of(k, d_ids[i], c, look) for i in sel]
             else:
                 partners = [[p if p in self.index else "" for p in c.ids] for i in sel]
             live = np.array([[bool(p) for p in ps] for ps in partners], dtype=bool).reshape(sel.size, -1)
@@ -301,7 +366,7 @@ class OpenLoop:
         stateful = registry.info(law0).stateful
         fb = {} if a1 is None else {"a_ahead": [a1[sel]]}
         if live is None and not stateful:   # the common case: one call
-            u[d_slots[sel]] = law0.accel(h[sel], own, va, vb, **fb)
+            u[d_slots[sel]] = law0.accel(h_in[sel], own, va, vb, **fb)
             mode[sel] = t_.law_name
             return
         labels = np.zeros(sel.size, dtype=np.int64)
@@ -323,9 +388,9 @@ class OpenLoop:
         for g in np.unique(labels):
             members = np.flatnonzero(labels == g)
             key = (True,) if rows is None else tuple(bool(x) for x in rows[g // (cohorts.size if stateful else 1)])
-            law = law0 if rows is None else self._law_for(ti, key)
+            law = law0 if rows is None else self._law_for(ti, key, law0)
             idx = sel[members]
-            hm, vm = h[idx], own[members]
+            hm, vm = h_in[idx], own[members]
             vam = [x[members] for x in va]
             vbm_ = [x[members] for x in vb]
             fbm = {} if a1 is None else {"a_ahead": [a1[idx]]}
@@ -347,8 +412,13 @@ class OpenLoop:
                 for i in idx:
                     missing[d_ids[i]] = missing.get(d_ids[i], 0.0) + self.dt
         if live is not None:
+            seen, timed, dt = self.conn_k, self.conn_time, self.dt
             for i in sel:
-                missing.setdefault(d_ids[i], 0.0)
+                vid = d_ids[i]
+                missing.setdefault(vid, 0.0)
+                if seen.get(vid) != k:   # once per vehicle and step (the hold call may drive it twice)
+                    seen[vid] = k
+                    timed[vid] = timed.get(vid, 0.0) + dt
 
     def _hold_of_feedback(self, k: int, later: np.ndarray, d_typ: np.ndarray, d_slots: np.ndarray,
                           d_ids: list[str], v: np.ndarray, vd: np.ndarray, h: np.ndarray,
@@ -367,8 +437,8 @@ class OpenLoop:
             sel = np.flatnonzero((d_typ == ti) & new[d_slots])
             if sel.size:
                 u_h = np.zeros(self.slots.cap)
-                self._drive(k, self.types[ti], ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u_h,
-                            np.empty(d_typ.size, dtype=object), {}, zero_a)
+                self._drive_capped(k, self.types[ti], ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u_h,
+                                   np.empty(d_typ.size, dtype=object), {}, a1=zero_a)
                 out.update(zip(d_slots[sel].tolist(), u_h[d_slots[sel]].tolist()))
         return out
 
@@ -406,38 +476,62 @@ class OpenLoop:
             self.states[ti] = table = new
         return table
 
+    def _sumo_failed(self, exc: BaseException, when: str) -> BaseException:
+        """SUMO's error as one line naming the file and element (exit 2; the run folder is removed)."""
+        if not is_sumo_error(exc):
+            return exc
+        self.stderr.flush()
+        self.stderr.seek(0)
+        printed = self.stderr.read().decode("utf-8", errors="replace")
+        return sumo_error(self.sc.sumo, exc, when, printed)
+
     def run(self, cmd: list[str]) -> OpenResult:
-        api, sc, dt, sl = self.api, self.sc, self.dt, self.slots
+        """Start SUMO with ``cmd``, step it ``sc.n_steps`` times, close it; SUMO's start and insertion errors
+        are one-line ScenarioErrors naming the file and element (:func:`sumo_error`)."""
+        sc = self.sc
         res = OpenResult(sc, sumo_args=cmd[1:])
+        self.cmd = cmd
         self.ids: list[str] = []
         self.slot_list: list[int] = []
         self.index: dict[str, int] = {}
         self.vtype_of: dict[str, str] = {}
+        self.all_vtypes: dict[str, str] = {}
         self.stats: dict[str, TypeStats] = res.types
         self.new: list[int] = []
         missing = res.feedback_missing_s
         rec: dict[str, list] = {k: [] for k in ("time", "id", "role", "position", "speed", "accel_cmd", "accel",
-                                                  "headway", "energy", "mode", "lane", "edge")}
+                                                  "headway", "energy", "mode", "lane", "edge", "vtype")}
         K = sc.n_steps
-        step_times = np.zeros(K + 1) if self.time_steps else None
-        sumo_times = np.zeros(K + 1)
-        fn = self._fn
-        counts = np.zeros(K + 1, dtype=int)
+        step_times = np.zeros(K) if self.time_steps else None
+        sumo_times = np.zeros(K)
+        counts = np.zeros(K, dtype=int)
+        with captured_stderr() as self.stderr:
+            return self._run(cmd, res, rec, missing, K, step_times, sumo_times, counts)
+
+    def _run(self, cmd, res, rec, missing, K, step_times, sumo_times, counts) -> OpenResult:
+        api, sc, dt, sl, fn = self.api, self.sc, self.dt, self.slots, self._fn
         started = _time.perf_counter()
-        api.start(cmd)
+        when = "at start"
         try:
+            api.start(cmd)
+        except Exception as exc:
+            raise self._sumo_failed(exc, when) from None
+        try:
+            self._derive_cav_types()
+            when = "at the first step"
             api.simulationStep()
-            t_begin = api.simulation.getTime()
-            for k in range(K + 1):
+            when = "during the run"
+            t_begin = sc.begin
+            for k in range(K):
                 tick = _time.perf_counter()
                 t = t_begin + k * dt
-                gone = {vid for vid in api.simulation.getArrivedIDList() if self._arrive(vid, t)}
+                gone = {vid for vid in fn.arrived() if self._arrive(vid, t)}
                 if gone:
                     self._drop(gone)
                 self.new = []
-                for vid in api.simulation.getDepartedIDList():
+                for vid in fn.departed():
                     self._depart(vid, k, t)
-                res.teleports += api.simulation.getStartingTeleportNumber()
+                res.teleports += fn.teleports()
                 res.max_vehicles = max(res.max_vehicles, len(self.ids))
                 counts[k] = len(self.ids)
                 ids = self.ids
@@ -464,21 +558,24 @@ class OpenLoop:
                 d_ids = [ids[i] for i in drv]
                 d_slots = slots[drv]
                 m = drv.size
-                lanes = list(map(fn.get_lane, d_ids)) if self.record else []
+                capping = bool(self.speed_capped[sl.type[d_slots]].any()) if m else False
+                lanes = list(map(fn.get_lane, d_ids)) if self.record or capping else []
+                if capping:
+                    self.caps = self._speed_caps(d_ids, lanes)
                 # every driven vehicle's leader once (kept for the walks of laws reading several ahead)
                 leaders = list(map(fn.get_leader, d_ids, repeat(LOOKAHEAD, m)))
-                self.lead_cache = dict(zip(d_ids, leaders)) if self.multi_ahead else {}
-                self.follow_cache, self.lane_order = {}, {}
-                self.lane_of = dict(zip(d_ids, lanes)) if self.walks_behind else {}
+                self.walks.new_step(dict(zip(d_ids, leaders)) if self.multi_ahead else {},
+                                    dict(zip(d_ids, lanes)) if self.walks_behind else {})
                 vd = v[drv]
                 lids, gaps = zip(*leaders) if m else ((), ())
                 j_ahead = np.fromiter(map(self.index.get, lids, repeat(-1, m)), int, m)
                 has = np.fromiter(map(bool, lids), bool, m)
                 gaps = np.array(gaps, dtype=float)
-                h = np.where(has, gaps + sl.min_gap[d_slots], LOOKAHEAD)
+                h = np.where(has, headway(gaps, sl.min_gap[d_slots]), LOOKAHEAD)
                 v_ahead = np.where(has, v[j_ahead], vd)
                 for i in np.flatnonzero(has & (j_ahead < 0)):   # a leader not (yet) listed: ask SUMO
                     v_ahead[i] = fn.get_speed(lids[i])
+                self.h_law = self._headway_for_laws(k, d_slots, h, vd, v_ahead) if self.tau.any() else None
                 u = np.zeros(sl.cap)
                 mode = np.empty(m, dtype=object)
                 d_typ = sl.type[d_slots]
@@ -492,7 +589,7 @@ class OpenLoop:
                         prescribed[sel] = True
                         mode[sel] = "prescribed"
                         continue
-                    self._drive(k, t_, ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u, mode, missing)
+                    self._drive_capped(k, t_, ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u, mode, missing)
                 if self.new:   # history of a new delay-line column
                     held = (self._hold_of_feedback(k, later, d_typ, d_slots, d_ids, v, vd, h, v_ahead)
                             if later.size else {})
@@ -510,13 +607,13 @@ class OpenLoop:
                     a1 = self._leader_accel(drv, n, j_ahead, has, lids, a_real)
                     for ti in later:
                         sel = np.flatnonzero(d_typ == ti)
-                        self._drive(k, self.types[ti], ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u, mode,
-                                    missing, a1)
+                        self._drive_capped(k, self.types[ti], ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u,
+                                           mode, missing, a1=a1)
                 sl.delay.push(u)
                 if prescribed.any():
                     u[d_slots[prescribed]] = a[prescribed]
                 if self.record:
-                    listed = np.flatnonzero(typ >= 0)
+                    listed = np.arange(n) if self.record_all else drv
                     pos = sl.s0[slots] + odo - sl.odo0[slots]
                     u_all = np.full(n, np.nan)
                     a_all = np.full(n, np.nan)
@@ -527,29 +624,30 @@ class OpenLoop:
                     mode_all[drv] = mode
                     lane_all = np.full(n, "", dtype=object)
                     lane_all[drv] = lanes
-                    und = np.flatnonzero(~sl.driven[slots] & (typ >= 0))
+                    und = listed[~sl.driven[slots][listed]]
                     if und.size:
                         lane_all[und] = list(map(fn.get_lane, [ids[i] for i in und]))
-                    rec["time"].append(np.full(listed.size, k * dt))
+                    rec["time"].append(np.full(listed.size, t))
                     rec["id"].append(np.array(ids, dtype=object)[listed])
                     rec["role"].append(self.roles[typ[listed]])
+                    rec["vtype"].append(np.array([self.vtype_of[ids[i]] for i in listed], dtype=object))
                     for key, arr in (("position", pos), ("speed", v), ("accel_cmd", u_all), ("accel", a_all),
                                      ("headway", h_all), ("energy", sl.w[slots]), ("mode", mode_all),
                                      ("lane", lane_all)):
                         rec[key].append(arr[listed])
                     rec["edge"].append(np.array(list(map(self.edge_of.__getitem__, lane_all[listed])), dtype=object))
                 hit = np.flatnonzero(h <= 0.0)
-                sumo_hits = api.simulation.getCollidingVehiclesIDList()
+                sumo_hits = fn.colliding()
                 if hit.size or sumo_hits:
                     for i in hit:
-                        res.collisions.append({"time": k * dt, "vehicle": d_ids[i], "leader": leaders[i][0],
-                                               "headway": float(h[i])})
+                        res.collisions.append(collision_record(
+                            k, dt, d_ids[i], leaders[i][0], h[i], t0=t_begin))
                     for vid in sumo_hits:
                         if vid not in {c["vehicle"] for c in res.collisions}:
-                            res.collisions.append({"time": k * dt, "vehicle": vid, "leader": "", "headway": None})
+                            res.collisions.append(collision_record(k, dt, vid, "", None, t0=t_begin))
                     res.status = "collision"
-                res.steps_run = k
-                if k == K or res.status != "ok":
+                res.steps_run = k + 1
+                if k == K - 1 or res.status != "ok":
                     if step_times is not None:
                         step_times[k] = _time.perf_counter() - tick
                     break
@@ -562,17 +660,26 @@ class OpenLoop:
                     done = _time.perf_counter()
                     step_times[k] = done - tick
                     sumo_times[k] = done - tick2
-            t_end = t_begin + res.steps_run * dt
+            t_end = t_begin + (res.steps_run - 1) * dt
             for vid in list(self.ids):   # vehicles still in the network: their totals so far
                 j = self.slot_list[self.index[vid]]
                 self._close_vehicle(j, self.stats[self.vtype_of[vid]], t_end)
+        except Exception as exc:
+            if is_sumo_error(exc):
+                raise self._sumo_failed(exc, when) from None
+            raise
         finally:
-            api.close()
+            try:
+                api.close()
+            except Exception:   # SUMO already closed itself after a fatal error
+                pass
+        res.vehicle_types = self.all_vtypes
+        res.connected_time_s = dict(self.conn_time)
         res.wall_time = _time.perf_counter() - started
         if step_times is not None:
-            res.step_times = step_times[: res.steps_run + 1]
-            res.sumo_step_times = sumo_times[: res.steps_run + 1]
-            res.vehicle_counts = counts[: res.steps_run + 1]
+            res.step_times = step_times[: res.steps_run]
+            res.sumo_step_times = sumo_times[: res.steps_run]
+            res.vehicle_counts = counts[: res.steps_run]
         if self.record:
             res.rows = {k: (np.concatenate(v) if v else np.zeros(0)) for k, v in rec.items()}
         return res

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from sumo_vring.open.scenario import OpenScenario
+from sumo_vring.scenario.open import OpenScenario
 
 
 @dataclass
@@ -46,9 +46,24 @@ class OpenResult:
     teleports: int = 0
     types: dict[str, TypeStats] = field(default_factory=dict)
     feedback_missing_s: dict[str, float] = field(default_factory=dict)
+    connected_time_s: dict[str, float] = field(default_factory=dict)   #: per vehicle with connected terms [s]
     rows: dict[str, np.ndarray] = field(default_factory=dict)
     sumo_args: list[str] = field(default_factory=list)
     max_vehicles: int = 0
     step_times: np.ndarray = field(default_factory=lambda: np.zeros(0))   #: [s] per step (time_steps=True)
     sumo_step_times: np.ndarray = field(default_factory=lambda: np.zeros(0))   #: [s] of simulationStep (time_steps=True)
     vehicle_counts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  #: in the network, per step (time_steps=True)
+    vehicle_types: dict[str, str] = field(default_factory=dict)   #: every vehicle that was in the network -> its vType
+    #: SUMO's own safety records (sumo_vring.open.records.safety_records; None without a run folder)
+    safety: dict[str, Any] | None = None
+
+    def connected_live(self) -> dict[str, float]:
+        """Per vehicle with connected terms: the share of its time in the network with every connected vehicle
+        live, 1 - feedback_missing_s / connected_time_s."""
+        return {vid: 1.0 - self.feedback_missing_s.get(vid, 0.0) / t for vid, t in self.connected_time_s.items() if t > 0}
+
+    def connected_live_share(self) -> float | None:
+        """The run's share: 1 - (sum of feedback_missing_s) / (sum of connected_time_s), over every vehicle with
+        connected terms (None without any)."""
+        total = sum(self.connected_time_s.values())
+        return 1.0 - sum(self.feedback_missing_s.get(v, 0.0) for v in self.connected_time_s) / total if total else None

@@ -1,4 +1,4 @@
-"""Per-vehicle state of the open loop in slot-indexed arrays, and the libsumo calls it makes per vehicle."""
+"""Per-vehicle state of the open loop in slot-indexed arrays (its libsumo calls: :mod:`sumo_vring.engines.adapter`)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,8 @@ class Slots:
         self.arrays: dict[str, np.ndarray] = {}
         self._grow(capacity)
 
-    FLOATS = ("min_gap", "length", "w", "s0", "odo0", "odo_last", "t_dep", "v_prev", "v_cmd", "a_min", "a_max")
+    FLOATS = ("min_gap", "length", "w", "s0", "odo0", "odo_last", "t_dep", "v_prev", "v_cmd", "a_min", "a_max",
+              "h_prev", "dv_prev", "h_off")
     INTS = ("type", "k_dep")
 
     def _grow(self, cap: int) -> None:
@@ -49,27 +50,6 @@ class Slots:
             return self.__dict__["arrays"][name]
         except KeyError:
             raise AttributeError(name) from None
-
-
-class SumoCalls:
-    """The per-vehicle getters the loop calls: libsumo's raw functions where it has them (half the cost of
-    the ``libsumo.vehicle`` wrappers, see :mod:`sumo_vring.engines.sumo`), else the API's (TraCI)."""
-
-    def __init__(self, api: Any):
-        raw = getattr(api, "_libsumo", None)
-        veh = api.vehicle
-
-        def pick(name: str):
-            return getattr(raw, f"vehicle_{name}", None) or getattr(veh, name)
-        self.get_speed, self.get_distance, self.get_lane = pick("getSpeed"), pick("getDistance"), pick("getLaneID")
-        self.get_leader, self.get_follower = pick("getLeader"), pick("getFollower")
-        if raw is None:   # TraCI's getLeader says None for no leader; the raw libsumo one ("", -1)
-            self.get_leader = lambda vid, dist, get=veh.getLeader: get(vid, dist) or ("", -1.0)
-        self.set_speed = pick("setSpeed")
-        self.get_accel = pick("getAcceleration")
-        self.lane_position = pick("getLanePosition")
-        self.lane_vehicles = getattr(raw, "lane_getLastStepVehicleIDs", None) or api.lane.getLastStepVehicleIDs
-        self.min_gap, self.length = pick("getMinGap"), pick("getLength")
 
 
 class EdgeOf(dict):

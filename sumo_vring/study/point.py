@@ -1,5 +1,6 @@
-"""One point of a study, run in a worker: the open run and its aggregates (table row, travel times, the
-space-time grid, the detectors' throughput)."""
+"""One point of a study, run in a worker: the open run (or the user's configuration as written, SUMO driving
+every vehicle) and its aggregates (table row, travel times, the space-time grid, the throughput, SUMO's trip
+information per route class, fuel and CO2)."""
 
 from __future__ import annotations
 
@@ -13,9 +14,93 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sumo_vring.study.names import CELL_M, CELL_S, SCRATCH
+from sumo_vring.study.names import CELL_M, CELL_S, ROUTE_CLASSES, SCRATCH, TRIPINFO
 from sumo_vring.study.plan import Point
 from sumo_vring.study.road import Road
+
+#: SUMO reports fuel and CO2 in tripinfo's <emissions> in mg
+MG_PER_G = 1000.0
+
+
+def leaving_throughput(times: Sequence[float], t_end: float, warmup: float = 0.0) -> float:
+    """Vehicles per hour leaving the road's last edge: ``times`` [s] at which a vehicle was last seen on it and
+    then was not (it moved on or arrived), counted from ``warmup`` to ``t_end`` [s]. NaN for an empty window."""
+    span = t_end - warmup
+    if span <= 0:
+        return math.nan
+    n = sum(1 for t in times if t >= warmup - 1e-9)
+    return n * 3600.0 / span
+
+
+def leaving_times(rows: Mapping[str, np.ndarray], edge: str, t_end: float) -> list[float]:
+    """From a run's records: per vehicle seen on ``edge``, the time of its last sample there, if it left (a later
+    sample elsewhere, or none at all while the run went on: it arrived)."""
+    if not rows or rows["time"].size == 0:
+        return []
+    on = rows["edge"].astype(str) == edge
+    t = rows["time"].astype(float)
+    uniq, vid = np.unique(rows["id"].astype(str), return_inverse=True)
+    last_any = np.full(uniq.size, -np.inf)
+    np.maximum.at(last_any, vid, t)
+    last_on = np.full(uniq.size, -np.inf)
+    np.maximum.at(last_on, vid[on], t[on])
+    times = np.unique(t)
+    dt = float(np.min(np.diff(times))) if times.size > 1 else 0.0
+    seen = np.isfinite(last_on)
+    left = seen & ((last_any > last_on) | (last_on < t_end - 0.5 * dt))
+    return sorted(float(x) for x in last_on[left])
+
+
+def route_class(depart_edge: str, arrival_edge: str, road: Road) -> str | None:
+    """through (starts and ends on the road), onramp (joins it), offramp (leaves it); None: neither."""
+    a, b = depart_edge in road.edges, arrival_edge in road.edges
+    return "through" if a and b else "onramp" if b else "offramp" if a else None
+
+
+def trip_columns(text: str | None, road: Road) -> dict[str, Any]:
+    """From SUMO's tripinfo output (every vehicle inserted, unfinished ones with arrival -1): per route class
+    the finished trips, their mean ``duration`` (travel time) and ``timeLoss``; ``stopped_vehicles`` (trips with
+    ``waitingCount`` >= 1: the speed fell to 0.1 m/s or below at least once); ``fuel_g_per_km`` and
+    ``co2_g_per_km`` (the ``<emissions>`` of every trip, summed, per km of their ``routeLength``; with the
+    emissions device only)."""
+    out: dict[str, Any] = {}
+    if text is None:
+        return out
+    per = {c: [0, 0.0, 0.0] for c in ROUTE_CLASSES}
+    stopped, fuel, co2, dist, with_em = 0, 0.0, 0.0, 0.0, False
+    for el in ET.fromstring(text).iter("tripinfo"):
+        if int(float(el.get("waitingCount", 0))) > 0:
+            stopped += 1
+        em = el.find("emissions")
+        if em is not None:
+            with_em = True
+            fuel += float(em.get("fuel_abs", 0.0))
+            co2 += float(em.get("CO2_abs", 0.0))
+            dist += float(el.get("routeLength", 0.0))
+        if float(el.get("arrival", -1)) < 0:
+            continue
+        c = route_class(el.get("departLane", "").rpartition("_")[0], el.get("arrivalLane", "").rpartition("_")[0],
+                        road)
+        if c is not None:
+            per[c][0] += 1
+            per[c][1] += float(el.get("duration", 0.0))
+            per[c][2] += float(el.get("timeLoss", 0.0))
+    for c, (n, tt, tl) in per.items():
+        out[f"trips_{c}"] = n
+        out[f"travel_time_{c}_s"] = tt / n if n else None
+        out[f"time_loss_{c}_s"] = tl / n if n else None
+    out["stopped_vehicles"] = stopped
+    if with_em and dist > 0:
+        out["fuel_g_per_km"] = fuel / MG_PER_G / (dist / 1000.0)
+        out["co2_g_per_km"] = co2 / MG_PER_G / (dist / 1000.0)
+    return out
+
+
+def live_share(res) -> float | None:
+    """The share of the CAVs' time in the network with every connected vehicle live: the run's own
+    ``connected_live_share`` (:meth:`sumo_vring.open.result.OpenResult.connected_live_share`; None without
+    connected vehicles)."""
+    return res.connected_live_share()
 
 
 def throughput(texts: Sequence[str], detectors: Sequence[str], warmup: float = 0.0) -> float:
@@ -92,9 +177,10 @@ def _num(x) -> float | None:
 
 
 def point_row(plan_like: Mapping[str, Any], res, texts: Sequence[str], road: Road, warmup: float,
-              samples=None) -> dict:
+              samples=None, tripinfo: str | None = None) -> dict:
     """The study.csv row of a finished run (see docs/study.md for every column); ``plan_like`` has the
-    ``vtypes`` and the ``cav_vtype``, ``samples`` is :func:`_road_samples` of the rows if already computed."""
+    ``vtypes`` and the ``cav_vtype``, ``samples`` is :func:`_road_samples` of the rows if already computed,
+    ``tripinfo`` the text of SUMO's tripinfo output."""
     rows = res.rows
     vtypes, cav_vtype = plan_like["vtypes"], plan_like["cav_vtype"]
     st = res.types
@@ -107,9 +193,14 @@ def point_row(plan_like: Mapping[str, Any], res, texts: Sequence[str], road: Roa
     up = {road.edges.index(e) for e in road.upstream}
     mask = np.isin(eidx, list(up)) & (rows["time"] >= warmup - 1e-9) if rows else np.zeros(0, bool)
     speeds = rows["speed"][mask] if rows else np.zeros(0)
+    if road.detectors:
+        flow = throughput(texts, road.detectors, warmup)
+    else:
+        t_end = float(rows["time"].max()) if rows and rows["time"].size else 0.0
+        flow = leaving_throughput(leaving_times(rows, road.edges[-1], t_end), t_end, warmup)
     row: dict[str, Any] = {
         "status": res.status, "collisions": len(res.collisions), "teleports": int(res.teleports),
-        "throughput_veh_h": _num(throughput(texts, road.detectors, warmup)),
+        "throughput_veh_h": _num(flow),
         "mean_travel_time_s": _num(tt / arrived) if arrived else None,
         "speed_std": _num(np.std(speeds)) if speeds.size else None,
         "upstream_mean_speed": _num(np.mean(speeds)) if speeds.size else None,
@@ -117,6 +208,8 @@ def point_row(plan_like: Mapping[str, Any], res, texts: Sequence[str], road: Roa
         "vehicles": vehicles, "arrived": arrived,
         "cav_share": _num(st[cav_vtype].vehicles / vehicles) if vehicles and cav_vtype in st else
         (0.0 if vehicles else None),
+        "connected_live_share": _num(live_share(res)),
+        **{k: (_num(v) if isinstance(v, float) else v) for k, v in trip_columns(tripinfo, road).items()},
     }
     for vt in vtypes:
         s = st.get(vt)
@@ -128,25 +221,131 @@ def point_row(plan_like: Mapping[str, Any], res, texts: Sequence[str], road: Roa
     return row
 
 
+def _scratch(info: Mapping[str, Any], point: Point):
+    scratch = info.get("scratch")
+    where = scratch if scratch and os.path.isdir(scratch) else None
+    return tempfile.TemporaryDirectory(prefix=f"{SCRATCH}{info.get('owner', 0)}-{point.name}-", dir=where)
+
+
+def _outputs(folder: Path, emissions: bool) -> tuple[str, ...]:
+    """SUMO options of every study run: the trip information (unfinished trips too) and, with ``emissions``,
+    the emissions device on every vehicle (its totals go into the tripinfo)."""
+    extra = ("--tripinfo-output", str(folder / TRIPINFO), "--tripinfo-output.write-unfinished", "true")
+    return extra + (("--device.emissions.probability", "1") if emissions else ())
+
+
 def run_point(sc, point: Point, road: Road, info: Mapping[str, Any]) -> dict[str, Any]:
     """Run one point in this process (a worker) and return its aggregates only: ``row`` (study.csv),
     ``travel_times`` (of every arrived vehicle [s]), ``grid`` (seed 1: :func:`space_time_grid`) and
     ``detectors`` (the text of SUMO's detector files). SUMO writes into a temporary folder in ``info['scratch']``
     (DIR/runs, when this machine has it; else the system's temporary folder), removed afterwards."""
+    if point.as_written:
+        return run_as_written(sc, point, road, info)
     from sumo_vring.open.command import sumo_command
     from sumo_vring.open.loop import OpenLoop
 
-    scratch = info.get("scratch")
-    where = scratch if scratch and os.path.isdir(scratch) else None
-    with tempfile.TemporaryDirectory(prefix=f"{SCRATCH}{info.get('owner', 0)}-{point.name}-", dir=where) as tmp:
+    with _scratch(info, point) as tmp:
         folder = Path(tmp)
-        res = OpenLoop(sc, record=True).run(sumo_command(sc, folder, extra=("--seed", str(point.seed))))
+        extra = ("--seed", str(point.seed)) + _outputs(folder, bool(info.get("emissions")))
+        res = OpenLoop(sc, record=True).run(sumo_command(sc, folder, extra=extra))
         texts = {name: (folder / name).read_text(encoding="utf-8") for name in road.detector_files
                  if (folder / name).is_file()}
+        trips = (folder / TRIPINFO).read_text(encoding="utf-8") if (folder / TRIPINFO).is_file() else None
     samples = _road_samples(res.rows, road)
-    row = point_row(info, res, list(texts.values()), road, float(info.get("warmup", 0.0)), samples)
+    row = point_row(info, res, list(texts.values()), road, float(info.get("warmup", 0.0)), samples, trips)
     times = [t for s in res.types.values() for t in s.travel_times]
     grid = space_time_grid(res.rows, road, sc.duration, samples) if point.seed == 1 else None
     res.rows = {}
     return {"row": json.loads(json.dumps(row)), "travel_times": np.array(times, dtype=float), "grid": grid,
+            "detectors": texts}
+
+
+def as_written_command(sc, folder: Path, seed: int, emissions: bool) -> list[str]:
+    """The user's configuration as SUMO runs it (``sumo -c``, or ``-n``/``-r``/``-a``), with only what the study
+    needs added: its outputs redirected into ``folder``, SUMO's ``--seed`` (the study's seed), ``--end`` (the
+    scenario's duration after the configuration's begin, so every row covers the same time), the trip
+    information; [sumo] args as given. Nothing else: SUMO's own step, integration and warnings."""
+    from sumo_vring.engines.sumo import sumo_binary
+    from sumo_vring.open.files import additional_copies, redirected_outputs
+    f = sc.sumo
+    cmd = [sumo_binary(False)]
+    cmd += ["-c", f.config] if f.config else ["-n", f.net, "-r", ",".join(f.routes)]
+    adds = additional_copies(f.additional, folder)
+    if adds:
+        cmd += ["-a", ",".join(adds)]
+    if f.config:
+        cmd += redirected_outputs(f.config, folder)
+    return cmd + ["--seed", str(seed), "--end", repr(config_begin(sc) + sc.duration), "--no-step-log", "true",
+                  *_outputs(folder, emissions)] + list(f.args)
+
+
+def config_begin(sc) -> float:
+    """The configuration's <begin> [s] (0 when it has none)."""
+    if not sc.sumo.config:
+        return 0.0
+    el = ET.parse(sc.sumo.config).getroot().find("time/begin")
+    try:
+        return float(el.get("value")) if el is not None else 0.0
+    except (TypeError, ValueError):
+        return 0.0
+
+
+def run_as_written(sc, point: Point, road: Road, info: Mapping[str, Any]) -> dict[str, Any]:
+    """The user's configuration as written (:func:`as_written_command`), SUMO driving every vehicle: the row has
+    what SUMO's own outputs give (throughput, trips, travel times, stops, fuel, CO2, collisions, teleports); the
+    columns computed from our records (speed_std, energy_per_km) stay empty."""
+    import libsumo as api
+    warmup = float(info.get("warmup", 0.0))
+    with _scratch(info, point) as tmp:
+        folder = Path(tmp)
+        api.start(as_written_command(sc, folder, point.seed, bool(info.get("emissions"))))
+        last = road.edges[-1]
+        collisions, teleports, leaving = 0, 0, []
+        try:
+            t0 = api.simulation.getTime()
+            end = t0 + sc.duration
+            before: set[str] = set()
+            while api.simulation.getTime() < end - 1e-9:
+                api.simulationStep()
+                t = api.simulation.getTime() - t0
+                now = set(api.edge.getLastStepVehicleIDs(last))
+                leaving += [t] * len(before - now)
+                before = now
+                collisions += api.simulation.getCollidingVehiclesNumber()
+                teleports += api.simulation.getStartingTeleportNumber()
+            span = api.simulation.getTime() - t0
+        finally:
+            api.close()
+        texts = {name: (folder / name).read_text(encoding="utf-8") for name in road.detector_files
+                 if (folder / name).is_file()}
+        trips = (folder / TRIPINFO).read_text(encoding="utf-8") if (folder / TRIPINFO).is_file() else None
+    flow = throughput(list(texts.values()), road.detectors, warmup) if road.detectors else \
+        leaving_throughput(leaving, span, warmup)
+    per_type: dict[str, list[float]] = {}
+    times: list[float] = []
+    vehicles = 0
+    if trips is not None:
+        for el in ET.fromstring(trips).iter("tripinfo"):
+            vt = el.get("vType", "")
+            vehicles += 1
+            per_type.setdefault(vt, [0, 0, 0.0])
+            per_type[vt][0] += 1
+            if float(el.get("arrival", -1)) >= 0:
+                per_type[vt][1] += 1
+                per_type[vt][2] += float(el.get("duration", 0.0))
+                times.append(float(el.get("duration", 0.0)))
+    arrived = len(times)
+    row: dict[str, Any] = {
+        "status": "collision" if collisions else "ok", "collisions": collisions, "teleports": teleports,
+        "throughput_veh_h": _num(flow), "mean_travel_time_s": _num(sum(times) / arrived) if arrived else None,
+        "speed_std": None, "upstream_mean_speed": None, "energy_per_km": None, "vehicles": vehicles,
+        "arrived": arrived, "cav_share": 0.0 if vehicles else None, "connected_live_share": None,
+        **{k: (_num(v) if isinstance(v, float) else v) for k, v in trip_columns(trips, road).items()},
+    }
+    for vt in info.get("vtypes", ()):
+        n, a, tt = per_type.get(vt, [0, 0, 0.0])
+        row[f"vehicles_{vt}"], row[f"arrived_{vt}"] = n, a
+        row[f"mean_travel_time_s_{vt}"] = _num(tt / a) if a else None
+        row[f"energy_per_km_{vt}"] = None
+    return {"row": json.loads(json.dumps(row)), "travel_times": np.array(times, dtype=float), "grid": None,
             "detectors": texts}

@@ -22,7 +22,9 @@ class Road:
     between consecutive edges (``up_0 -> acc_1 -> down_0``; the acceleration lane ``acc_0`` is a track of its
     own); a heatmap panel each. ``upstream``: the edges before the first one another edge joins (the merge),
     where ``speed_std`` is measured. ``detectors``: the induction loops on the last edge, whose counts give the
-    throughput; SUMO writes them to ``detector_files`` (base names, in the run folder)."""
+    throughput; SUMO writes them to ``detector_files`` (base names, in the run folder). Without any, the
+    throughput is the vehicles leaving the last edge, from the run's own records. ``merges``: the road edges
+    another edge joins (marked in the figures)."""
 
     edges: tuple[str, ...]
     starts: tuple[float, ...]
@@ -31,6 +33,14 @@ class Road:
     upstream: tuple[str, ...]
     detectors: tuple[str, ...]
     detector_files: tuple[str, ...]
+    merges: tuple[str, ...] = ()
+
+    @property
+    def throughput_source(self) -> str:
+        """How the throughput is measured (study.json's ``throughput``)."""
+        if self.detectors:
+            return f"induction loops {','.join(self.detectors)} on {self.edges[-1]}"
+        return f"vehicles leaving edge {self.edges[-1]} (the run's records)"
 
     def lane_track(self) -> dict[str, int]:
         return {lane: k for k, lanes in enumerate(self.tracks) for lane in lanes}
@@ -111,10 +121,67 @@ def road_of(sc, edges: Sequence[str]) -> Road:
                 dets.append(el.get("id", ""))
                 if el.get("file"):
                     files.append(Path(el.get("file")).name)
-    if not dets:
-        raise StudyError(f"{flag}: no induction loop (inductionLoop) on the last edge {edges[-1]!r} in the "
-                         f"scenario's additional files: the throughput is counted there")
-    if not files:
+    if dets and not files:
         raise StudyError(f"{flag}: the induction loops on {edges[-1]!r} write no file (file attribute)")
+    merges = tuple(e for i, e in enumerate(edges) if i > 0 and
+                   any(c.get("to") == e and c.get("from") not in edges for c in conns))
     return Road(edges=edges, starts=tuple(starts), length=length, tracks=tracks, upstream=edges[:joined],
-                detectors=tuple(dets), detector_files=tuple(sorted(set(files))))
+                detectors=tuple(dets), detector_files=tuple(sorted(set(files))), merges=merges)
+
+
+def main_road(sc) -> Road:
+    """The main road found in the network: the longest path (by length, along the connections, no U-turns) of
+    the network's highest-capacity edges. An edge's capacity is lanes x speed limit (the flow at a fixed time
+    gap); for each capacity c that an edge has, the longest path of edges of capacity >= c is found, and the
+    road is the one with the largest c x length (a long path of wide, fast edges; not the one widest edge).
+    Cycles are cut where a depth-first search meets them."""
+    import sys
+    net = _xml(sc.sumo.net, "sumo net")
+    info: dict[str, tuple[float, float, str, str]] = {}
+    for e in net.iter("edge"):
+        if e.get("function") == "internal":
+            continue
+        lanes = list(e.iter("lane"))
+        if not lanes:
+            continue
+        length = max(float(ln.get("length", 0.0)) for ln in lanes)
+        cap = sum(float(ln.get("speed", 13.89)) for ln in lanes)
+        info[e.get("id", "")] = (cap, length, e.get("from", ""), e.get("to", ""))
+    nxt: dict[str, set[str]] = {e: set() for e in info}
+    for c in net.iter("connection"):
+        a, b = c.get("from", ""), c.get("to", "")
+        if a in info and b in info and info[a][2] != info[b][3]:      # not a U-turn back to where a began
+            nxt[a].add(b)
+    if not info:
+        raise StudyError(f"sumo net {sc.sumo.net!r}: has no edges for a road")
+    best: tuple[float, float, list[str]] | None = None
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(limit, 4 * len(info) + 100))
+    try:
+        for cap in sorted({v[0] for v in info.values()}, reverse=True):
+            keep = {e for e, v in info.items() if v[0] >= cap - 1e-9}
+            memo: dict[str, tuple[float, list[str]]] = {}
+            active: set[str] = set()
+
+            def longest(e: str) -> tuple[float, list[str]]:
+                if e in memo:
+                    return memo[e]
+                active.add(e)
+                tail: tuple[float, list[str]] = (0.0, [])
+                for b in sorted(nxt[e]):
+                    if b in keep and b not in active:
+                        cand = longest(b)
+                        if cand[0] > tail[0]:
+                            tail = cand
+                active.discard(e)
+                memo[e] = (info[e][1] + tail[0], [e] + tail[1])
+                return memo[e]
+
+            for e in sorted(keep):
+                length, path = longest(e)
+                score = cap * length
+                if best is None or score > best[0] + 1e-9:
+                    best = (score, length, path)
+    finally:
+        sys.setrecursionlimit(limit)
+    return road_of(sc, best[2])

@@ -19,9 +19,9 @@ from sumo_vring.atomic import atomic_write
 from sumo_vring.cli_common import signals_deferred
 from sumo_vring.errors import OutputError
 from sumo_vring.outputs import check_out, OutputRoot
-from sumo_vring.sweep import completed, InlineExecutor, progress_bar, stop_pool, worker_init
-from sumo_vring.study.names import (CELL_M, CELL_S, CSV_NAME, ENERGY_PNG, META_NAME, RUNS, SCRATCH, SUMMARY_NAME,
-                                    TRAVEL_PNG)
+from sumo_vring.sweep import canonical, completed, InlineExecutor, progress_bar, stop_pool, worker_init
+from sumo_vring.study.names import (AS_WRITTEN, CELL_M, CELL_S, CSV_NAME, ENERGY_PNG, META_NAME, RUNS, SCRATCH,
+                                    SUMMARY_NAME, TRADEOFF_PNG, TRAVEL_PNG)
 from sumo_vring.study.plan import Plan, Point
 from sumo_vring.study.point import run_point
 from sumo_vring.study.store import (check_meta, Finished, output_files, read_finished, store_point, summary_rows,
@@ -69,7 +69,7 @@ def run_study(plan: Plan, out: str | Path, *, executor: Executor | None = None, 
     todo = [pt for pt in plan.points if pt not in done]
     owner = os.getpid()
     info = {"scratch": str((out / RUNS).absolute()), "owner": owner, "warmup": plan.warmup,
-            "vtypes": plan.vtypes, "cav_vtype": plan.cav_vtype}
+            "vtypes": plan.vtypes, "cav_vtype": plan.cav_vtype, "emissions": plan.emissions}
     workers = workers or os.cpu_count() or 1
     with OutputRoot(out), OutputRoot(out / RUNS) as runs:
         try:                        # make --out now, so an unusable location fails before the study runs
@@ -128,32 +128,53 @@ def run_study(plan: Plan, out: str | Path, *, executor: Executor | None = None, 
 
 def publish(out: Path, plan: Plan, done: Mapping[Point, Finished], *, on_written=lambda: None) -> None:
     """study.csv, study_summary.csv and the figures, all together (:func:`energy_study.write_all`)."""
-    from sumo_vring.study import plots as study_plots
+    import sumo_vring.study.plots as study_plots
     from sumo_vring.energy_study import write_all
 
     rows = summary_rows(plan, done)
     stem = Path(plan.scenario).stem
-    pooled = {p: np.concatenate([np.zeros(0)] + [done[pt].travel_times for pt in plan.points
-                                                 if pt.penetration == p and pt in done]) for p in plan.penetrations}
-    dots = {m: [(pt.penetration, done[pt].row[m]) for pt in plan.points if pt in done
+    groups = [g for g in plan.groups()]
+
+    def label(g) -> str:
+        tag, p = g
+        if tag == AS_WRITTEN:
+            return "configuration as written"
+        values = {k: v for k, v in plan.setting_values(tag).items()
+                  if p > 0 or not k.startswith(f"{plan.cav_vtype}.")}
+        return ", ".join([f"CAV share {p:g}"] + [f"{k}={canonical(v)}" for k, v in values.items()])
+
+    pooled = {label(g): np.concatenate([np.zeros(0)] + [done[pt].travel_times for pt in plan.points
+                                                        if plan.group_of(pt) == g and pt in done]) for g in groups}
+    dots = {m: [(pt.penetration, done[pt].row[m]) for pt in plan.points if pt in done and not pt.as_written
                 and done[pt].row["status"] == "ok" and done[pt].row.get(m) is not None]
             for m in ("energy_per_km", "throughput_veh_h")}
     labels = [plan.road.track_label(k) for k in range(len(plan.road.tracks))]
+    grids = {g: done[Point(g[1], 1, g[0])].grid for g in groups if g[1] is not None and Point(g[1], 1, g[0]) in done}
+    vmax = study_plots.common_speed_scale(list(grids.values()))
+    cav = {tag: plan.cav_label(tag) for tag, _ in plan.settings}
 
-    def timespace(p: float):
-        finished = done.get(Point(p, 1))
+    def timespace(g):
+        tag, p = g
         return lambda path: study_plots.timespace_figure(
-            path, None if finished is None else finished.grid, cell_m=CELL_M, cell_s=CELL_S,
-            starts=plan.road.starts, labels=labels, title=f"{stem}: CAV share {p:g}, seed 1")
+            path, grids.get(g), cell_m=CELL_M, cell_s=CELL_S, starts=plan.road.starts, labels=labels,
+            edges=plan.road.edges, merges=plan.road.merges, vmax=vmax,
+            title=f"{stem}: {label(g)}, seed 1\n{cav[tag] if p > 0 else 'no CAV (0 %)'}")
 
+    subtitle = plan.base_cav_label()
     writers = {CSV_NAME: lambda path: write_table(path, plan, done),
                SUMMARY_NAME: lambda path: write_summary(path, rows),
-               ENERGY_PNG: lambda path: study_plots.energy_figure(path, rows, dots, title=f"{stem}: seeds "
-                                                                                          f"1..{plan.seeds}"),
+               ENERGY_PNG: lambda path: study_plots.energy_figure(
+                   path, [r for r in rows if r["setting"] == plan.settings[0][0] or r["penetration"] == 0.0],
+                   dots, title=f"{stem}: seeds 1..{plan.seeds}, mean ± 95 % CI\n{cav[plan.settings[0][0]]}"),
                TRAVEL_PNG: lambda path: study_plots.travel_time_figure(
-                   path, pooled, title=f"{stem}: travel times (seeds 1..{plan.seeds} pooled)")}
-    for p in plan.penetrations:
-        writers[timespace_name(p)] = timespace(p)
+                   path, pooled, title=f"{stem}: travel times (seeds 1..{plan.seeds} pooled)\n{subtitle}"),
+               TRADEOFF_PNG: lambda path: study_plots.tradeoff_figure(
+                   path, rows, label=lambda r: label((r["setting"], r["penetration"])),
+                   emissions=plan.emissions,
+                   title=f"{stem}: throughput vs energy, mean ± 95 % CI over seeds 1..{plan.seeds}\n{subtitle}")}
+    for g in groups:
+        if g[1] is not None:
+            writers[timespace_name(g[1], g[0])] = timespace(g)
     check_out(out, folders=(RUNS,), files=output_files(plan))     # still usable after the long computation?
     try:
         write_all(out, writers, on_written=on_written)

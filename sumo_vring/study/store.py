@@ -15,8 +15,8 @@ import numpy as np
 from sumo_vring.atomic import atomic_write
 from sumo_vring.outputs import OutputRoot, run_folder
 from sumo_vring.sweep import canonical
-from sumo_vring.study.names import (CSV_NAME, ENERGY_PNG, META_NAME, RUNS, StudyError, SUMMARY_METRICS, SUMMARY_NAME,
-                                    TRAVEL_PNG)
+from sumo_vring.study.names import (AS_WRITTEN, CONFIDENCE, CSV_NAME, ENERGY_PNG, META_NAME, RUNS, StudyError,
+                                    SUMMARY_METRICS, SUMMARY_NAME, TRADEOFF_PNG, TRAVEL_PNG)
 from sumo_vring.study.plan import Plan, Point
 
 
@@ -34,11 +34,12 @@ def _corrupt(path: Path, why: str) -> StudyError:
 
 def output_files(plan: Plan) -> tuple[str, ...]:
     """The files the study publishes in DIR (besides study.json and runs/)."""
-    return (CSV_NAME, SUMMARY_NAME, TRAVEL_PNG, ENERGY_PNG) + tuple(timespace_name(p) for p in plan.penetrations)
+    return (CSV_NAME, SUMMARY_NAME, TRAVEL_PNG, ENERGY_PNG, TRADEOFF_PNG) + tuple(
+        timespace_name(p, tag) for tag, p in plan.groups() if p is not None)
 
 
-def timespace_name(p: float) -> str:
-    return f"timespace_p{canonical(p)}.png"
+def timespace_name(p: float, tag: str = "") -> str:
+    return f"timespace_{tag + '-' if tag else ''}p{canonical(p)}.png"
 
 
 def check_meta(out: Path, meta: Mapping[str, Any]) -> None:
@@ -68,7 +69,8 @@ def read_finished(out: Path, plan: Plan) -> dict[Point, Finished]:
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
             row = data["row"]
-            if row["penetration"] != point.penetration or row["seed"] != point.seed:
+            if (row["penetration"] != point.penetration or row["seed"] != point.seed
+                    or row["setting"] != (AS_WRITTEN if point.as_written else point.setting)):
                 raise ValueError("it records another point")
             if tuple(row) != plan.columns:
                 raise ValueError("its columns are not this study's")
@@ -77,7 +79,7 @@ def read_finished(out: Path, plan: Plan) -> dict[Point, Finished]:
                 grid = (z["speed_sum"], z["count"]) if "speed_sum" in z else None
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise _corrupt(folder, str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__) from None
-        if point.seed == 1 and grid is None:
+        if point.seed == 1 and grid is None and not point.as_written:
             raise _corrupt(folder, "seed 1 without its space-time grid")
         done[point] = Finished(row, times, grid)
     return done
@@ -85,7 +87,9 @@ def read_finished(out: Path, plan: Plan) -> dict[Point, Finished]:
 
 def store_point(root: OutputRoot, point: Point, result: Mapping[str, Any], plan: Plan) -> Finished:
     """Write ``runs/<point>/`` (atomically, :func:`run_folder`) and return the finished point."""
-    row = {"penetration": point.penetration, "seed": point.seed, **result["row"]}
+    tag = AS_WRITTEN if point.as_written else point.setting
+    row = {"setting": tag, **plan.setting_values(tag), "penetration": point.penetration, "seed": point.seed,
+           **result["row"]}
     row = {c: row.get(c) for c in plan.columns}
     with run_folder(root, point.name) as folder:
         (folder / "result.json").write_text(json.dumps({"row": row}, indent=1, allow_nan=False) + "\n",
@@ -116,20 +120,33 @@ def write_table(path: Path, plan: Plan, done: Mapping[Point, Finished]) -> None:
     atomic_write(path, write)
 
 
+def t_quantile(n: int, level: float = CONFIDENCE) -> float:
+    """The two-sided Student t quantile t_{(1 + level) / 2, n - 1} for n values (scipy.stats.t.ppf)."""
+    from scipy.stats import t
+    return float(t.ppf(0.5 + level / 2.0, n - 1))
+
+
 def summary_rows(plan: Plan, done: Mapping[Point, Finished]) -> list[dict[str, Any]]:
-    """Per penetration: runs, ok_runs, collisions, teleports (totals over its runs) and, over its ok runs,
-    <metric>_mean and <metric>_std (sample standard deviation, ddof = 1; None with fewer than 2 values)."""
+    """Per setting and penetration (the configuration as written first): runs, ok_runs, collisions, teleports
+    (totals over its runs) and, over its ok runs, <metric>_mean, <metric>_std (sample standard deviation,
+    ddof = 1) and <metric>_ci95 (the half-width of the 95 % Student t interval of the mean over the seeds,
+    t_{0.975, n-1} std / sqrt(n)); std and ci95 are None with fewer than 2 values."""
     out = []
-    for p in plan.penetrations:
-        rows = [done[pt].row for pt in plan.points if pt.penetration == p and pt in done]
+    keys = [a.key for a in plan.axes]
+    for tag, p in plan.groups():
+        rows = [done[pt].row for pt in plan.points if plan.group_of(pt) == (tag, p) and pt in done]
         ok = [r for r in rows if r["status"] == "ok"]
-        s: dict[str, Any] = {"penetration": p, "runs": len(rows), "ok_runs": len(ok),
+        values = plan.setting_values(tag)
+        s: dict[str, Any] = {"setting": tag, **{k: values.get(k) for k in keys}, "penetration": p,
+                             "runs": len(rows), "ok_runs": len(ok),
                              "collisions": sum(r["collisions"] for r in rows),
                              "teleports": sum(r["teleports"] for r in rows)}
         for m in SUMMARY_METRICS:
             vals = [float(r[m]) for r in ok if r.get(m) is not None]
             s[f"{m}_mean"] = float(np.mean(vals)) if vals else None
             s[f"{m}_std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else None
+            s[f"{m}_ci95"] = (t_quantile(len(vals)) * s[f"{m}_std"] / math.sqrt(len(vals))
+                              if len(vals) > 1 else None)
         out.append(s)
     return out
 
@@ -144,17 +161,23 @@ def write_summary(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
     atomic_write(path, write)
 
 
-def markdown(rows: Sequence[Mapping[str, Any]]) -> str:
-    """The summary as a markdown table (mean ± std over the ok seeds)."""
+def markdown(rows: Sequence[Mapping[str, Any]], plan: Plan | None = None) -> str:
+    """The summary as a markdown table (mean ± the 95 % interval's half-width over the ok seeds)."""
     def pm(r, m, digits):
-        mean, std = r[f"{m}_mean"], r[f"{m}_std"]
+        mean, ci = r.get(f"{m}_mean"), r.get(f"{m}_ci95")
         if mean is None:
             return "-"
-        return f"{mean:.{digits}f}" + ("" if std is None else f" ± {std:.{digits}f}")
-    lines = ["| CAV share | runs (ok) | collisions | throughput [veh/h] | travel time [s] | speed std [m/s] | "
-             "energy [J/kg/km] |", "|---|---|---|---|---|---|---|"]
+        return f"{mean:.{digits}f}" + ("" if ci is None else f" ± {ci:.{digits}f}")
+    lines = ["| setting | CAV share | runs (ok) | collisions | throughput [veh/h] | travel time [s] | "
+             "stopped vehicles | energy [J/kg/km] | fuel [g/km] | ring closed [-] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['penetration']:g} | {r['runs']} ({r['ok_runs']}) | {r['collisions']} | "
+        tag = r["setting"] or "-"
+        if plan is not None and plan.axes and r["setting"] != AS_WRITTEN:
+            tag += " (" + ", ".join(f"{a.key}={canonical(r.get(a.key))}" for a in plan.axes) + ")"
+        share = "-" if r["penetration"] is None else f"{r['penetration']:g}"
+        lines.append(f"| {tag} | {share} | {r['runs']} ({r['ok_runs']}) | {r['collisions']} | "
                      f"{pm(r, 'throughput_veh_h', 0)} | {pm(r, 'mean_travel_time_s', 1)} | "
-                     f"{pm(r, 'speed_std', 2)} | {pm(r, 'energy_per_km', 1)} |")
+                     f"{pm(r, 'stopped_vehicles', 1)} | {pm(r, 'energy_per_km', 1)} | {pm(r, 'fuel_g_per_km', 2)} | "
+                     f"{pm(r, 'connected_live_share', 3)} |")
     return "\n".join(lines)

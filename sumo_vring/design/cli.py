@@ -1,0 +1,205 @@
+"""``python -m sumo_vring.design SCENARIO``: the command line (see :mod:`sumo_vring.design`)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+from sumo_vring.atomic import atomic_write
+from sumo_vring.cli_common import OneLineParser, run_command
+from sumo_vring.errors import DesignError
+from sumo_vring.outputs import check_out
+from sumo_vring.design import model, search
+
+PROG = "sumo_vring.design"
+#: the share of CAVs designed for when neither --penetration nor the scenario's roles.cav says
+DEFAULT_PENETRATION = 0.1
+#: keys of the CAV's [[types]] entry the design keeps as the scenario has them
+KEPT_KEYS = ("vtype", "ids", "role", "safety", "lane_change", "history", "a_min", "a_max")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = OneLineParser(prog=f"python -m {PROG}",
+                      description="Choose the CAV's range policy, gains and connected vehicle from the linearised "
+                                  "human model of an open scenario: the largest string-stability margin of the "
+                                  "mixed traffic at the speeds that occur, without removing capacity.")
+    p.add_argument("scenario", help="open preset name (e.g. highway-onramp) or TOML file with a [sumo] table")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="an override of the scenario, as run_scenario.py's (repeatable)")
+    p.add_argument("--penetration", type=float, default=None, metavar="P",
+                   help="CAV share designed for, in (0, 1) (default: the scenario's roles.cav, or "
+                        f"{DEFAULT_PENETRATION} if that is 0)")
+    p.add_argument("--speeds", default=None, metavar="V1,V2,.. | LO:HI:STEP",
+                   help="speeds to linearise at [m/s] (default: measured by a run of the scenario at 0 %% CAVs)")
+    p.add_argument("--probe", type=float, default=None, metavar="S",
+                   help="seconds of that run (default: the scenario's duration)")
+    p.add_argument("--human-fit", default=None, metavar="FIT.json",
+                   help="the humans' parameters from python -m sumo_vring.identify (its printed JSON, saved)")
+    p.add_argument("--behind", default=None, metavar="N1,N2,..",
+                   help="candidate positions of the connected vehicle behind (default 1,2,3,5,8,10,15,20 and M, "
+                        "each <= M)")
+    p.add_argument("--no-refine", action="store_true", help="stop at the best grid design (no local refinement)")
+    p.add_argument("--out", default=None, metavar="FILE.toml", help="also write the [[types]] table to this file")
+    return p
+
+
+def _penetration(args, sc) -> tuple[float, str]:
+    if args.penetration is not None:
+        p = args.penetration
+        if not math.isfinite(p) or not 0.0 < p < 1.0:
+            raise DesignError(f"--penetration {p:g}: must be in (0, 1) (the CAV share designed for)")
+        return p, "--penetration"
+    if sc.roles is not None and sc.roles.cav > 0.0:
+        return sc.roles.cav, "the scenario's roles.cav"
+    return DEFAULT_PENETRATION, f"default (the scenario's roles.cav is 0; --penetration to change)"
+
+
+def _behinds(text: str | None, m: int) -> tuple[int, ...] | None:
+    if text is None:
+        return None
+    try:
+        values = tuple(sorted({int(x) for x in text.split(",")}))
+    except ValueError:
+        raise DesignError(f"--behind {text}: must be integers N1,N2,.. in [1, {m}]") from None
+    if not values or any(not 1 <= n <= m for n in values):
+        raise DesignError(f"--behind {text}: each must be in [1, {m}] (M = {m} humans follow each CAV)")
+    return values
+
+
+def _check_out(path: str | None) -> Path | None:
+    if path is None:
+        return None
+    if not path.strip() or not path.endswith(".toml"):
+        raise DesignError(f"--out {path!r}: must name a .toml file")
+    out = Path(path)
+    check_out(out.parent if str(out.parent) else ".")
+    if out.exists() and not out.is_file():
+        raise DesignError(f"--out {path!r}: exists and is not a regular file")
+    return out
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(type(v).__name__)
+
+
+def types_entry(sc, d: search.Design) -> dict[str, Any]:
+    """The CAV's [[types]] entry: the scenario's (vtype, role, safety, ...) with the designed law."""
+    cav = sc.cav_type()
+    raw = next((t for t in sc.source.get("types", []) if isinstance(t, dict) and cav is not None
+                and t.get("vtype") == cav.vtype), {}) if cav is not None else {}
+    entry: dict[str, Any] = {k: raw[k] for k in KEPT_KEYS if k in raw}
+    entry.setdefault("vtype", cav.vtype if cav is not None else "cav")
+    entry.setdefault("role", "CAV")
+    c = d.candidate
+    entry.update(law=c.law_name, alpha=c.alpha, beta=c.beta)
+    if c.law_name == "atc":
+        entry["beta_b"] = c.beta_b
+    entry.update(gamma=c.gamma, sigma=d.sigma, shape=c.shape, h_st=c.h_st, h_go=c.h_go, v_max=c.v_max)
+    if c.law_name == "atc":
+        conn = {"behind": c.behind}
+        rng = cav.connected.range if cav is not None else math.inf
+        if math.isfinite(rng):
+            conn["range"] = rng
+        entry["connected"] = conn
+    return entry
+
+
+def types_toml(entry: dict[str, Any], objective: str) -> str:
+    lines = [f"# {line}" for line in objective.splitlines()]
+    lines.append("[[types]]")
+    lines += [f"{k} = {_toml_value(v)}" for k, v in entry.items()]
+    return "\n".join(lines) + "\n"
+
+
+def set_flags(entry: dict[str, Any]) -> str:
+    vt = entry["vtype"]
+    flags = [f"--set {vt}.{k}={_toml_value(v)}" for k, v in entry.items()
+             if k not in ("vtype", "ids", "role", "connected") and k not in KEPT_KEYS]
+    if "connected" in entry:
+        flags.append(f"--set {vt}.connected.behind={entry['connected']['behind']}")
+    return " ".join(flags)
+
+
+def objective_text(m: int, p: float, speeds_how: str, humans: Sequence[model.Human]) -> str:
+    return (f"objective: the margin m(v*) = 1 - sup |G(i omega)|, omega in [{search.OMEGA_MIN:g}, "
+            f"{search.OMEGA_MAX:.3g}] rad/s, at each speed v* and human vType; maximise first the number of speeds "
+            f"with m > 0 (string stable), then the worst m;\n"
+            f"  G = head-to-tail of one period of the traffic at CAV share {p:g}: the CAV and the M = {m} humans "
+            f"behind it (G = T_F T_H^M / (1 - T_B T_H^N));\n"
+            f"  subject to plant stability at every speed and h_CAV(v) <= h_H(v) at every v (capacity);\n"
+            f"  humans: {', '.join(f'{h.vtype} ({h.source})' for h in humans)}; speeds: {speeds_how}")
+
+
+def report(d: search.Design, base: dict, speeds_how: str) -> str:
+    c = d.candidate
+    lines = [f"design: {c.law_name} shape={c.shape} h_st={c.h_st:g} h_go={c.h_go:g} v_max={c.v_max:g} "
+             f"alpha={c.alpha:g} beta={c.beta:g} beta_b={c.beta_b:g} gamma={c.gamma:g} sigma={d.sigma:g} "
+             f"connected.behind={c.behind}",
+             f"string stable at {d.stable_count} of {len(d.results)} speeds"
+             f"{'' if d.string_stable else ' (NOT at every speed)'}; worst margin {d.margin:+.4f} (at v* = "
+             f"{d.worst.speed:g} m/s, {d.worst.vtype}); "
+             f"plant stable: {d.plant_stable}; capacity slack min(h_H - h_CAV) = {d.capacity_slack:.3f} m",
+             "| v* [m/s] | human vType | head-to-tail sup|G| | omega_peak [rad/s] | (ln G)''(0) [s^2] | "
+             "rightmost Re s [1/s] | humans only sup|T_H|^(M+1) |",
+             "|---|---|---|---|---|---|---|"]
+    for r in d.results:
+        lines.append(f"| {r.speed:g} | {r.vtype} | {r.gain:.4f} | {r.omega_peak:.3f} | {r.low_frequency:.3g} | "
+                     f"{r.rightmost:.4f} | {base[(r.speed, r.vtype)]:.4f} |")
+    return "\n".join(lines)
+
+
+def _body(args: argparse.Namespace) -> int:
+    out = _check_out(args.out)
+    if args.probe is not None and (not math.isfinite(args.probe) or args.probe <= 0):
+        raise DesignError(f"--probe {args.probe:g}: must be > 0 s (the length of the run that measures speeds)")
+    sc = model.load(args.scenario, args.overrides)
+    fit = model.read_fit(args.human_fit) if args.human_fit else None
+    humans = model.humans(sc, fit, Path(args.human_fit).name if args.human_fit else "")
+    cav = sc.cav_type()
+    if cav is None or cav.law is None:
+        raise DesignError("scenario: needs a [[types]] entry with role = 'CAV' and a law (its delay sigma is kept)")
+    sigma = float(getattr(cav.law, "sigma", getattr(cav.law, "delay", 0.6)))
+    v_max = max(h.v_max for h in humans)
+    p, p_how = _penetration(args, sc)
+    m = model.followers(p)
+    behinds = _behinds(args.behind, m)
+    if args.probe is not None and args.speeds is not None:
+        raise DesignError("--probe: only without --speeds (the probe run measures the speeds)")
+    if args.probe is not None and args.probe > sc.duration:
+        raise DesignError(f"--probe {args.probe:g}: must be in (0, {sc.duration:g}] s (the scenario's duration)")
+    if args.speeds is not None:
+        speeds, how = model.parse_speeds(args.speeds, v_max), f"--speeds {args.speeds}"
+    else:
+        speeds, how = model.probe_speeds(sc, args.probe or sc.duration, v_max)
+    objective = objective_text(m, p, how, humans) + f"\n  CAV share {p:g}: {p_how}"
+    d = search.design(humans, speeds, sigma, m, v_max, behinds, do_refine=not args.no_refine)
+    base = search.baseline(humans, speeds, m)
+    entry = types_entry(sc, d)
+    text = types_toml(entry, objective)
+    print(objective)
+    print(report(d, base, how))
+    print()
+    print(text, end="")
+    print(f"# or: {set_flags(entry)}")
+    if out is not None:
+        atomic_write(out, lambda fh: fh.write(text))
+        print(f"-> {out}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Exit 0 done, 2 bad input (one line, nothing written)."""
+    args = build_parser().parse_args(argv)
+    return run_command(PROG, lambda: _body(args))

@@ -1,0 +1,328 @@
+"""The design search: which CAV (range policy, gains, connected vehicle) gives the mixed traffic the largest
+string-stability margin at the speeds that occur, without removing capacity.
+
+The traffic at CAV share p is modelled as a repeated period: a CAV followed by M = round((1 - p) / p) humans.
+The CAV (ATC, eq. ATC; ACC when beta_B = 0) reads the vehicle ahead and the N-th human behind it (N <= M), so
+with T_F, T_B the CAV's link transfer functions and T_H a human's (eq. ATC_TF_general, linearised at v*),
+
+    V_0 = T_F V_L + T_B V_-N,  V_-k = T_H^k V_0   =>   G(s) = V_-M / V_L = T_F T_H^M / (1 - T_B T_H^N)
+
+is the head-to-tail transfer function of one period (eq. ATC_H2TTF for N = M); the whole traffic is string
+stable when |G(i omega)| < 1 (eq. string_stability), since the periods repeat. The margin at one speed v* is
+
+    m(v*) = 1 - sup |G(i omega)| over omega in [omega_min, omega_max]
+
+(positive: every wave in that band decays over a period; the omega -> 0 limit, where |G| -> 1 for any design,
+is the separate condition (ln G)''(0) > 0). The speeds v* are the ones that occur (e.g. the deciles of the
+humans' recorded speeds, each standing for the same share of the driving time). The design maximises, in this
+order,
+
+1. the number of those speeds (and human vTypes) at which the mixed traffic is string stable, m(v*) > 0: the
+   share of the driving time in which waves decay;
+2. the worst margin min m(v*) over all of them (where no design is string stable, e.g. in a jam, the least
+   amplification);
+
+subject to
+
+* plant stability of the period chain at every speed (rightmost root Re s < 0, eq. plant_stability), and
+* capacity: h_CAV(v) <= h_H(v) for every v in [0, v_max] and every human vType (equilibrium headways).
+
+The design space: the range policy's shape (linear, quadratic, cubic) and standstill gap h_st, with h_go the
+longest the capacity bound allows (a longer h_go is a flatter slope, kappa = V'(h*), hence more damping);
+the gains alpha, beta, beta_B, gamma (acceleration feedback); the connected vehicle N. sigma is the CAV's own
+delay (the scenario's), not a design choice. A coarse grid is screened on a coarse frequency grid, the best
+candidates are checked exactly (:func:`sumo_vring.analysis.stability.analyse_chain`: roots and the refined
+supremum), and the best plant-stable one is refined locally (bounded Powell) on the gains.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from controllers import registry
+from controllers.policies import RangePolicy
+from sumo_vring.analysis.ego_chain import EgoChain, expand, head_to_tail
+from sumo_vring.analysis.linearise import LinearLink, linearise, unchecked
+from sumo_vring.analysis.stability import analyse_chain, low_frequency_index, sup_gain
+from sumo_vring.design.model import Human
+
+OMEGA_MIN = 0.01          #: lower end of the margin's band [rad/s]: waves of periods up to ~10 min
+OMEGA_MAX = 2 * np.pi     #: upper end [rad/s]
+SHAPES = ("linear", "quadratic", "cubic")
+#: the screening grid of the gains
+ALPHAS = (0.05, 0.1, 0.2, 0.4, 0.6, 0.8)
+BETAS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.3, 1.6)
+BETA_BS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
+GAMMAS = (0.0, 0.2, 0.4, 0.6)
+#: bounds of the local refinement (alpha, beta, beta_B, gamma) [1/s, 1/s, 1/s, s]
+BOUNDS = ((0.05, 1.2), (0.0, 2.0), (0.0, 1.2), (0.0, 0.6))
+#: candidates of the screening checked exactly, best first, until a plant-stable one is found
+VERIFY = 12
+#: speeds [m/s] on which the capacity bound is checked: 0..v_max
+CAPACITY_POINTS = 601
+_COARSE = np.unique(np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 25), np.linspace(0.1, OMEGA_MAX, 160)]))
+_FINE = np.unique(np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 60), np.linspace(0.1, OMEGA_MAX, 600)]))
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One CAV design: its range policy, gains and connected vehicle (``behind`` = N, 0: none, ACC)."""
+
+    shape: str
+    h_st: float
+    h_go: float
+    v_max: float
+    alpha: float
+    beta: float
+    beta_b: float
+    gamma: float
+    behind: int
+
+    @property
+    def law_name(self) -> str:
+        return "atc" if self.behind and self.beta_b > 0.0 else "acc"
+
+    def policy(self) -> RangePolicy:
+        return RangePolicy(h_st=self.h_st, h_go=self.h_go, v_max=self.v_max, shape=self.shape)
+
+    def law(self, sigma: float):
+        """The registered law object (validated: these are simulated values)."""
+        kw = dict(alpha=self.alpha, beta=self.beta, sigma=sigma, gamma=self.gamma, policy=self.policy())
+        if self.law_name == "atc":
+            kw["beta_b"] = self.beta_b
+        return registry.get(self.law_name).cls(**kw)
+
+
+@dataclass(frozen=True)
+class SpeedResult:
+    """The design at one speed and human vType."""
+
+    speed: float
+    vtype: str
+    gain: float             #: sup |G(i omega)| over [OMEGA_MIN, OMEGA_MAX] (one period)
+    omega_peak: float       #: [rad/s]
+    plant_stable: bool
+    rightmost: float        #: Re of the rightmost root of the period chain [1/s]
+    low_frequency: float    #: (ln G)''(0) [s^2], > 0: string stable as omega -> 0
+    humans_gain: float      #: sup |T_H(i omega)|^(M + 1): the same period with a human in the CAV's place
+
+    @property
+    def margin(self) -> float:
+        return 1.0 - self.gain
+
+
+@dataclass(frozen=True)
+class Design:
+    candidate: Candidate
+    sigma: float
+    followers: int                     #: M
+    results: tuple[SpeedResult, ...]
+    capacity_slack: float              #: min over v and human vTypes of h_H(v) - h_CAV(v) [m] (>= 0)
+
+    @property
+    def margin(self) -> float:
+        return min(r.margin for r in self.results)
+
+    @property
+    def score(self) -> tuple[int, float]:
+        return score([r.margin for r in self.results])
+
+    @property
+    def stable_count(self) -> int:
+        """Speeds (and human vTypes) at which the traffic is string stable: margin > 0, (ln G)''(0) > 0 and
+        plant stable."""
+        return sum(1 for r in self.results if r.margin > 0 and r.low_frequency > 0 and r.plant_stable)
+
+    @property
+    def worst(self) -> SpeedResult:
+        return min(self.results, key=lambda r: r.margin)
+
+    @property
+    def plant_stable(self) -> bool:
+        return all(r.plant_stable for r in self.results)
+
+    @property
+    def string_stable(self) -> bool:
+        return self.plant_stable and all(r.margin > 0 and r.low_frequency > 0 for r in self.results)
+
+
+def score(margins) -> tuple[int, float]:
+    """(number of speeds with margin > 0, worst margin): the design's objective, compared lexicographically."""
+    m = np.asarray(margins, dtype=float)
+    return int(np.sum(m > 0.0)), float(np.min(m))
+
+
+def capacity_slack(policy: RangePolicy, humans: Sequence[Human]) -> float:
+    """min over v in [0, v_max] and the humans of h_H(v) - h_CAV(v) [m]: >= 0 means no capacity removed. The
+    speeds: :data:`CAPACITY_POINTS` evenly spaced, more towards v_max (where a policy's inverse is steep), and
+    v_max itself (h_go against h_go)."""
+    out = np.inf
+    for h in humans:
+        top = min(h.v_max, policy.v_max)
+        v = np.unique(np.concatenate([np.linspace(0.0, top, CAPACITY_POINTS),
+                                      top * (1.0 - np.geomspace(1e-8, 0.2, CAPACITY_POINTS))]))
+        with np.errstate(invalid="ignore"):
+            gap = h.headway(v) - policy.headway(v)
+        out = min(out, float(np.min(np.where(np.isnan(gap), -np.inf, gap))))
+    return out
+
+
+def longest_h_go(shape: str, h_st: float, v_max: float, humans: Sequence[Human]) -> float | None:
+    """The longest h_go of the shape with capacity_slack >= 0 (bisection: the headway grows with h_go at
+    every speed), None if even h_go -> h_st removes capacity."""
+    ok = lambda h_go: capacity_slack(RangePolicy(h_st=h_st, h_go=h_go, v_max=v_max, shape=shape), humans) >= -1e-9
+    lo, hi = h_st + 1e-3, 1000.0
+    if not ok(lo):
+        return None
+    if ok(hi):
+        return hi
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return round(lo - 5e-4, 3) if ok(round(lo - 5e-4, 3)) else lo
+
+
+def policies(humans: Sequence[Human], v_max: float) -> list[tuple[str, float, float]]:
+    """(shape, h_st, h_go) of every policy of the design space within the capacity bound."""
+    h_st0 = min(float(h.headway(0.0)) for h in humans)
+    out = []
+    for shape, h_st in itertools.product(SHAPES, (h_st0, 0.5 * h_st0)):
+        h_go = longest_h_go(shape, round(h_st, 3), v_max, humans)
+        if h_go is not None:
+            out.append((shape, round(h_st, 3), h_go))
+    return out
+
+
+def _period(ego: LinearLink, human: LinearLink, m: int, behind: int) -> EgoChain:
+    return EgoChain(ego, (), (human,) * m, (behind,) if ego.c_behind else ())
+
+
+def _ego_link(law_cls, policy: RangePolicy, sigma: float, gains: dict, v: float) -> LinearLink:
+    return linearise(unchecked(law_cls(policy=policy, sigma=sigma), **gains), v)
+
+
+def screen(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int, v_max: float,
+           behinds: Sequence[int]) -> list[tuple[tuple[int, float], Candidate]]:
+    """Every grid candidate with its :func:`score` on the coarse frequency grid, best first."""
+    atc_cls = registry.get("atc").cls
+    grid = np.array(list(itertools.product(ALPHAS, BETAS, BETA_BS, GAMMAS)))
+    gains = {"alpha": grid[:, 0], "beta": grid[:, 1], "beta_b": grid[:, 2], "gamma": grid[:, 3]}
+    s = 1j * _COARSE
+    scored: list[tuple[tuple[int, float], Candidate]] = []
+    for shape, h_st, h_go in policies(humans, v_max):
+        policy = RangePolicy(h_st=h_st, h_go=h_go, v_max=v_max, shape=shape)
+        for n in behinds:
+            margins = []
+            for v in speeds:
+                ego = expand(_ego_link(atc_cls, policy, sigma, gains, v))
+                for h in humans:
+                    g = np.abs(head_to_tail(_period(ego, linearise(h.law, v), m, n), s[None, :]))
+                    margins.append(1.0 - np.nanmax(np.where(np.isfinite(g), g, np.inf), axis=-1))
+            margins = np.array(margins).T          # [candidates, speeds x humans]
+            for k, row in enumerate(grid):
+                cand = Candidate(shape, h_st, h_go, v_max, *map(float, row), n if row[2] > 0 else 0)
+                scored.append((score(margins[k]), cand))
+    scored.sort(key=lambda x: (-x[0][0], -x[0][1]))
+    unique, seen = [], set()
+    for sc, c in scored:             # beta_B = 0 makes N irrelevant: one ACC per (policy, gains)
+        if c not in seen:
+            seen.add(c)
+            unique.append((sc, c))
+    return unique
+
+
+def evaluate(c: Candidate, humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int,
+             roots: bool = True) -> Design:
+    """The candidate at every speed and human vType, exactly: plant stability from the period chain's roots
+    (:func:`analyse_chain`), the margin from the refined supremum of |G| (:func:`sup_gain`)."""
+    law = c.law(sigma)
+    out = []
+    for v in speeds:
+        ego = linearise(law, v)
+        for h in humans:
+            hl = linearise(h.law, v)
+            chain = _period(ego, hl, m, c.behind)
+            g = lambda s, chain=chain: head_to_tail(chain, s)
+            if roots:
+                res = analyse_chain(chain.linear_chain(), omega_min=OMEGA_MIN, omega_max=OMEGA_MAX, g=g)
+                gain, w, plant, right, lf = (res.max_gain, res.omega_peak, res.plant_stable, res.rightmost_root[0],
+                                             res.low_frequency_index)
+            else:
+                gain, w = sup_gain(g, OMEGA_MIN, OMEGA_MAX)
+                plant, right, lf = True, float("nan"), low_frequency_index(g)
+            th = lambda s, hl=hl: head_to_tail(EgoChain(hl, (), (hl,) * m), s)
+            out.append(SpeedResult(float(v), h.vtype, float(gain), float(w), bool(plant), float(right), float(lf),
+                                   float(sup_gain(th, OMEGA_MIN, OMEGA_MAX)[0])))
+    return Design(c, sigma, m, tuple(out), capacity_slack(c.policy(), humans))
+
+
+def _fine_score(c: Candidate, humans, speeds, sigma: float, m: int) -> float:
+    """:func:`score` on the fine frequency grid as one number: count + 0.5 tanh(worst) (the count first)."""
+    law = c.law(sigma)
+    s = 1j * _FINE
+    margins = []
+    for v in speeds:
+        ego = linearise(law, v)
+        for h in humans:
+            g = np.abs(head_to_tail(_period(ego, linearise(h.law, v), m, c.behind), s))
+            margins.append(1.0 - float(np.max(np.where(np.isfinite(g), g, np.inf))))
+    count, worst = score(margins)
+    return count + 0.5 * float(np.tanh(worst))
+
+
+def refine(best: Design, humans, speeds, sigma: float, m: int) -> Design:
+    """Bounded Powell (:data:`BOUNDS`) on (alpha, beta, beta_B, gamma) from the best verified candidate; kept
+    only if plant stable at every speed and better by :func:`score`."""
+    from scipy.optimize import minimize
+    c0 = best.candidate
+    atc = c0.law_name == "atc"
+
+    def cand(x) -> Candidate:
+        a, b, bb, g = (float(np.clip(xi, lo, hi)) for xi, (lo, hi) in zip(x, BOUNDS))
+        return dataclasses.replace(c0, alpha=a, beta=b, beta_b=bb if atc else 0.0, gamma=g)
+
+    x0 = np.clip(np.array([c0.alpha, c0.beta, c0.beta_b, c0.gamma]), *np.array(BOUNDS).T)
+    res = minimize(lambda x: -_fine_score(cand(x), humans, speeds, sigma, m), x0, method="Powell",
+                   bounds=BOUNDS, options={"xtol": 1e-3, "ftol": 1e-5, "maxfev": 400})
+    c1 = cand(res.x)
+    c1 = dataclasses.replace(c1, **{k: round(getattr(c1, k), 4) for k in ("alpha", "beta", "beta_b", "gamma")})
+    if c1.law_name == "acc":
+        c1 = dataclasses.replace(c1, behind=0, beta_b=0.0)
+    d1 = evaluate(c1, humans, speeds, sigma, m)
+    return d1 if d1.plant_stable and d1.score > best.score else best
+
+
+def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int, v_max: float,
+           behinds: Sequence[int] | None = None, do_refine: bool = True) -> Design:
+    """The design of the module docstring (DesignError-free: the inputs are validated by the caller)."""
+    from sumo_vring.errors import DesignError
+    behinds = tuple(behinds) if behinds else tuple(sorted({n for n in (1, 2, 3, 5, 8, 10, 15, 20, m) if n <= m}))
+    scored = screen(humans, speeds, sigma, m, v_max, behinds)
+    if not scored:
+        raise DesignError("no range policy of the design space keeps h_CAV(v) <= h_H(v) at every speed")
+    best = None
+    for _, c in scored[:VERIFY]:
+        d = evaluate(c, humans, speeds, sigma, m)
+        if d.plant_stable:
+            best = d
+            break
+    if best is None:
+        raise DesignError(f"none of the {VERIFY} best screened designs is plant stable at every speed: give other "
+                          f"--speeds or --sigma")
+    return refine(best, humans, speeds, sigma, m) if do_refine else best
+
+
+def baseline(humans: Sequence[Human], speeds: Sequence[float], m: int) -> dict[tuple[float, str], float]:
+    """sup |T_H|^(M+1) per (speed, vtype): the period with a human in the CAV's place (0 % CAVs)."""
+    out = {}
+    for v in speeds:
+        for h in humans:
+            hl = linearise(h.law, v)
+            out[(v, h.vtype)] = float(sup_gain(lambda s: head_to_tail(EgoChain(hl, (), (hl,) * m), s),
+                                               OMEGA_MIN, OMEGA_MAX)[0])
+    return out

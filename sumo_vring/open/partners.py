@@ -1,0 +1,224 @@
+"""Connected vehicles behind a CAV in the open world: chosen by a rule, then followed by vehicle id.
+
+A connected vehicle is a vehicle, not a position. With ``follow = true`` (the default) a CAV keeps each of its
+connected vehicles, by id, while that vehicle is *behind* it within ``range``: its road distance behind
+(below) is in [0, range], on any lane, however many vehicles pass it or it passes. A connected vehicle that
+leaves (arrives, overtakes the CAV, falls more than ``range`` behind, or takes a road that does not lead to the
+CAV's) is re-acquired in the same step by the type's ``pick`` rule (``behind = N``: the N-th candidate, nearest
+first; a list ``[5, 10]``: one per gain; a candidate already held by another term is skipped):
+
+* ``pick = "lane"``: the N-th vehicle behind on the CAV's own lane (SUMO's ``getFollower`` walked N times, as
+  :meth:`sumo_vring.open.loop.OpenLoop._behind` does; ``follow = false``: found anew every step, the
+  behaviour before this option existed);
+* ``pick = "edge"``: the N-th vehicle behind on any lane, nearest first by road distance;
+* ``pick = "distance"``: the N-th nearest vehicle at least ``at_least`` = D m behind (rear to rear), any lane;
+* ``pick = "cav"``: the N-th CAV behind (any lane), so that several CAVs and the humans between them close
+  one virtual ring (:mod:`sumo_vring.analysis.platoon_ring` gives its stability).
+
+Road distance behind (rear to rear) of a vehicle x behind the CAV c: on c's edge (any lane) it is
+(p_c - l_c) - (p_x - l_x) with SUMO's lane positions p (front bumpers) and lengths l; on an edge E leading
+into c's edge (through junction-internal edges, every branch of a merge) it is
+p_c - l_c + d(E) + (L_E - p_x) + l_x, where d(E) is the shortest road length from E's end to the start of c's
+edge and L_E the length of E's first lane. Candidates are searched over c's edge and the edges upstream of it
+while d(E) <= range.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+
+#: the pick rules of ``connected.pick`` (see the module docstring)
+PICKS = ("lane", "edge", "distance", "cav")
+
+
+class RoadBehind:
+    """Road distances behind a vehicle, over the network's edges (see the module docstring).
+
+    ``api`` is the running libsumo (or traci); per step the caller calls :meth:`new_step`; lane positions,
+    edges and edge vehicle lists are then asked of SUMO at most once per vehicle (edge) and step."""
+
+    def __init__(self, api: Any, fn: Any):
+        self.api, self.fn = api, fn
+        self._pred: dict[str, set[str]] | None = None
+        self._length: dict[str, float] = {}
+        self._upstream: dict[tuple[str, float], dict[str, float]] = {}
+        self.new_step()
+
+    def new_step(self) -> None:
+        self._pos: dict[str, float] = {}
+        self._road: dict[str, str] = {}
+        self._on_edge: dict[str, tuple[str, ...]] = {}
+        self._rears: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
+
+    # ------------------------------------------------------------------------------------------------------
+    def _network(self) -> dict[str, set[str]]:
+        """edge -> the edges that lead straight into it (junction-internal edges included), built once."""
+        if self._pred is None:
+            pred: dict[str, set[str]] = {}
+            lane_api = self.api.lane
+            for lane in lane_api.getIDList():
+                edge = lane_api.getEdgeID(lane)
+                self._length.setdefault(edge, lane_api.getLength(lane))
+                for link in lane_api.getLinks(lane):
+                    succ, via = link[0], link[4] if len(link) > 4 else ""
+                    succ_edge = lane_api.getEdgeID(succ)
+                    if via:
+                        via_edge = lane_api.getEdgeID(via)
+                        pred.setdefault(via_edge, set()).add(edge)
+                        pred.setdefault(succ_edge, set()).add(via_edge)
+                    else:
+                        pred.setdefault(succ_edge, set()).add(edge)
+            self._pred = pred
+        return self._pred
+
+    def upstream(self, edge: str, limit: float) -> dict[str, float]:
+        """edge -> d(E), the shortest road length from E's end to the start of ``edge``, for every edge upstream
+        with d(E) <= limit (``edge`` itself: 0; cached per edge and limit)."""
+        key = (edge, limit)
+        got = self._upstream.get(key)
+        if got is not None:
+            return got
+        pred = self._network()
+        out = {edge: 0.0}
+        frontier = [(0.0, edge)]
+        while frontier:
+            frontier.sort()
+            d, e = frontier.pop(0)
+            if d > out.get(e, float("inf")):
+                continue
+            for p in pred.get(e, ()):
+                dp = d if e == edge else d + self._length.get(e, 0.0)
+                if p == edge or dp > limit or dp >= out.get(p, float("inf")):
+                    continue
+                out[p] = dp
+                frontier.append((dp, p))
+        self._upstream[key] = out
+        return out
+
+    def position(self, vid: str) -> float:
+        p = self._pos.get(vid)
+        if p is None:
+            p = self._pos[vid] = self.fn.lane_position(vid)
+        return p
+
+    def road(self, vid: str) -> str:
+        r = self._road.get(vid)
+        if r is None:
+            r = self._road[vid] = self.fn.get_road(vid)
+        return r
+
+    def vehicles_on(self, edge: str) -> tuple[str, ...]:
+        on = self._on_edge.get(edge)
+        if on is None:
+            on = self._on_edge[edge] = tuple(self.fn.edge_vehicles(edge))
+        return on
+
+    def distance(self, cav: str, x: str, up: dict[str, float], length: Callable[[str], float]) -> float | None:
+        """Road distance of ``x`` behind ``cav`` (rear to rear, m; negative: ahead on the same edge), None when
+        ``x``'s edge is not in ``up`` (the edges upstream of the CAV's within the limit)."""
+        e_x = self.road(x)
+        d_e = up.get(e_x)
+        if d_e is None:
+            return None
+        rear_c = self.position(cav) - length(cav)
+        e_c = self.road(cav)
+        if e_x == e_c:
+            return rear_c - (self.position(x) - length(x))
+        return rear_c + d_e + self._length.get(e_x, 0.0) - (self.position(x) - length(x))
+
+    def _edge_arrays(self, edge: str, length: Callable[[str], float]) -> tuple[tuple[str, ...], np.ndarray]:
+        """The vehicles on ``edge`` and their rear positions p - l this step (once per edge and step)."""
+        got = self._rears.get(edge)
+        if got is None:
+            on = self.vehicles_on(edge)
+            got = self._rears[edge] = (on, np.fromiter((self.position(x) - length(x) for x in on), float, len(on)))
+        return got
+
+    def behind(self, cav: str, limit: float, length: Callable[[str], float],
+               keep: Callable[[str], bool] | None = None) -> list[tuple[float, str]]:
+        """Every vehicle behind ``cav`` within ``limit`` m (road distance, any lane), nearest first; with
+        ``keep`` only those it accepts."""
+        e_c = self.road(cav)
+        up = self.upstream(e_c, limit)
+        rear_c = self.position(cav) - length(cav)
+        out: list[tuple[float, str]] = []
+        for e, d_e in up.items():
+            on, rears = self._edge_arrays(e, length)
+            if not on:
+                continue
+            d = rear_c - rears if e == e_c else rear_c + d_e + self._length.get(e, 0.0) - rears
+            for i in np.flatnonzero((d >= 0.0) & (d <= limit)):
+                x = on[i]
+                if x != cav and (keep is None or keep(x)):
+                    out.append((float(d[i]), x))
+        out.sort()
+        return out
+
+
+class Partners:
+    """The connected vehicles of every CAV, chosen and followed as the module docstring says.
+
+    ``lane_walk(vid, positions, last, range)`` is the lane rule's walk (the loop's); ``is_cav(vid)`` says whether a
+    present vehicle is a CAV; ``present`` is the loop's id -> index map; ``length(vid)`` a vehicle's length."""
+
+    def __init__(self, road: RoadBehind, lane_walk: Callable[..., list[str]], is_cav: Callable[[str], bool],
+                 present: Callable[[], dict[str, int]], length: Callable[[str], float]):
+        self.road, self.lane_walk, self.is_cav, self.present, self.length = road, lane_walk, is_cav, present, length
+        self.held: dict[str, list[str]] = {}
+        self.k = -1
+        self.done: dict[str, list[str]] = {}
+
+    def of(self, k: int, vid: str, c: Any, look: float) -> list[str]:
+        """The connected vehicles of ``vid`` at step ``k`` ("" for a term with none), once per vehicle and step."""
+        if k != self.k:
+            self.k, self.done = k, {}
+            self.road.new_step()
+        got = self.done.get(vid)
+        if got is not None:
+            return got
+        positions = c.positions
+        if not c.follow:
+            got = self._candidates(vid, c, look, positions)
+        else:
+            got = self._followed(vid, c, look, positions)
+        self.done[vid] = got
+        return got
+
+    def _followed(self, vid: str, c: Any, look: float, positions: tuple[int, ...]) -> list[str]:
+        held = self.held.get(vid) or [""] * len(positions)
+        present = self.present()
+        rng = c.range
+        up = None
+        for j, p in enumerate(held):
+            if not p:
+                continue
+            if p not in present:
+                held[j] = ""
+                continue
+            if up is None:
+                up = self.road.upstream(self.road.road(vid), look)
+            d = self.road.distance(vid, p, up, self.length)
+            if d is None or not 0.0 <= d <= rng:
+                held[j] = ""
+        if not all(held):
+            fresh = self._candidates(vid, c, look, positions, taken=set(held) - {""})
+            held = [p or q for p, q in zip(held, fresh)]
+        self.held[vid] = held
+        return list(held)
+
+    def _candidates(self, vid: str, c: Any, look: float, positions: tuple[int, ...],
+                    taken: set[str] = frozenset()) -> list[str]:
+        """The ``positions``-th candidates by the pick rule, skipping ``taken`` ("" where there are too few)."""
+        if c.pick == "lane":
+            found = self.lane_walk(vid, positions, max(positions), c.range, look)
+            return ["" if x in taken else x for x in found]
+        near = self.road.behind(vid, min(c.range, look), self.length, self.is_cav if c.pick == "cav" else None)
+        if c.pick == "distance":
+            near = [(d, x) for d, x in near if d >= c.at_least]
+        order = [x for _, x in near if x not in taken]
+        return [order[n - 1] if n <= len(order) else "" for n in positions]
+
+    def forget(self, vid: str) -> None:
+        self.held.pop(vid, None)
