@@ -83,6 +83,13 @@ class DelayLine:
         return self._at(self.k)
 
     def _at(self, k: int) -> np.ndarray:
+        if self.d.ndim > 1:   # a delay per run and vehicle [runs, n] (a fit's finite differences in tau)
+            if not hasattr(self, "_flat"):
+                self._flat = np.arange(self.d.size).reshape(self.d.shape)
+            flat = self.buffer.reshape(-1)
+            u0 = flat[((k - self.d) % self.size) * self.d.size + self._flat]
+            u1 = flat[((k - self.d - 1) % self.size) * self.d.size + self._flat]
+            return (1.0 - self.f) * u0 + self.f * u1
         i0 = (k - self.d) % self.size
         i1 = (k - self.d - 1) % self.size
         u0 = self.buffer[i0, ..., self.columns] if self.buffer.ndim > 2 else self.buffer[i0, self.columns]

@@ -40,6 +40,7 @@ import numpy as np
 
 import sumo_vring
 from controllers import registry
+from sumo_vring import csvtext
 from sumo_vring.atomic import atomic_write, current_umask
 from sumo_vring.loop import RunResult
 
@@ -135,6 +136,24 @@ def has_parquet() -> bool:
     return True
 
 
+def mode_codes(modes: list[np.ndarray | str], m: int, dtype) -> tuple[list[str], np.ndarray]:
+    """The sorted distinct mode names of one block of ``m`` steps and each [step, vehicle]'s index into them
+    (``modes``: per vehicle a constant name or its names per step), for both trajectory writers."""
+    per_step = {i: np.unique(np.asarray(md, dtype=object).astype(str), return_inverse=True)
+                for i, md in enumerate(modes) if not isinstance(md, str)}
+    names = sorted({md for md in modes if isinstance(md, str)} | {x for values, _ in per_step.values()
+                                                                 for x in values.tolist()})
+    lookup = {x: j for j, x in enumerate(names)}
+    code = np.empty((m, len(modes)), dtype=dtype)
+    for i, md in enumerate(modes):
+        if isinstance(md, str):
+            code[:, i] = lookup[md]
+        else:
+            values, inverse = per_step[i]
+            code[:, i] = np.array([lookup[x] for x in values.tolist()], dtype=dtype)[inverse.reshape(-1)]
+    return names, code
+
+
 class TrajectoryWriter:
     """Streams a run's trajectories to ``path`` (see the module docstring): ``write(steps, data)`` per
     chunk (:class:`sumo_vring.recorder.Sink`), then :meth:`close` renames the file into place, or
@@ -221,25 +240,60 @@ class CsvWriter(TrajectoryWriter):
 
     suffix = ".csv"
 
+    #: rows formatted at a time (bounds the memory of the byte matrices, ~250 bytes a row)
+    BLOCK_ROWS = 20_000
+
     def _open(self) -> None:
-        self.handle = open(self.tmp, "w", newline="")
-        self.handle.write(",".join(COLUMNS) + "\n")
+        self.handle = open(self.tmp, "wb")
+        self.handle.write((",".join(COLUMNS) + "\n").encode())
+        self._id_text = csvtext.strings(self.ids)
+        self._role_text = csvtext.strings(self.roles)
 
     def _write(self, steps, data, modes) -> None:
-        time = steps * self.dt
-        stacked = np.stack([data[q] for _, q in NUMERIC], axis=-1)   # [steps, n, 6]
-        ids, roles, handle = self.ids, self.roles, self.handle
-        lines = []
-        for k in range(stacked.shape[0]):
-            t = _fmt(time[k])
-            for i in range(stacked.shape[1]):
-                m = modes[i] if isinstance(modes[i], str) else str(modes[i][k])
-                lines.append(",".join([t, ids[i], roles[i]] + [_fmt(x) for x in stacked[k, i]] + [m]))
-            if len(lines) > 20000:
-                handle.write("\n".join(lines) + "\n")
-                lines.clear()
-        if lines:
-            handle.write("\n".join(lines) + "\n")
+        # the text of _fmt per value (C's %.13g, "" for NaN; csvtext.g13), built as byte matrices a block of
+        # steps at a time: ~1 us a row instead of ~25 us for a Python call per value
+        m, n = len(steps), len(self.ids)
+        if n == 0:
+            return
+        names, code = mode_codes(modes, m, np.intp)
+        time = np.asarray(steps) * self.dt
+        if csvtext.use_compiled(m * n):
+            self._write_compiled(time, data, names, code)
+            return
+        mode_text, mode_len = csvtext.strings(names)
+        time_text, time_len = csvtext.g13(time)
+        per = max(1, self.BLOCK_ROWS // n)
+        for k0 in range(0, m, per):
+            k1 = min(m, k0 + per)
+            step = np.repeat(np.arange(k0, k1), n)
+            veh = np.tile(np.arange(n), k1 - k0)
+            mode = code[k0:k1].reshape(-1)
+            fields = [(time_text[step], time_len[step]), (self._id_text[0][veh], self._id_text[1][veh]),
+                      (self._role_text[0][veh], self._role_text[1][veh])]
+            fields += [csvtext.g13(data[q][k0:k1]) for _, q in NUMERIC]
+            fields.append((mode_text[mode], mode_len[mode]))
+            self.handle.write(csvtext.rows(fields))
+
+    def _write_compiled(self, time, data, names, code) -> None:
+        """The same bytes from the compiled writer (csvtext.rows_compiled), a block of steps at a time."""
+        m, n = code.shape
+        kinds = sorted(set(self.roles))
+        role = len(self.ids) + np.array([kinds.index(r) for r in self.roles])
+        first_mode = len(self.ids) + len(kinds)
+        per = max(1, 10 * self.BLOCK_ROWS // n)
+        spec = [-4, -1, -2] + list(range(len(NUMERIC))) + [-3]
+        for k0 in range(0, m, per):
+            k1 = min(m, k0 + per)
+            stamps = [_fmt(t) for t in time[k0:k1].tolist()]     # one time field per step
+            table = list(self.ids) + kinds + names + stamps
+            numbers = np.stack([data[q][k0:k1] for _, q in NUMERIC], axis=-1)
+            texts = np.empty((k1 - k0, n, 4), dtype=np.int64)
+            texts[:, :, 0] = np.arange(n)
+            texts[:, :, 1] = role
+            texts[:, :, 2] = first_mode + code[k0:k1]
+            texts[:, :, 3] = (first_mode + len(names) + np.arange(k1 - k0))[:, None]
+            self.handle.write(csvtext.rows_compiled(numbers.reshape(-1, len(NUMERIC)), texts.reshape(-1, 4),
+                                                    table, spec))
 
     def _close(self) -> None:
         if not self.handle.closed:
@@ -269,14 +323,7 @@ class ParquetWriter(TrajectoryWriter):
 
     def _write(self, steps, data, modes) -> None:
         pa, m, n = self.pa, len(steps), len(self.ids)
-        names = sorted({x for md in modes for x in ([md] if isinstance(md, str) else np.unique(md).tolist())})
-        lookup = {x: j for j, x in enumerate(names)}
-        code = np.empty((m, n), dtype=np.int32)
-        for i, md in enumerate(modes):
-            if isinstance(md, str):
-                code[:, i] = lookup[md]
-            else:
-                code[:, i] = np.fromiter((lookup[x] for x in md), dtype=np.int32, count=m)
+        names, code = mode_codes(modes, m, np.int32)
         cols = [pa.array(np.repeat(steps * self.dt, n)),
                 pa.DictionaryArray.from_arrays(pa.array(np.tile(self._vehicle, m)), self._ids),
                 pa.DictionaryArray.from_arrays(pa.array(np.tile(self._role_index, m)), self._roles)]
@@ -366,6 +413,9 @@ def summary(result: RunResult) -> dict[str, Any]:
                      "wall_time_s": round(result.wall_time, 3)},
         "versions": versions(),
     }
+    if any(getattr(v, "replay", None) is not None for v in sc.vehicles):   # what compare needs of the run
+        from sumo_vring.replay import setup as replay_setup
+        data["settings"]["recordings"] = replay_setup(sc)
     if getattr(sc, "composition", None):
         data["composition"] = sc.composition   # the drawn traffic: Scenario.from_dict(source) reruns it
         data["source"] = sc.source

@@ -18,11 +18,12 @@ from typing import Any, Protocol
 import numpy as np
 
 from controllers import registry
-from sumo_vring import engines
+from sumo_vring import engines, history
 from sumo_vring.chain import Chain
 from sumo_vring.connectivity import V2X
 from sumo_vring.dynamics import DelayLine, ballistic_step, saturate
 from sumo_vring.engines import kernel
+from sumo_vring.engines.adapter import collision_record
 from sumo_vring.engines.array import ArrayEngine
 from sumo_vring.prepare import PreparedRun, prepare_run
 from sumo_vring.recorder import Recorder, RunSummary, Sink
@@ -114,8 +115,12 @@ class StepModel:
     [steps] or [steps, runs]; ``replays`` are the replayed vehicles (:func:`replayed_vehicles`).
 
     The delay-line history on [-tau, 0) is 0 (``history = "zero"``), the command from the initial snapshot
-    (``"hold"``) or the recorded acceleration (``"recording"``); while a vehicle is replayed its delay line
-    takes the recorded acceleration, so at ``until`` its law starts from that history.
+    (``"hold"``), the recorded acceleration one delay later, u(t_j) = a_rec(t_j + tau) (``"recording"``), or
+    the law on the recorded states at t_j (``"law"``); while a vehicle is replayed its delay line takes
+    a_rec(t_k + tau) (its law's command with ``"law"``), so at ``until`` it goes on from that history
+    (:mod:`sumo_vring.history`). A recorded acceleration is net: the steps whose delayed command comes from
+    it get no power limit or resistance on top. A replayed vehicle with an ``acceleration`` column reports
+    that acceleration to the laws that read it (gamma), else its step's difference quotient.
     """
 
     def __init__(self, chain: Chain, dt: float, lead_accel: np.ndarray | None, shape: tuple[int, ...],
@@ -127,17 +132,30 @@ class StepModel:
         self.states: list | None = None
         self.dynamics = chain.dynamics if chain.dynamics.active else None
         self.accel_feedback = chain.accel_feedback
-        self.recorded_history = tuple(r for r in self.replays if r.history)
+        self.law_history = [i for i, x in enumerate(chain.scenario.vehicles)
+                             if x.law is not None and x.history == history.LAW]
+        self.recorded_history = tuple(r for r in self.replays if r.history) + tuple(self.law_history)
+        self.reported = tuple(r for r in self.replays if r.reported is not None)
+        bounds = history.recorded_weights(chain, self.delay, self.replays, dt) if self.dynamics else None
+        self.recorded_slots = bounds
+        self.recorded_until = (0 if bounds is None else
+                               int(np.max(np.where(np.isfinite(bounds[1]), bounds[1], 0))) + int(self.delay.d.max()) + 2)
 
-    def _start(self, h: np.ndarray, v: np.ndarray) -> None:
+    def _start(self, s: np.ndarray, h: np.ndarray, v: np.ndarray) -> None:
         """At t_0: the laws' states and the delay-line histories that are not 0."""
         chain = self.chain
         if self.stateful:
             self.states = chain.init_states(h, v, self.dt)
         if chain.hold is not None:
             self.delay.hold(chain.decide(h, v, links=self.v2x, states=self.states), chain.hold)
-        for r in self.recorded_history:
-            self.delay.set_history(r.index, lambda j, r=r: r.history(j * self.dt))
+        for r in self.replays:
+            if r.history is not None:
+                self.delay.set_history(r.index, lambda j, r=r: r.history(j * self.dt))
+        if self.law_history:
+            size = self.delay.size
+            u = history.law_history(chain, s, v, self.law_history, size, self.dt, np.shape(v))
+            for i in self.law_history:
+                self.delay.set_history(i, lambda j, i=i: u[size + j][..., i])
 
     def step(self, k: int, s: np.ndarray, v: np.ndarray):
         """(h, u, a_realised, s_next, v_next) of step k."""
@@ -148,17 +166,26 @@ class StepModel:
                 self.v2x.start(s, v)
             self.v2x.observe(k, s, v)
         if k == 0:
-            self._start(h, v)
+            self._start(s, h, v)
         a = saturate(self.delay.upcoming(), chain.a_min, chain.a_max)
         if self.dynamics is not None:
-            a = self.dynamics.apply(a, v)
+            a_sat, a = a, self.dynamics.apply(a, v)
+            if self.recorded_slots is not None and k < self.recorded_until:   # recorded: net already
+                w = history.weight_at(k, self.recorded_slots, self.delay.d, self.delay.f)
+                a = a + w * (a_sat - a)
         if self.lead_accel is not None:
             a[..., 0] = self.lead_accel[k]
         replaying = [r for r in self.replays if k < r.steps]
         for r in replaying:   # follow the recording exactly: v_{k+1} = v_rec(t_{k+1})
             a[..., r.index] = (r.speed[k + 1] - v[..., r.index]) / dt
         s_next, v_next, a_real = ballistic_step(s, v, a, dt)
-        u = chain.decide(h, v, links=self.v2x, states=self.states, accel=a_real if self.accel_feedback else None)
+        seen = a_real
+        if self.accel_feedback and self.reported:
+            seen = a_real.copy()
+            for r in self.reported:
+                if k < r.steps:
+                    seen[..., r.index] = r.reported[k]
+        u = chain.decide(h, v, links=self.v2x, states=self.states, accel=seen if self.accel_feedback else None)
         if self.stateful:
             self.states = chain.update_states(self.states, h, v, u, dt)
         if replaying and any(r.accel is not None for r in replaying):
@@ -183,22 +210,36 @@ class Replayed:
     index: int
     speed: np.ndarray                 #: v_rec(t_k), k = 0..rows [m/s]
     steps: int = 1 << 62              #: steps k < steps follow the recording
-    accel: np.ndarray | None = None   #: recorded acceleration at t_k for the delay line (None: its law's u)
-    history: Any = None               #: t -> recorded acceleration for t < 0 (history = "recording")
+    #: what the delay line takes at the replayed steps k < steps, a_rec(t_k + tau) ([steps] or [steps, runs]);
+    #: None: its law's u (history = "law", or no law to hand over to)
+    accel: np.ndarray | None = None
+    history: Any = None               #: t -> a_rec(t + tau) for t < 0 (history = "recording")
+    reported: np.ndarray | None = None   #: the recorded acceleration column at t_k, seen by gamma readers
 
 
-def replayed_vehicles(sc: Scenario, rows: int) -> tuple[Replayed, ...]:
-    """The replayed vehicles of a scenario, for a run of ``rows`` steps."""
+def replayed_vehicles(sc: Scenario, rows: int, delays: np.ndarray | None = None) -> tuple[Replayed, ...]:
+    """The replayed vehicles of a scenario, for a run of ``rows`` steps; ``delays`` [n] or [runs, n] are
+    the vehicles' tau (default: the scenario's)."""
     dt, out = sc.step, []
+    if delays is None:
+        delays = np.array([x.delay for x in sc.vehicles])
     for i, x in enumerate(sc.vehicles):
         rec = x.replay
         if rec is None:
             continue
         steps = rec.replayed_steps(dt, sc.n_steps)
         t = np.arange(rows + 1) * dt
+        tau = np.asarray(delays)[..., i]
         switches = x.law is not None and steps <= sc.n_steps
-        out.append(Replayed(i, rec.speeds_at(t), steps, rec.accels_at(t) if switches else None,
-                            rec.accels_at if x.law is not None and x.history == "recording" else None))
+        pushed = None
+        if switches and x.history != history.LAW:
+            tk = t[:max(steps, 1)]
+            pushed = rec.accels_at(tk.reshape((-1,) + (1,) * tau.ndim) + tau)
+        past = None
+        if x.law is not None and x.history == history.RECORDING:
+            past = lambda t_j, rec=rec, tau=tau: rec.accels_at(t_j + tau)
+        reported = rec.accels_at(t[:min(steps, rows + 1)]) if rec.accel_column is not None else None
+        out.append(Replayed(i, rec.speeds_at(t), steps, pushed, past, reported))
     return tuple(out)
 
 
@@ -285,7 +326,6 @@ class Collisions:
             return out
         bad = out <= 0.0
         for i in np.flatnonzero(bad & ~self.touching):
-            self.listed.append({"time": round(k * self.dt, 10), "vehicle": self.ids[i],
-                                "leader": self.ids[self.leader[i]], "headway": float(h[i])})
+            self.listed.append(collision_record(k, self.dt, self.ids[i], self.ids[self.leader[i]], h[i]))
         self.touching = bad
         return np.where(bad, np.nan, out)

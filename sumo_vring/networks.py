@@ -51,6 +51,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from sumo_vring.errors import NetconvertError, NetworkError
+
 LANE_WIDTH = 3.2  #: lane width [m], SUMO's default
 PRECISION = 6  #: digits after the decimal point in the written network (1e-6 m)
 MAX_SEGMENT_ANGLE = math.radians(1.0)  #: largest angle one straight piece of an arc edge spans [rad]
@@ -72,14 +74,6 @@ NETCONVERT_OPTIONS: tuple[str, ...] = (
     "--junctions.limit-turn-speed", "-1",  # no curvature speed limit on internal lanes
     "--no-warnings",
 )
-
-
-class NetworkError(ValueError):
-    """An argument of a network builder is out of range, or a network file is not of the expected form."""
-
-
-class NetconvertError(RuntimeError):
-    """netconvert failed; the message holds the end of its error output."""
 
 
 # --------------------------------------------------------------------------------------------------

@@ -24,6 +24,8 @@ from typing import Any, Protocol, Sequence
 
 import numpy as np
 
+from sumo_vring.engines.adapter import collision_record
+
 QUANTITIES = ("s", "v", "u", "a", "h", "w")
 #: values (steps x vehicles) per streamed chunk: about 8 MB per quantity
 CHUNK_CELLS = 1_000_000
@@ -121,8 +123,7 @@ class Recorder:
         if hit.any():
             for r in np.flatnonzero(hit & self.alive):
                 self.status[r], self.last_step[r], self.alive[r] = "collision", k, False
-                self.collisions[r] = [{"time": round(k * self.dt, 10), "vehicle": self.ids[r][i],
-                                       "leader": self.ids[r][self.leader[i]], "headway": float(h[r, i])}
+                self.collisions[r] = [collision_record(k, self.dt, self.ids[r][i], self.ids[r][self.leader[i]], h[r, i])
                                       for i in np.flatnonzero(bad[r])]
         finite = np.ones(h.shape, dtype=bool)
         for x in states:

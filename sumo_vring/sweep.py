@@ -52,6 +52,7 @@ from sumo_vring.cli_common import OneLineParser, pending_signals, run_command, s
 from sumo_vring.errors import OutputError, ScenarioError, SweepError
 from sumo_vring.engines import SWEEP_ENGINES as ENGINES
 from sumo_vring.outputs import OutputRoot, check_out
+from sumo_vring.points import PointBuilder
 from sumo_vring.scenario import Scenario, parse_value, read_raw, set_path
 
 __all__ = ["Axis", "Plan", "SweepResult", "SweepError", "InlineExecutor", "MAX_POINTS", "parse_axis",
@@ -147,7 +148,14 @@ def parse_axis(spec: str, *, max_points: int = MAX_POINTS) -> Axis:
             raise SweepError(f"--grid {spec}: empty value in the list")
         if len(items) > max_points:
             raise _too_many(f"--grid {spec[:60]}...", len(items), max_points)
-        values = tuple(parse_value(t) for t in items)
+        values = tuple(parse_value(t, f"--grid {key}") for t in items)
+    seen: dict[Any, Any] = {}
+    for value in values:   # one point per value: 1 and 1.0 are the same point
+        same = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else canonical(value)
+        if same in seen:
+            raise SweepError(f"--grid {key}: the value {canonical(seen[same])} is listed twice (the same point "
+                             f"would run twice)")
+        seen[same] = value
     return Axis(key, values)
 
 
@@ -199,7 +207,7 @@ class Plan:
 
 
 def build_point(raw: Mapping[str, Any], base_dir: Path | None, point: Mapping[str, Any]) -> Scenario:
-    """The scenario of one grid point (ScenarioError if invalid)."""
+    """The scenario of one grid point (ScenarioError if invalid); many points: :class:`PointBuilder`."""
     r = copy.deepcopy(dict(raw))
     for key, value in point.items():
         set_path(r, key, value)
@@ -240,11 +248,11 @@ def read_base(scenario: str | Path, overrides: Iterable[str] = ()) -> tuple[dict
     return raw, base_dir
 
 
-def _blame(raw: Mapping[str, Any], base_dir: Path | None, point: Mapping[str, Any], exc: ScenarioError) -> SweepError:
+def _blame(builder: PointBuilder, point: Mapping[str, Any], exc: ScenarioError) -> SweepError:
     """The error of a refused point: the first axis value that is refused on its own, else the combination."""
     for key, value in point.items():
         try:
-            build_point(raw, base_dir, {key: value})
+            builder.build({key: value})
         except ScenarioError as alone:
             return SweepError(f"--grid {key}={canonical(value)}: {alone}")
     return SweepError(f"grid point {point_key(point)}: {exc}")
@@ -259,15 +267,20 @@ def prepare(scenario: str | Path, axes: Sequence[Axis | str], overrides: Iterabl
     (it appears only if that takes more than a second)."""
     axes = parse_grid(axes, max_points=max_points)
     overrides = tuple(overrides)
+    fixed = {item.split("=", 1)[0].strip() for item in overrides}
+    both = next((a.key for a in axes if a.key in fixed), None)
+    if both is not None:
+        raise SweepError(f"--grid {both} and --set {both}: the key is both swept and fixed: give one of them")
     raw, base_dir = read_base(scenario, overrides)
     points = grid_points(axes)
     scenarios: list[Scenario] = []
+    builder = PointBuilder(raw, base_dir)      # the base validated once, per point what the grid changes
     with progress_bar(progress, total=len(points), unit="point", desc="validating", delay=1.0, leave=False) as bar:
         for point in points:
             try:
-                scenarios.append(build_point(raw, base_dir, point))
+                scenarios.append(builder.build(point))
             except ScenarioError as exc:
-                raise _blame(raw, base_dir, point, exc) from None
+                raise _blame(builder, point, exc) from None
             bar.update()
     ids: list[str] = []
     for sc in sorted(scenarios, key=lambda s: -len(s.vehicles)):
@@ -293,18 +306,28 @@ def _error_row(exc: BaseException) -> dict[str, Any]:
 
 
 def run_points(raw: Mapping[str, Any], base_dir: Path | None, points: Sequence[tuple[int, dict[str, Any]]],
-               engine: str) -> list[tuple[int, dict[str, Any]]]:
+               engine: str, scenarios: Sequence[Scenario] | None = None) -> list[tuple[int, dict[str, Any]]]:
     """Worker task: simulate grid points (index, point) and return (index, row) pairs.
 
     Takes the raw scenario rather than Scenario objects so that a task is a few kB of plain data for any
-    executor. A run that fails is an ``error: ...`` row; the others go on.
+    executor; in the sweep's own process (``scenarios``: the points' built scenarios, from :func:`prepare`)
+    nothing is built again. A run that fails is an ``error: ...`` row; the others go on.
     """
-    built = []
-    for index, point in points:
+    built: list[tuple[int, Any]] = []
+    if scenarios is not None:
+        built = [(index, sc) for (index, _), sc in zip(points, scenarios, strict=True)]
+    else:
         try:
-            built.append((index, build_point(raw, base_dir, point)))
+            builder = PointBuilder(raw, base_dir)
         except ScenarioError as exc:
-            built.append((index, exc))
+            builder, failed = None, exc
+        for index, point in points:
+            try:
+                if builder is None:
+                    raise failed
+                built.append((index, builder.build(point)))
+            except ScenarioError as exc:
+                built.append((index, exc))
     out: list[tuple[int, dict[str, Any]]] = []
     if engine == "sumo":
         from sumo_vring.loop import simulate
@@ -668,9 +691,12 @@ def run_sweep(scenario: str | Path | Plan, grid: Sequence[Axis | str] = (), *, o
         try:
             with progress_bar(progress, total=len(keys), initial=len(keys) - len(todo), unit="run",
                       desc=Path(str(plan.scenario)).stem) as bar:
+                inline = isinstance(executor, InlineExecutor)   # in this process: the plan's own scenarios
                 for fut in completed(executor, tasks, futures,
                                       lambda task: executor.submit(run_points, plan.raw, plan.base_dir,
-                                                                   [(i, plan.points[i]) for i in task], engine)):
+                                                                   [(i, plan.points[i]) for i in task], engine,
+                                                                   [plan.scenarios[i] for i in task] if inline
+                                                                   else None)):
                     rows = fut.result()
                     for index, row in rows:
                         done[keys[index]] = row

@@ -60,6 +60,7 @@ def test_explicit_positions_and_straight_road_lead():
     assert sc.vehicles[2].candidates == ("v6", "v9") and sc.vehicles[2].connected == ("v9",)
 
 
+@pytest.mark.sumo
 def test_mixed_traffic_preset_runs_in_sumo():
     sc = load_scenario("mixed-traffic", ["duration=30"])
     r = simulate(sc)

@@ -8,7 +8,7 @@ import signal
 import subprocess
 import sys
 import threading
-import time
+import tracemalloc
 from concurrent.futures import Future, ProcessPoolExecutor
 
 import numpy as np
@@ -18,6 +18,7 @@ from numpy.testing import assert_allclose
 from sumo_vring.loop import simulate
 from sumo_vring.scenario import load_scenario
 from sumo_vring import errors
+from sumo_vring.cli_common import pending_signals
 from sumo_vring.sweep import (CSV_NAME, MAX_POINTS, META_NAME, InlineExecutor, SweepError, grid_points, main,
                               parse_axis, parse_grid, prepare, run_sweep, signals_deferred)
 
@@ -49,8 +50,9 @@ def test_sweep_error_is_the_shared_input_error():
 
 
 def test_points_are_counted_before_any_value_is_made():
-    # floor((stop - start) / step) + 1 in decimal arithmetic: 0:1e12:1e-12 has 1e24 + 1 values
-    t0 = time.perf_counter()
+    # floor((stop - start) / step) + 1 in decimal arithmetic: 0:1e12:1e-12 has 1e24 + 1 values; bounded by the
+    # memory the refusals take (no values made: well under 1 MB), not by a clock
+    tracemalloc.start()
     with pytest.raises(SweepError, match=r"--grid cav.beta=0:1e12:1e-12: about 1.000E\+24 points, more than "
                                          r"the limit of 100000 \(--max-points N allows more"):
         parse_axis("cav.beta=0:1e12:1e-12")
@@ -59,7 +61,9 @@ def test_points_are_counted_before_any_value_is_made():
     # three axes of 1000: 1e9 points, refused from the product of the lengths without making the points
     with pytest.raises(SweepError, match=r"--grid 1000 x 1000 x 1000: 1000000000 points, more than the limit"):
         parse_grid(["a=1:1000", "b=1:1000", "c=1:1000"])
-    assert time.perf_counter() - t0 < 1.0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 1_000_000, peak       # 1000 values of one axis are ~30 kB; 1e9 points would be ~1e11 B
     assert MAX_POINTS == 100_000
     assert len(parse_axis("cav.beta=1:100000")) == 100_000                 # the limit itself is allowed
     assert len(parse_axis("cav.beta=0:1:0.1", max_points=11)) == 11
@@ -294,14 +298,31 @@ def test_no_finished_run_leaves_no_folder(tmp_path):
     assert list(tmp_path.iterdir()) == []            # not even the folders it made for --out
 
 
-def test_signals_are_deferred_to_the_end_of_the_block():
+def _until(event) -> None:
+    """Run Python bytecode until ``event()`` (a signal handler runs between bytecodes), without a clock."""
+    for _ in range(10_000_000):
+        if event():
+            return
+    raise AssertionError("the event never happened")
+
+
+@pytest.fixture
+def python_sigint():
+    """Python's own Ctrl-C handler for the test, also when the suite was started with SIGINT ignored (a
+    background job); the previous handler afterwards."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_signals_are_deferred_to_the_end_of_the_block(python_sigint):
     with pytest.raises(KeyboardInterrupt):
         with signals_deferred():
             os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.05)                           # the handler runs meanwhile and only records it
+            _until(lambda: pending_signals)            # the handler runs meanwhile and only records it
             reached = True
     assert reached
     with signals_deferred(deliver=False):
         os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(0.05)
+        _until(lambda: pending_signals)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

@@ -34,12 +34,14 @@ import numpy as np
 from sumo_vring.chain import Chain, LawGroup
 
 from sumo_vring.engines import kernel
+from sumo_vring.engines.adapter import collision_record
 from sumo_vring.loop import RunResult, StepModel
 from sumo_vring.loop import simulate as simulate_one
 from sumo_vring.prepare import one_by_one_reason, prepare_run
 from sumo_vring.recorder import Recorder
 from sumo_vring.roads import Road
 from sumo_vring.scenario import Scenario
+from sumo_vring.views import scenario_view
 
 ENGINE = "batch"
 
@@ -303,7 +305,9 @@ def simulate_batch(scenarios: Sequence[Scenario], *, record: bool = False) -> Ba
     if len(keys) > 1:
         raise ValueError("simulate_batch: scenarios of different structure: group them with plan_batches")
     started = _time.perf_counter()
-    inits = [_initial(sc) for sc in scenarios]
+    placed: dict[Any, tuple] = {}      # scenarios alike but for gains the placement never reads: placed once
+    inits = [placed[key] if key in placed else placed.setdefault(key, _initial(sc))
+             for sc, key in ((sc, scenario_view(sc)) for sc in scenarios)]
     ring = scenarios[0].network.is_ring
     laps = np.array([road.length for *_, road in inits]) if ring else None
     chain = BatchChain(scenarios, laps)
@@ -396,8 +400,8 @@ def _run_compiled(scenarios, chain: BatchChain, model: StepModel, plan, energy, 
     bad = (h_end <= 0.0) & chain.real
     for r in np.flatnonzero(code == kernel.COLLISION):
         ids = scenarios[r].ids
-        collisions[r] = [{"time": round(int(last[r]) * dt, 10), "vehicle": ids[i], "leader": ids[chain.leader[i]],
-                          "headway": float(h_end[r, i])} for i in np.flatnonzero(bad[r])]
+        collisions[r] = [collision_record(int(last[r]), dt, ids[i], ids[chain.leader[i]], h_end[r, i])
+                         for i in np.flatnonzero(bad[r])]
     mask, nan = chain.real, np.nan
     trajectories = None if out is None else dict(zip(("s", "v", "u", "a", "h", "w"), out))
     result = BatchResult(scenarios=scenarios, energy=np.where(mask, w, nan), min_speed=np.where(mask, min_v, nan),

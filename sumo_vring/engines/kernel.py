@@ -19,15 +19,16 @@ Anything else runs the numpy loop, unchanged. Per vehicle and step (eq. dyn, the
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import os
 from dataclasses import dataclass
 
 import numpy as np
 
-try:  # the optional extra
-    import numba
-except ImportError:  # pragma: no cover - numba is optional
-    numba = None
+#: numba (the optional extra) is imported, and the compiled loop loaded from its cache, on the first run that
+#: uses it (:func:`compiled`), not when this module is imported: ~0.3 s of import and ~0.5 s of cache load
+#: that a run on the numpy loop never pays
+_HAS_NUMBA = importlib.util.find_spec("numba") is not None
 
 #: law kinds of the kernel
 NONE, OVM, FEEDBACK, CC = 0, 1, 2, 3
@@ -37,7 +38,27 @@ OK, COLLISION, UNSTABLE = 0, 1, 2
 
 def available() -> bool:
     """Whether the compiled loop may be used (numba importable, not switched off by SUMO_VRING_KERNEL)."""
-    return numba is not None and os.environ.get("SUMO_VRING_KERNEL", "") != "numpy"
+    return _HAS_NUMBA and os.environ.get("SUMO_VRING_KERNEL", "") != "numpy"
+
+
+_compiled = None
+
+
+def compiled():
+    """The compiled :func:`_run` (numba imported and the loop loaded from its cache on the first call)."""
+    global _compiled
+    if _compiled is None:
+        import numba
+        # helpers inlined: a call passing a dozen arrays costs more than the arithmetic (reference counts)
+        inline = numba.njit(cache=True, inline="always", error_model="numpy")
+        globals().update(_w=inline(_w_py), _policy=inline(_policy_py), _fmax0=inline(_fmax0_py))
+        _compiled = numba.njit(cache=True, nogil=True, error_model="numpy")(_run)
+    return _compiled
+
+
+def loaded() -> bool:
+    """Whether the compiled loop has run in this process (numba and its target loaded: more numba is cheap)."""
+    return _compiled is not None and bool(_compiled.signatures)
 
 
 @dataclass
@@ -289,11 +310,7 @@ def _run(k0, k1, K, dt, s, v, w, lead_a, has_lead, leader, wrap, length, a_min, 
                 vr[i] = v2
 
 
-if numba is not None:
-    # helpers inlined: a call passing a dozen arrays costs more than the arithmetic (reference counts)
-    _inline = numba.njit(cache=True, inline="always", error_model="numpy")
-    _w, _policy, _fmax0 = _inline(_w), _inline(_policy), _inline(_fmax0)
-    _run = numba.njit(cache=True, nogil=True, error_model="numpy")(_run)
+_w_py, _policy_py, _fmax0_py = _w, _policy, _fmax0
 
 
 class Loop:
@@ -307,6 +324,7 @@ class Loop:
         lead = np.zeros((K + 1, R)) if lead_a is None else np.ascontiguousarray(
             np.broadcast_to(np.asarray(lead_a, dtype=float).reshape(K + 1, -1), (K + 1, R)))
         self.K, self.dt, self.record = K, dt, record
+        self._run = compiled()
         self.out = np.full((6, K + 1, R, n), np.nan) if record else np.zeros((6, 1, 1, 1))
         self.min_v, self.min_h = np.full(shape, np.inf), np.full(shape, np.inf)
         self.status, self.last = np.zeros(R, dtype=np.int64), np.full(R, K, dtype=np.int64)
@@ -325,7 +343,7 @@ class Loop:
 
     def steps(self, k0: int, k1: int, s: np.ndarray, v: np.ndarray, w: np.ndarray) -> None:
         """Steps k0 .. k1 - 1: ``s, v, w`` [runs, n] (float64, C order) are updated in place."""
-        _run(k0, k1, self.K, self.dt, s, v, w, *self._model)
+        self._run(k0, k1, self.K, self.dt, s, v, w, *self._model)
 
 
 def run(p: Plan, model, energy, s: np.ndarray, v: np.ndarray, lead_a, real, K: int, dt: float, record: bool):
@@ -353,9 +371,23 @@ class SingleRun:
         return loop.h[0], loop.u[0], loop.a[0], loop.s1[0], loop.v1[0], w_k, bool(loop.status[0] != OK)
 
 
+#: what the compiled single-run step must repay when numba is not loaded yet in the process: importing it
+#: and loading the compiled loop from its cache [s] (measured, 2 cores: 0.5-0.8 s of CPU); and what the
+#: numpy step it replaces costs, per step and per vehicle and step [s] (measured: ~150 us at 12 vehicles)
+LOAD_S, NUMPY_STEP_S, NUMPY_VEHICLE_S = 0.7, 120e-6, 0.5e-6
+
+
+def worth_loading(steps: int, n: int) -> bool:
+    """Whether a single run of ``steps`` steps of ``n`` vehicles repays loading the compiled loop: always
+    once it is loaded, else when the numpy steps it saves cost more than :data:`LOAD_S`."""
+    return loaded() or steps * (NUMPY_STEP_S + NUMPY_VEHICLE_S * n) >= LOAD_S
+
+
 def single_run(model, energy, lead_a, K: int, dt: float, collisions=None) -> SingleRun | None:
-    """The compiled step of a single run's StepModel, or None where it is not that model (see :func:`plan`)."""
-    if collisions is not None:
+    """The compiled step of a single run's StepModel, or None where it is not that model (see :func:`plan`)
+    or where the run is too short to repay loading it (:func:`worth_loading`; the numpy step is the same
+    numbers, bit for bit)."""
+    if collisions is not None or not worth_loading(K + 1, model.chain.n):
         return None
     p = plan(model, energy, 1)
     return None if p is None else SingleRun(p, model, energy, lead_a, K, dt)

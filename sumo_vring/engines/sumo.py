@@ -25,25 +25,21 @@ ahead, and with an action step longer than the run a ring vehicle stopped dead a
 lanes after ~200 m (caught by the speed check). On the 1000-vehicle benchmark roads this cuts SUMO's share
 of a step by half or more (docs/benchmarks.md).
 
-SUMO quirks absorbed here:
-
-* ``vehicle.getDistance`` is an odometer (distance driven since insertion); our coordinate is the rear
-  bumper s_n = s_n(0) + odometer, continuous across ring laps and lane changes to internal lanes;
-* SUMO's position is the front bumper; ``departPos`` is therefore s_n(0) + l_n;
-* ``getLeader`` reports the gap minus the follower's ``minGap``; our headway is that gap plus minGap;
-* vehicles added at time 0 appear after the first ``simulationStep``; the co-simulation's t = 0 is then.
+SUMO's quirks (getLeader's gap without minGap, odometers and front bumpers, setSpeed persisting, vehicles
+appearing after the first step, the raw getters) are listed once, in :mod:`sumo_vring.engines.adapter`, whose
+:class:`~sumo_vring.engines.adapter.SumoCalls` both modes call.
 """
 
 from __future__ import annotations
 
 import os
 from collections import deque
-from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from sumo_vring.engines.adapter import SumoCalls
 from sumo_vring.errors import ScenarioError
 from sumo_vring.prepare import PreparedRun
 from sumo_vring.roads import locate
@@ -110,11 +106,9 @@ class SumoEngine:
         c = api.constants
         self._vars = (c.VAR_SPEED, c.VAR_DISTANCE)
         self.subscribe = getattr(api, "__name__", "") != "libsumo"   # see the module docstring
-        raw = getattr(api, "_libsumo", None)                          # the raw getters/setters of libsumo
-        self._get_distance = getattr(raw, "vehicle_getDistance", None) or api.vehicle.getDistance
-        self._get_speed = getattr(raw, "vehicle_getSpeed", None) or api.vehicle.getSpeed
-        self._set_speed = getattr(raw, "vehicle_setSpeed", None) or api.vehicle.setSpeed
-        self._step = partial(raw.simulation_step, 0.0) if hasattr(raw, "simulation_step") else api.simulationStep
+        self.calls = calls = SumoCalls(api)                           # the raw getters/setters of libsumo
+        self._get_distance, self._get_speed, self._set_speed = calls.get_distance, calls.get_speed, calls.set_speed
+        self._step = calls.step
         self._v_cmd: np.ndarray | None = None   # the speeds commanded for this step (None: read them)
         self._k = 0
 
@@ -248,7 +242,7 @@ class SumoEngine:
         self._v_cmd = np.array(v_next, dtype=float) if self.takeover else None   # what SUMO now drives at
 
     def collisions(self) -> list[str]:
-        return list(self.api.simulation.getCollidingVehiclesIDList())
+        return self.calls.colliding()
 
     def close(self) -> None:
         if self._open:

@@ -1,0 +1,310 @@
+"""What a user waits for: whole commands, end to end, beside plain SUMO and a plain numpy loop (child processes).
+
+    python benchmarks/bench_e2e.py [--repeats 3] [--only closed,open,energy,cold,points] [--open-duration 300]
+
+Every figure is one child process from start to exit, timed twice: wall time, and CPU time (user + system of
+the child and everything it waited for, ``os.wait4``), because other jobs on a shared machine inflate wall time
+far more than CPU time. The variants of a section run one after the other within each repeat and the repeats
+are interleaved; printed are the medians and the median of the per-repeat ratios, with the load average
+before and after each section.
+
+* ``closed``: ``run_scenario.py`` on 1000 vehicles (a prescribed lead braking, one ACC, 998 OVM drivers) on the
+  straight road for 1000 steps (10 s), ``--no-plots``: ``--format csv`` (the default), ``--format parquet``,
+  ``--record-every 1000`` (the first and the last step kept) and the worst case (the 998 drivers start at
+  18 m/s at their 20 m/s equilibrium spacing: every speed changes every step), against plain ``sumo`` on the
+  same network with the same vehicles at the same places and speeds (a route file; SUMO's Krauss drives
+  them), with and without ``--fcd-output``. Target (issue 19): the default CSV run <= 0.6x plain SUMO writing
+  FCD.
+* ``open``: ``run_scenario.py`` on the shipped highway (``highway-onramp-10``: OVM humans, 10 % ATC CAVs; the
+  same with SUMO driving the humans, ``law = "sumo"``; and nothing driven: that with 0 % CAVs),
+  ``--open-duration`` seconds, with and without ``--fcd``, against plain ``sumo`` with the very command line
+  the open mode starts SUMO with (:func:`sumo_vring.open.command.sumo_command`, outputs redirected into a
+  temporary folder) plus ``--end``. Targets: <= 2x (goal 4), nothing driven <= 1.2x.
+* ``energy``: ``python -m sumo_vring.energy_study --out DIR --workers 1`` (the Fig. 6 map, the savings over N,
+  their CSVs and figures) against ``benchmarks/fig6_numpy_reference.py`` (a plain numpy loop of the map
+  alone). Target: <= 0.55x.
+* ``cold``: ``run_scenario.py fig5-atc`` (12 vehicles, 60 s, with its figure), whole process, and the stepping
+  loop's own seconds as the command prints them ("6000 steps in X s"). Targets: <= 1.5 s and <= 0.2 s.
+* ``points``: :func:`sumo_vring.sweep.prepare` of a 100 000-point grid (``cav.beta`` x ``cav.beta_b`` on
+  fig5-atc) in this process, CPU time per point, beside :func:`sumo_vring.sweep.build_point` (every point
+  validated from scratch, as before) on its first 1000 points. Target: <= 0.2 ms per point.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Sequence
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+PY = sys.executable
+RUN = str(ROOT / "run_scenario.py")
+
+CLOSED_TOML = """name = "e2e-1000"
+description = "1000 vehicles on the straight road: a braking lead, one ACC vehicle, 998 OVM drivers"
+duration = 10.0
+[network]
+kind = "straight"
+[[vehicles]]
+id = "lead"
+role = "lead"
+[[vehicles]]
+id = "av"
+role = "AV"
+law = "acc"
+[[vehicles]]
+id = "hv"
+role = "HV"
+count = 998
+{initial}"""
+WORST = 'initial = { speed = 18.0 }\n'
+
+
+def load() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
+
+
+def timed(cmd: Sequence[str], cwd: Path = ROOT) -> tuple[float, float, str]:
+    """(wall [s], CPU [s], stdout) of a child process; raises if it fails."""
+    t = time.perf_counter()
+    proc = subprocess.Popen(list(cmd), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=cwd,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    out, err = proc.communicate()
+    wall = time.perf_counter() - t
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)}: exit {proc.returncode}: {err.decode().strip()[-500:]}")
+    return wall, _cpu_since(), out.decode()
+
+
+_LAST = [0.0]
+
+
+def _cpu_since() -> float:
+    """CPU time of the children reaped since the last call [s]."""
+    r = os.times()
+    total = r.children_user + r.children_system
+    d, _LAST[0] = total - _LAST[0], total
+    return d
+
+
+def plain_closed_command(toml: Path, tmp: Path, fcd: bool) -> list[str]:
+    """Plain ``sumo`` on the run's network with the same vehicles where the co-simulation inserts them."""
+    from sumo_vring.engines.sumo import TYPE_MAX_SPEED, sumo_binary
+    from sumo_vring.prepare import prepare_run
+    from sumo_vring.roads import locate
+    from sumo_vring.scenario import load_scenario
+    sc = load_scenario(str(toml))
+    run = prepare_run(sc)
+    edges = " ".join(run.road.geometry.edges)
+    lines = ["<routes>", f'  <route id="r" edges="{edges}"/>']
+    for veh in sc.vehicles:
+        b = veh.body
+        lines.append(f'  <vType id="t_{veh.id}" length="{b.length!r}" maxSpeed="{TYPE_MAX_SPEED!r}" '
+                     f'accel="{max(b.a_max, 0.1)!r}" decel="{b.a_min!r}" emergencyDecel="{max(b.a_min, 9.0)!r}" '
+                     f'sigma="0"/>')
+    for veh, s, v in zip(sc.vehicles, run.s0, run.v0):
+        _, pos = locate(run.road, s + veh.body.length + run.insert_shift, veh.id)
+        lines.append(f'  <vehicle id="{veh.id}" type="t_{veh.id}" route="r" depart="0" departLane="0" '
+                     f'departPos="{float(pos)!r}" departSpeed="{float(v)!r}"/>')
+    lines.append("</routes>")
+    routes = tmp / "plain.rou.xml"
+    routes.write_text("\n".join(lines) + "\n")
+    # SumoEngine.command()'s options (it needs a started API to build), the routes instead of vehicle.add
+    out = [sumo_binary(), "-n", str(run.road.net_file), "-r", str(routes), "--step-length", repr(sc.step),
+           "--step-method.ballistic", "true", "--time-to-teleport", "-1", "--collision.action", "warn",
+           "--no-step-log", "true", "--seed", "0", "--default.speeddev", "0", "--max-depart-delay", "0",
+           "--insertion-checks", "none", "--no-warnings", "true", "--end", repr(sc.duration + sc.step)]
+    if fcd:
+        out += ["--fcd-output", str(tmp / "fcd.xml"), "--device.fcd.period", repr(sc.step)]
+    return out
+
+
+def section(title: str, variants: dict[str, list[str]], repeats: int, base: str, notes: dict[str, str] | None = None,
+            cleanup: Path | None = None, parse=None) -> dict[str, dict[str, float]]:
+    print(f"\n{title}\n  {load()} at the start", flush=True)
+    wall = {k: [] for k in variants}
+    cpu = {k: [] for k in variants}
+    extra: dict[str, list[float]] = {k: [] for k in variants}
+    _cpu_since()
+    for _ in range(repeats):
+        for key, cmd in variants.items():
+            if cleanup is not None:
+                shutil.rmtree(cleanup, ignore_errors=True)
+            w, c, out = timed(cmd)
+            wall[key].append(w)
+            cpu[key].append(c)
+            if parse is not None:
+                value = parse(out)
+                if value is not None:
+                    extra[key].append(value)
+    out = {}
+    for key in variants:
+        rw = [a / b for a, b in zip(wall[key], wall[base])]
+        rc = [a / b for a, b in zip(cpu[key], cpu[base])]
+        out[key] = {"wall": statistics.median(wall[key]), "cpu": statistics.median(cpu[key]),
+                    "ratio_wall": statistics.median(rw), "ratio_cpu": statistics.median(rc)}
+        note = (notes or {}).get(key, "")
+        loop = f"   loop {statistics.median(extra[key]):.2f} s" if extra[key] else ""
+        print(f"  {key:44s} wall {out[key]['wall']:7.2f} s ({out[key]['ratio_wall']:5.2f}x)   CPU "
+              f"{out[key]['cpu']:7.2f} s ({out[key]['ratio_cpu']:5.2f}x){loop}  {note}", flush=True)
+    print(f"  (ratios: to '{base}' in the same repeat, median of {repeats}); {load()} at the end", flush=True)
+    return out
+
+
+def closed(repeats: int, tmp: Path) -> None:
+    toml, worst = tmp / "e2e-1000.toml", tmp / "e2e-worst.toml"
+    toml.write_text(CLOSED_TOML.format(initial=""))
+    worst.write_text(CLOSED_TOML.format(initial=WORST).replace('name = "e2e-1000"', 'name = "e2e-worst"'))
+    out = tmp / "closed"
+    variants = {
+        "plain SUMO": plain_closed_command(toml, tmp, False),
+        "plain SUMO --fcd-output": plain_closed_command(toml, tmp, True),
+        "run_scenario.py (csv)": [PY, RUN, str(toml), "--no-plots", "--out", str(out)],
+        "run_scenario.py --format parquet": [PY, RUN, str(toml), "--no-plots", "--format", "parquet", "--out", str(out)],
+        "run_scenario.py --record-every 1000": [PY, RUN, str(toml), "--no-plots", "--record-every", "1000",
+                                                "--out", str(out)],
+        "run_scenario.py (csv), every speed changing": [PY, RUN, str(worst), "--no-plots", "--out", str(out)],
+        "run_scenario.py --fcd (csv + SUMO's FCD)": [PY, RUN, str(toml), "--no-plots", "--fcd", "--out", str(out)],
+    }
+    res = section("closed mode: 1000 vehicles x 1000 steps, straight road, whole process", variants, repeats,
+                  "plain SUMO --fcd-output", cleanup=out, parse=_loop_seconds)
+    plain = res["plain SUMO"]
+    print(f"  against plain SUMO without output: csv {res['run_scenario.py (csv)']['cpu'] / plain['cpu']:.2f}x CPU, "
+          f"nothing recorded {res['run_scenario.py --record-every 1000']['cpu'] / plain['cpu']:.2f}x CPU, "
+          f"--fcd {res['run_scenario.py --fcd (csv + SUMO' + chr(39) + 's FCD)']['cpu'] / plain['cpu']:.2f}x CPU")
+
+
+def _loop_seconds(out: str) -> float | None:
+    m = re.search(r"(\d+) steps in ([0-9.]+) s", out)
+    return float(m.group(2)) if m else None
+
+
+OPEN_SUMO_HUMANS = """description = "the shipped highway, SUMO driving the humans, 10 % ATC CAVs"
+duration = {duration}
+step = 0.1
+[sumo]
+config = "{config}"
+[[types]]
+vtype = "human"
+role = "HV"
+law = "sumo"
+[[types]]
+vtype = "cav"
+role = "CAV"
+law = "atc"
+beta_b = 0.2
+connected = {{ behind = 10, range = 300.0 }}
+safety = "sumo"
+[roles]
+seed = 1
+cav = {share}
+"""
+
+
+def open_mode(repeats: int, tmp: Path, duration: float) -> None:
+    from sumo_vring.open.command import sumo_command
+    from sumo_vring.scenario.open import load_open
+    config = ROOT / "networks" / "highway-onramp" / "highway-onramp.sumocfg"
+    sumo_humans, nothing = tmp / "open-sumo-humans.toml", tmp / "open-nothing.toml"
+    sumo_humans.write_text(OPEN_SUMO_HUMANS.format(duration=duration, config=config, share=0.1))
+    nothing.write_text(OPEN_SUMO_HUMANS.format(duration=duration, config=config, share=0.0)
+                       .replace("SUMO driving the humans, 10 % ATC CAVs", "nothing driven (0 % CAVs)"))
+    out = tmp / "open"
+    plain_dir = tmp / "plain-open"
+    plain_dir.mkdir(exist_ok=True)
+    sc = load_open("highway-onramp-10", [f"duration={duration}"])
+    plain = sumo_command(sc, plain_dir) + ["--end", repr(duration)]
+    plain_fcd = sumo_command(sc, plain_dir, fcd=True) + ["--end", repr(duration)]
+    ovm = [PY, RUN, "highway-onramp-10", "--set", f"duration={duration}", "--out", str(out)]
+    variants = {
+        "plain sumo -c": plain,
+        "plain sumo -c --fcd-output": plain_fcd,
+        "open: OVM humans + 10 % ATC": ovm,
+        "open: OVM humans + 10 % ATC, --fcd": ovm + ["--fcd"],
+        "open: SUMO humans + 10 % ATC": [PY, RUN, str(sumo_humans), "--out", str(out)],
+        "open: nothing driven (0 % CAVs)": [PY, RUN, str(nothing), "--out", str(out)],
+    }
+    res = section(f"open mode: the shipped highway, {duration:g} s ({round(duration / 0.1)} steps), whole process",
+                  variants, repeats, "plain sumo -c", cleanup=out)
+    f = res["open: OVM humans + 10 % ATC, --fcd"]["cpu"] / res["plain sumo -c --fcd-output"]["cpu"]
+    print(f"  with --fcd on both sides: {f:.2f}x CPU")
+    summary = next(out.rglob("summary.json"), None) if out.exists() else None
+    if summary is not None:
+        print(f"  (largest vehicle count of the last run: {json.loads(summary.read_text())['settings']['max_vehicles']})")
+
+
+def energy(repeats: int, tmp: Path) -> None:
+    out = tmp / "energy"
+    variants = {
+        "plain numpy reference (map only)": [PY, str(ROOT / "benchmarks" / "fig6_numpy_reference.py")],
+        "python -m sumo_vring.energy_study --workers 1": [PY, "-m", "sumo_vring.energy_study", "--out", str(out),
+                                                         "--workers", "1", "--no-progress"],
+    }
+    section("energy study: Fig. 6 map + savings + CSVs + figures, whole process", variants, repeats,
+            "plain numpy reference (map only)", cleanup=out)
+
+
+def cold(repeats: int, tmp: Path) -> None:
+    out = tmp / "cold"
+    variants = {
+        "run_scenario.py fig5-atc": [PY, RUN, "fig5-atc", "--out", str(out)],
+        "run_scenario.py fig5-atc --no-plots": [PY, RUN, "fig5-atc", "--no-plots", "--out", str(out)],
+        "python -c pass (the interpreter alone)": [PY, "-c", "pass"],
+    }
+    section("small run: fig5-atc (12 vehicles, 6000 steps), whole process", variants, repeats,
+            "run_scenario.py fig5-atc", cleanup=out, parse=_loop_seconds)
+
+
+def points() -> None:
+    from sumo_vring import sweep
+    print(f"\npoint set-up: sweep.prepare of fig5-atc over cav.beta x cav.beta_b\n  {load()} at the start")
+    grid = ["cav.beta=0:0.999:0.001", "cav.beta_b=0:0.099:0.001"]
+    c, t = time.process_time(), time.perf_counter()
+    plan = sweep.prepare("fig5-atc", grid)
+    cpu, wall = time.process_time() - c, time.perf_counter() - t
+    n = len(plan.points)
+    raw, base = sweep.read_base("fig5-atc")
+    c = time.process_time()
+    for p in plan.points[:1000]:
+        sweep.build_point(raw, base, p)
+    before = (time.process_time() - c) / 1000
+    print(f"  {n} points: {wall:.1f} s wall, {cpu:.1f} s CPU = {cpu / n * 1e3:.3f} ms CPU per point "
+          f"(every point validated from scratch: {before * 1e3:.2f} ms per point)\n  {load()} at the end")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--only", default="closed,open,energy,cold,points")
+    p.add_argument("--open-duration", type=float, default=300.0, help="seconds of the open runs")
+    args = p.parse_args()
+    only = set(args.only.split(","))
+    print(load(), flush=True)
+    with tempfile.TemporaryDirectory(prefix="bench-e2e-") as tmp:
+        tmp = Path(tmp)
+        if "cold" in only:
+            cold(args.repeats, tmp)
+        if "closed" in only:
+            closed(args.repeats, tmp)
+        if "energy" in only:
+            energy(args.repeats, tmp)
+        if "open" in only:
+            open_mode(args.repeats, tmp, args.open_duration)
+        if "points" in only:
+            points()
+    print("\n" + load())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,50 @@
+"""What the scenario checks and the placement read of a scenario, as a memo key: two scenarios with equal
+views pass or fail :func:`sumo_vring.scenario.validate.check` alike, with the same message, and
+:func:`sumo_vring.prepare.prepare_run` places them alike (a grid over control gains is one view).
+
+Of a law they read its type, range policy, delay, the vehicles it reads ahead and behind, whether it feeds
+back the acceleration ahead, and its equilibrium headway h*(v): the range policy's where the law's class
+takes it from there (``return self.policy.headway(v)``: the automated laws and the OVM), else the law
+itself, every field. Everything else of the scenario is read as it is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from controllers.base import AutomatedLaw, reads_accel_ahead
+from controllers.human import OVM
+
+#: equilibrium headways that are the range policy's h*(v)
+_POLICY_EQUILIBRIUM = (AutomatedLaw.equilibrium_headway, OVM.equilibrium_headway)
+#: scenario fields that are not read (the source dicts), or read apart (the vehicles)
+_APART = ("vehicles", "source", "composition")
+
+
+def value_view(value: Any) -> Any:
+    """A value as a key: itself where hashable, else its identity (valid while the value lives)."""
+    try:
+        hash(value)
+    except TypeError:
+        return ("id", id(value))
+    return value
+
+
+def law_view(law) -> Any:
+    """What the checks and the placement read of a law (see the module docstring); None for no law."""
+    if law is None:
+        return None
+    own = getattr(type(law), "equilibrium_headway", None)
+    eq = "policy" if own in _POLICY_EQUILIBRIUM else value_view(law)
+    return (type(law), value_view(law.policy), float(law.delay), law.n_ahead, law.n_connected,
+            reads_accel_ahead(law), eq)
+
+
+def scenario_view(sc) -> Any:
+    """The view of a whole scenario: its fields (values, or identities where unhashable), each vehicle's
+    fields but its law, and the law views."""
+    top = tuple((f.name, value_view(getattr(sc, f.name))) for f in dataclasses.fields(sc) if f.name not in _APART)
+    vehicles = tuple((tuple(value_view(getattr(v, f.name)) for f in dataclasses.fields(v) if f.name != "law"),
+                      law_view(v.law)) for v in sc.vehicles)
+    return top, vehicles
