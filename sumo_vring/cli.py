@@ -26,7 +26,8 @@ from sumo_vring.outputs import OutputRoot, check_out, check_space, folder_arg, r
 from sumo_vring.prepare import PreparedRun, prepare_run
 from sumo_vring.recorder import held_rows
 from sumo_vring.roads import cache_dir
-from sumo_vring.scenario import load_scenario, preset_names
+from sumo_vring.scenario import preset_names
+from sumo_vring.scenario.reader import closed_from_raw
 
 DEFAULT_SCENARIOS = ("fig5-acc", "fig5-atc")
 #: disk bytes of one trajectory row (one vehicle, one step), measured with margin: fig5-acc's csv has 105
@@ -125,17 +126,40 @@ def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: 
     return result.status
 
 
+def scenario_names(argv: Sequence[str] | None) -> list[str]:
+    """The SCENARIO arguments of a command line, without reading anything (flags are checked later)."""
+    p = _QuietParser(add_help=False)
+    p.add_argument("scenarios", nargs="*")
+    for flag in ("--out", "--set", "--engine", "--record-every", "--format"):
+        p.add_argument(flag, action="append")
+    try:
+        args, _ = p.parse_known_args(argv)
+    except (SystemExit, ValueError):   # a bad command line: the real parser reports it, once
+        return []
+    return list(args.scenarios)
+
+
+class _QuietParser(argparse.ArgumentParser):
+    """A parser that raises instead of printing: :func:`scenario_names` only peeks."""
+
+    def error(self, message: str):
+        raise ValueError(message)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from sumo_vring.open import cli as open_cli   # a scenario with a [sumo] table: open mode (docs/open-world.md)
-    if open_cli.open_given(argv):
-        return open_cli.main(argv)
+    given = scenario_names(argv)
+    read = open_cli.read_all(given or list(DEFAULT_SCENARIOS))   # each file read once, here
+    if not isinstance(read, ScenarioError) and any(kind == "open" for _, _, kind in read):
+        return open_cli.main(argv, read)
     args = parser().parse_args(argv)
     done: list[str] = []
 
     def body() -> int:
         check_flags(args)
-        names = args.scenarios or list(DEFAULT_SCENARIOS)
-        scenarios = [load_scenario(name, args.overrides) for name in names]
+        if isinstance(read, ScenarioError):
+            raise read
+        scenarios = [closed_from_raw(raw, base, args.overrides) for raw, base, _ in read]
         seen: set[str] = set()
         for sc in scenarios:
             if sc.name in seen:

@@ -3,6 +3,10 @@
 Exit codes: 0 ok; 1 some run collided or went unstable (the others still ran); 2 bad input (one line on
 stderr naming the field, flag or file, nothing written); 130 Ctrl-C (SIGINT); 143 SIGTERM. On an
 interruption the command prints one line saying what was kept, and leaves no temporary file behind.
+
+Interruptions are handled at every moment of an entry point's life (:mod:`sumo_vring.interrupts`): inside
+:func:`run_command` the first SIGINT / SIGTERM interrupts the work and later ones are ignored so that the
+clean-up finishes; before and after it, see :func:`sumo_vring.interrupts.guard_start`.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import threading
 from typing import Callable, Iterator
 
 from sumo_vring.errors import InputError, Terminated
+from sumo_vring.interrupts import HELD_SIGNALS, interrupted_once, interrupts_once, leave_command, life
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM
@@ -28,44 +33,32 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
-def _raise_terminated(signum, frame) -> None:
-    raise Terminated()
-
-
-@contextlib.contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """While inside, SIGTERM raises :class:`Terminated` (a KeyboardInterrupt) like Ctrl-C does."""
-    try:
-        previous = signal.signal(signal.SIGTERM, _raise_terminated)
-    except ValueError:   # not the main thread: leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+def _interrupted(prog: str, kept: Callable[[], str], exc: KeyboardInterrupt) -> int:
+    """The one line of an interruption and its exit code (a further signal meanwhile is ignored)."""
+    interrupted_once()
+    print(f"{prog}: interrupted: {kept()}", file=sys.stderr)
+    life["said"] = True
+    return EXIT_SIGTERM if isinstance(exc, Terminated) else EXIT_SIGINT
 
 
 def run_command(prog: str, body: Callable[[], int], *, kept: Callable[[], str] = lambda: "nothing written") -> int:
     """Run a command's ``body`` and turn bad input and interruptions into one line and an exit code.
 
-    ``kept()`` says, after an interruption, what stays on disk (e.g. "3 finished runs kept in out")."""
+    ``kept()`` says, after an interruption, what stays on disk (e.g. "3 finished runs kept in out"). Inside,
+    the first SIGINT / SIGTERM interrupts ``body`` and later ones are ignored until the line is printed (a
+    caller in the same process, e.g. a test, gets its own handlers back afterwards)."""
+    life["phase"] = "run"
     try:
-        with sigterm_as_interrupt():
-            return body()
+        with interrupts_once():
+            try:
+                return body()
+            except KeyboardInterrupt as exc:
+                return _interrupted(prog, kept, exc)
+    except KeyboardInterrupt as exc:   # in the instant between the body's end and the handlers' return
+        return _interrupted(prog, kept, exc)
     except InputError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt as exc:
-        # a second signal while saying what was kept must not print a traceback either; the handlers come
-        # back afterwards (a caller in the same process, e.g. a test, keeps its Ctrl-C)
-        previous = {signum: signal.signal(signum, signal.SIG_IGN) for signum in (signal.SIGINT, signal.SIGTERM)}
-        try:
-            print(f"{prog}: interrupted: {kept()}", file=sys.stderr)
-        finally:
-            for signum, handler in previous.items():
-                signal.signal(signum, signal.SIG_DFL if handler is None else handler)
-        return EXIT_SIGTERM if isinstance(exc, Terminated) else EXIT_SIGINT
     except BrokenPipeError:   # the reader went away (e.g. `| head`): stop quietly, as a shell tool does
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
@@ -74,9 +67,10 @@ def run_command(prog: str, body: Callable[[], int], *, kept: Callable[[], str] =
         print(f"{prog}: error: out of memory: make the run smaller (fewer vehicles, steps or grid points)",
               file=sys.stderr)
         return EXIT_RUN_FAILED
+    finally:
+        leave_command()
 
 
-HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 pending_signals: list[int] = []      # what signals_deferred() received (forked workers inherit a copy)
 
 

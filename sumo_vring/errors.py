@@ -1,7 +1,11 @@
-"""Every error the package raises for bad input, in one module that everything imports.
+"""Every error type the package raises, in one module that everything imports (a module raising one
+imports it from here, never from another module).
 
-Each is a :class:`ValueError` whose message is one line naming the field (or file, or flag) and the allowed
-values; the command-line entry points print it and exit 2 (see :mod:`sumo_vring.cli_common`).
+The bad-input errors are :class:`InputError` (a :class:`ValueError`) whose message is one line naming the
+field (or file, or flag) and the allowed values; the command-line entry points print it and exit 2 (see
+:mod:`sumo_vring.cli_common`). Besides them: :class:`NetworkError` and :class:`NetconvertError` of the network
+builders, and :class:`Terminated` (SIGTERM raised like Ctrl-C). Not here: ``engines.sumo.SumoDivergence``, an
+internal signal between the SUMO engine and its caller that never leaves the run.
 """
 
 from __future__ import annotations
@@ -25,6 +29,26 @@ class OutputError(InputError):
 
 class DataError(InputError):
     """A run folder, recording or fit request that cannot be used (compare, identify): one line naming it."""
+
+
+class AnalysisError(InputError):
+    """Bad input to the stability analysis: the message names the field and the allowed values."""
+
+
+class StudyError(InputError):
+    """Bad study input (a flag, the scenario, the road, the --out folder's record): one line, exit 2."""
+
+
+class NetworkError(ValueError):
+    """An argument of a network builder is out of range, or a network file is not of the expected form."""
+
+
+class NetconvertError(RuntimeError):
+    """netconvert failed; the message holds the end of its error output."""
+
+
+class DesignError(InputError):
+    """Bad input of ``python -m sumo_vring.design`` (a flag, the scenario's human model, a fit file)."""
 
 
 class Terminated(KeyboardInterrupt):

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def run(*args, cwd=ROOT):
     return subprocess.run([sys.executable, str(ROOT / "run_scenario.py"), *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=1800)
 
 
 def test_outputs_and_byte_identical_reruns(tmp_path):

@@ -18,6 +18,7 @@ from controllers.validate import LIMITS, RECORD_CELLS_MAX, VEHICLES_MAX  # noqa:
 from sumo_vring.outputs import IDENTIFIER_MAX  # noqa: E402
 from sumo_vring.prepare import ROUTE_EDGES_MAX  # noqa: E402
 from sumo_vring.scenario import LANE_SPEED_MAX, RING_LENGTH_MAX  # noqa: E402
+from sumo_vring.scenario.load import NESTING_MAX  # noqa: E402
 
 TARGET = ROOT / "docs" / "limits.md"
 
@@ -84,12 +85,59 @@ TAIL = """
   `link.timeout` >= `link.delay` + `link.period`.
 - A straight road must hold the chain for the whole run at up to `v_max`; a ring must have an equilibrium
   for its lap; no two vehicles overlap at t = 0 and every front starts on a normal edge (not a junction).
-- The lead's prescribed speed (accel pieces plus the sinusoid) stays in [0, `network.speed`]; with a
-  sinusoid it must not dip below 0 m/s. A replayed vehicle's recording stays below the lane limit and on
-  the road.
-- `connected` lists distinct CHV/CAV ids behind the vehicle; `link.max_behind` only goes with
-  `connected = "auto"`.
+- The lead's prescribed speed (accel pieces plus the sinusoid) stays in [0, `network.speed`]: accel pieces
+  that would drive it below 0 m/s (e.g. `lead.accel = [[0, -1]]` for 60 s from 20 m/s) are refused, naming
+  when it reaches 0, as is a sinusoid that dips below 0 m/s. A replayed vehicle's recording stays below the
+  lane limit and on the road.
+- `connected` is a list of distinct CHV/CAV ids behind the vehicle (`["chv"]`, not `"chv"`) or `"auto"`;
+  `speeds_from` is a list of ids too; `link.max_behind` only goes with `connected = "auto"`.
 - `--fcd` and `--gui` need `--engine sumo`; `--gui` needs a display.
+
+## Given, so used; documented types, not coerced
+
+- A key that would have no effect is refused: `kappa` with a range-policy `shape` other than `idm`, `h_go`
+  with `shape = "idm"` (in `[human]` / `[automated]` or on a vehicle), a group of `count = 0` (at least 1;
+  `n_behind = 1` removes the group between the CAV and its connected vehicle).
+- `name` and `description` are strings: `name = 5` or `description = 42` is refused, not turned into text.
+- A sweep's `--grid` lists each value once (`cav.beta=0.1,0.1`, or `1,1.0`, is refused), and a key is either
+  swept (`--grid`) or fixed (`--set`), not both.
+
+## Files that are not what they seem
+
+- A scenario file (or `--set` / `--grid` value) whose tables and arrays nest more than {nesting} levels deep is
+  refused with one line naming the file or flag (no scenario key nests deeper than 4); TOML's parser would
+  otherwise overflow Python's stack.
+- A UTF-8 byte-order mark at the start of a scenario file (Notepad, Excel's "CSV UTF-8") is dropped: the file
+  reads as if it had none.
+
+## Interruptions
+
+Ctrl-C (SIGINT) or SIGTERM at any moment of a command (while Python still imports it, while it runs, while it
+cleans up or exits) prints one line and exits 130 / 143. A second Ctrl-C during the clean-up of the first is
+ignored, so that the clean-up finishes (temporary folders removed, workers stopped). Only the first few
+milliseconds of the interpreter's own start, before the package is imported, are outside this.
+
+## Open scenarios: a SUMO user's own files
+
+Checked before SUMO starts (one line naming the file and the element, or the option, exit 2, nothing written;
+`run_scenario.py` and `python -m sumo_vring.study` run the same checks, `sumo_vring/scenario/sumo_files.py`):
+
+- `[sumo] args` against the installed SUMO's own option list (`sumo --save-template`): an option SUMO does not
+  know (`--frobnicate`), one the scenario owns (`--step-length`: `step`; `--end`/`--begin`: `duration` and the
+  configuration; the input files: `sumo.config`, `sumo.net`, ...), one given twice, one that stops SUMO from
+  running (`--save-configuration`, `--save-template`, `--help`), `--output-prefix`/`--output-suffix` (here or
+  in the `.sumocfg`: they would move every output).
+- Every option that writes a file, by SUMO's list (its `output` and `report` sections, every `*-output`, the
+  `save-*` options), whether in `args` or in the `.sumocfg`, and every `file`/`dest`/`output` attribute of an
+  additional file, is redirected into the run folder under its base name: nothing is written elsewhere.
+- With sumolib: a route whose consecutive edges are not connected, a trip or flow with no path between its
+  `from`, `via` and `to` edges, a `type` or `route` declared nowhere, a `vTypeDistribution` naming an
+  undeclared vType, a `departLane` the edge lacks, a `departPos` beyond the edge, a `departSpeed` above the
+  vType's `maxSpeed`; a `[[types]]` vType that no vehicle of the demand can have.
+- What SUMO still refuses at start or at an insertion is one line with SUMO's own reason and the file and
+  element it names (exit 2, the run folder removed).
+- `duration` (else the configuration's `<end>` - `<begin>`) must be a whole number of steps; a configuration
+  without `<end>` needs `duration`.
 
 ## The initial state
 
@@ -97,13 +145,32 @@ Every vehicle starts at the equilibrium of its own range policy at `v_star` (a r
 gives), plus the `[perturbation]`. Exceptions, by design: a replayed vehicle starts at its recording's first
 speed; a CC/TC vehicle with `reference = "constant"` starts at `v_star` and then tracks its `v_ref`; CC and TC
 hold any headway, and are spaced at their policy's equilibrium headway.
+
+## Recordings and run folders (replay, compare, identify)
+
+- A recording CSV: a header row (a UTF-8 byte-order mark, as Excel's "CSV UTF-8" writes, is skipped), `#`
+  comment lines, numbers in the named columns (others are ignored and not read); `time` finite and strictly
+  increasing, `speed` finite and >= 0, `position` finite (without a speed column: not decreasing),
+  `acceleration` finite; at least 2 rows. Each refusal names the file and the physical line. Only the named
+  columns are read, into float arrays (a 3e6-row file peaks at about twice its size, not 25 times).
+- `history = "recording"` needs the vehicle's acceleration on [(f - 1) dt, tau - dt] for tau = (d + f) dt
+  (nothing before `replay.start` for a whole number of steps, else up to one step); `history = "law"` needs
+  the recordings of the vehicle and of every vehicle its law reads from tau (a fraction of a step: d + 1
+  steps) before `replay.start`, and a law without a state; both refusals say how much is missing.
+- `compare`'s RUN_DIR: `trajectories.csv` must have the columns id, time, position, speed, accel, headway
+  and rows of the header's width with numbers (a refusal names the file and the line); a `summary.json`
+  that is not JSON, has no `settings` table or a `settings.energy` that is not `{{a_r, c_r}}` is refused
+  naming the file (no silent fallback); a folder without one uses the Appendix coefficients and says so
+  (`energy_coefficients`). `--savgol-window` odd in [3, 1001], `--savgol-order` in [1, window - 1].
+- `identify --fit`: names the law, its policy shape and its body really use (`betas[0]` for a list entry);
+  a fitted delay stays within [step, the largest delay the recordings hold for its `history`].
 """
 
 
 def render() -> str:
     rows = "".join(f"| `{key}` | {b.text()} | {b.note} |\n" for key, b in LIMITS.items())
     tail = TAIL.format(vehicles=VEHICLES_MAX, cells=RECORD_CELLS_MAX, gib=RECORD_CELLS_MAX * 56 / 2**30,
-                       ring=RING_LENGTH_MAX, route=ROUTE_EDGES_MAX, lane=LANE_SPEED_MAX)
+                       ring=RING_LENGTH_MAX, route=ROUTE_EDGES_MAX, lane=LANE_SPEED_MAX, nesting=NESTING_MAX)
     return HEAD.replace("{ident}", str(IDENTIFIER_MAX)) + rows + tail
 
 

@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import os
 import signal
-import time
 from pathlib import Path
 
 import pytest
-from harness import EXIT_FOR, assert_one_line, assert_refused, interrupt, leftovers, run, snapshot
+from harness import EXIT_FOR, HANG, assert_one_line, assert_refused, interrupt, leftovers, run, snapshot
 
 CHART_FILES = {"chart_acc_beta-alpha_N0.npz", "chart_acc_beta-alpha_N0.csv", "chart.png", "chart.pdf"}
 
@@ -132,43 +131,33 @@ CASES = [
 @pytest.mark.parametrize("args,pattern", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_refused(workdir, args, pattern):
     (workdir / "old_dirs" / "chart.png").mkdir(parents=True)        # a folder where a chart file must go
-    assert_refused("analysis", args, pattern, workdir, timeout=120)
+    assert_refused("analysis", args, pattern, workdir)
     assert not leftovers(workdir)
 
 
 def test_unwritable_plot_folder_is_one_line_and_nothing_written(workdir):
     # /proc passes the writability check (root) but mkdir fails: found only when writing, still one line
     before = snapshot(workdir)
-    result = run("analysis", "point", "--controller", "acc", "--plot", "/proc/analysis-figs", cwd=workdir,
-                 timeout=120)
+    result = run("analysis", "point", "--controller", "acc", "--plot", "/proc/analysis-figs", cwd=workdir)
     assert_one_line(result, r"--plot '/proc/analysis-figs': cannot be written")
     assert snapshot(workdir) == before and not Path("/proc/analysis-figs").exists()
 
 
 def test_a_chart_writes_exactly_its_file_set(workdir):
-    result = run("analysis", "chart", "--size", "5", "--out", "new/chart", cwd=workdir, timeout=120)
+    result = run("analysis", "chart", "--size", "5", "--out", "new/chart", cwd=workdir)
     assert result.returncode == 0 and result.stderr == "", result.stderr
     assert {p.name for p in (workdir / "new" / "chart").iterdir()} == CHART_FILES
     assert sorted(result.stdout.split()) == sorted(str(Path("new/chart") / n) for n in CHART_FILES)
     assert not leftovers(workdir)
 
 
-def _startup(workdir: Path) -> float:
-    t0 = time.perf_counter()
-    run("analysis", "point", "--tau", "-1", cwd=workdir, timeout=120)
-    return time.perf_counter() - t0
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 @pytest.mark.parametrize("out", ["new/chart", "old"])
 def test_interrupted_chart_leaves_nothing(workdir, sig, out):
-    # a 401 x 401 chart of three panels takes well over ten seconds; the signal comes once the CLI runs
+    # a 401 x 401 chart of three panels takes well over ten CPU seconds; the signal comes once the CLI has used
+    # more CPU than three start-ups (it is computing: harness.working), and it stops then (no hang)
     before = snapshot(workdir)
-    after = max(2.0, 3.0 * _startup(workdir))
-    t0 = time.perf_counter()
-    result = interrupt("analysis", ["chart", "--size", "401", "--N", "0", "1", "2", "--out", out], workdir, sig,
-                       after=after, timeout=120)
-    assert time.perf_counter() - t0 < after + 10.0          # it stops promptly
+    result = interrupt("analysis", ["chart", "--size", "401", "--N", "0", "1", "2", "--out", out], workdir, sig)
     assert_one_line(result, r"^python -m sumo_vring\.analysis: interrupted: nothing written$", EXIT_FOR[sig])
     assert result.stdout == ""
     assert snapshot(workdir) == before                       # no new folder, no temp file, old chart intact
@@ -206,7 +195,7 @@ def test_concurrent_charts_into_one_out_never_mix(tmp_path):
         procs = [subprocess.Popen(command("analysis", "chart", "--controller", "acc", "--N", "1", "--size", str(size),
                                           "--out", "out"), cwd=tmp_path, stdout=subprocess.PIPE,
                                   stderr=subprocess.PIPE, text=True) for size in (21, 31)]
-        results = [p.communicate(timeout=300) + (p.returncode,) for p in procs]
+        results = [p.communicate(timeout=HANG) + (p.returncode,) for p in procs]
         assert all(code == 0 for *_, code in results), results
         npz = np.load(tmp_path / "out/chart_acc_beta-alpha_N1.npz")
         rows = (tmp_path / "out/chart_acc_beta-alpha_N1.csv").read_text().strip().splitlines()

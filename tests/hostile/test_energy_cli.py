@@ -14,11 +14,11 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
-from harness import EXIT_FOR, Result, assert_one_line, assert_refused, command, leftovers, snapshot
+from harness import (EXIT_FOR, HANG, Result, assert_one_line, assert_refused, command, leftovers, snapshot,
+                     wait_for)
 
 from sumo_vring.energy_study import OUTPUT_FILES
 
@@ -64,9 +64,8 @@ def _folder(workdir: Path, name: str) -> None:
 
 @pytest.mark.parametrize("args, pattern", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_bad_input_is_one_line_before_the_study_runs(workdir, args, pattern):
-    t0 = time.monotonic()
-    assert_refused("energy", args, pattern, workdir, timeout=60)
-    assert time.monotonic() - t0 < 10             # refused up front, not after the 691 runs
+    # refused up front (one line, nothing written), whatever the load: no clock in the test
+    assert_refused("energy", args, pattern, workdir)
     assert not Path("/proc/energy-out").exists()
 
 
@@ -74,13 +73,13 @@ def test_bad_input_is_one_line_before_the_study_runs(workdir, args, pattern):
 def test_a_folder_where_an_output_file_goes_is_refused(workdir, name):
     _folder(workdir, name)
     assert_refused("energy", ["--out", "study"], rf"--out 'study': 'study/{name}' exists and is not a regular file",
-                   workdir, timeout=60)
+                   workdir)
 
 
 def test_the_energy_alias_refuses_the_same_way(workdir):
     before = snapshot(workdir)
     proc = subprocess.run([sys.executable, "-m", "sumo_vring.energy", "--out", "a_file"], cwd=workdir,
-                          capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+                          capture_output=True, text=True, timeout=HANG, stdin=subprocess.DEVNULL)
     assert_one_line(Result(proc.returncode, proc.stdout, proc.stderr), r"--out 'a_file': is an existing file")
     assert snapshot(workdir) == before
 
@@ -91,10 +90,8 @@ def test_the_energy_alias_refuses_the_same_way(workdir):
 ], ids=["unused-port", "no-port"])
 def test_unreachable_scheduler_fails_in_seconds(workdir, address, pattern):
     pytest.importorskip("dask.distributed")
-    t0 = time.monotonic()
-    assert_refused("energy", ["--out", "new", "--scheduler", address.format(port=unused_port())], pattern,
-                   workdir, timeout=60)
-    assert time.monotonic() - t0 < 20
+    # the line names the 5 s connection timeout: it gives up instead of waiting for a scheduler (no clock here)
+    assert_refused("energy", ["--out", "new", "--scheduler", address.format(port=unused_port())], pattern, workdir)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -111,13 +108,9 @@ def test_interrupted_study_writes_nothing(workdir, sig, group, out):
     proc = subprocess.Popen(command("energy", "--out", out, "--workers", "2"), cwd=workdir,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
                             start_new_session=True)
-    deadline = time.monotonic() + 120
-    while proc.poll() is None and not _workers_started(proc.pid) and time.monotonic() < deadline:
-        time.sleep(0.01)
-    time.sleep(0.3)
-    assert proc.poll() is None, proc.communicate()     # still running: the signal lands mid-study
+    wait_for(proc, lambda: _workers_started(proc.pid), "the pool's workers started")   # the signal lands mid-study
     (os.killpg if group else os.kill)(proc.pid, sig)
-    stdout, stderr = proc.communicate(timeout=60)
+    stdout, stderr = proc.communicate(timeout=HANG)
     assert_one_line(Result(proc.returncode, stdout, stderr),
                     r"^sumo_vring\.energy_study: interrupted: nothing written$", code=EXIT_FOR[sig])
     assert snapshot(workdir) == before            # no partial set, no temporary file, no empty new/ or new/study

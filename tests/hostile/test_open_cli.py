@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from harness import assert_refused
+from harness import HANG, assert_refused
 
 NET = """<net version="1.20"><edge id="road" from="a" to="b"><lane id="road_0" index="0" speed="30" length="100"
 shape="0,0 100,0"/></edge><junction id="a" type="dead_end" x="0" y="0" incLanes="" intLanes="" shape=""/>
@@ -56,7 +56,7 @@ CASES = [
 def test_bad_open_scenario_is_one_line_exit_2(workdir: Path, fields, pattern) -> None:
     values = {"config": "c.sumocfg", "vtype": "car", "extra": ""} | fields
     (workdir / "bad.toml").write_text(BASE.format(**values))
-    assert_refused("run", ["bad.toml", "--out", "out"], pattern, workdir, timeout=60)
+    assert_refused("run", ["bad.toml", "--out", "out"], pattern, workdir)
 
 
 def test_bad_connected_and_roles(workdir: Path) -> None:
@@ -64,14 +64,14 @@ def test_bad_connected_and_roles(workdir: Path) -> None:
     (workdir / "a.toml").write_text(text.replace('role = "HV"\nlaw = "ovm"',
                                                  'role = "CAV"\nlaw = "atc"\nconnected = { behind = 0 }'))
     assert_refused("run", ["a.toml", "--out", "out"], r"connected\.behind = 0: must be an integer in \[1, 100\]",
-                   workdir, timeout=60)
+                   workdir)
     (workdir / "b.toml").write_text(text + "[roles]\ncav = 1.5\n")
-    assert_refused("run", ["b.toml", "--out", "out"], r"roles\.cav = 1\.5: must be in \[0, 1\]", workdir, timeout=60)
+    assert_refused("run", ["b.toml", "--out", "out"], r"roles\.cav = 1\.5: must be in \[0, 1\]", workdir)
     (workdir / "d.toml").write_text(text.replace('law = "ovm"', 'law = "atc"'))
-    assert_refused("run", ["d.toml", "--out", "out"], r"law = 'atc': a HV may use", workdir, timeout=60)
+    assert_refused("run", ["d.toml", "--out", "out"], r"law = 'atc': a HV may use", workdir)
     (workdir / "c.toml").write_text(text)
     assert_refused("run", ["c.toml", "--out", "out", "--engine", "array"], r"open scenarios run in SUMO only",
-                   workdir, timeout=60)
+                   workdir)
 
 
 def test_bad_multi_behind_and_accel_feedback(workdir: Path) -> None:
@@ -91,7 +91,7 @@ def test_bad_multi_behind_and_accel_feedback(workdir: Path) -> None:
     ]
     for n, (law, pattern) in enumerate(cases):
         (workdir / f"m{n}.toml").write_text(text.replace('role = "HV"\nlaw = "ovm"', 'role = "CAV"\n' + law))
-        assert_refused("run", [f"m{n}.toml", "--out", "out"], pattern, workdir, timeout=60)
+        assert_refused("run", [f"m{n}.toml", "--out", "out"], pattern, workdir)
 
 
 def test_gui_without_display_fails_at_once(workdir: Path) -> None:
@@ -104,6 +104,6 @@ def test_gui_without_display_fails_at_once(workdir: Path) -> None:
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     before = snapshot(workdir)
     proc = subprocess.run(command("run", "g.toml", "--gui", "--out", "out"), cwd=workdir, env=env,
-                          capture_output=True, text=True, timeout=60)
+                          capture_output=True, text=True, timeout=HANG)
     assert_one_line(proc, r"--gui: no display")
     assert snapshot(workdir) == before

@@ -7,12 +7,11 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
-from harness import (EXIT_FOR, ROOT, Result, assert_one_line, assert_refused, command, interrupt, leftovers, run,
-                     snapshot)
+from harness import (EXIT_FOR, HANG, ROOT, Result, appears, assert_one_line, assert_refused, command, interrupt,
+                     leftovers, run, snapshot, wait_for)
 
 SHORT = ["--set", "duration=2", "--no-plots"]
 
@@ -197,7 +196,7 @@ def test_gui_without_display_fails_at_once(workdir):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     before = snapshot(workdir)
     proc = subprocess.run(command("run", "fig5-atc", "--gui", "--out", "out"), cwd=workdir, env=env,
-                          capture_output=True, text=True, timeout=60)
+                          capture_output=True, text=True, timeout=HANG)
     assert_one_line(proc, r"--gui.*display")
     assert snapshot(workdir) == before
 
@@ -211,8 +210,9 @@ def test_new_out_is_not_created_on_bad_input(workdir):
 # interruption and concurrency (real SUMO)
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupted_run_leaves_nothing_behind(tmp_path, sig):
+    # the signal comes once the run streams its trajectories into its temporary folder
     res = interrupt("run", ["ring-human", "--out", "new_out", "--set", "duration=3000", "--no-plots"],
-                    tmp_path, sig, after=4.0)
+                    tmp_path, sig, when=lambda proc: appears(tmp_path, "new_out/.ring-human.tmp-*/*trajectories*"))
     assert_one_line(res, r"interrupted: nothing written", code=EXIT_FOR[sig])
     assert not (tmp_path / "new_out").exists()
     assert leftovers(tmp_path) == []
@@ -228,9 +228,9 @@ def test_interrupt_keeps_finished_runs_and_the_old_folder(workdir):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     first = proc.stdout.readline()          # printed when the quick run's folder is in place
     assert first.startswith("quick: ok"), first
-    time.sleep(1.0)                         # the long run is under way
+    wait_for(proc, appears(workdir, "out/.fig5-atc.tmp-*/*trajectories*"), "the long run is under way")
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    out, err = proc.communicate(timeout=HANG)
     assert_one_line(Result(proc.returncode, out, err), r"interrupted: 1 finished run\(s\) kept in out: quick",
                     code=130)
     assert snapshot(workdir / "out/fig5-atc") == before   # the earlier run is not replaced by a half run
@@ -240,7 +240,7 @@ def test_interrupt_keeps_finished_runs_and_the_old_folder(workdir):
 def test_concurrent_writers_of_one_out(tmp_path):
     procs = [subprocess.Popen(command("run", "fig1c", "--out", "out", *SHORT), cwd=tmp_path,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(4)]
-    results = [p.communicate(timeout=300) + (p.returncode,) for p in procs]
+    results = [p.communicate(timeout=HANG) + (p.returncode,) for p in procs]
     assert all(code == 0 for _, _, code in results), results
     assert sorted(p.name for p in (tmp_path / "out/fig1c").iterdir()) == ["summary.json", "trajectories.csv"]
     assert leftovers(tmp_path / "out") == []

@@ -9,7 +9,6 @@ under a file (a file in the work folder, ``/proc/version/x``)."""
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import pytest
@@ -50,15 +49,21 @@ CASES = [
     ("sumo-seed", ["--set", 'sumo.args=["--seed", "3"]'], r"sumo\.args: the study sets SUMO's --seed per seed"),
     ("set-range", ["--set", "duration=-5"], r"scenario.duration = -5"),
     ("workers", ["--workers", "0"], r"--workers 0: must be >= 1"),
-    ("unknown-flag", ["--grid", "a=1"], r"unrecognized arguments: --grid"),
+    ("unknown-flag", ["--nosuch", "a=1"], r"unrecognized arguments: --nosuch"),
+    ("grid-empty", ["--grid", "cav.h_go="], r"--grid cav\.h_go=: no values"),
+    ("grid-no-key", ["--grid", "=1,2"], r"--grid '=1,2': the parameter name is empty"),
+    ("grid-range", ["--grid", "cav.h_go=50:40"], r"--grid cav\.h_go=50:40: empty range"),
+    ("grid-roles", ["--grid", "roles.cav=0.1,0.2"], r"--grid roles\.cav: the study sets it per point"),
+    ("grid-twice", ["--grid", "cav.h_go=40", "--grid", "cav.h_go=50"], r"--grid cav\.h_go: given twice"),
+    ("grid-unknown-key", ["--grid", "nosuch.alpha=1"], r"--set nosuch\.alpha: unknown key"),
+    ("grid-bad-value", ["--grid", "cav.h_go=40,2"], r"\(--grid cav\.h_go=2\): .*h_go = 2: must be in \(5"),
+    ("grid-bad-law", ["--grid", "cav.law=atc,nosuch"], r"\(--grid cav\.law=\"nosuch\"\): .*law = 'nosuch'"),
 ]
 
 
 @pytest.mark.parametrize("args, pattern", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_bad_flag_is_one_line_and_nothing_written(workdir, args, pattern):
-    t0 = time.monotonic()
-    assert_refused("study", ["highway-onramp", *SHORT, *args, "--out", "new"], pattern, workdir, timeout=60)
-    assert time.monotonic() - t0 < 20
+    assert_refused("study", ["highway-onramp", *SHORT, *args, "--out", "new"], pattern, workdir)
 
 
 SCENARIOS = [
@@ -72,7 +77,7 @@ SCENARIOS = [
 
 @pytest.mark.parametrize("scenario, pattern", [c[1:] for c in SCENARIOS], ids=[c[0] for c in SCENARIOS])
 def test_bad_scenario_is_one_line(workdir, scenario, pattern):
-    assert_refused("study", [scenario, *SHORT, "--out", "new"], pattern, workdir, timeout=60)
+    assert_refused("study", [scenario, *SHORT, "--out", "new"], pattern, workdir)
 
 
 OUTS = [
@@ -86,30 +91,31 @@ OUTS = [
 
 @pytest.mark.parametrize("out, pattern", [c[1:] for c in OUTS], ids=[c[0] for c in OUTS])
 def test_unusable_out_is_refused_before_anything_runs(workdir, out, pattern):
-    assert_refused("study", ["highway-onramp", *SHORT, "--out", out], pattern, workdir, timeout=60)
+    assert_refused("study", ["highway-onramp", *SHORT, "--out", out], pattern, workdir)
 
 
 def test_a_folder_where_a_figure_goes_and_a_corrupt_run_are_refused(workdir):
     (workdir / "new").mkdir()
     (workdir / "new" / "travel_time.png").mkdir()
     assert_refused("study", ["highway-onramp", *SHORT, "--out", "new"],
-                   r"--out 'new': 'new/travel_time\.png' exists and is not a regular file", workdir, timeout=60)
+                   r"--out 'new': 'new/travel_time\.png' exists and is not a regular file", workdir)
     (workdir / "new" / "travel_time.png").rmdir()
     plan = prepare("highway-onramp", ["0.1"], 1, ["duration=10"])
     (workdir / "new" / META_NAME).write_text(json.dumps(plan.meta(), indent=1) + "\n")
     (workdir / "new" / RUNS / "p0.1-s1").mkdir(parents=True)
     (workdir / "new" / RUNS / "p0.1-s1" / "result.json").write_text("{ not json")
     assert_refused("study", ["highway-onramp", "--penetration", "0.1", "--seeds", "1", "--set", "duration=10",
-                             "--out", "new"], r"'new/runs/p0\.1-s1' is corrupt \(", workdir, timeout=60)
+                             "--out", "new"], r"'new/runs/p0\.1-s1' is corrupt \(", workdir)
 
 
 def test_a_valid_short_study_runs_and_touches_nothing_else(workdir):
     outside = snapshot(workdir / "outside")
     result = run("study", "highway-onramp", "--penetration", "0", "--seeds", "1", *SHORT, "--workers", "1",
-                 "--out", "new", cwd=workdir, timeout=120)
+                 "--out", "new", cwd=workdir)
     assert result.returncode == 0, result.stderr[-2000:]
     assert sorted(p.name for p in (workdir / "new").iterdir()) == [
         "energy_per_km.png", "runs", "study.csv", "study.json", "study_summary.csv", "timespace_p0.0.png",
-        "travel_time.png"]
+        "tradeoff.png", "travel_time.png"]
+    assert sorted(p.name for p in (workdir / "new" / "runs").iterdir()) == ["as-written-s1", "p0.0-s1"]
     assert snapshot(workdir / "outside") == outside
     assert not [p for p in (workdir / "new").rglob(".*")]

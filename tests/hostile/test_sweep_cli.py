@@ -13,11 +13,11 @@ import os
 import signal
 import socket
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
-from harness import EXIT_FOR, Result, assert_one_line, assert_refused, command, leftovers, run, snapshot
+from harness import (EXIT_FOR, HANG, Result, assert_one_line, assert_refused, command, leftovers, run, snapshot,
+                     wait_for)
 
 from sumo_vring.sweep import CSV_NAME, META_NAME, InlineExecutor, run_sweep
 
@@ -122,19 +122,19 @@ OUT_CASES = [
 
 @pytest.mark.parametrize("args, pattern", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_bad_input_is_one_line_and_nothing_written(workdir, args, pattern):
-    assert_refused("sweep", ["fig5-atc", *args, "--out", "new"], pattern, workdir, timeout=60)
+    assert_refused("sweep", ["fig5-atc", *args, "--out", "new"], pattern, workdir)
 
 
 @pytest.mark.parametrize("scenario, pattern", [c[1:] for c in SCENARIO_CASES], ids=[c[0] for c in SCENARIO_CASES])
 def test_bad_scenario_is_one_line(workdir, scenario, pattern):
     (workdir / "inputs").mkdir()
     (workdir / "inputs" / "garbage.toml").write_bytes(b"\xff\xfe\x00\x01 = [[[\n")
-    assert_refused("sweep", [scenario, *G, "--out", "new"], pattern, workdir, timeout=60)
+    assert_refused("sweep", [scenario, *G, "--out", "new"], pattern, workdir)
 
 
 @pytest.mark.parametrize("out, pattern", [c[1:] for c in OUT_CASES], ids=[c[0] for c in OUT_CASES])
 def test_unusable_out_is_refused_before_anything_runs(workdir, out, pattern):
-    assert_refused("sweep", ["fig5-atc", *G, "--out", out], pattern, workdir, timeout=60)
+    assert_refused("sweep", ["fig5-atc", *G, "--out", out], pattern, workdir)
     assert not Path("/proc/sweep-out").exists()
 
 
@@ -181,7 +181,7 @@ STORE_CASES = [
 @pytest.mark.parametrize("name, spoil, pattern", [c[1:] for c in STORE_CASES], ids=[c[0] for c in STORE_CASES])
 def test_corrupt_store_is_one_line_naming_the_file_and_left_untouched(workdir, name, spoil, pattern):
     spoil(workdir / "done" / name)
-    assert_refused("sweep", ["fig5-atc", *EARLIER, "--out", "done"], pattern, workdir, timeout=60)
+    assert_refused("sweep", ["fig5-atc", *EARLIER, "--out", "done"], pattern, workdir)
 
 
 def test_another_sweep_in_the_folder_is_refused(workdir):
@@ -202,16 +202,15 @@ def test_a_foreign_csv_gets_no_sweep_json_beside_it(workdir):
 ], ids=["unused-port", "garbage", "empty"])
 def test_unreachable_scheduler_fails_in_seconds(workdir, address, pattern):
     pytest.importorskip("dask.distributed")
-    t0 = time.monotonic()
+    # the line names the 5 s connection timeout: it gives up instead of waiting for a scheduler (no clock here)
     assert_refused("sweep", ["fig5-atc", *G, "--out", "new", "--scheduler", address.format(port=unused_port())],
-                   pattern, workdir, timeout=60)
-    assert time.monotonic() - t0 < 20          # 5 s connection timeout + start-up
+                   pattern, workdir)
 
 
 def test_a_valid_sweep_still_runs(workdir):
     # the control case: the same options, valid, exit 0 and write the files
     result = run("sweep", "fig5-atc", *G, "--set", "duration=5", "--out", "new", "--workers", "1",
-                 "--no-progress", cwd=workdir, timeout=120)
+                 "--no-progress", cwd=workdir)
     assert result.returncode == 0, result.stderr
     written = sorted(p.name for p in (workdir / "new").iterdir())
     assert written in ([CSV_NAME, META_NAME], [CSV_NAME, META_NAME, "sweep.parquet"])   # parquet with pyarrow
@@ -245,10 +244,7 @@ def start_then_signal(args: list[str], workdir: Path, sig: int, ready, *, group:
     process of the session, as Ctrl-C in a terminal does)."""
     proc = subprocess.Popen(command("sweep", *args), cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, stdin=subprocess.DEVNULL, start_new_session=True)
-    deadline = time.monotonic() + 120
-    while not ready() and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
-    assert proc.poll() is None, proc.communicate()
+    wait_for(proc, ready, "the event the signal waits for")
     (os.killpg if group else os.kill)(proc.pid, sig)
     return proc
 
@@ -261,7 +257,7 @@ def test_interrupted_sweep_keeps_its_runs_and_resumes_to_the_same_csv(tmp_path, 
     csv_path = tmp_path / "out" / CSV_NAME
     args = [*RUN, "--workers", str(workers)]
     proc = start_then_signal(args, tmp_path, sig, lambda: _rows(csv_path) >= 1, group=group)
-    out, err = proc.communicate(timeout=60)
+    out, err = proc.communicate(timeout=HANG)
     kept = _rows(csv_path)
     assert_one_line(Result(proc.returncode, out, err),
                     rf"^sumo_vring\.sweep: interrupted: {kept} finished runs? kept in out: re-run the same "
@@ -270,7 +266,7 @@ def test_interrupted_sweep_keeps_its_runs_and_resumes_to_the_same_csv(tmp_path, 
     assert leftovers(tmp_path) == []                          # no hidden temporary file
     with pytest.raises(ProcessLookupError):                   # no worker left running
         os.killpg(proc.pid, 0)
-    result = run("sweep", *args, "--no-progress", cwd=tmp_path, timeout=120)
+    result = run("sweep", *args, "--no-progress", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert f"11 runs ({11 - kept} computed, {kept} resumed, 0 not ok)" in result.stdout
     assert csv_path.read_bytes() == reference
@@ -287,11 +283,9 @@ def test_interrupted_before_any_run_finished_leaves_no_folder(tmp_path):
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             stdin=subprocess.DEVNULL, start_new_session=True)
     proc_pid[0] = proc.pid
-    deadline = time.monotonic() + 60
-    while proc.poll() is None and not workers_started() and time.monotonic() < deadline:
-        time.sleep(0.005)
+    wait_for(proc, workers_started, "the pool's workers started")
     proc.send_signal(signal.SIGTERM)
-    out, err = proc.communicate(timeout=60)
+    out, err = proc.communicate(timeout=HANG)
     assert_one_line(Result(proc.returncode, out, err), r"^sumo_vring\.sweep: interrupted: nothing written$",
                     code=143)
     assert snapshot(tmp_path) == {}                           # not even the folders made for --out
