@@ -6,13 +6,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure   # not pyplot: no GUI backend machinery to import (~0.1 s)
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from sumo_vring.loop import RunResult  # noqa: E402
+from sumo_vring.loop import RunResult
 
 #: colours of Fig. 1: lead black, HVs gray, CAV blue, CHV red, AV green
 COLOURS = {"lead": "black", "HV": "0.6", "CHV": "tab:red", "AV": "tab:green", "CAV": "tab:blue"}
@@ -68,7 +65,8 @@ def save_run_figures(result: RunResult, folder: Path) -> list[Path]:
     """Write ``figure.png`` (speeds, headways, energy) and, for rings, ``time_space.png``."""
     folder = Path(folder)
     out = []
-    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    fig = Figure(figsize=(7, 8))
+    axes = fig.subplots(3, 1, sharex=True)
     plot_speeds(result, axes[0])
     plot_headways(result, axes[1])
     plot_energy(result, axes[2])
@@ -85,14 +83,13 @@ def save_run_figures(result: RunResult, folder: Path) -> list[Path]:
     fig.tight_layout()
     out.append(folder / "figure.png")
     fig.savefig(out[-1], dpi=110)
-    plt.close(fig)
     if result.scenario.network.is_ring:
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+        fig = Figure(figsize=(7, 4.5))
+        ax = fig.subplots()
         art = plot_time_space(result, ax)
         fig.colorbar(art[0], ax=ax, label="speed [m/s]")
         ax.set_title(f"{result.scenario.name}: time-space diagram")
         fig.tight_layout()
         out.append(folder / "time_space.png")
         fig.savefig(out[-1], dpi=110)
-        plt.close(fig)
     return out

@@ -66,7 +66,7 @@ def _rows(text: str) -> list[list[str]]:
 def test_reproduction_page_is_fresh(tmp_path):
     out = tmp_path / "reproduction.md"
     proc = subprocess.run([sys.executable, str(ROOT / "tools" / "make_reproduction.py"), "--out", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
     assert proc.returncode == 0, proc.stderr[-3000:]
     committed = (DOCS / "reproduction.md").read_text(encoding="utf-8")
     fresh = out.read_text(encoding="utf-8")

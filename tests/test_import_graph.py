@@ -1,9 +1,11 @@
-"""No import cycles among the project's modules, counting imports inside functions (lazy ones) too;
+"""No import cycles among the project's modules, counting imports inside functions (lazy ones) too, and
+``from package import module`` as an import of the package's face (its __init__) as well as of the module;
 ``if TYPE_CHECKING:`` imports are type hints only and do not count."""
 
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -43,8 +45,9 @@ def imports_of(path: Path, modules: set[str]) -> set[str]:
             if node.level:
                 base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1] + ([base] if base else []))
             names = [f"{base}.{a.name}" for a in node.names]
-            if any(name not in modules for name in names):   # an attribute, not only submodules
-                names.append(base)
+            # ``from pkg import sub`` runs pkg/__init__ (the package's face) too, and that face imports its
+            # modules: from inside the package it is a cycle through the face, so it counts as an edge to it
+            names.append(base)
         for name in names:
             while name and name not in modules:
                 name = name.rpartition(".")[0]
@@ -53,7 +56,9 @@ def imports_of(path: Path, modules: set[str]) -> set[str]:
     return out
 
 
+@functools.lru_cache(maxsize=1)
 def graph() -> dict[str, set[str]]:
+    """module -> the project modules it imports (computed once per session: the tree does not change)."""
     files = [p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")]
     modules = {module_name(p) for p in files}
     return {module_name(p): imports_of(p, modules) for p in files}
@@ -90,6 +95,13 @@ def test_the_walker_sees_lazy_imports_and_cycles():
     g = {"a": {"b"}, "b": {"c"}, "c": {"a"}}
     assert find_cycle(g) == ["a", "b", "c", "a"]
     assert "sumo_vring.engines.sumo" in graph()["sumo_vring.loop"]   # imported inside simulate()
+
+
+def test_the_walker_sees_imports_through_a_package_face():
+    # from sumo_vring.scenario import load_scenario in cli.py: the face sumo_vring.scenario, not only its module
+    assert "sumo_vring.scenario" in graph()["sumo_vring.cli"]
+    tree = {"p": {"p.a"}, "p.a": {"p.b"}, "p.b": {"p"}}   # p.b doing `from p import c`: p's face imports p.a
+    assert find_cycle(tree) == ["p", "p.a", "p.b", "p"]
 
 
 def test_no_import_cycles():

@@ -253,27 +253,29 @@ def task_v2x() -> dict[str, Any]:
 
 
 def task_points() -> dict[str, Any]:
-    """Fig. 7's points A-E, point A of Fig. 1(c), and the human root's multiplicity behind ACC."""
-    from sumo_vring.analysis.params import ChainParams
+    """Fig. 7's points A-E, point A of Fig. 1(c), and the human root's multiplicity behind ACC (the paper's
+    chart row, laws.PAPER_CHART)."""
+    from sumo_vring.analysis.laws import law_chain, paper_chart, symbols
     from sumo_vring.analysis.presets import FIG7_POINTS
     from sumo_vring.analysis.roots import rightmost_roots
     from sumo_vring.analysis.chain import chain_dde
-    from sumo_vring.analysis.stability import analyse_point, params_chain
+    from sumo_vring.analysis.stability import analyse
 
     pts = []
     for pt in FIG7_POINTS:
-        r = analyse_point("acc", ChainParams(beta=pt.x, alpha=pt.y), 0)
+        r = analyse(law_chain("acc", 0, {**paper_chart("acc"), "beta": pt.x, "alpha": pt.y}))
         pts.append({"letter": pt.letter, "beta": pt.x, "alpha": pt.y, "expected": pt.regime, "regime": r.regime,
                     "root": list(r.rightmost_root), "max_gain": r.max_gain, "omega_peak": r.omega_peak,
                     "lf": r.low_frequency_index, "plant": r.plant_stable})
-    p1c = ChainParams()
-    r = analyse_point("atc", p1c, 10)
-    fig1c = {"alpha": float(p1c.alpha), "beta": float(p1c.beta), "beta_b": float(p1c.beta_b),
-             "kappa": float(p1c.kappa), "kappa_h": float(p1c.kappa_h), "root": list(r.rightmost_root),
+    p1c = symbols("atc", paper_chart("atc"))
+    r = analyse(law_chain("atc", 10, paper_chart("atc")))
+    fig1c = {"alpha": float(p1c["alpha"]), "beta": float(p1c["beta"]), "beta_b": float(p1c["beta_b"]),
+             "kappa": float(p1c["kappa"]), "kappa_h": float(p1c["kappa_h"]), "root": list(r.rightmost_root),
              "max_gain": r.max_gain, "omega_peak": r.omega_peak, "plant": r.plant_stable, "string": r.string_stable}
     mult = []
     for n in (2, 4, 10):
-        roots, m = rightmost_roots(chain_dde(params_chain("acc", ChainParams(), n)), 3, with_multiplicity=True)
+        chain = law_chain("acc", n, paper_chart("acc")).linear_chain()
+        roots, m = rightmost_roots(chain_dde(chain), 3, with_multiplicity=True)
         k = int(np.argmin(np.abs(roots - (-0.11814))))
         mult.append({"n": n, "root": float(roots[k].real), "mult": int(m[k])})
     return {"fig7": pts, "fig1c": fig1c, "mult": mult}
@@ -293,8 +295,8 @@ CHART_COST = {"acc": 0.6, "atc": 0.8, "atc_bb": 0.45, "tc": 0.35, "decomposition
 
 def task_charts(key: str, ns: tuple[int, ...]) -> dict[str, Any]:
     """String-stable area and centroid of some charts of a set; the decomposition's pixel counts where asked."""
-    from sumo_vring.analysis.charts import STRING_STABLE, PLANT_UNSTABLE, classify
-    from sumo_vring.analysis.params import ChainParams
+    from sumo_vring.analysis.charts import STRING_STABLE, PLANT_UNSTABLE, classify, grid_values
+    from sumo_vring.analysis.laws import law_chain, paper_chart
     from sumo_vring.analysis.presets import PLANES
 
     _, controller, plane, _, fixed, decomposed = next(c for c in CHART_SETS if c[0] == key)
@@ -304,7 +306,8 @@ def task_charts(key: str, ns: tuple[int, ...]) -> dict[str, Any]:
     xx, yy = np.meshgrid(x, y)
     rows = []
     for n in ns:
-        grid = classify(controller, plane, x, y, n, ChainParams(**dict(fixed)), paper_decomposition=n in decomposed)
+        chain = law_chain(controller, n, {**paper_chart(controller), **dict(fixed), **grid_values(plane, x, y)})
+        grid = classify(chain, plane, x, y, paper_decomposition=n in decomposed)
         st = grid.classes == STRING_STABLE
         row = {"n": n, "area": float(st.sum() * cell),
                "cx": float(xx[st].mean()) if st.any() else math.nan,

@@ -1,0 +1,71 @@
+"""Two test tiers, every test in exactly one (README, "Quick start"):
+
+* ``pure``: in-process tests that never start SUMO (no libsumo, no sumo / netconvert process) nor any other
+  process: the laws, policies, analysis, scenario validation. ``pytest -m "not sumo"`` runs this tier alone.
+* ``sumo``: everything else: SUMO runs, and the commands run as a user would, in a process of their own. This
+  is the default for a module not listed below, so that a new test is never left out of the full run, at
+  worst run in the slower tier.
+
+A module is pure when it is listed in :data:`PURE_MODULES`; one test of a pure module that does start SUMO says
+so with ``@pytest.mark.sumo``. A pure test that imports libsumo or starts a process fails (:func:`_stays_pure`),
+so the list cannot silently go stale.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+TESTS = Path(__file__).resolve().parent
+#: test modules (paths relative to tests/) whose tests run in-process and never start SUMO
+PURE_MODULES = frozenset({
+    "test_controllers.py", "test_policies.py", "test_scenario.py", "test_composition.py", "test_atomic.py",
+    "test_import_graph.py", "test_csvtext.py",
+    "analysis/test_analysis_gamma.py",
+    "analysis/test_boundaries.py", "analysis/test_convention.py", "analysis/test_linear_links.py",
+    "analysis/test_plots_cli.py", "analysis/test_rings.py", "analysis/test_roots.py", "analysis/test_transfer.py",
+})
+#: modules a pure test must not import
+SUMO_MODULES = ("libsumo", "traci")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # A suite started as a background job inherits SIGINT ignored, and so would every command a test starts
+    # (a Python process keeps an ignored SIGINT): the Ctrl-C tests need a terminal's Ctrl-C semantics.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    # matplotlib builds its font cache on first use by running fc-list: on a fresh machine that would be the
+    # first pure plot test's process. Build it here, before any test runs.
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.font_manager  # noqa: F401  (the import builds and caches the font list)
+    config.addinivalue_line("markers", "sumo: the full tier: starts SUMO, or runs a command in a process")
+    config.addinivalue_line("markers", "pure: in-process, no SUMO: the fast tier, pytest -m 'not sumo'")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        rel = str(Path(item.fspath).resolve().relative_to(TESTS))
+        pure = rel in PURE_MODULES and item.get_closest_marker("sumo") is None
+        item.add_marker(pytest.mark.pure if pure else pytest.mark.sumo)
+
+
+@pytest.fixture(autouse=True)
+def _stays_pure(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch):
+    """A pure test that imports libsumo or starts a process fails: it belongs in the sumo tier."""
+    if request.node.get_closest_marker("pure") is None:
+        yield
+        return
+    loaded = {m for m in SUMO_MODULES if m in sys.modules}
+
+    def refuse(self, args, *a, **kw):
+        raise AssertionError(f"a pure test starts a process ({args!r}): mark it @pytest.mark.sumo or move it")
+
+    monkeypatch.setattr(subprocess.Popen, "__init__", refuse)
+    yield
+    new = [m for m in SUMO_MODULES if m in sys.modules and m not in loaded]
+    assert not new, f"a pure test imported {new}: mark it @pytest.mark.sumo or move it out of the pure tier"
