@@ -3,8 +3,8 @@
 
 import sys
 
-ENTRY_POINT = "run_scenario.py"   # read by sumo_vring.interrupts: Ctrl-C from its import on is one line, exit 130
-import sumo_vring.interrupts  # noqa: E402,F401  (first, before the heavy imports below)
+ENTRY_POINT = "run_scenario.py"   # read by sumo_vring.core.interrupts: Ctrl-C from its import on is one line, exit 130
+import sumo_vring.core.interrupts  # noqa: E402,F401  (first, before the heavy imports below)
 from sumo_vring.cli import main  # noqa: E402
 
 if __name__ == "__main__":

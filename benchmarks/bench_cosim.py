@@ -15,7 +15,7 @@ Variants per road:
 
 * plain SUMO: the same vehicles inserted the same way, driven by SUMO's default car following (Krauss),
   only ``simulationStep()`` per step;
-* sumo-vring over libsumo: :func:`sumo_vring.loop.run_steps` itself (read, decide, delay, saturate, setSpeed
+* sumo-vring over libsumo: :func:`sumo_vring.engines.single.run_steps` itself (read, decide, delay, saturate, setSpeed
   where a speed changed, step, record, energy, collision checks); and the same with every speed sent every
   step (``SumoEngine(resend=True)``: the worst case, a run where every command changes);
 * sumo-vring over TraCI (the ``traci`` socket client, as Flow drives SUMO): the same loop;
@@ -43,8 +43,8 @@ import time
 from pathlib import Path
 
 from sumo_vring.engines.sumo import SumoEngine
-from sumo_vring.loop import run_steps
-from sumo_vring.prepare import prepare_run
+from sumo_vring.engines.single import run_steps
+from sumo_vring.engines.prepare import prepare_run
 from sumo_vring.scenario import Scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,7 +93,7 @@ SENT: dict[str, list[float]] = {}
 
 
 def cosim(sc: Scenario, steps: int, api, resend: bool = False) -> float:
-    """sumo_vring.loop.run_steps itself (decide, delay, apply, record, collision check, energy) per step;
+    """sumo_vring.engines.single.run_steps itself (decide, delay, apply, record, collision check, energy) per step;
     ``resend``: every speed sent every step (the worst case: a run where every command changes)."""
     sc = dataclasses.replace(sc, duration=steps * sc.step)
     run = prepare_run(sc)

@@ -100,9 +100,10 @@ def _cpu_since() -> float:
 
 def plain_closed_command(toml: Path, tmp: Path, fcd: bool) -> list[str]:
     """Plain ``sumo`` on the run's network with the same vehicles where the co-simulation inserts them."""
-    from sumo_vring.engines.sumo import TYPE_MAX_SPEED, sumo_binary
-    from sumo_vring.prepare import prepare_run
-    from sumo_vring.roads import locate
+    from sumo_vring.core.sumo_home import sumo_binary
+    from sumo_vring.engines.sumo import TYPE_MAX_SPEED
+    from sumo_vring.engines.prepare import prepare_run
+    from sumo_vring.engines.roads import locate
     from sumo_vring.scenario import load_scenario
     sc = load_scenario(str(toml))
     run = prepare_run(sc)

@@ -29,8 +29,8 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from sumo_vring.identify import identify  # noqa: E402
-from sumo_vring.loop import simulate  # noqa: E402
-from sumo_vring.replay import load_recording, write_table  # noqa: E402
+from sumo_vring.engines.single import simulate# noqa: E402
+from sumo_vring.model.replay import load_recording, write_table  # noqa: E402
 from sumo_vring.scenario import Scenario, read_raw  # noqa: E402
 from sumo_vring.synthetic import Degradation, degrade  # noqa: E402
 

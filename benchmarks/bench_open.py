@@ -39,7 +39,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from sumo_vring.networks import NETCONVERT_OPTIONS, netconvert_binary  # noqa: E402
+from sumo_vring.core.sumo_home import netconvert_binary  # noqa: E402
+from sumo_vring.model.networks import NETCONVERT_OPTIONS  # noqa: E402
 from sumo_vring.open.command import sumo_command  # noqa: E402
 from sumo_vring.open.loop import OpenLoop  # noqa: E402
 from sumo_vring.open.network import HIGHWAY_DIR, STEM  # noqa: E402

@@ -23,7 +23,7 @@ import numpy as np
 
 def reference() -> np.ndarray:
     """w_cav(t_f) [J/kg] over the grid, [21, 31] (beta rows, beta_B columns)."""
-    from sumo_vring.prepare import prepare_run
+    from sumo_vring.engines.prepare import prepare_run
     from sumo_vring.scenario import load_scenario
     sc = load_scenario("fig5-atc")
     run = prepare_run(sc)

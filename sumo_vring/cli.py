@@ -15,17 +15,16 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
-import sys
 from pathlib import Path
 from typing import Sequence
 
 from sumo_vring import engines
-from sumo_vring.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_command
-from sumo_vring.errors import ScenarioError
-from sumo_vring.outputs import OutputRoot, check_out, check_space, folder_arg, run_folder
-from sumo_vring.prepare import PreparedRun, prepare_run
-from sumo_vring.recorder import held_rows
-from sumo_vring.roads import cache_dir
+from sumo_vring.core.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_command
+from sumo_vring.core.errors import ScenarioError
+from sumo_vring.core.outputs import OutputRoot, check_out, check_space, folder_arg, run_folder
+from sumo_vring.engines.prepare import PreparedRun, prepare_run
+from sumo_vring.engines.recorder import held_rows
+from sumo_vring.engines.roads import cache_dir
 from sumo_vring.scenario import preset_names
 from sumo_vring.scenario.reader import closed_from_raw
 
@@ -59,8 +58,8 @@ def parser() -> argparse.ArgumentParser:
                    help="override a scenario parameter, e.g. cav.beta_b=0.1, duration=30, human.tau=0.9")
     p.add_argument("--fcd", action="store_true", help="also write SUMO's own FCD output (fcd.xml; SUMO engine)")
     p.add_argument("--gui", action="store_true", help="run sumo-gui (through TraCI) instead of headless sumo")
-    p.add_argument("--engine", choices=engines.ENGINES + tuple(engines.ALIASES), default="sumo",
-                   help="sumo (default) or array, the numpy engine (batch: its old name, for one release)")
+    p.add_argument("--engine", choices=engines.ENGINES, default="sumo",
+                   help="sumo (default) or array, the numpy engine")
     p.add_argument("--record-every", type=record_every, default=1, metavar="K",
                    help="keep every K-th step (and the last) in the trajectories; summaries use every step "
                         f"(1 to {RECORD_EVERY_MAX}, default 1)")
@@ -71,16 +70,12 @@ def parser() -> argparse.ArgumentParser:
 
 
 def export_formats() -> tuple[str, ...]:
-    from sumo_vring.export import FORMATS
+    from sumo_vring.io.export import FORMATS
     return FORMATS
 
 
 def check_flags(args: argparse.Namespace) -> None:
     """Flag combinations that would silently do nothing, or hang, are refused up front."""
-    if args.engine in engines.ALIASES:
-        print(f"{PROG}: warning: --engine {args.engine} is now called {engines.ALIASES[args.engine]}; "
-              f"the old name goes in the next release", file=sys.stderr)
-        args.engine = engines.ALIASES[args.engine]
     if args.fcd and args.engine != "sumo":
         raise ScenarioError(f"--fcd: SUMO's FCD output needs --engine sumo (got --engine {args.engine})")
     if args.gui and args.engine != "sumo":
@@ -88,7 +83,7 @@ def check_flags(args: argparse.Namespace) -> None:
     if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise ScenarioError("--gui: no display (DISPLAY is not set): run headless without --gui, or under xvfb-run")
     if args.format == "parquet":
-        from sumo_vring.export import has_parquet
+        from sumo_vring.io.export import has_parquet
         if not has_parquet():
             raise ScenarioError("--format parquet: needs pyarrow, which is not installed: pip install "
                                 "'sumo-vring[parquet]' (or use --format csv)")
@@ -98,8 +93,8 @@ def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: 
             every: int = 1, fmt: str = "csv") -> str:
     """Run one prepared scenario into OUT/<name>/ and return its status; the trajectories are streamed to
     ``trajectories.<fmt>`` while it runs (every ``every``-th step and the last)."""
-    from sumo_vring import export
-    from sumo_vring.loop import simulate
+    from sumo_vring.io import export
+    from sumo_vring.engines.single import simulate
 
     scenario = run.scenario
     with run_folder(root, scenario.name) as folder:
@@ -117,7 +112,7 @@ def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: 
             result.net_file = "network.net.xml"
         export.write_summary(result, folder / "summary.json")
         if plots:
-            from sumo_vring.plots import save_run_figures
+            from sumo_vring.io.plots import save_run_figures
             save_run_figures(result, folder)
     note = "" if result.status == "ok" else f"  ** {result.status.upper()} at t = {result.time[-1]:.2f} s **"
     steps = result.time.size - 1 if result.summary is None else result.summary.steps_run   # streamed: all steps

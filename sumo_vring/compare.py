@@ -6,7 +6,7 @@
                                  [--out DIR]
 
 RUN_DIR is a run folder (``trajectories.csv`` or ``.parquet`` and ``summary.json``, as ``run_scenario.py``
-writes them); RECORDING a CSV as in a scenario's replay table (:mod:`sumo_vring.replay`), its columns named
+writes them); RECORDING a CSV as in a scenario's replay table (:mod:`sumo_vring.model.replay`), its columns named
 by ``--time``, ``--speed``, ``--position`` (defaults ``time``, ``speed``, ``position``). ``--start`` is the
 recording's time at the run's t = 0 (default: its first row), ``--window`` a part of the run in run time
 (default: all of it).
@@ -32,7 +32,7 @@ linearly to them):
 
 It prints these as one JSON object and writes ``compare-<ID>.png`` (measured vs simulated speed, headway and
 acceleration) into ``--out`` (default: RUN_DIR), atomically. Bad input is one line and exit 2 with nothing
-written (see :mod:`sumo_vring.cli_common`): a corrupt trajectories.csv names the file and the line, a
+written (see :mod:`sumo_vring.core.cli_common`): a corrupt trajectories.csv names the file and the line, a
 corrupt summary.json the file (a run folder without one uses the Appendix coefficients and says so).
 """
 
@@ -48,11 +48,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from sumo_vring.cli_common import EXIT_OK, OneLineParser, run_command
-from sumo_vring.energy import EnergyModel
-from sumo_vring.errors import DataError, ScenarioError
-from sumo_vring.outputs import OutputRoot, check_identifier, check_out
-from sumo_vring.replay import Recording, load_recording
+from sumo_vring.core.cli_common import EXIT_OK, OneLineParser, run_command
+from sumo_vring.model.energy import EnergyModel
+from sumo_vring.core.errors import DataError, ScenarioError
+from sumo_vring.core.outputs import OutputRoot, check_identifier, check_out
+from sumo_vring.model.replay import Recording, load_recording
 
 PROG = "python -m sumo_vring.compare"
 KEYS = ("rms_speed", "max_speed", "bias_speed", "rms_headway", "max_headway", "headway_from", "energy_error_pct",
@@ -391,7 +391,7 @@ def plot(c: Comparison, trace: Trace, axes=None):
 
 
 def write_figure(c: Comparison, trace: Trace, path: Path) -> Path:
-    from sumo_vring.atomic import replacing
+    from sumo_vring.core.atomic import replacing
     import matplotlib.pyplot as plt
 
     art = plot(c, trace)

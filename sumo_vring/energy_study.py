@@ -30,12 +30,14 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from sumo_vring.atomic import atomic_write, current_umask, replacing
-from sumo_vring.cli_common import OneLineParser, run_command
-from sumo_vring.errors import OutputError
-from sumo_vring.outputs import OutputRoot, check_out, folder_lock
+from sumo_vring.core.atomic import atomic_write, current_umask, replacing
+from sumo_vring.core.cli_common import OneLineParser, run_command
+from sumo_vring.core.errors import OutputError
+from sumo_vring.core.outputs import OutputRoot, check_out, folder_lock
 from sumo_vring.scenario import load_scenario
-from sumo_vring.sweep import Axis, check_workers, run_sweep, scheduler_executor, signals_deferred
+from sumo_vring.core.cli_common import signals_deferred
+from sumo_vring.core.executors import check_workers, scheduler_executor
+from sumo_vring.sweep import Axis, run_sweep
 
 ACC_PRESET, ATC_PRESET = "fig5-acc", "fig5-atc"
 EGO, CHV = "cav", "chv"

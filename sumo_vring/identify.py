@@ -18,7 +18,7 @@ The fit is nonlinear least squares (``scipy.optimize.least_squares``, trust regi
 the residuals are v_sim(t_i) - v_rec(t_i) on the recording's own samples t_i inside ``--window`` (run
 time; default: from the vehicle's ``replay.until``, if it has one, to the end of the run), the run
 interpolated linearly to them. Delays are continuous: a delay that is not a whole number of steps
-interpolates the delay line linearly (:mod:`sumo_vring.dynamics`), so the residuals are continuous in it.
+interpolates the delay line linearly (:mod:`sumo_vring.model.dynamics`), so the residuals are continuous in it.
 Every run of the fit goes on through collisions (``collisions = "report"``), so every sample has a residual.
 
 The Jacobian is by forward differences (relative step 1e-6, backward at an upper bound): with
@@ -52,11 +52,11 @@ import numpy as np
 
 from controllers import registry
 from controllers.validate import LIMITS
-from sumo_vring import history as histories
-from sumo_vring.cli_common import EXIT_OK, OneLineParser, run_command
+from sumo_vring.model import history as histories
+from sumo_vring.core.cli_common import EXIT_OK, OneLineParser, run_command
 from sumo_vring.compare import check_start, check_window
-from sumo_vring.errors import DataError, ScenarioError
-from sumo_vring.replay import Recording, load_recording
+from sumo_vring.core.errors import DataError, ScenarioError
+from sumo_vring.model.replay import Recording, load_recording
 from sumo_vring.scenario import Scenario, apply_override, read_raw
 
 PROG = "python -m sumo_vring.identify"
@@ -202,7 +202,7 @@ def delay_bound(sc: Scenario, vehicle: str) -> tuple[float, str]:
     """The largest delay the recordings hold for the vehicle's ``history`` (inf: no limit) and why.
 
     ``"law"``: every vehicle its law reads must be recorded from (d + 1) steps before its law starts
-    (:mod:`sumo_vring.history`), so tau <= until - first - dt; ``"recording"``: its recorded acceleration
+    (:mod:`sumo_vring.model.history`), so tau <= until - first - dt; ``"recording"``: its recorded acceleration
     must reach until + tau - dt, so tau <= the recording's end - until + dt."""
     i = sc.index(vehicle)
     x = sc.vehicles[i]
@@ -211,7 +211,7 @@ def delay_bound(sc: Scenario, vehicle: str) -> tuple[float, str]:
         return math.inf, ""
     until = x.replay.replayed_steps(dt, sc.n_steps) * dt if math.isfinite(x.replay.until) else 0.0
     if x.history == histories.LAW:
-        from sumo_vring.chain import Chain
+        from sumo_vring.model.chain import Chain
         chain = Chain(sc, lap_length=1.0) if sc.network.is_ring else Chain(sc)
         reads = [i] + histories.read_by(chain, i)
         first = max(sc.vehicles[j].replay.first for j in reads)
@@ -273,11 +273,11 @@ def variant(sc: Scenario, i: int, params: Sequence[Parameter], x: np.ndarray) ->
 
 class BatchEvaluator:
     """Speeds of vehicle i at every step for many parameter vectors at once: the scenarios of one fit as
-    one batch ([runs, vehicles] arrays, a delay per run), on the :class:`~sumo_vring.loop.StepModel` every
+    one batch ([runs, vehicles] arrays, a delay per run), on the :class:`~sumo_vring.engines.step.StepModel` every
     engine steps, with the scenario's recordings read once (:func:`variant` shares them)."""
 
     def __init__(self, sc: Scenario, i: int, params: Sequence[Parameter]):
-        from sumo_vring.roads import resolve_road
+        from sumo_vring.engines.roads import resolve_road
         self.sc, self.i, self.params = sc, i, tuple(params)
         self.road = resolve_road(sc)
         self.rows = sc.n_steps + 1
@@ -287,8 +287,8 @@ class BatchEvaluator:
     def speeds(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """v_i(t_k) [steps, runs] (NaN where a run is not finite or a law refuses its values) and the
         run times t_k [s]."""
-        from sumo_vring.loop import StepModel, replayed_vehicles
-        from sumo_vring.prepare import prepare_run
+        from sumo_vring.engines.step import StepModel, replayed_vehicles
+        from sumo_vring.engines.prepare import prepare_run
 
         sc, dt = self.sc, self.sc.step
         good, scenarios = [], []
@@ -376,8 +376,8 @@ def batchable(sc: Scenario) -> bool:
 
 
 def _simulator(engine: str) -> Callable[[Scenario, Any], Any]:
-    from sumo_vring.loop import simulate
-    from sumo_vring.prepare import prepare_run
+    from sumo_vring.engines.single import simulate
+    from sumo_vring.engines.prepare import prepare_run
 
     def run(sc: Scenario, road):
         return simulate(sc, "sumo" if engine == "sumo" else "array", prepared=prepare_run(sc, road))
@@ -397,7 +397,7 @@ def identify(raw: dict[str, Any], base_dir, vehicle: str, names: Sequence[str], 
     ``progress(line)`` is told about every batch of runs."""
     from scipy.optimize import least_squares
 
-    from sumo_vring.roads import resolve_road
+    from sumo_vring.engines.roads import resolve_road
 
     started = _time.perf_counter()
     if engine not in ENGINES:

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from controllers import registry
-from sumo_vring.prepare import prepare_run
-from sumo_vring.roads import locate
+from sumo_vring.engines.prepare import prepare_run
+from sumo_vring.engines.roads import locate
 from sumo_vring.scenario import load_scenario
 
 

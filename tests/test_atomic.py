@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sumo_vring.atomic import atomic_write, replacing
+from sumo_vring.core.atomic import atomic_write, replacing
 
 
 def test_failed_write_keeps_the_old_file_and_leaves_no_temp(tmp_path):

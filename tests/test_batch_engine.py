@@ -10,7 +10,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from sumo_vring.engines import batch as be
-from sumo_vring.loop import simulate
+from sumo_vring.engines.single import simulate
 from sumo_vring.scenario import load_scenario, preset_names
 
 #: presets with V2X link models or replayed vehicles: not vectorised, run one by one (same model)

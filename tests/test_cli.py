@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from sumo_vring.export import COLUMNS, read_trajectories
+from sumo_vring.io.export import COLUMNS, read_trajectories
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -82,12 +82,9 @@ def test_collision_is_recorded_and_the_next_scenario_still_runs(tmp_path):
     assert json.loads((tmp_path / "fig5-atc/summary.json").read_text())["status"] == "ok"
 
 
-def test_engine_batch_is_the_old_name_of_array(tmp_path):
-    args = ["fig1c", "--set", "duration=2", "--no-plots"]
-    old = run(*args, "--engine", "batch", "--out", str(tmp_path / "old"))
-    new = run(*args, "--engine", "array", "--out", str(tmp_path / "new"))
-    assert old.returncode == 0 and new.returncode == 0, old.stderr + new.stderr
-    assert old.stderr.strip() == "run_scenario.py: warning: --engine batch is now called array; the old name goes in the next release"
-    assert new.stderr == ""
-    assert (tmp_path / "old/fig1c/trajectories.csv").read_bytes() == (tmp_path / "new/fig1c/trajectories.csv").read_bytes()
-    assert json.loads((tmp_path / "new/fig1c/summary.json").read_text())["settings"]["engine"] == "array"
+def test_engine_batch_is_not_a_single_run_engine(tmp_path):
+    # one name per engine: the array engine is "array"; "batch" (many runs) is a sweep engine only
+    r = run("fig1c", "--set", "duration=2", "--no-plots", "--engine", "batch", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and r.stdout == ""
+    assert len(r.stderr.strip().splitlines()) == 1 and "--engine" in r.stderr and "'batch'" in r.stderr
+    assert not (tmp_path / "o").exists()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from controllers import OVM
-from sumo_vring.loop import simulate
+from sumo_vring.engines.single import simulate
 from sumo_vring.scenario import Scenario, ScenarioError, load_scenario
 
 

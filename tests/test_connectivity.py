@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from controllers import ACC
-from sumo_vring import loop
-from sumo_vring.loop import simulate
+from sumo_vring.engines import single
+from sumo_vring.engines.single import simulate
 from sumo_vring.scenario import Scenario, ScenarioError, load_scenario, read_raw
 
 DT = 0.01
@@ -27,7 +27,7 @@ def _fig5(link=None, **top):
 def test_ideal_link_reproduces_ideal_atc_bit_for_bit(monkeypatch):
     """loss 0, period = step, no delay, unlimited range: identical to the plain ATC loop (no V2X layer)."""
     linked = simulate(_fig5({"loss": 0.0, "period": DT, "delay": 0.0}, duration=30.0))
-    monkeypatch.setattr(loop, "V2X", lambda *args: None)   # the loop without any link model
+    monkeypatch.setattr(single, "V2X", lambda *args: None)   # the loop without any link model
     plain = simulate(_fig5(duration=30.0))
     assert linked.status == plain.status == "ok"
     for field in ("position", "speed", "accel_cmd", "accel"):

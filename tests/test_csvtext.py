@@ -1,4 +1,4 @@
-"""The vectorised and compiled CSV text (sumo_vring.csvtext) is Python's own formatting, byte for byte.
+"""The vectorised and compiled CSV text (sumo_vring.io.csvtext) is Python's own formatting, byte for byte.
 
 The reference is ``f"{x:.13g}"`` per value (what the writers printed before) and ``csv.writer`` for the open
 mode's text fields; the values cover every layout of %g (fixed and exponent notation, 2- and 3-digit
@@ -15,7 +15,7 @@ import types
 import numpy as np
 import pytest
 
-from sumo_vring import csvtext
+from sumo_vring.io import csvtext
 from sumo_vring.open import export as open_export
 
 
@@ -118,7 +118,7 @@ def test_closed_trajectories_are_the_per_value_text(tmp_path, monkeypatch, compi
     time, id, role, the six numbers as f"{x:.13g}" ("" for NaN), mode."""
     if compiled_rows == 0:
         pytest.importorskip("numba")
-    from sumo_vring import export
+    from sumo_vring.io import export
     from sumo_vring.scenario import load_scenario
     monkeypatch.setattr(csvtext, "COMPILED_ROWS", compiled_rows)
     sc = load_scenario("fig5-atc")

@@ -44,7 +44,7 @@ def test_transition_absorbs_a_jump_and_decays_it_exponentially() -> None:
 
 @pytest.fixture(scope="module")
 def cut_in(tmp_path_factory) -> Path:
-    from sumo_vring.networks import netconvert_binary
+    from sumo_vring.core.sumo_home import netconvert_binary
     d = tmp_path_factory.mktemp("cutin")
     (d / "t.nod.xml").write_text('<nodes><node id="a" x="0" y="0"/><node id="m" x="1500" y="0"/>'
                                  '<node id="b" x="3000" y="0"/></nodes>')

@@ -130,7 +130,7 @@ def _registry():
         from controllers import registry
     except ImportError:     # before controllers/registry.py: the tables it replaces
         from controllers import LAWS
-        from sumo_vring.connectivity import FALLBACK
+        from sumo_vring.model.connectivity import FALLBACK
         from sumo_vring.scenario import ROLE_LAWS
         roles = {name: {role for role, names in ROLE_LAWS.items() if name in names} for name in LAWS}
         return dict(LAWS), roles, dict(FALLBACK)
@@ -220,9 +220,9 @@ def test_every_scenario_key_is_documented():
 
     from controllers import RangePolicy
     from sumo_vring import scenario
-    from sumo_vring.composition import KEYS as COMPOSITION_KEYS
-    from sumo_vring.connectivity import LinkSpec
-    from sumo_vring.energy import EnergyModel
+    from sumo_vring.model.composition import KEYS as COMPOSITION_KEYS
+    from sumo_vring.model.connectivity import LinkSpec
+    from sumo_vring.model.energy import EnergyModel
 
     laws, _, _ = _registry()
     fields = lambda cls: [f.name for f in dataclasses.fields(cls) if f.name not in ("policy", "size")]

@@ -10,7 +10,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from sumo_vring import energy_study as es
-from sumo_vring.loop import simulate
+from sumo_vring.engines.single import simulate
 from sumo_vring.scenario import load_scenario
 
 
@@ -67,7 +67,7 @@ def test_sumo_engine_gives_the_same_map():
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("energy")
-    proc = subprocess.run([sys.executable, "-m", "sumo_vring.energy", "--out", str(out), "--no-progress"],
+    proc = subprocess.run([sys.executable, "-m", "sumo_vring.energy_study", "--out", str(out), "--no-progress"],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return out, proc.stdout

@@ -17,7 +17,7 @@ import pytest
 
 from controllers import ACC, ATC, CC, CCC, CTC, IDM, OVM, TC
 from sumo_vring.analysis import chain_from_laws, chain_tf
-from sumo_vring.loop import simulate
+from sumo_vring.engines.single import simulate
 from sumo_vring.scenario import ScenarioError, Scenario, load_scenario, read_raw
 
 RNG = np.random.default_rng(5)

@@ -12,7 +12,7 @@ from controllers.followerstopper import FollowerStopper
 from controllers.pi_saturation import PISaturation
 from controllers.policies import RangePolicy
 from sumo_vring.engines import batch as batch_engine
-from sumo_vring.loop import simulate
+from sumo_vring.engines.single import simulate
 from sumo_vring.scenario import load_scenario
 
 

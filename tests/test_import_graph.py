@@ -1,6 +1,7 @@
-"""No import cycles among the project's modules, counting imports inside functions (lazy ones) too, and
-``from package import module`` as an import of the package's face (its __init__) as well as of the module;
-``if TYPE_CHECKING:`` imports are type hints only and do not count."""
+"""No import cycles among the project's modules, and no module importing one of a higher layer (docs/README.md,
+"Code layout"), counting imports inside functions (lazy ones) too, and ``from package import module`` as an
+import of the package's face (its __init__) as well as of the module; ``if TYPE_CHECKING:`` imports are type
+hints only and do not count."""
 
 from __future__ import annotations
 
@@ -10,7 +11,19 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("controllers", "sumo_vring")
-
+#: the layers, lowest first: a module may import its own package and the layers below it; the packages of one
+#: layer are independent of each other. Any other module of sumo_vring (``sumo_vring.cli``, ``.sweep``,
+#: ``.study``, ``.compare``, ...: the commands) is in the top layer.
+LAYERS = (
+    ("controllers",),                                  # the pure laws
+    ("sumo_vring.core",),                              # errors, exit codes, interrupts, output safety
+    ("sumo_vring.model",),                             # delay lines, chains, V2X, replay, energy, networks
+    ("sumo_vring.scenario",),                          # the scenario door, frozen parameters, validation
+    ("sumo_vring.engines", "sumo_vring.analysis"),     # moving the vehicles | the offline analysis
+    ("sumo_vring.io",),                                # export, CSV text, figures of a run
+    ("sumo_vring.open",),                              # open mode: a user's SUMO scenario
+)
+FACE = "sumo_vring"   # the package face imports only the start-up guard (core) and belongs to core
 
 def module_name(path: Path) -> str:
     parts = list(path.relative_to(ROOT).with_suffix("").parts)
@@ -94,7 +107,7 @@ def find_cycle(g: dict[str, set[str]]) -> list[str]:
 def test_the_walker_sees_lazy_imports_and_cycles():
     g = {"a": {"b"}, "b": {"c"}, "c": {"a"}}
     assert find_cycle(g) == ["a", "b", "c", "a"]
-    assert "sumo_vring.engines.sumo" in graph()["sumo_vring.loop"]   # imported inside simulate()
+    assert "sumo_vring.engines.sumo" in graph()["sumo_vring.engines.single"]   # imported inside simulate()
 
 
 def test_the_walker_sees_imports_through_a_package_face():
@@ -107,6 +120,42 @@ def test_the_walker_sees_imports_through_a_package_face():
 def test_no_import_cycles():
     cycle = find_cycle(graph())
     assert not cycle, " -> ".join(cycle)
+
+
+def layer_of(module: str) -> tuple[int, str]:
+    """(layer index, the layer package holding ``module``); commands are the top layer."""
+    if module == FACE:
+        return 1, "sumo_vring.core"
+    for i, packages in enumerate(LAYERS):
+        for pkg in packages:
+            if module == pkg or module.startswith(pkg + "."):
+                return i, pkg
+    return len(LAYERS), module.split(".")[1] if module.count(".") else module
+
+
+def layer_violations(g: dict[str, set[str]]) -> list[str]:
+    out = []
+    for module, deps in sorted(g.items()):
+        level, pkg = layer_of(module)
+        for dep in sorted(deps):
+            dep_level, dep_pkg = layer_of(dep)
+            sibling = dep_level == level < len(LAYERS) and dep_pkg != pkg and dep != FACE
+            if dep_level > level or sibling:
+                out.append(f"{module} (layer {level}) imports {dep} (layer {dep_level})")
+    return out
+
+
+def test_the_layer_check_sees_upward_and_sibling_imports():
+    assert layer_of("sumo_vring.model.chain") == (2, "sumo_vring.model")
+    assert layer_of("sumo_vring.sweep.grid")[0] == len(LAYERS)
+    assert layer_violations({"sumo_vring.model.chain": {"sumo_vring.engines.step"}})
+    assert layer_violations({"sumo_vring.analysis.roots": {"sumo_vring.engines.step"}})   # siblings
+    assert not layer_violations({"sumo_vring.engines.step": {"sumo_vring.model.chain", "sumo_vring"}})
+
+
+def test_no_module_imports_a_higher_layer():
+    bad = layer_violations(graph())
+    assert not bad, "\n".join(bad)
 
 
 def test_controllers_import_nothing_of_the_simulation():

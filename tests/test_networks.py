@@ -1,4 +1,4 @@
-"""Tests of sumo_vring.networks with the real netconvert and the real libsumo.
+"""Tests of sumo_vring.model.networks with the real netconvert and the real libsumo.
 
 Reference values are derived, not snapshots:
 * a ring built for circumference C must be driven in C m per lap (within the build tolerance);
@@ -18,7 +18,8 @@ from pathlib import Path
 import pytest
 from numpy.testing import assert_allclose
 
-from sumo_vring import networks as nw
+from sumo_vring import networks as networks_command
+from sumo_vring.model import networks as nw
 
 REPO = Path(__file__).resolve().parents[1]
 DT = 0.01  # SUMO step length [s]; 0.01 s so that L / v below is a whole number of steps
@@ -149,7 +150,7 @@ def test_build_rejects_bad_output_name_and_length(tmp_path):
 
 
 def test_cli_builds_ring(tmp_path, capsys):
-    assert nw.main(["ring", "--circumference", "300", "--n-edges", "5", "--out", str(tmp_path / "c.net.xml")]) == 0
+    assert networks_command.main(["ring", "--circumference", "300", "--n-edges", "5", "--out", str(tmp_path / "c.net.xml")]) == 0
     assert abs(nw.ring_geometry(tmp_path / "c.net.xml").lap_length - 300.0) <= 1e-3
     assert "lap length" in capsys.readouterr().out
 

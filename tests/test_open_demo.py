@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from sumo_vring.engines.sumo import sumo_binary
+from sumo_vring.core.sumo_home import sumo_binary
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "open-world.md"

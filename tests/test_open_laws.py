@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sumo_vring.loop import simulate
+from sumo_vring.engines.single import simulate
 from sumo_vring.open.command import sumo_command
 from sumo_vring.open.loop import OpenLoop
 from sumo_vring.scenario.open import LOOKAHEAD, load_open
@@ -163,7 +163,7 @@ safety = "sumo"
 
 @pytest.fixture(scope="module")
 def all_laws(tmp_path_factory):
-    from sumo_vring.networks import netconvert_binary
+    from sumo_vring.core.sumo_home import netconvert_binary
     d = tmp_path_factory.mktemp("all_laws")
     (d / "t.nod.xml").write_text(ONE_LANE_NOD)
     (d / "t.edg.xml").write_text(ONE_LANE_EDG)
@@ -349,7 +349,7 @@ def test_acceleration_feedback_on_a_sumo_driven_leader_reads_getAcceleration(tmp
     the recorded rows: the leader by position, a_1 of a SUMO-driven leader its acceleration over the last
     step (SUMO's getAcceleration: (v_k - v_k-1) / dt of its recorded speeds), of a driven one its recorded
     realised acceleration over the coming step, 0 beyond LOOKAHEAD."""
-    from sumo_vring.networks import netconvert_binary
+    from sumo_vring.core.sumo_home import netconvert_binary
     (tmp_path / "t.nod.xml").write_text(ONE_LANE_NOD)
     (tmp_path / "t.edg.xml").write_text(ONE_LANE_EDG)
     subprocess.run([netconvert_binary(), "-n", "t.nod.xml", "-e", "t.edg.xml", "-o", "t.net.xml"], cwd=tmp_path,

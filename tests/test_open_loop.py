@@ -14,7 +14,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from open_helpers import assert_same_as_closed, closed_as_open  # noqa: E402
 
-from sumo_vring.loop import simulate  # noqa: E402
+from sumo_vring.engines.single import simulate# noqa: E402
 from sumo_vring.open.command import sumo_command  # noqa: E402
 from sumo_vring.open.loop import OpenLoop  # noqa: E402
 from sumo_vring.scenario.open import load_open  # noqa: E402
@@ -49,7 +49,7 @@ TWO_LANE_EDG = """<edges><edge id="road" from="a" to="b" numLanes="2" speed="30"
 def two_lane(tmp_path_factory) -> Path:
     """A 1500 m two-lane road; slow SUMO-driven trucks ("bg") on lane 0, OVM cars and ATC CAVs that depart
     behind them, overtake (SUMO's lane changing) and leave at the end."""
-    from sumo_vring.networks import netconvert_binary
+    from sumo_vring.core.sumo_home import netconvert_binary
     d = tmp_path_factory.mktemp("twolane")
     (d / "t.nod.xml").write_text(TWO_LANE_NET)
     (d / "t.edg.xml").write_text(TWO_LANE_EDG)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sumo_vring.errors import ScenarioError
+from sumo_vring.core.errors import ScenarioError
 from sumo_vring.open.command import sumo_command
 from sumo_vring.open.loop import OpenLoop
 from sumo_vring.scenario.open import load_open

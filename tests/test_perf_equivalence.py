@@ -13,8 +13,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from sumo_vring.engines import sumo as se
-from sumo_vring.loop import run_steps
-from sumo_vring.prepare import prepare_run
+from sumo_vring.engines.single import run_steps
+from sumo_vring.engines.prepare import prepare_run
 from sumo_vring.scenario import load_scenario
 
 
@@ -154,7 +154,7 @@ def test_compiled_batch_loop_equals_the_numpy_loop(case, monkeypatch):
 def test_compiled_batch_loop_equals_the_numpy_loop_for_every_kernel_law(name, monkeypatch):
     pytest.importorskip("numba")
     from sumo_vring.engines import kernel
-    from sumo_vring.loop import StepModel
+    from sumo_vring.engines.step import StepModel
     sc = load_scenario(name, ["duration=20"])
     run = prepare_run(sc)
     assert kernel.plan(StepModel(run.chain, sc.step, None if run.chain.ring else np.zeros(sc.n_steps + 1),
@@ -167,7 +167,7 @@ def test_compiled_batch_loop_equals_the_numpy_loop_for_every_kernel_law(name, mo
 def test_laws_the_kernel_does_not_know_run_the_numpy_loop(monkeypatch):
     pytest.importorskip("numba")
     from sumo_vring.engines import kernel
-    from sumo_vring.loop import StepModel
+    from sumo_vring.engines.step import StepModel
     for name in ("ring-pi", "ring-followerstopper"):
         sc = load_scenario(name)
         run = prepare_run(sc)

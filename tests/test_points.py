@@ -1,4 +1,4 @@
-"""A grid point built from the once-validated base (sumo_vring.points) is the scenario, or the refusal, that
+"""A grid point built from the once-validated base (sumo_vring.sweep.points) is the scenario, or the refusal, that
 Scenario.from_dict of the point's raw dict gives: compared field by field (and the raw source) over grids that
 take the incremental path (law gains, policy keys, a counted group, law names) and grids that do not."""
 
@@ -7,8 +7,8 @@ from __future__ import annotations
 import pytest
 
 from sumo_vring import sweep
-from sumo_vring.errors import ScenarioError
-from sumo_vring.points import PointBuilder
+from sumo_vring.core.errors import ScenarioError
+from sumo_vring.sweep.points import PointBuilder
 
 GRIDS = [
     ("fig5-atc", ["cav.beta=0:1:0.25", "cav.beta_b=0:0.3:0.1"]),           # the Fig. 6 axes
@@ -61,8 +61,8 @@ def test_prepare_refuses_as_before():
 def test_equal_views_place_alike_and_other_laws_differ():
     """Scenarios that differ only in gains share a view, and prepare_run places them identically (what the
     batch engine's memo relies on); a change of range policy or of delay is another view."""
-    from sumo_vring.prepare import prepare_run
-    from sumo_vring.views import scenario_view
+    from sumo_vring.engines.prepare import prepare_run
+    from sumo_vring.scenario.views import scenario_view
     raw, base_dir = sweep.read_base("fig5-atc")
     builder = PointBuilder(raw, base_dir)
     a, b = builder.build({"cav.beta": 0.1, "cav.beta_b": 0.0}), builder.build({"cav.beta": 0.9, "cav.beta_b": 0.3})

@@ -30,11 +30,11 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from sumo_vring import compare
 from sumo_vring.engines import batch as be
-from sumo_vring.export import write_trajectories
+from sumo_vring.io.export import write_trajectories
 from sumo_vring.identify import identify
-from sumo_vring.loop import simulate
-from sumo_vring.prepare import prepare_run
-from sumo_vring.replay import load_recording, write_table
+from sumo_vring.engines.single import simulate
+from sumo_vring.engines.prepare import prepare_run
+from sumo_vring.model.replay import load_recording, write_table
 from sumo_vring.scenario import Scenario, ScenarioError, load_scenario
 from sumo_vring.synthetic import Degradation, degrade
 
@@ -628,7 +628,7 @@ def test_identify_names_list_entries_offers_only_used_numbers_and_bounds_the_del
     assert "kappa" in idf.fittable(idm.vehicles[1]) and "h_go" not in idf.fittable(idm.vehicles[1])
     ring = Scenario.from_dict(_virtual_ring_study(), base_dir=(_virtual_ring_recording(tmp_path)).parent)
     assert {"betas[0]", "betas[1]"} <= set(idf.fittable(ring.vehicles[0])) and "betas" not in idf.fittable(ring.vehicles[0])
-    from sumo_vring.errors import DataError
+    from sumo_vring.core.errors import DataError
     with pytest.raises(DataError, match=r"--fit 'betas': .*name an entry, betas\[0\]"):
         idf.fit_parameters(ring, "v1", ["betas"])
     # history = "law" with the recordings 1.5 s before its law starts: sigma <= 1.5 - 0.01 s, said in notes

@@ -11,8 +11,8 @@
 import numpy as np
 import pytest
 
-from sumo_vring.loop import simulate
-from sumo_vring.replay import load_recording, write_recording
+from sumo_vring.engines.single import simulate
+from sumo_vring.model.replay import load_recording, write_recording
 from sumo_vring.scenario import Scenario, ScenarioError, load_scenario, read_raw
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from controllers import registry
-from sumo_vring.loop import simulate
+from sumo_vring.engines.single import simulate
 from sumo_vring.scenario import Scenario
 
 DURATION = 180.0   # s: three minutes of driving

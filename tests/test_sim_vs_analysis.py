@@ -19,7 +19,7 @@ import pytest
 from sumo_vring.analysis.chain import chain_from_laws
 from sumo_vring.analysis.roots import ring_rightmost_root
 from sumo_vring.analysis.stability import analyse_chain
-from sumo_vring.loop import simulate
+from sumo_vring.engines.single import simulate
 from sumo_vring.scenario import Scenario, load_scenario, set_path
 
 AMPLITUDE = 0.1   # m/s: small enough that no acceleration saturates and the range policies stay smooth

@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal, assert_allclose
 
-from sumo_vring import export, recorder
+from sumo_vring.io import export
+from sumo_vring.engines import recorder
 from sumo_vring.cli import main as run_cli
-from sumo_vring.errors import ScenarioError
-from sumo_vring.loop import simulate
-from sumo_vring.prepare import prepare_run
+from sumo_vring.core.errors import ScenarioError
+from sumo_vring.engines.single import simulate
+from sumo_vring.engines.prepare import prepare_run
 from sumo_vring.scenario import Scenario, load_scenario
 
 FIELDS = ("position", "speed", "accel_cmd", "accel", "headway", "energy")

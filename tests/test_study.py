@@ -230,7 +230,7 @@ def test_the_configuration_as_written_is_plain_sumo(study, tmp_path):
     """as-written-s1 against ``sumo -c`` of the shipped files run here (SUMO's own step, Krauss, seed 1, the
     study's end time): the same trips, arrivals and travel times (from SUMO's tripinfo output, parsed here)."""
     import shutil
-    from sumo_vring.engines.sumo import sumo_binary
+    from sumo_vring.core.sumo_home import sumo_binary
     net = tmp_path / "net"                       # a copy: its detector file writes next to itself
     shutil.copytree(ROOT / "networks" / "highway-onramp", net)
     trips = tmp_path / "trips.xml"

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sumo_vring.loop import simulate
-from sumo_vring.prepare import prepare_run
+from sumo_vring.engines.single import simulate
+from sumo_vring.engines.prepare import prepare_run
 from sumo_vring.scenario import load_scenario
 from sumo_vring.engines.sumo import SumoEngine
 
@@ -56,7 +56,7 @@ def test_saturation_at_both_limits():
 def test_fractional_delay_is_interpolated():
     r = simulate(load_scenario("fig1a", ["human.tau=0.805", "duration=5"]))
     u, a = r.accel_cmd[:, 1], r.accel[:, 1]
-    # tau = 80.5 steps: u(t - tau) = (u_{k-80} + u_{k-81}) / 2 (documented in sumo_vring/dynamics.py)
+    # tau = 80.5 steps: u(t - tau) = (u_{k-80} + u_{k-81}) / 2 (documented in sumo_vring/model/dynamics.py)
     assert_allclose(a[81:], 0.5 * (u[1:-80] + u[:-81]), rtol=0, atol=1e-15)
 
 
@@ -132,7 +132,7 @@ def test_two_runs_are_identical():
 # ring
 def test_ring_headway_equals_sumo_leader_gap_and_odometer_lap():
     import libsumo
-    from sumo_vring.networks import lane_offset
+    from sumo_vring.model.networks import lane_offset
 
     sc = load_scenario("ring-human", ["perturbation.speed=0.0"])
     run = prepare_run(sc)

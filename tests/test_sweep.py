@@ -15,12 +15,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from sumo_vring.loop import simulate
+from sumo_vring.engines.single import simulate
 from sumo_vring.scenario import load_scenario
-from sumo_vring import errors
-from sumo_vring.cli_common import pending_signals
-from sumo_vring.sweep import (CSV_NAME, MAX_POINTS, META_NAME, InlineExecutor, SweepError, grid_points, main,
-                              parse_axis, parse_grid, prepare, run_sweep, signals_deferred)
+from sumo_vring.core import errors
+from sumo_vring.core.cli_common import pending_signals, signals_deferred
+from sumo_vring.sweep import (CSV_NAME, MAX_POINTS, META_NAME, InlineExecutor, SweepError, grid_points, parse_axis,
+                              parse_grid, prepare, run_sweep)
+from sumo_vring.sweep.cli import main
 
 SMALL = ["cav.beta=0.4:0.6:0.1", "cav.beta_b=0,0.2"]
 
@@ -45,7 +46,7 @@ def test_ranges_are_inclusive_decimal_grids():
 
 
 def test_sweep_error_is_the_shared_input_error():
-    # one error module (sumo_vring.errors); the old import path keeps working
+    # one error module (sumo_vring.core.errors); the old import path keeps working
     assert SweepError is errors.SweepError and issubclass(SweepError, errors.InputError)
 
 

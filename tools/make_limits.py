@@ -15,8 +15,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from controllers.validate import LIMITS, RECORD_CELLS_MAX, VEHICLES_MAX  # noqa: E402
-from sumo_vring.outputs import IDENTIFIER_MAX  # noqa: E402
-from sumo_vring.prepare import ROUTE_EDGES_MAX  # noqa: E402
+from sumo_vring.core.outputs import IDENTIFIER_MAX  # noqa: E402
+from sumo_vring.engines.prepare import ROUTE_EDGES_MAX  # noqa: E402
 from sumo_vring.scenario import LANE_SPEED_MAX, RING_LENGTH_MAX  # noqa: E402
 from sumo_vring.scenario.load import NESTING_MAX  # noqa: E402
 
@@ -28,7 +28,7 @@ HEAD = """# Limits and errors
 
 Every input is validated before the first run starts, for every scenario named on the command line, and
 the SUMO, array and batch engines accept and refuse exactly the same scenarios (they all start from
-`sumo_vring.prepare.prepare_run`). Bad input prints **one line** naming the field (or flag, or file) and
+`sumo_vring.engines.prepare.prepare_run`). Bad input prints **one line** naming the field (or flag, or file) and
 the allowed range, exits **2**, and writes nothing: not even an empty `--out`.
 
 ## Exit codes

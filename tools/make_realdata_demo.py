@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-from sumo_vring.loop import simulate  # noqa: E402
+from sumo_vring.engines.single import simulate# noqa: E402
 from sumo_vring.scenario import Scenario  # noqa: E402
 from sumo_vring.synthetic import Degradation, degrade  # noqa: E402
 

@@ -4,7 +4,7 @@
     python tools/make_reproduction.py --all-placements      # the full Fig. 1(b) check (165 runs, minutes)
 
 Each claim is recomputed by calling the project's code: the batch engine (``sumo_vring.engines.batch``, equal to
-SUMO to 1e-6 m, checked on this page) for simulations, SUMO (``sumo_vring.loop.simulate``) where the claim is
+SUMO to 1e-6 m, checked on this page) for simulations, SUMO (``sumo_vring.engines.single.simulate``) where the claim is
 about SUMO, and ``sumo_vring.analysis`` for the linear analysis. Numbers are printed with a fixed number of
 significant digits, so the page is a deterministic function of the code; ``tests/test_docs.py`` regenerates
 it and fails when the committed page differs. The independent tasks run on a process pool (``--workers``).
@@ -107,7 +107,7 @@ def task_presets() -> dict[str, Any]:
 
 def task_sumo() -> dict[str, Any]:
     """The presets of :data:`SUMO_CHECKED` on SUMO itself, to compare step by step with the batch engine."""
-    from sumo_vring.loop import simulate
+    from sumo_vring.engines.single import simulate
     from sumo_vring.scenario import load_scenario
 
     out = {}
@@ -219,7 +219,7 @@ def _gain(sc, omega: float, extra_delay: float) -> tuple[float, bool]:
 
 def task_amplitude(case: int) -> dict[str, Any]:
     """SUMO with a sinusoidal lead: the tail/lead amplitude ratio against |G(i omega)| of the analysis."""
-    from sumo_vring.loop import simulate
+    from sumo_vring.engines.single import simulate
     from sumo_vring.scenario import Scenario, load_scenario, set_path
 
     label, scenario, omega, duration = AMPLITUDE_CASES[case]
@@ -244,7 +244,7 @@ def task_amplitude(case: int) -> dict[str, Any]:
 
 
 def task_v2x() -> dict[str, Any]:
-    from sumo_vring.loop import simulate
+    from sumo_vring.engines.single import simulate
     from sumo_vring.scenario import load_scenario
 
     r = simulate(load_scenario("v2x-lossy"), "array")
@@ -520,7 +520,7 @@ def section_energy(r: dict[str, Any]) -> list[str]:
     out = ["## 3. Fig. 6: energy map and savings", "",
            f"Batch engine, the `fig5-atc` chain (N = 10): beta in [{g(beta[0], 1)}, {g(beta[-1], 1)}] step "
            f"{g(beta[1] - beta[0], 1)} × beta_B in [{g(bb[0], 1)}, {g(bb[-1], 1)}] step {g(bb[1] - bb[0], 1)} 1/s "
-           f"(the Appendix table's contour resolution), {w.size} runs, as `python -m sumo_vring.energy --out DIR` "
+           f"(the Appendix table's contour resolution), {w.size} runs, as `python -m sumo_vring.energy_study --out DIR` "
            f"writes them. Point A = ACC (beta, beta_B) = ({g(e['point_a'][0], 2)}, {g(e['point_a'][1], 1)}), "
            f"point B = ATC ({g(e['point_b'][0], 2)}, {g(e['point_b'][1], 2)}) 1/s.", ""]
     rows = [
@@ -789,7 +789,7 @@ def main(argv: list[str] | None = None) -> int:
         all_placements(args.workers)
         return 0
     text = render(run_tasks(args.workers, timings=args.timings))
-    from sumo_vring.atomic import atomic_write
+    from sumo_vring.core.atomic import atomic_write
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(args.out, lambda fh: fh.write(text))

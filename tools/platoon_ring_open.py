@@ -26,7 +26,7 @@ import numpy as np
 from controllers.human import OVM
 from controllers.traffic import ATC
 from sumo_vring.analysis.platoon_ring import platoon_point
-from sumo_vring.networks import build_ring, lane_at, ring_geometry
+from sumo_vring.model.networks import build_ring, lane_at, ring_geometry
 from sumo_vring.open.command import sumo_command
 from sumo_vring.open.loop import OpenLoop
 from sumo_vring.scenario.open import load_open

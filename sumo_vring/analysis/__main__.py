@@ -11,7 +11,7 @@ for acc, atc, tc, cc, human) takes the Appendix table's chart row kappa_H = 0.7,
 law`` (the default for every other law) the laws' own gradients at v* = 20 m/s. ``--scenario`` analyses a
 scenario's own chain instead (its laws, its N); flags then set every AV/CAV's (or HV/CHV's) parameter.
 
-Exit codes (:mod:`sumo_vring.cli_common`): 0 ok; 2 bad input: one line on stderr naming the flag and the
+Exit codes (:mod:`sumo_vring.core.cli_common`): 0 ok; 2 bad input: one line on stderr naming the flag and the
 allowed values, checked before anything is computed, nothing written; 130 Ctrl-C, 143 SIGTERM: one line,
 nothing written (a command's files are renamed into place together at the very end, see
 :mod:`sumo_vring.analysis.output`).
@@ -37,7 +37,7 @@ from pathlib import Path
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.params import (BOUNDS, N_MAX, N_VALUES_MAX, OMEGA_BOUND, OMEGA_MAX, OMEGAS_MAX, SIZE_MAX,
                                         Bound, check_n, check_value)
-from sumo_vring.cli_common import run_command
+from sumo_vring.core.cli_common import run_command
 
 PROG = "python -m sumo_vring.analysis"
 COMMANDS = ("chart", "point", "preset")

@@ -35,7 +35,7 @@ from sumo_vring.analysis.stability import LOWFREQ_STEP, check_omega_range
 import sumo_vring.analysis.ego_chain as ec
 from sumo_vring.analysis.ego_chain import (EgoChain, coefficients, expand, is_grid, map_coefficients, own_parts,
                                            take)
-from sumo_vring.atomic import replacing
+from sumo_vring.core.atomic import replacing
 
 STRING_POINTS = 400      #: linear frequency points on (0, omega_max] for |G| [-]
 LOW_POINTS = 12          #: extra log-spaced points on [1e-3, first linear point] [-]

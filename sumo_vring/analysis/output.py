@@ -1,11 +1,11 @@
 """Files of the analysis CLI: the output folder is checked before anything is computed, and a command's
 files are written as one set, all or none.
 
-Every file of the set is written under a temporary name beside its target (:func:`sumo_vring.atomic.replacing`)
-and all are renamed into place at the end, with SIGINT/SIGTERM deferred (:func:`sumo_vring.cli_common.signals_deferred`) and the folder locked for
+Every file of the set is written under a temporary name beside its target (:func:`sumo_vring.core.atomic.replacing`)
+and all are renamed into place at the end, with SIGINT/SIGTERM deferred (:func:`sumo_vring.core.cli_common.signals_deferred`) and the folder locked for
 those few renames; an error or an
 interruption before that removes every temporary file, and the output folder too if this command created it
-and it is still empty (:class:`sumo_vring.outputs.OutputRoot`).
+and it is still empty (:class:`sumo_vring.core.outputs.OutputRoot`).
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ import contextlib
 from pathlib import Path
 from typing import Callable, Mapping
 
-from sumo_vring.atomic import replacing
-from sumo_vring.cli_common import signals_deferred
-from sumo_vring.errors import OutputError
-from sumo_vring.outputs import OutputRoot, check_out, folder_lock
+from sumo_vring.core.atomic import replacing
+from sumo_vring.core.cli_common import signals_deferred
+from sumo_vring.core.errors import OutputError
+from sumo_vring.core.outputs import OutputRoot, check_out, folder_lock
 
 class FileSet:
     """The files ``names`` in the folder ``out`` (checked at once, see :func:`check_out`; nothing created)."""
@@ -29,7 +29,7 @@ class FileSet:
         self.written: list[str] = []
 
     def kept(self) -> str:
-        """What an interruption leaves on disk (for :func:`sumo_vring.cli_common.run_command`)."""
+        """What an interruption leaves on disk (for :func:`sumo_vring.core.cli_common.run_command`)."""
         if self.written:
             return f"all {len(self.written)} files had been written to {self.out}"
         return "nothing written"

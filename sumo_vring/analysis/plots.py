@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from sumo_vring.analysis.boundaries import Curve  # noqa: E402
 from sumo_vring.analysis.charts import STRING_STABLE, STRING_UNSTABLE, ChartGrid  # noqa: E402
-from sumo_vring.atomic import replacing  # noqa: E402
+from sumo_vring.core.atomic import replacing  # noqa: E402
 
 LIGHT, DARK = "0.85", "0.55"
 LABELS = {"alpha": r"$\alpha$ [1/s]", "beta": r"$\beta$ [1/s]", "beta_b": r"$\beta_B$ [1/s]",

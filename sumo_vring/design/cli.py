@@ -7,10 +7,10 @@ import math
 from pathlib import Path
 from typing import Any, Sequence
 
-from sumo_vring.atomic import atomic_write
-from sumo_vring.cli_common import OneLineParser, run_command
-from sumo_vring.errors import DesignError
-from sumo_vring.outputs import check_out
+from sumo_vring.core.atomic import atomic_write
+from sumo_vring.core.cli_common import OneLineParser, run_command
+from sumo_vring.core.errors import DesignError
+from sumo_vring.core.outputs import check_out
 from sumo_vring.design import model, search
 
 PROG = "sumo_vring.design"

@@ -13,7 +13,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sumo_vring.errors import DesignError, ScenarioError
+from sumo_vring.core.errors import DesignError, ScenarioError
 
 #: the quantile levels of the recorded human speeds the design linearises at (each stands for 10 % of them)
 SPEED_QUANTILES = tuple(round(0.05 + 0.1 * k, 2) for k in range(10))

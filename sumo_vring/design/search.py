@@ -300,7 +300,7 @@ def refine(best: Design, humans, speeds, sigma: float, m: int) -> Design:
 def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int, v_max: float,
            behinds: Sequence[int] | None = None, do_refine: bool = True) -> Design:
     """The design of the module docstring (DesignError-free: the inputs are validated by the caller)."""
-    from sumo_vring.errors import DesignError
+    from sumo_vring.core.errors import DesignError
     behinds = tuple(behinds) if behinds else tuple(sorted({n for n in (1, 2, 3, 5, 8, 10, 15, 20, m) if n <= m}))
     scored = screen(humans, speeds, sigma, m, v_max, behinds)
     if not scored:

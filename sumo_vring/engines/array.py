@@ -6,7 +6,7 @@ import numpy as np
 
 
 class ArrayEngine:
-    """Holds the state (s, v) of one run; :func:`sumo_vring.loop.run_steps` moves it step by step."""
+    """Holds the state (s, v) of one run; :func:`sumo_vring.engines.single.run_steps` moves it step by step."""
 
     def start(self, s0: np.ndarray, v0: np.ndarray) -> None:
         self.s, self.v = np.array(s0, dtype=float), np.array(v0, dtype=float)

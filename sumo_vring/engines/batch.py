@@ -1,10 +1,10 @@
 """The batch engine: many runs of one scenario structure at once, every array of shape [runs, vehicles].
 
 It is the loop of :mod:`sumo_vring.loop` (observe -> decide -> delay -> apply -> step -> record) with a run
-axis in front: every step is the same :class:`~sumo_vring.loop.StepModel` (the laws from ``controllers/``,
+axis in front: every step is the same :class:`~sumo_vring.engines.step.StepModel` (the laws from ``controllers/``,
 called once per law class and step with arrays of all runs and members, the delay lines, saturation, lead
-profile and ballistic update), with the same :class:`~sumo_vring.energy.EnergyModel` and the initial
-state of :meth:`Chain.initial_state <sumo_vring.chain.Chain.initial_state>`. Every operation is elementwise
+profile and ballistic update), with the same :class:`~sumo_vring.model.energy.EnergyModel` and the initial
+state of :meth:`Chain.initial_state <sumo_vring.model.chain.Chain.initial_state>`. Every operation is elementwise
 over runs, so a run's numbers do not depend on which other runs share its batch: they equal the
 single-run array engine's bit for bit, and SUMO's to its 1e-12 m.
 
@@ -31,17 +31,18 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from sumo_vring.chain import Chain, LawGroup
+from sumo_vring.model.chain import Chain, LawGroup
 
 from sumo_vring.engines import kernel
 from sumo_vring.engines.adapter import collision_record
-from sumo_vring.loop import RunResult, StepModel
-from sumo_vring.loop import simulate as simulate_one
-from sumo_vring.prepare import one_by_one_reason, prepare_run
-from sumo_vring.recorder import Recorder
-from sumo_vring.roads import Road
+from sumo_vring.engines.result import RunResult
+from sumo_vring.engines.step import StepModel
+from sumo_vring.engines.single import simulate as simulate_one
+from sumo_vring.engines.prepare import one_by_one_reason, prepare_run
+from sumo_vring.engines.recorder import Recorder
+from sumo_vring.engines.roads import Road
 from sumo_vring.scenario import Scenario
-from sumo_vring.views import scenario_view
+from sumo_vring.scenario.views import scenario_view
 
 ENGINE = "batch"
 
@@ -235,7 +236,7 @@ _ROADS: dict[Any, Road] = {}
 
 
 def _initial(sc: Scenario) -> tuple[np.ndarray, np.ndarray, float, Road]:
-    """The state the SUMO loop starts from, with the same checks (:func:`sumo_vring.prepare.prepare_run`);
+    """The state the SUMO loop starts from, with the same checks (:func:`sumo_vring.engines.prepare.prepare_run`);
     roads are resolved once per distinct network."""
     key = (sc.network, sc.vehicles, sc.v_star)
     run = prepare_run(sc, _ROADS.get(key))
@@ -331,7 +332,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, record: bool = False) -> Ba
 
 
 def simulate(scenario: Scenario) -> RunResult:
-    """One scenario on the batch engine, as :func:`sumo_vring.loop.simulate` returns it."""
+    """One scenario on the batch engine, as :func:`sumo_vring.engines.single.simulate` returns it."""
     if unsupported(scenario):
             return simulate_one(scenario, engine="array")
     return simulate_batch([scenario], record=True).run(0)

@@ -1,4 +1,4 @@
-"""A compiled batch loop (numba, optional): the steps of :class:`sumo_vring.loop.StepModel` fused per vehicle.
+"""A compiled batch loop (numba, optional): the steps of :class:`sumo_vring.engines.step.StepModel` fused per vehicle.
 
 The numpy loop of :mod:`sumo_vring.engines.batch` walks ~60 array passes per step over arrays [runs, n];
 this kernel does the same arithmetic in one pass per vehicle and step, in the same order, so its numbers
@@ -356,7 +356,7 @@ def run(p: Plan, model, energy, s: np.ndarray, v: np.ndarray, lead_a, real, K: i
 
 
 class SingleRun:
-    """The compiled step of the single-run loop (:func:`sumo_vring.loop.run_steps`): one call per step."""
+    """The compiled step of the single-run loop (:func:`sumo_vring.engines.single.run_steps`): one call per step."""
 
     def __init__(self, p: Plan, model, energy, lead_a, K: int, dt: float):
         self.loop = Loop(p, model, energy, 1, lead_a, None, K, dt, False)

@@ -32,17 +32,17 @@ appearing after the first step, the raw getters) are listed once, in :mod:`sumo_
 
 from __future__ import annotations
 
-import os
 from collections import deque
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from sumo_vring.core.sumo_home import sumo_binary
 from sumo_vring.engines.adapter import SumoCalls
-from sumo_vring.errors import ScenarioError
-from sumo_vring.prepare import PreparedRun
-from sumo_vring.roads import locate
+from sumo_vring.core.errors import ScenarioError
+from sumo_vring.engines.prepare import PreparedRun
+from sumo_vring.engines.roads import locate
 from sumo_vring.scenario import LANE_SPEED_MAX
 
 ROLE_COLOURS = {"lead": (0, 0, 0, 255), "HV": (150, 150, 150, 255), "CHV": (220, 30, 30, 255),
@@ -59,20 +59,6 @@ SPEED_TOLERANCE = 1e-9
 
 class SumoDivergence(RuntimeError):
     """SUMO did not apply a commanded speed: the co-simulation no longer follows eq. (dyn)."""
-
-
-def sumo_binary(gui: bool = False) -> str:
-    """Path of ``sumo`` / ``sumo-gui`` from the eclipse-sumo wheel (or SUMO_HOME)."""
-    name = "sumo-gui" if gui else "sumo"
-    try:
-        import sumo  # the eclipse-sumo wheel
-        home = sumo.SUMO_HOME
-    except ImportError:
-        home = os.environ.get("SUMO_HOME", "")
-    path = Path(home) / "bin" / name
-    if not path.exists():
-        raise RuntimeError(f"{name} not found under {home!r}: install eclipse-sumo or set SUMO_HOME")
-    return str(path)
 
 
 def sumo_version() -> str:

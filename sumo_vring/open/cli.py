@@ -15,9 +15,9 @@ import os
 from pathlib import Path
 from typing import Any, Sequence
 
-from sumo_vring.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_command
-from sumo_vring.errors import ScenarioError
-from sumo_vring.outputs import OutputRoot, check_out, run_folder
+from sumo_vring.core.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_command
+from sumo_vring.core.errors import ScenarioError
+from sumo_vring.core.outputs import OutputRoot, check_out, run_folder
 
 PROG = "run_scenario.py"
 #: one scenario as the front door read it: (raw, base, kind)

@@ -19,7 +19,7 @@ def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, em
     into ``folder``, SUMO's log, statistics and collision records there (docs/open-world.md). The integration
     method stays the configuration's. ``gui``: sumo-gui, started at once and closed at the end (run it through
     TraCI: :func:`gui_api`). Without a folder every output goes to the null device and warnings are off."""
-    from sumo_vring.engines.sumo import sumo_binary
+    from sumo_vring.core.sumo_home import sumo_binary
     from sumo_vring.open.files import additional_copies, redirected_outputs
     from sumo_vring.scenario.sumo_options import given, redirected_args
 

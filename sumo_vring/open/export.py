@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from sumo_vring import csvtext
-from sumo_vring.atomic import atomic_write
-from sumo_vring.export import COLUMNS, versions
+from sumo_vring.io import csvtext
+from sumo_vring.core.atomic import atomic_write
+from sumo_vring.io.export import COLUMNS, versions
 from sumo_vring.open.result import OpenResult
 
 OPEN_COLUMNS = COLUMNS + ("lane", "edge", "vtype")
@@ -75,7 +75,7 @@ def _block(r: dict[str, np.ndarray], lo: int, hi: int) -> bytes:
 
 def write_trajectories(res: OpenResult, path: Path) -> Path:
     """One row per listed vehicle per step, in the order SUMO inserted them (the text ``csv.writer`` wrote
-    from ``_fmt`` per value, built a block of rows at a time by :mod:`sumo_vring.csvtext`)."""
+    from ``_fmt`` per value, built a block of rows at a time by :mod:`sumo_vring.io.csvtext`)."""
     r = res.rows
 
     def write(handle) -> None:

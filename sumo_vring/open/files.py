@@ -42,7 +42,7 @@ def redirected_outputs(config: str, folder: Path | None) -> list[str]:
 def additional_copies(files: tuple[str, ...], folder: Path | None) -> list[str]:
     """The additional files to load: the user's file as it is, or a copy in ``folder`` (or the process cache)
     whose ``file`` attributes point into ``folder`` (or the null device)."""
-    from sumo_vring.roads import cache_dir
+    from sumo_vring.engines.roads import cache_dir
 
     out = []
     for i, file in enumerate(files):

@@ -59,7 +59,7 @@ import numpy as np
 
 from controllers import registry
 from controllers.base import reads_accel_ahead
-from sumo_vring.dynamics import saturate, split_delay
+from sumo_vring.model.dynamics import saturate, split_delay
 from sumo_vring.engines.adapter import SumoCalls, Walks, collision_record, headway
 from sumo_vring.open.cut_in import transition
 from sumo_vring.open.partners import Partners, RoadBehind

@@ -15,8 +15,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from sumo_vring.atomic import replacing
-from sumo_vring.networks import NETCONVERT_OPTIONS, NetconvertError, netconvert_binary
+from sumo_vring.core.atomic import replacing
+from sumo_vring.core.errors import NetconvertError
+from sumo_vring.core.sumo_home import netconvert_binary
+from sumo_vring.model.networks import NETCONVERT_OPTIONS
 
 HIGHWAY_DIR = Path(__file__).resolve().parents[2] / "networks" / "highway-onramp"
 STEM = "highway-onramp"

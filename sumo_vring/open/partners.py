@@ -29,9 +29,6 @@ from typing import Any, Callable
 
 import numpy as np
 
-#: the pick rules of ``connected.pick`` (see the module docstring)
-PICKS = ("lane", "edge", "distance", "cav")
-
 
 class RoadBehind:
     """Road distances behind a vehicle, over the network's edges (see the module docstring).

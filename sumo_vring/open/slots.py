@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from sumo_vring.dynamics import DelayLine
+from sumo_vring.model.dynamics import DelayLine
 
 
 class Slots:

@@ -46,7 +46,7 @@ parameters (h_st, h_go, v_max, shape) and the vehicle parameters (length, a_min,
 values out of range and inconsistent references are :class:`ScenarioError` with a one-line message.
 """
 
-from sumo_vring.errors import ScenarioError
+from sumo_vring.core.errors import ScenarioError
 from sumo_vring.scenario.load import apply_override, load_scenario, parse_value, preset_names, read_raw, set_path
 from sumo_vring.scenario.model import Scenario
 from sumo_vring.scenario.parts import (AUTO, AUTOMATED_ROLES, HUMAN_ROLES, LANE_SPEED_MAX, PRESET_PACKAGE,

@@ -8,7 +8,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable
 
-from sumo_vring.errors import ScenarioError
+from sumo_vring.core.errors import ScenarioError
 from sumo_vring.scenario.model import Scenario
 from sumo_vring.scenario.parts import PRESET_PACKAGE, TABLE_KEYS, TOP_KEYS, LeadProfile
 

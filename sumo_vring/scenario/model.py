@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from sumo_vring.energy import EnergyModel
-from sumo_vring.errors import ScenarioError
+from sumo_vring.model.energy import EnergyModel
+from sumo_vring.core.errors import ScenarioError
 import sumo_vring.scenario.validate as validate
 from sumo_vring.scenario.parts import LeadProfile, Network, Perturbation, VehicleSpec
 

@@ -21,16 +21,19 @@ from typing import Any, Iterable, Mapping
 
 from controllers import registry
 from controllers.validate import LIMITS, check_limit, check_range
-from sumo_vring.dynamics import split_delay
-from sumo_vring.energy import EnergyModel
-from sumo_vring.errors import ScenarioError
-from sumo_vring.open.partners import PICKS
-from sumo_vring.outputs import check_identifier
+from sumo_vring.model.dynamics import split_delay
+from sumo_vring.model.energy import EnergyModel
+from sumo_vring.core.errors import ScenarioError
+from sumo_vring.core.outputs import check_identifier
 from sumo_vring.scenario.load import parse_value
 from sumo_vring.scenario.parts import Body, LeadProfile
 from sumo_vring.scenario.reader import read_scenario
 from sumo_vring.scenario.sumo_files import SUMO_DEFAULT_STEP, SumoFiles, check_demand, read_files
 from sumo_vring.scenario.tables import build_law, checked_number, make_checked, reject_unknown, sub_table
+
+#: the pick rules of ``connected.pick``: how a CAV's connected vehicle behind is chosen
+#: (:mod:`sumo_vring.open.partners`)
+PICKS = ("lane", "edge", "distance", "cav")
 
 TOP_KEYS = ("name", "description", "duration", "step", "sumo", "types", "roles", "lead", "energy", "record")
 TYPE_KEYS = ("vtype", "ids", "role", "law", "connected", "safety", "lane_change", "history", "a_min", "a_max",

@@ -13,7 +13,7 @@ from typing import Any, Literal
 import numpy as np
 
 from controllers.validate import LIMITS, check_limit, check_range
-from sumo_vring.errors import ScenarioError
+from sumo_vring.core.errors import ScenarioError
 
 Role = Literal["lead", "HV", "CHV", "AV", "CAV"]
 ROLES: tuple[str, ...] = ("lead", "HV", "CHV", "AV", "CAV")
@@ -32,7 +32,7 @@ COLLISIONS = ("stop", "report")
 HISTORIES = ("zero", "hold", "recording", "law")
 #: ``initial = "recording"``: start at the recorded speed and position
 RECORDING = "recording"
-#: ``connected = "auto"``: the farthest live CHV/CAV among link.max_behind vehicles behind (sumo_vring.connectivity)
+#: ``connected = "auto"``: the farthest live CHV/CAV among link.max_behind vehicles behind (sumo_vring.model.connectivity)
 AUTO = "auto"
 
 PRESET_PACKAGE = "sumo_vring.presets"

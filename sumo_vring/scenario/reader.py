@@ -12,7 +12,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable, Literal, Mapping
 
-from sumo_vring.errors import ScenarioError
+from sumo_vring.core.errors import ScenarioError
 from sumo_vring.scenario.load import preset_names, read_raw
 
 Kind = Literal["closed", "open"]

@@ -21,7 +21,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
-from sumo_vring.errors import ScenarioError
+from sumo_vring.core.errors import ScenarioError
 
 #: options the scenario file owns: SUMO option -> the key that sets it
 OWNED = {"step-length": "step (the scenario's step)", "end": "duration", "begin": "the configuration's <begin>",
@@ -48,7 +48,7 @@ class Option:
 @functools.lru_cache(maxsize=1)
 def sumo_options() -> tuple[dict[str, Option], dict[str, str]]:
     """Every option of the installed SUMO by long name, and every synonym -> its long name."""
-    from sumo_vring.engines.sumo import sumo_binary
+    from sumo_vring.core.sumo_home import sumo_binary
     try:
         text = subprocess.run([sumo_binary(False), "--save-template", "stdout"], capture_output=True, text=True,
                               timeout=60, check=True).stdout

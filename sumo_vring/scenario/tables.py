@@ -8,7 +8,7 @@ from typing import Any, Iterable, Mapping
 
 from controllers import registry
 from controllers.validate import check_limit
-from sumo_vring.errors import ScenarioError
+from sumo_vring.core.errors import ScenarioError
 from sumo_vring.scenario.parts import BODY_KEYS, ENTRY_KEYS
 
 

@@ -4,7 +4,7 @@
 laws, links, recordings, compositions); :func:`check` makes the cross-field checks of the built scenario
 (ids, the lead, connectivity, delays versus the step, speeds versus the policies and the lane, overlaps at
 t = 0, a ring's equilibrium and a straight road's length). What needs the built network (insertion off the
-junctions) is checked by :func:`sumo_vring.prepare.prepare_run`, still before the first run.
+junctions) is checked by :func:`sumo_vring.engines.prepare.prepare_run`, still before the first run.
 """
 
 from __future__ import annotations
@@ -19,15 +19,15 @@ import numpy as np
 from controllers import registry
 from controllers.policies import SHAPES
 from controllers.validate import LIMITS, VEHICLES_MAX, check_limit
-from sumo_vring import networks
-from sumo_vring.chain import Chain
-from sumo_vring.composition import expand
-from sumo_vring.connectivity import LinkSpec
-from sumo_vring.energy import EnergyModel
-from sumo_vring.errors import ScenarioError
-from sumo_vring.history import check as check_histories
-from sumo_vring.outputs import check_identifier
-from sumo_vring.replay import check_covers, load_recording
+from sumo_vring.model import networks
+from sumo_vring.model.chain import Chain
+from sumo_vring.model.composition import expand
+from sumo_vring.model.connectivity import LinkSpec
+from sumo_vring.model.energy import EnergyModel
+from sumo_vring.core.errors import ScenarioError
+from sumo_vring.model.history import check as check_histories
+from sumo_vring.core.outputs import check_identifier
+from sumo_vring.model.replay import check_covers, load_recording
 from sumo_vring.scenario.parts import (AUTO, AUTOMATED_ROLES, BODY_KEYS, COLLISIONS, HISTORIES,
                                        HUMAN_ROLES, LANE_SPEED_MAX, PRESET_PACKAGE, RECORDING, ROLES, TOP_KEYS, Body,
                                        HeadwayTo, InitialState, LeadProfile, Network, Perturbation, VehicleSpec)
@@ -303,7 +303,7 @@ def _check_law_fit(where: str, law, history: str, replay, speeds_from: tuple[str
 
 
 def _apply_composition(raw: dict[str, Any]) -> dict[str, Any]:
-    """Expand ``[composition]`` into ``vehicles`` in place (see sumo_vring.composition); the drawn record."""
+    """Expand ``[composition]`` into ``vehicles`` in place (see sumo_vring.model.composition); the drawn record."""
     if "composition" not in raw:
         return {}
     table = sub_table(raw, "composition")

@@ -11,10 +11,9 @@ resumable folder and tables), ``run`` (executors and publication), ``plots`` (fi
 Each point (setting, penetration p, seed s) is the open scenario with the setting's values, ``roles.cav = p``
 and ``roles.seed = s`` (which human departures become CAVs) and SUMO's ``--seed s`` (its own randomness:
 driver imperfection, departure lanes); the points ``as-written-s<s>`` run the SUMO configuration as written
-(SUMO drives everything) with that seed. Each runs in one worker process (libsumo allows one SUMO per process) of the sweep machinery's executors: a
-local process pool (:func:`sumo_vring.sweep.check_workers`, ``worker_init``), in this process with
-``--workers 1`` (:class:`sumo_vring.sweep.InlineExecutor`), or a dask cluster with ``--scheduler``
-(:func:`sumo_vring.sweep.scheduler_executor`). The worker records the trajectories in memory
+(SUMO drives everything) with that seed. Each runs in one worker process (libsumo allows one SUMO per process) of the
+executors sweeps and studies share (:mod:`sumo_vring.core.executors`): a local process pool, in this process
+with ``--workers 1`` (``InlineExecutor``), or a dask cluster with ``--scheduler``. The worker records the trajectories in memory
 (``OpenLoop(record=True)``) and returns only aggregates: the table row (with SUMO's tripinfo per route class,
 fuel and CO2), the arrived vehicles' travel times and, for seed 1, a coarse space-time grid of speeds per lane
 of the main road (:data:`CELL_M` x :data:`CELL_S`).

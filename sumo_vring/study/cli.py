@@ -6,10 +6,10 @@ import argparse
 from typing import Any, Sequence
 
 
-from sumo_vring.cli_common import OneLineParser, run_command
-from sumo_vring.errors import OutputError
-from sumo_vring.outputs import check_out
-from sumo_vring.sweep import check_workers, scheduler_executor
+from sumo_vring.core.cli_common import OneLineParser, run_command
+from sumo_vring.core.errors import OutputError
+from sumo_vring.core.outputs import check_out
+from sumo_vring.core.executors import check_workers, scheduler_executor
 from sumo_vring.study.names import (CSV_NAME, DEFAULT_OUT, DEFAULT_PENETRATIONS, DEFAULT_SEEDS, GRID_MAX, PROG,
                                     SEEDS_MAX, StudyError, SUMMARY_NAME, TRADEOFF_PNG)
 from sumo_vring.study.plan import parse_penetrations, prepare

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sumo_vring.errors import StudyError
+from sumo_vring.core.errors import StudyError
 
 
 PROG = "sumo_vring.study"

@@ -9,8 +9,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 
-from sumo_vring.errors import ScenarioError
-from sumo_vring.sweep import Axis, canonical
+from sumo_vring.core.errors import ScenarioError
+from sumo_vring.sweep.grid import Axis, canonical
 from sumo_vring.study.names import (AS_WRITTEN, CELL_M, CELL_S, GRID_MAX, PENETRATIONS_MAX, SEEDS_MAX, StudyError,
                                     cav_parameters)
 from sumo_vring.study.road import Road, road_of

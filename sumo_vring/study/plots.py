@@ -23,7 +23,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sumo_vring.atomic import replacing
+from sumo_vring.core.atomic import replacing
 from sumo_vring.energy_study import save_figure
 
 #: the colour map of the speed heatmaps: perceptually uniform and colour-blind safe

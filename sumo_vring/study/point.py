@@ -265,7 +265,7 @@ def as_written_command(sc, folder: Path, seed: int, emissions: bool) -> list[str
     needs added: its outputs redirected into ``folder``, SUMO's ``--seed`` (the study's seed), ``--end`` (the
     scenario's duration after the configuration's begin, so every row covers the same time), the trip
     information; [sumo] args as given. Nothing else: SUMO's own step, integration and warnings."""
-    from sumo_vring.engines.sumo import sumo_binary
+    from sumo_vring.core.sumo_home import sumo_binary
     from sumo_vring.open.files import additional_copies, redirected_outputs
     f = sc.sumo
     cmd = [sumo_binary(False)]

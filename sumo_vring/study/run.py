@@ -15,11 +15,12 @@ from typing import Mapping
 
 import numpy as np
 
-from sumo_vring.atomic import atomic_write
-from sumo_vring.cli_common import signals_deferred
-from sumo_vring.errors import OutputError
-from sumo_vring.outputs import check_out, OutputRoot
-from sumo_vring.sweep import canonical, completed, InlineExecutor, progress_bar, stop_pool, worker_init
+from sumo_vring.core.atomic import atomic_write
+from sumo_vring.core.cli_common import signals_deferred
+from sumo_vring.core.errors import OutputError
+from sumo_vring.core.outputs import check_out, OutputRoot
+from sumo_vring.core.executors import InlineExecutor, completed, progress_bar, stop_pool, worker_init
+from sumo_vring.sweep.grid import canonical
 from sumo_vring.study.names import (AS_WRITTEN, CELL_M, CELL_S, CSV_NAME, ENERGY_PNG, META_NAME, RUNS, SCRATCH,
                                     SUMMARY_NAME, TRADEOFF_PNG, TRAVEL_PNG)
 from sumo_vring.study.plan import Plan, Point

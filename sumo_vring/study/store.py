@@ -12,9 +12,10 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from sumo_vring.atomic import atomic_write
-from sumo_vring.outputs import OutputRoot, run_folder
-from sumo_vring.sweep import canonical
+from sumo_vring.core.atomic import atomic_write
+from sumo_vring.core.outputs import OutputRoot, run_folder
+from sumo_vring.core.records import corrupt, differing_record
+from sumo_vring.sweep.grid import canonical
 from sumo_vring.study.names import (AS_WRITTEN, CONFIDENCE, CSV_NAME, ENERGY_PNG, META_NAME, RUNS, StudyError,
                                     SUMMARY_METRICS, SUMMARY_NAME, TRADEOFF_PNG, TRAVEL_PNG)
 from sumo_vring.study.plan import Plan, Point
@@ -25,11 +26,6 @@ class Finished:
     row: dict[str, Any]
     travel_times: np.ndarray
     grid: tuple[np.ndarray, np.ndarray] | None
-
-
-def _corrupt(path: Path, why: str) -> StudyError:
-    return StudyError(f"{str(path)!r} is corrupt ({why}): it was left as it is; move it away or use another "
-                      f"--out folder")
 
 
 def output_files(plan: Plan) -> tuple[str, ...]:
@@ -43,19 +39,11 @@ def timespace_name(p: float, tag: str = "") -> str:
 
 
 def check_meta(out: Path, meta: Mapping[str, Any]) -> None:
-    path = out / META_NAME
-    if not path.exists():
-        return
-    try:
-        old = json.loads(path.read_bytes().decode("utf-8"))
-    except OSError as exc:
-        raise StudyError(f"{str(path)!r}: cannot be read: {exc.strerror}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise _corrupt(path, f"not a JSON study record: {exc}") from None
-    if old != dict(meta):
-        what = old.get("scenario") if isinstance(old, dict) else None
-        raise StudyError(f"--out {str(out)!r}: holds a different study ({what!r}, other --set / --road / "
-                         f"--warmup or another kind of folder): use another folder")
+    """Refuse (StudyError, one line) an ``out`` whose study record is corrupt or records another study."""
+    old = differing_record(out / META_NAME, meta, error=StudyError, kind="study")
+    if old is not None:
+        raise StudyError(f"--out {str(out)!r}: holds a different study ({old.get('scenario')!r}, other --set / "
+                         f"--road / --warmup or another kind of folder): use another folder")
 
 
 def read_finished(out: Path, plan: Plan) -> dict[Point, Finished]:
@@ -78,9 +66,9 @@ def read_finished(out: Path, plan: Plan) -> dict[Point, Finished]:
                 times = z["travel_times"]
                 grid = (z["speed_sum"], z["count"]) if "speed_sum" in z else None
         except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise _corrupt(folder, str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__) from None
+            raise corrupt(StudyError, folder, str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__) from None
         if point.seed == 1 and grid is None and not point.as_written:
-            raise _corrupt(folder, "seed 1 without its space-time grid")
+            raise corrupt(StudyError, folder, "seed 1 without its space-time grid")
         done[point] = Finished(row, times, grid)
     return done
 

@@ -101,7 +101,7 @@ def test_in_sumo_the_integral_removes_the_steady_headway_error(tmp_path):
     # lead at constant v* = 20 m/s, the CAV with road resistance p(v) = a_r + c_r v^2 = 0.0981 + 0.0003 * 400
     # m/s^2: at equilibrium ACC needs alpha (V(h) - v*) = p(v*), i.e. h = h* + p / (alpha kappa); with the
     # integral eta z* = p and h = h*(v*) = h_st + v* / kappa = 5 + 20 / 0.6 m
-    from sumo_vring.loop import simulate
+    from sumo_vring.engines.single import simulate
     from sumo_vring.scenario import load_scenario
     root = __import__("pathlib").Path(__file__).resolve().parents[2]
     text = (root / "sumo_vring" / "presets" / "acc-integral.toml").read_text()

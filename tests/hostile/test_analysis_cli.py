@@ -168,7 +168,7 @@ def test_interrupted_chart_leaves_nothing(workdir, sig, out):
 def test_signal_while_writing_is_all_or_nothing(workdir):
     # in-process: a SIGTERM raised while the third file of the set is being written leaves no file at all
     from sumo_vring.analysis import output
-    from sumo_vring.errors import Terminated
+    from sumo_vring.core.errors import Terminated
 
     files = output.FileSet(workdir / "set", ["a.txt", "b.txt", "c.txt", "d.txt"])
 

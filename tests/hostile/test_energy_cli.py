@@ -1,6 +1,5 @@
-"""Hostile input to the Fig. 6 energy study, ``python -m sumo_vring.energy_study`` (and its alias
-``python -m sumo_vring.energy``), issue 8: bad input is one line naming the flag or path, exit 2, no
-traceback, nothing written -- refused before the study runs (it used to run in full and then crash on an
+"""Hostile input to the Fig. 6 energy study, ``python -m sumo_vring.energy_study``, issue 8: bad input is one
+line naming the flag or path, exit 2, no traceback, nothing written -- refused before the study runs (it used to run in full and then crash on an
 unusable folder). SIGINT / SIGTERM mid-study: "nothing written", exit 130 / 143, no partial file set, no
 temporary file, no new empty --out, and an earlier complete file set left as it was.
 
@@ -13,7 +12,6 @@ import os
 import signal
 import socket
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -75,13 +73,6 @@ def test_a_folder_where_an_output_file_goes_is_refused(workdir, name):
     assert_refused("energy", ["--out", "study"], rf"--out 'study': 'study/{name}' exists and is not a regular file",
                    workdir)
 
-
-def test_the_energy_alias_refuses_the_same_way(workdir):
-    before = snapshot(workdir)
-    proc = subprocess.run([sys.executable, "-m", "sumo_vring.energy", "--out", "a_file"], cwd=workdir,
-                          capture_output=True, text=True, timeout=HANG, stdin=subprocess.DEVNULL)
-    assert_one_line(Result(proc.returncode, proc.stdout, proc.stderr), r"--out 'a_file': is an existing file")
-    assert snapshot(workdir) == before
 
 
 @pytest.mark.parametrize("address, pattern", [

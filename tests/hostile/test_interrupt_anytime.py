@@ -31,7 +31,7 @@ COMMANDS = [
 ]
 #: modules whose import line means "the start-up is under way": the guard's own module (the earliest
 #: moment it covers) and the error module (imported later, in the middle of the imports)
-MARKERS = ("sumo_vring.interrupts", "sumo_vring.errors")
+MARKERS = ("sumo_vring.core.interrupts", "sumo_vring.core.errors")
 
 
 def _module(line: str) -> str:
@@ -135,8 +135,8 @@ def test_a_ctrl_c_while_exiting_keeps_the_complete_outputs(workdir):
 def test_the_guard_leaves_a_plain_import_alone():
     # importing the package (a library user, a test) installs no handler: only entry points are guarded
     # (compared with the handler before the import: a CI runner may start the suite with SIGINT ignored)
-    code = ("import signal; before = signal.getsignal(signal.SIGINT); import sumo_vring.interrupts, "
-            "sumo_vring.cli_common; print(signal.getsignal(signal.SIGINT) is before)")
+    code = ("import signal; before = signal.getsignal(signal.SIGINT); import sumo_vring.core.interrupts, "
+            "sumo_vring.core.cli_common; print(signal.getsignal(signal.SIGINT) is before)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=HANG,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.stdout.strip() == "True", proc.stderr

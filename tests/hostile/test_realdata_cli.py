@@ -274,7 +274,7 @@ def test_a_large_replay_csv_is_read_with_a_bounded_footprint(tmp_path):
     size = path.stat().st_size
     assert size > 50e6
     code = ("import resource, sys\n"
-            "from sumo_vring.replay import load_recording\n"
+            "from sumo_vring.model.replay import load_recording\n"
             "base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
             f"rec = load_recording({str(path)!r})\n"
             "peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"

@@ -24,8 +24,8 @@ import numpy as np
 
 from controllers import registry
 from controllers.base import reads_accel_ahead
-from sumo_vring.dynamics import VehicleDynamics
-from sumo_vring.errors import ScenarioError
+from sumo_vring.model.dynamics import VehicleDynamics
+from sumo_vring.core.errors import ScenarioError
 
 if TYPE_CHECKING:
     from sumo_vring.scenario import Scenario
@@ -80,7 +80,7 @@ class Chain:
     def init_vehicle_model(self, rows, energies) -> None:
         """Per-vehicle arrays of the realised-acceleration model and of the delay-line history, from
         ``rows[r][j]``, the VehicleSpec of vehicle j in run r (one row: a single run, arrays [n]):
-        ``dynamics`` (:class:`sumo_vring.dynamics.VehicleDynamics`) and ``hold`` (history = "hold"; None
+        ``dynamics`` (:class:`sumo_vring.model.dynamics.VehicleDynamics`) and ``hold`` (history = "hold"; None
         when no vehicle has it)."""
         dyn = VehicleDynamics.of(rows, energies)
         hold = np.array([[x.law is not None and x.history == "hold" for x in row] for row in rows])
@@ -162,7 +162,7 @@ class Chain:
         accelerations over [t_k, t_k+1) of every vehicle, for the laws with acceleration feedback (gamma);
         None reads them as 0.
 
-        ``links`` optionally models the V2X links (:class:`sumo_vring.connectivity.V2X`): its
+        ``links`` optionally models the V2X links (:class:`sumo_vring.model.connectivity.V2X`): its
         ``received(group_index, true_speeds, v_members)`` gives the speeds the group receives, and
         ``law_for(group_index, law)`` the law with the terms that are not live dropped. ``states`` are the
         groups' states (:meth:`init_states`), None for a group whose law has none.

@@ -30,7 +30,7 @@ A replayed vehicle follows v(t_k) of the recording exactly up to ``until`` (defa
 a_k = (v_rec(t_{k+1}) - v_k) / dt with neither delay nor saturation (as the prescribed lead), ignoring the
 vehicles around it, so a replay is open loop; a law with acceleration feedback reads its ``acceleration``
 column, else that a_k. From ``until`` on its own law drives it, from the delay-line history the replayed
-steps pushed (:mod:`sumo_vring.history`: u(t_k) = a_rec(t_k + tau)). A recording is never extrapolated: it
+steps pushed (:mod:`sumo_vring.model.history`: u(t_k) = a_rec(t_k + tau)). A recording is never extrapolated: it
 must cover the replayed part of the run (see :func:`check_covers`).
 """
 
@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sumo_vring.errors import ScenarioError
+from sumo_vring.core.errors import ScenarioError
 
 TIME, SPEED, POSITION = "time", "speed", "position"
 #: tolerance on the covered time span [s] (clock times of 1e7 s carry ~1e-9 s of rounding)

@@ -4,9 +4,9 @@ Exit codes: 0 ok; 1 some run collided or went unstable (the others still ran); 2
 stderr naming the field, flag or file, nothing written); 130 Ctrl-C (SIGINT); 143 SIGTERM. On an
 interruption the command prints one line saying what was kept, and leaves no temporary file behind.
 
-Interruptions are handled at every moment of an entry point's life (:mod:`sumo_vring.interrupts`): inside
+Interruptions are handled at every moment of an entry point's life (:mod:`sumo_vring.core.interrupts`): inside
 :func:`run_command` the first SIGINT / SIGTERM interrupts the work and later ones are ignored so that the
-clean-up finishes; before and after it, see :func:`sumo_vring.interrupts.guard_start`.
+clean-up finishes; before and after it, see :func:`sumo_vring.core.interrupts.guard_start`.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ import sys
 import threading
 from typing import Callable, Iterator
 
-from sumo_vring.errors import InputError, Terminated
-from sumo_vring.interrupts import HELD_SIGNALS, interrupted_once, interrupts_once, leave_command, life
+from sumo_vring.core.errors import InputError, Terminated
+from sumo_vring.core.interrupts import HELD_SIGNALS, interrupted_once, interrupts_once, leave_command, life
 
 EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 EXIT_SIGINT, EXIT_SIGTERM = 128 + signal.SIGINT, 128 + signal.SIGTERM

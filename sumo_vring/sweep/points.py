@@ -5,7 +5,7 @@
 raw dict decides it, not the key's spelling) then rebuilds, per point, only that entry's laws, through the
 validation's own functions (:func:`~sumo_vring.scenario.validate.vehicle_law`,
 :func:`~sumo_vring.scenario.validate.check_vehicle_law`), and runs the scenario's cross-field checks
-(:func:`~sumo_vring.scenario.validate.check`) once per distinct view of the laws (:mod:`sumo_vring.views`:
+(:func:`~sumo_vring.scenario.validate.check`) once per distinct view of the laws (:mod:`sumo_vring.scenario.views`:
 what those checks read of a law), the rest of the scenario being the base's. Points that
 differ only in gains the checks never read share one check, and a refused point raises the same
 ScenarioError, with the same message, as :meth:`Scenario.from_dict` of its raw dict would. Any other key
@@ -21,11 +21,11 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from controllers import registry
-from sumo_vring.errors import ScenarioError
+from sumo_vring.core.errors import ScenarioError
 from sumo_vring.scenario import Scenario, set_path
 from sumo_vring.scenario import validate
 from sumo_vring.scenario.parts import BODY_KEYS, HUMAN_ROLES
-from sumo_vring.views import law_view
+from sumo_vring.scenario.views import law_view
 
 #: entry keys that validate.fields takes out before the law is built (not law parameters)
 _NOT_LAW = BODY_KEYS + ("id", "role", "count", "connected", "history") + validate.PER_VEHICLE

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.validate import RECORD_CELLS_MAX
-from sumo_vring.chain import Chain
-from sumo_vring.errors import ScenarioError
-from sumo_vring.roads import Road, check_fits, insertion_shift, locate, resolve_road
+from sumo_vring.model.chain import Chain
+from sumo_vring.core.errors import ScenarioError
+from sumo_vring.engines.roads import Road, check_fits, insertion_shift, locate, resolve_road
 from sumo_vring.scenario import Scenario
 from sumo_vring.scenario.validate import max_speed
 
@@ -75,7 +75,7 @@ def prepare_run(sc: Scenario, road: Road | None = None, *, held_rows: int | None
     """Resolve, place and check one scenario (see the module docstring); ScenarioError on any problem.
 
     ``held_rows``: the steps the run will keep in memory (default all; fewer when it streams them to disk,
-    :func:`sumo_vring.recorder.held_rows`)."""
+    :func:`sumo_vring.engines.recorder.held_rows`)."""
     check_memory(sc, held_rows)
     road = road or resolve_road(sc)
     chain = Chain(sc, lap_length=road.length if road.ring else None)

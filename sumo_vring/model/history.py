@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from sumo_vring.dynamics import split_delay
+from sumo_vring.model.dynamics import split_delay
 
 RECORDING, LAW = "recording", "law"
 
@@ -71,7 +71,7 @@ def check(sc, chain) -> None:
     """Cross-vehicle checks of ``"recording"`` / ``"law"`` histories: each needs its data, named by how much
     (raises ScenarioError)."""
     from controllers import registry
-    from sumo_vring.errors import ScenarioError
+    from sumo_vring.core.errors import ScenarioError
 
     dt = sc.step
     for i, x in enumerate(sc.vehicles):

@@ -3,7 +3,7 @@ imports it from here, never from another module).
 
 The bad-input errors are :class:`InputError` (a :class:`ValueError`) whose message is one line naming the
 field (or file, or flag) and the allowed values; the command-line entry points print it and exit 2 (see
-:mod:`sumo_vring.cli_common`). Besides them: :class:`NetworkError` and :class:`NetconvertError` of the network
+:mod:`sumo_vring.core.cli_common`). Besides them: :class:`NetworkError` and :class:`NetconvertError` of the network
 builders, and :class:`Terminated` (SIGTERM raised like Ctrl-C). Not here: ``engines.sumo.SumoDivergence``, an
 internal signal between the SUMO engine and its caller that never leaves the run.
 """

@@ -26,8 +26,8 @@ import tempfile
 from pathlib import Path
 from typing import Iterable, Iterator
 
-from sumo_vring.atomic import current_umask
-from sumo_vring.errors import OutputError
+from sumo_vring.core.atomic import current_umask
+from sumo_vring.core.errors import OutputError
 
 IDENTIFIER = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 IDENTIFIER_MAX = 100

@@ -37,7 +37,7 @@ from controllers import registry
 from controllers.validate import check_limit
 
 if TYPE_CHECKING:
-    from sumo_vring.chain import Chain
+    from sumo_vring.model.chain import Chain
     from sumo_vring.scenario import Scenario
 
 FULL, PARTIAL, MISSING = 0, 1, 2

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure   # not pyplot: no GUI backend machinery to import (~0.1 s)
 
-from sumo_vring.loop import RunResult
+from sumo_vring.engines.result import RunResult
 
 #: colours of Fig. 1: lead black, HVs gray, CAV blue, CHV red, AV green
 COLOURS = {"lead": "black", "HV": "0.6", "CHV": "tab:red", "AV": "tab:green", "CAV": "tab:blue"}

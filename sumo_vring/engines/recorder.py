@@ -10,10 +10,10 @@ A run that ended keeps its last step; its later steps are neither recorded nor c
 
 A single run (runs = 1) can keep fewer steps and stream them: with ``every = K`` the trajectories keep
 steps 0, K, 2K, ... and the run's last step, and with a ``sink`` (:class:`Sink`, e.g. the trajectory
-writers of :mod:`sumo_vring.export`) the kept steps go to it in chunks of about :data:`CHUNK_CELLS`
+writers of :mod:`sumo_vring.io.export`) the kept steps go to it in chunks of about :data:`CHUNK_CELLS`
 values while the run goes on; in memory there is then only the chunk being filled and a preview of at most
 about :data:`PREVIEW_CELLS` values (every M-th kept step, M as small as fits, and the last step), which
-becomes the run's :class:`~sumo_vring.loop.RunResult` arrays (for the figures). Whatever is kept, the
+becomes the run's :class:`~sumo_vring.engines.result.RunResult` arrays (for the figures). Whatever is kept, the
 :class:`RunSummary` (minima, final energy, steps run) counts every step.
 """
 

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from sumo_vring import networks
-from sumo_vring.chain import RING_LAP_TOLERANCE, Chain
-from sumo_vring.errors import ScenarioError
+from sumo_vring.model import networks
+from sumo_vring.model.chain import RING_LAP_TOLERANCE, Chain
+from sumo_vring.core.errors import ScenarioError
 from sumo_vring.scenario import Scenario
 from sumo_vring.scenario.validate import required_length
 
-NETWORK_DIR = Path(__file__).resolve().parent.parent / "networks"
+NETWORK_DIR = Path(__file__).resolve().parents[2] / "networks"
 SHIPPED = {"straight": NETWORK_DIR / "straight.net.xml", "ring": NETWORK_DIR / "ring.net.xml"}
 #: rings built for an equilibrium lap must match it to this many metres (netconvert rounds to 0.01 m)
 RING_TOLERANCE = RING_LAP_TOLERANCE

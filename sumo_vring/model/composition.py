@@ -32,7 +32,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from controllers import registry
-from sumo_vring.errors import ScenarioError
+from sumo_vring.core.errors import ScenarioError
 
 KEYS = ("count", "seed", "av", "cav", "chv", "positions", "human", "link", "av_law", "cav_law")
 RATE_ROLES = (("cav", "CAV"), ("av", "AV"), ("chv", "CHV"))

@@ -1,6 +1,6 @@
 """What the scenario checks and the placement read of a scenario, as a memo key: two scenarios with equal
 views pass or fail :func:`sumo_vring.scenario.validate.check` alike, with the same message, and
-:func:`sumo_vring.prepare.prepare_run` places them alike (a grid over control gains is one view).
+:func:`sumo_vring.engines.prepare.prepare_run` places them alike (a grid over control gains is one view).
 
 Of a law they read its type, range policy, delay, the vehicles it reads ahead and behind, whether it feeds
 back the acceleration ahead, and its equilibrium headway h*(v): the range policy's where the law's class

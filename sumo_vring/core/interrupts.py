@@ -3,16 +3,16 @@
 An entry point lives in three phases:
 
 * start-up, from its first line (:func:`guard_start`, called before the heavy imports) until
-  :func:`sumo_vring.cli_common.run_command` starts: nothing is written yet, so a signal prints one line and
+  :func:`sumo_vring.core.cli_common.run_command` starts: nothing is written yet, so a signal prints one line and
   exits at once (``os._exit``: a SystemExit raised inside an import can be swallowed by a library's
   ``except BaseException``, and the command would then run on);
 * the command (:func:`interrupts_once`): the first signal raises KeyboardInterrupt (SIGTERM:
-  :class:`~sumo_vring.errors.Terminated`), and later ones are ignored so that the clean-up of the first one
+  :class:`~sumo_vring.core.errors.Terminated`), and later ones are ignored so that the clean-up of the first one
   (temporary folders, workers) is not cut short; ``run_command`` prints the line saying what was kept;
 * shut-down, after the command returned: the outputs are complete; a signal prints one line (unless the
   command already printed its interruption) and, once the other exit handlers have run, sets the exit code.
 
-This module imports only small standard modules (sumo_vring.errors only when a signal comes), so that
+This module imports only small standard modules (sumo_vring.core.errors only when a signal comes), so that
 :func:`guard_start` is in place a few milliseconds after the process starts.
 """
 
@@ -89,7 +89,7 @@ def _interrupt(signum, frame) -> None:
     if _interrupting:
         return
     _interrupting.append(signum)
-    from sumo_vring.errors import Terminated
+    from sumo_vring.core.errors import Terminated
     raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
 

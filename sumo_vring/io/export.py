@@ -17,7 +17,7 @@ t = until and its law's name from then on).
 field is null), ``id``, ``role`` and ``mode`` as dictionary-encoded strings, one row group per chunk.
 
 Both are written by a :class:`TrajectoryWriter`, which a run streams its kept steps to in chunks
-(:class:`sumo_vring.recorder.Recorder`), so a long run never holds its trajectories in memory; for a run
+(:class:`sumo_vring.engines.recorder.Recorder`), so a long run never holds its trajectories in memory; for a run
 held in memory :func:`write_trajectories` hands it the whole run as one chunk, which gives the same bytes.
 
 Every file is written to a temporary name in the same folder and renamed into place, so an error or
@@ -40,9 +40,9 @@ import numpy as np
 
 import sumo_vring
 from controllers import registry
-from sumo_vring import csvtext
-from sumo_vring.atomic import atomic_write, current_umask
-from sumo_vring.loop import RunResult
+from sumo_vring.io import csvtext
+from sumo_vring.core.atomic import atomic_write, current_umask
+from sumo_vring.engines.result import RunResult
 
 COLUMNS = ("time", "id", "role", "position", "speed", "accel_cmd", "accel", "headway", "energy", "mode")
 #: the numeric columns after time, and the recorder quantity each one is
@@ -156,7 +156,7 @@ def mode_codes(modes: list[np.ndarray | str], m: int, dtype) -> tuple[list[str],
 
 class TrajectoryWriter:
     """Streams a run's trajectories to ``path`` (see the module docstring): ``write(steps, data)`` per
-    chunk (:class:`sumo_vring.recorder.Sink`), then :meth:`close` renames the file into place, or
+    chunk (:class:`sumo_vring.engines.recorder.Sink`), then :meth:`close` renames the file into place, or
     :meth:`abort` removes it. Modes: :func:`constant_modes`, those of V2X-linked vehicles step by step from
     :meth:`bind_modes`; or ``modes`` given, per vehicle a string or an array with one entry per row
     written (:func:`modes` of a run held in memory)."""
@@ -181,7 +181,7 @@ class TrajectoryWriter:
             raise
 
     def bind_modes(self, v2x) -> None:
-        """Take the modes of the V2X-linked vehicles from ``v2x`` (:class:`sumo_vring.connectivity.V2X`)."""
+        """Take the modes of the V2X-linked vehicles from ``v2x`` (:class:`sumo_vring.model.connectivity.V2X`)."""
         self._v2x = v2x
         if v2x is not None:
             self._dynamic = {fb.index: (np.array(fb.names, dtype=object), codes)
@@ -414,7 +414,7 @@ def summary(result: RunResult) -> dict[str, Any]:
         "versions": versions(),
     }
     if any(getattr(v, "replay", None) is not None for v in sc.vehicles):   # what compare needs of the run
-        from sumo_vring.replay import setup as replay_setup
+        from sumo_vring.model.replay import setup as replay_setup
         data["settings"]["recordings"] = replay_setup(sc)
     if getattr(sc, "composition", None):
         data["composition"] = sc.composition   # the drawn traffic: Scenario.from_dict(source) reruns it
