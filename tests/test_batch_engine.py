@@ -1,6 +1,6 @@
 """The batch engine against SUMO and against the single-run loop.
 
-References: SUMO (every preset, every step) and the single-run array engine of sumo_vring.loop, an
+References: SUMO (every preset, every step) and the single-run array engine of sumo_vring.engines.single, an
 independent loop over one run. The batch engine's operations are elementwise over runs, so a run's numbers
 must not depend on the other runs of its batch: that is checked bit for bit.
 """

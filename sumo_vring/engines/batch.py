@@ -1,6 +1,6 @@
 """The batch engine: many runs of one scenario structure at once, every array of shape [runs, vehicles].
 
-It is the loop of :mod:`sumo_vring.loop` (observe -> decide -> delay -> apply -> step -> record) with a run
+It is the loop of :mod:`sumo_vring.engines.step` (observe -> decide -> delay -> apply -> step -> record) with a run
 axis in front: every step is the same :class:`~sumo_vring.engines.step.StepModel` (the laws from ``controllers/``,
 called once per law class and step with arrays of all runs and members, the delay lines, saturation, lead
 profile and ballistic update), with the same :class:`~sumo_vring.model.energy.EnergyModel` and the initial
@@ -247,7 +247,7 @@ def _initial(sc: Scenario) -> tuple[np.ndarray, np.ndarray, float, Road]:
 def unsupported(scenario: Scenario) -> str:
     """Why a scenario cannot share a vectorised batch ("" if it can): V2X link models (per-run message
     streams) and replayed vehicles. Such runs go one by one through the single-run array engine of
-    :mod:`sumo_vring.loop`, which implements them exactly as the SUMO loop does."""
+    :mod:`sumo_vring.engines.step`, which implements them exactly as the SUMO loop does."""
     for veh in scenario.vehicles:
         if getattr(veh, "link", None) is not None:
             return f"vehicles[{veh.id}].link: V2X link models run one by one"
