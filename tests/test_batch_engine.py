@@ -26,23 +26,22 @@ def test_presets_cover_both_roads():
 
 
 @pytest.mark.parametrize("name", STRAIGHT + RING)
-def test_batch_engine_matches_sumo_at_every_step(name):
+def test_batch_engine_matches_sumo_at_every_step_and_the_single_run_loop_bitwise(name):
+    # One batch run per preset serves both references (SUMO and the single-run loop): the run is the
+    # suite's most expensive (mixed-traffic, 300 s with V2X links), and one test keeps the two checks on the
+    # same worker.
+    sc = load_scenario(name)
+    got = be.simulate(sc)
     # the tolerance: 1e-6 m in position and 1e-9 m/s in speed at every step (SUMO itself follows
     # eq. (dyn) to ~1e-12 m, see tests/test_sumo_loop.py)
-    sc = load_scenario(name)
     ref = simulate(sc, engine="sumo")
-    got = be.simulate(sc)
     assert got.status == ref.status == "ok"
     assert got.position.shape == ref.position.shape
     assert_allclose(got.position, ref.position, rtol=0, atol=1e-6)
     assert_allclose(got.speed, ref.speed, rtol=0, atol=1e-9)
     assert got.road_length == ref.road_length and got.v_star == ref.v_star
-
-
-@pytest.mark.parametrize("name", STRAIGHT + RING)
-def test_batch_engine_equals_single_run_loop_bitwise(name):
-    sc = load_scenario(name)
-    ref, got = simulate(sc, engine="array"), be.simulate(sc)
+    # bit for bit the single-run array loop
+    ref = simulate(sc, engine="array")
     for f in FIELDS:
         assert_array_equal(getattr(got, f), getattr(ref, f), err_msg=f)
 
