@@ -33,13 +33,25 @@ TESTS = Path(__file__).resolve().parent
 #: test modules (paths relative to tests/) whose tests run in-process and never start SUMO
 PURE_MODULES = frozenset({
     "test_controllers.py", "test_policies.py", "test_scenario.py", "test_composition.py", "test_atomic.py",
-    "test_import_graph.py", "test_csvtext.py",
+    "test_import_graph.py", "test_csvtext.py", "test_suite_order.py",
     "analysis/test_analysis_gamma.py",
     "analysis/test_boundaries.py", "analysis/test_convention.py", "analysis/test_linear_links.py",
     "analysis/test_plots_cli.py", "analysis/test_rings.py", "analysis/test_roots.py", "analysis/test_transfer.py",
 })
 #: modules a pure test must not import
 SUMO_MODULES = ("libsumo", "traci")
+#: the longest tests (node ids relative to tests/), longest first, started before all others so that the two
+#: xdist workers finish together: a long test handed out near the end stretches the whole run by its length.
+#: Seconds are CPU time of the test alone on one core (``pytest FILE --durations=15 -p no:xdist``, 2026-12-25);
+#: tests/test_suite_order.py checks that every entry names a test that exists.
+SLOW_FIRST = (
+    "test_batch_engine.py::test_batch_engine_matches_sumo_at_every_step_and_the_single_run_loop_bitwise"
+    "[mixed-traffic]",                                                                       # ~80 s
+    "test_open_highway.py::test_fifteen_minute_mixed_run_with_ten_percent_cavs_has_no_collision",   # ~30 s
+    "test_open_highway.py::test_stop_and_go_waves_upstream_of_the_merge_without_cavs",              # ~25 s
+    "test_docs.py::test_reproduction_page_is_fresh",                         # ~22 s, on a pool of 2 processes
+    "hostile/test_analysis_cli.py::test_concurrent_charts_into_one_out_never_mix",                  # ~15 s
+)
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -57,10 +69,14 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    rank = {name: i for i, name in enumerate(SLOW_FIRST)}
+    order = {}
     for item in items:
         rel = str(Path(item.fspath).resolve().relative_to(TESTS))
         pure = rel in PURE_MODULES and item.get_closest_marker("sumo") is None
         item.add_marker(pytest.mark.pure if pure else pytest.mark.sumo)
+        order[item.nodeid] = rank.get(f"{rel}::{item.name}", len(SLOW_FIRST))
+    items.sort(key=lambda item: order[item.nodeid])     # stable: every other test keeps its place
 
 
 @pytest.fixture(autouse=True)
