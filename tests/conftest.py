@@ -13,6 +13,15 @@ so the list cannot silently go stale.
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread per process, set before numpy is first imported here (and inherited by every process a test
+# starts): the suite runs on 2 workers of a 2-core machine, and OpenBLAS's own threads then spin against the
+# other worker. Measured on tests/analysis/test_analysis_gamma.py::test_neutral_ring_chart_agrees_with_the_roots
+# (72 small eigvals): 9.9 s CPU with 2 BLAS threads beside a busy core, 0.5 s with 1. Set only when not given.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import signal
 import subprocess
 import sys
@@ -24,13 +33,26 @@ TESTS = Path(__file__).resolve().parent
 #: test modules (paths relative to tests/) whose tests run in-process and never start SUMO
 PURE_MODULES = frozenset({
     "test_controllers.py", "test_policies.py", "test_scenario.py", "test_composition.py", "test_atomic.py",
-    "test_import_graph.py", "test_csvtext.py",
+    "test_import_graph.py", "test_csvtext.py", "test_suite_order.py",
     "analysis/test_analysis_gamma.py",
     "analysis/test_boundaries.py", "analysis/test_convention.py", "analysis/test_linear_links.py",
     "analysis/test_plots_cli.py", "analysis/test_rings.py", "analysis/test_roots.py", "analysis/test_transfer.py",
 })
 #: modules a pure test must not import
 SUMO_MODULES = ("libsumo", "traci")
+#: the longest tests (node ids relative to tests/), longest first, started before all others so that the two
+#: xdist workers finish together: a long test handed out near the end stretches the whole run by its length.
+#: CPU seconds (user + sys, its processes included) measured alone on one core, 2026-12-25; none uses a module
+#: fixture (moving such a test away from its module would set the fixture up twice). tests/test_suite_order.py
+#: checks that every entry names a test that exists.
+SLOW_FIRST = (
+    "test_batch_engine.py::test_batch_engine_matches_sumo_at_every_step_and_the_single_run_loop_bitwise"
+    "[mixed-traffic]",                                                                     # ~84 s
+    "test_open_highway.py::test_fifteen_minute_mixed_run_with_ten_percent_cavs_has_no_collision",   # ~31 s
+    "test_open_highway.py::test_stop_and_go_waves_upstream_of_the_merge_without_cavs",              # ~25 s
+    "test_docs.py::test_reproduction_page_is_fresh",                         # ~23 s, on a pool of 2 processes
+    "hostile/test_analysis_cli.py::test_concurrent_charts_into_one_out_never_mix",   # ~15 s, 6 chart processes
+)
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -48,10 +70,14 @@ def pytest_configure(config: pytest.Config) -> None:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    rank = {name: i for i, name in enumerate(SLOW_FIRST)}
+    order = {}
     for item in items:
         rel = str(Path(item.fspath).resolve().relative_to(TESTS))
         pure = rel in PURE_MODULES and item.get_closest_marker("sumo") is None
         item.add_marker(pytest.mark.pure if pure else pytest.mark.sumo)
+        order[item.nodeid] = rank.get(f"{rel}::{item.name}", len(SLOW_FIRST))
+    items.sort(key=lambda item: order[item.nodeid])     # stable: every other test keeps its place
 
 
 @pytest.fixture(autouse=True)
