@@ -51,8 +51,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from sumo_vring.analysis.chain import LinearChain, DDE, chain_dde
 from sumo_vring.analysis.errors import AnalysisError
@@ -166,7 +164,7 @@ def neutral_bound(dde: DDE) -> float:
     pattern = np.zeros((dde.dim, dde.dim), bool)
     for ek in dde.e:
         pattern |= ek != 0
-    _, labels = connected_components(csr_matrix(pattern), directed=True, connection="strong")
+    labels = _strong_components(pattern)
     best = float("-inf")
     for lab in np.unique(labels):
         idx = np.flatnonzero(labels == lab)
@@ -257,12 +255,19 @@ def _sub_dde(dde: DDE, idx: np.ndarray) -> DDE:
     return DDE(a0, tuple(t for t, _ in pairs), tuple(a for _, a in pairs), zeros, tuple(zeros for _ in pairs), 0)
 
 
+def _strong_components(pattern: np.ndarray) -> np.ndarray:
+    """The strongly connected component of each state in the graph ``pattern[i, j]``: j feeds i."""
+    from scipy.sparse import csr_matrix              # imported when needed: the CLI starts without scipy
+    from scipy.sparse.csgraph import connected_components
+    return connected_components(csr_matrix(pattern), directed=True, connection="strong")[1]
+
+
 def _blocks(dde: DDE) -> list[tuple[DDE, int]]:
     """Distinct diagonal blocks of the block-triangular form of ``dde`` with how often each occurs."""
     pattern = dde.a0 != 0
     for ak in dde.a + dde.e:
         pattern = pattern | (ak != 0)
-    _, labels = connected_components(csr_matrix(pattern), directed=True, connection="strong")
+    labels = _strong_components(pattern)
     found: dict[bytes, list] = {}
     for lab in np.unique(labels):
         sub = _sub_dde(dde, np.flatnonzero(labels == lab))

@@ -25,7 +25,6 @@ from dataclasses import asdict, dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from sumo_vring.analysis.chain import LinearChain, chain_dde
 from sumo_vring.analysis.errors import AnalysisError
@@ -67,6 +66,7 @@ def frequency_grid(omega_min: float, omega_max: float) -> np.ndarray:
 def sup_gain(g: Callable, omega_min: float = 0.0, omega_max: float = OMEGA_MAX,
              seeds: Sequence[float] = (), widths: Sequence[float] = ()) -> tuple[float, float]:
     """(sup |G(i omega)|, omega_peak [rad/s]) over (omega_min, omega_max], see the module docstring."""
+    from scipy.optimize import minimize_scalar   # imported here: ~0.4 s that a refused flag need not pay
     check_omega_range(omega_min, omega_max)
     w = frequency_grid(omega_min, omega_max)
     mag = np.abs(g(1j * w))
