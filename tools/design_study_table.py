@@ -45,7 +45,7 @@ import numpy as np
 from sumo_vring.design import model, search
 from sumo_vring.study.store import t_quantile
 
-ROW_HEAD = ("| CAV setting | N | beta_B | stopped vehicles | Δ stopped (paired) | stopped / baseline | throughput [veh/h] | "
+ROW_HEAD = ("| study folder, setting | CAV policy and gains | N | beta_B | stopped vehicles | Δ stopped (paired) | stopped / baseline | throughput [veh/h] | "
             "Δ throughput | travel time [s] | Δ travel time [s] | energy / baseline | fuel / baseline | live share | "
             "collisions | predicted: string stable speeds | predicted: worst sup abs(G) (v* [m/s]) | plant stable | "
             "capacity slack [m] |")
@@ -148,7 +148,7 @@ def frontier_figure(path: Path, points: Sequence[Mapping[str, Any]], title: str)
     """Stopped / baseline against Δ throughput and against energy / baseline, the §5 targets dashed."""
     from matplotlib.figure import Figure
     from sumo_vring.study.plots import OKABE_ITO
-    fig = Figure(figsize=(10.0, 4.6))
+    fig = Figure(figsize=(11.0, 5.0))
     panels = ((fig.add_subplot(1, 2, 1), "d_throughput", "Δ throughput vs baseline [veh/h]  (right: more)", 0.0),
               (fig.add_subplot(1, 2, 2), "energy_ratio", "energy per km / baseline  (left: less)", 0.95))
     for ax, key, xlabel, target in panels:
@@ -164,7 +164,7 @@ def frontier_figure(path: Path, points: Sequence[Mapping[str, Any]], title: str)
         ax.set_ylabel("stopped vehicles / baseline  (down: fewer; target <= 0.5)", fontsize=8)
         ax.grid(alpha=0.3)
     handles, names = panels[0][0].get_legend_handles_labels()
-    fig.legend(handles, names, fontsize=7, loc="lower center", ncol=2, frameon=False)
+    fig.legend(handles, names, fontsize=7, loc="lower center", ncol=2, frameon=False, columnspacing=1.0)
     fig.suptitle(title, fontsize=8)
     fig.subplots_adjust(bottom=0.16 + 0.035 * ((len(handles) + 1) // 2), top=0.9, wspace=0.25)
     fig.savefig(path, dpi=90)
@@ -196,7 +196,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print()
     print(ROW_HEAD)
     print("|" + "---|" * (ROW_HEAD.count("|") - 1))
-    print(f"| 0 % CAVs (baseline) | - | - | {_pm(_plain(base, 'stopped_vehicles'), 1)} | 0 | "
+    print(f"| 0 % CAVs (baseline) | - | - | - | {_pm(_plain(base, 'stopped_vehicles'), 1)} | 0 | "
           f"1 | {_pm(_plain(base, 'throughput_veh_h'), 0)} | 0 | {_pm(_plain(base, 'mean_travel_time_s'), 1)} | 0 | 1 | 1 | "
           f"- | {sum(int(r['collisions']) for r in base.values())} | humans only: sup < 1 at "
           f"{sum(1 for g in humans_gain.values() if g < 1)} of {len(humans_gain)} | {worst_h[1]:.3f} "
@@ -209,12 +209,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             runs = _by_seed(rows, tag, p)
             d, clipped = predict(sc, speeds, m)
             cav = sc.cav_type()
-            name = f"{meta['scenario']}{' ' + tag if tag else ''}"
+            name = f"{folder.name}{' ' + tag if tag else ''}"
+            law, pol = cav.law, cav.law.policy
+            gains = (f"{pol.shape} h_st={pol.h_st:g} h_go={pol.h_go:g}, alpha={law.alpha:g} beta={law.beta:g} "
+                     f"gamma={getattr(law, 'gamma', 0.0):g}")
             behind = f"{cav.connected.behind}" + (f" (as {m})" if clipped else "")
             if clipped:
                 notes.append(f"{name}: connected vehicle {cav.connected.behind} behind, predicted as the {m}-th")
             w = d.worst
-            print(f"| `{name}` | {behind} | {getattr(cav.law, 'beta_b', 0):g} | "
+            print(f"| `{name}` | {gains} | {behind} | {getattr(cav.law, 'beta_b', 0):g} | "
                   f"{_pm(_plain(runs, 'stopped_vehicles'), 1)} | "
                   f"{_pm(paired(runs, base, 'stopped_vehicles', 'diff'), 1, True)} | "
                   f"{_pm(stopped_ratio(runs, base), 2)} | "
@@ -231,11 +234,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             dq, er = paired(runs, base, "throughput_veh_h", "diff"), paired(runs, base, "energy_per_km", "ratio")
             if ratio and dq and er:
                 points.append({"label": f"{name}: N={behind}, beta_B={getattr(cav.law, 'beta_b', 0):g}; predicted "
-                                        f"stable at {d.stable_count}/{len(d.results)} speeds, worst sup|G| {w.gain:.2f}",
+                                        f"{d.stable_count}/{len(d.results)} stable, sup|G| {w.gain:.2f}",
                                "stopped_ratio": ratio, "d_throughput": dq, "energy_ratio": er})
     print(f"\nbaseline (0 % CAVs): energy {_pm(_plain(base, 'energy_per_km'), 1)} J/kg/km, fuel "
           f"{_pm(_plain(base, 'fuel_g_per_km'), 2)} g/km, stopped vehicles per seed "
           f"{', '.join(base[s]['stopped_vehicles'] for s in sorted(base))}")
+    print("\nstudies: " + "; ".join(f"{f.name}: {m['scenario']} {' '.join('--set ' + o for o in m['overrides'])}"
+                                     + "".join(f" --grid {k}={','.join(v)}" for k, v in m["grid"].items())
+                                     for f, (m, _) in zip(args.studies, studies)))
     for n in notes:
         print(f"\n{n}")
     if args.png is not None:
