@@ -32,7 +32,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from sumo_vring.model.chain import Chain, LawGroup
-
+from sumo_vring.model.stacking import signature, stack_params, stack_value
 from sumo_vring.engines import kernel
 from sumo_vring.engines.adapter import collision_record
 from sumo_vring.engines.result import RunResult
@@ -49,18 +49,6 @@ ENGINE = "batch"
 
 # ----------------------------------------------------------------------------------------------------------
 # structure and parameter stacking
-def _signature(x: Any) -> Any:
-    """The structural part of a parameter object: classes, strings, tuple lengths; numbers are 'num'."""
-    if dataclasses.is_dataclass(x) and not isinstance(x, type):
-        return (type(x).__module__, type(x).__qualname__,
-                tuple((f.name, _signature(getattr(x, f.name))) for f in dataclasses.fields(x)))
-    if isinstance(x, tuple):
-        return ("tuple", tuple(_signature(e) for e in x))
-    if x is None or isinstance(x, (str, bool)):
-        return x
-    return "num"
-
-
 _LAW_KEYS: dict[Any, Any] = {}
 
 
@@ -79,7 +67,7 @@ def _vehicle_key(veh) -> Any:
 
 
 def _law_key(law) -> Any:
-    return (_signature(law), float(law.delay), law.n_ahead, law.n_connected)
+    return (signature(law), float(law.delay), law.n_ahead, law.n_connected)
 
 
 def structure_key(scenario: Scenario) -> tuple:
@@ -100,37 +88,6 @@ def plan_batches(scenarios: Sequence[Scenario]) -> list[list[int]]:
     for i, sc in enumerate(scenarios):
         groups.setdefault(structure_key(sc), []).append(i)
     return list(groups.values())
-
-
-def _stack_value(vals: list[list[Any]]) -> Any:
-    """One field across runs (rows) and members (columns): the scalar if all equal, else an array."""
-    x0 = vals[0][0]
-    if dataclasses.is_dataclass(x0) and not isinstance(x0, type):
-        return stack_params(vals)
-    if isinstance(x0, tuple):
-        return tuple(_stack_value([[v[i] for v in row] for row in vals]) for i in range(len(x0)))
-    if x0 is None or isinstance(x0, (str, bool)):
-        return x0                                   # structural: equal in the whole batch by construction
-    arr = np.array(vals, dtype=float)
-    if np.all(arr == arr.flat[0]):
-        return x0
-    if np.all(arr == arr[:, :1]):
-        return np.ascontiguousarray(arr[:, :1])
-    return arr
-
-
-def stack_params(objs: list[list[Any]]) -> Any:
-    """A frozen parameter dataclass whose differing numeric fields are arrays [runs, members].
-
-    ``objs[r][j]`` is the (validated) object of run r and member j. The result bypasses ``__post_init__``:
-    every run's own object was validated when its scenario was built.
-    """
-    first = objs[0][0]
-    cls = type(first)
-    new = object.__new__(cls)
-    for f in dataclasses.fields(cls):
-        object.__setattr__(new, f.name, _stack_value([[getattr(o, f.name) for o in row] for row in objs]))
-    return new
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -157,9 +114,9 @@ class BatchChain(Chain):
         lead_template = template.vehicles
         self.controlled = np.array([v.law is not None for v in lead_template])
         self.delays = np.array([v.delay for v in lead_template])
-        self.lengths = _stack_value([[v.body.length for v in row] for row in self.specs])
-        self.a_min = _stack_value([[v.body.a_min for v in row] for row in self.specs])
-        self.a_max = _stack_value([[v.body.a_max for v in row] for row in self.specs])
+        self.lengths = stack_value([[v.body.length for v in row] for row in self.specs])
+        self.a_min = stack_value([[v.body.a_min for v in row] for row in self.specs])
+        self.a_max = stack_value([[v.body.a_max for v in row] for row in self.specs])
         self.lengths = np.broadcast_to(np.asarray(self.lengths, dtype=float), (self.runs, self.n))
         self.leader = (np.arange(self.n) - 1) % self.n
         self.wrap = np.zeros((self.runs, self.n))

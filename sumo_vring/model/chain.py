@@ -25,6 +25,7 @@ import numpy as np
 from controllers import registry
 from controllers.base import reads_accel_ahead
 from sumo_vring.model.dynamics import VehicleDynamics
+from sumo_vring.model.stacking import signature, stack_members
 from sumo_vring.core.errors import ScenarioError
 
 if TYPE_CHECKING:
@@ -100,18 +101,28 @@ class Chain:
         return g
 
     def _group_laws(self) -> tuple[LawGroup, ...]:
-        """Vehicles sharing one law object form a group (one law call per step); a vehicle that reads
-        connected vehicles behind is a group of its own, so its V2X terms can be masked alone."""
+        """Vehicles whose laws differ only in their numbers (e.g. drivers with their own gains) form a group:
+        one law call per step, with those numbers as arrays over the members (:mod:`.stacking`; the same
+        arithmetic per vehicle, so the same commands bit for bit). A vehicle that reads connected vehicles
+        behind is a group of its own, so its V2X terms can be masked alone; a law with a state is shared
+        only by vehicles of that very law."""
         ids = self.scenario.ids
         by_law: dict[object, list[int]] = {}
         for i, v in enumerate(self.scenario.vehicles):
             if v.law is not None:
                 own = v.law.n_connected or v.headway_to is not None or v.speeds_from
-                key = (v.law, v.connected, i) if own else (v.law, (), -1)
+                if own:
+                    key = (v.law, v.connected, i)
+                elif registry.info(v.law).stateful:
+                    key = (v.law, (), -1)
+                else:
+                    key = ("numbers", signature(v.law))
                 by_law.setdefault(key, []).append(i)
         groups = []
-        for (law, _, _), members in by_law.items():
+        for members in by_law.values():
             m = np.array(members)
+            laws = [self.scenario.vehicles[i].law for i in members]
+            law = laws[0] if all(x == laws[0] for x in laws) else stack_members(laws)
             ahead = np.array([self.ahead_of(i, law.n_ahead) for i in members], dtype=int).T.reshape(law.n_ahead, m.size)
             behind = np.array([[ids.index(c) for c in self.scenario.vehicles[i].connected] for i in members])
             groups.append(LawGroup(law, m, ahead, behind.T.reshape(law.n_connected, m.size)))
