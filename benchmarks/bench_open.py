@@ -1,6 +1,6 @@
 """Open-mode cost per step beside plain SUMO on the shipped highway, scaled from 500 to 5000 vehicles.
 
-    python benchmarks/bench_open.py [--sizes 500,1000,2000,5000] [--warmup 100] [--steps 300] [--repeats 3]
+    python benchmarks/bench_open.py [--sizes 500,2000,5000] [--warmup 100] [--steps 300] [--repeats 3] [--all-rows]
 
 The shipped 3-lane highway with its on-ramp (``networks/highway-onramp/``: plain XML) holds at most ~1600
 vehicles at jam density, so each size builds a variant in a temporary folder: the node x coordinates scaled
@@ -12,14 +12,19 @@ variants of one repeat one after the other and the repeats interleaved:
 
 * plain SUMO: the same configuration and demand through libsumo, SUMO's own car following (Krauss) for every
   vehicle, ``simulationStep()`` only;
-* open loop: :class:`sumo_vring.open.loop.OpenLoop` itself on the ``highway-onramp-10`` setup (OVM humans
-  with ``safety = "sumo"``, 10 % ATC CAVs by ``[roles]`` with the 10th vehicle behind within 300 m), recording
-  the trajectories as ``run_scenario.py`` does (``record=True``).
+* open loop, driven: :class:`sumo_vring.open.loop.OpenLoop` itself on the ``highway-onramp-10`` setup (OVM
+  humans with ``safety = "sumo"``, 10 % ATC CAVs by ``[roles]`` with the 10th vehicle behind within 300 m),
+  recording the trajectories as ``run_scenario.py`` does (``record=True``, ``record = "all"``);
+* open loop, nothing driven: the same with ``law = "sumo"`` for the humans and 0 % CAVs, recording nothing
+  beyond the totals (``record = "driven"``: no vehicle is listed), as a user's own configuration run only for
+  its summary;
+* with ``--all-rows``, also nothing driven with ``record = "all"`` (every vehicle's row every step).
 
-Each run steps ``--warmup`` steps unmeasured, then ``--steps`` steps whose median wall time per step is taken
-(libsumo's step included); printed: the mean number of vehicles in the network over the measured steps, the
-medians of the repeats, and the median of the per-repeat ratios. The machine's load average is printed
-before and after: other jobs show up in every number.
+Each run steps ``--warmup`` steps unmeasured, then ``--steps`` steps whose CPU time (``time.process_time``,
+libsumo's step included, from the end of the warm-up step to SUMO's close) is taken per step; printed: the
+mean number of vehicles in the network over the measured steps, the medians of the repeats, and the medians of
+the per-repeat ratios to plain SUMO. The machine's load average is printed before and after: other jobs show
+up in every number (CPU time much less than wall time).
 """
 
 from __future__ import annotations
@@ -106,7 +111,9 @@ def build_variant(size: int, folder: Path) -> tuple[Path, float]:
     subprocess.run([netconvert_binary(), "-n", f"{STEM}.nod.xml", "-e", f"{STEM}.edg.xml", "-x",
                     f"{STEM}.con.xml", "-o", f"{STEM}.net.xml", *NETCONVERT_OPTIONS], cwd=folder, check=True,
                    capture_output=True)
-    up, acc, down = 2500.0 * scale, 300.0 * scale, 1200.0 * scale
+    import sumolib
+    net = sumolib.net.readNet(str(folder / f"{STEM}.net.xml"))
+    up, acc, down = (net.getEdge(e).getLength() for e in ("up", "acc", "down"))   # junctions shorten them
     lines, n = [], 0
     for edge, route, lanes, edge_len, lane_off in (("up", "main", 3, up, 0), ("acc", "from_acc", 3, acc, 1),
                                                     ("down", "from_down", 3, down, 0)):
@@ -124,31 +131,66 @@ def build_variant(size: int, folder: Path) -> tuple[Path, float]:
     return toml, up + acc + down
 
 
+NOTHING = {'law = "ovm"': 'law = "sumo"', "cav = 0.10": "cav = 0.0"}
+
+
+def variant_toml(toml: Path, name: str, record: str) -> Path:
+    """The variant's open TOML with nothing driven (the humans ``law = "sumo"``, 0 % CAVs) and ``record``."""
+    text = toml.read_text()
+    for old, new in NOTHING.items():
+        text = text.replace(old, new)
+    out = toml.with_name(f"{name}.toml")
+    out.write_text(text.replace("step = 0.1\n", f'step = 0.1\nrecord = "{record}"\n', 1))
+    return out
+
+
+class Clocked:
+    """libsumo, with the CPU time from the return of the ``after``-th ``simulationStep`` to ``close``."""
+
+    def __init__(self, api, after: int):
+        self._api, self._after, self._n = api, after, 0
+        self.cpu = float("nan")
+
+    def __getattr__(self, name: str):
+        return getattr(self._api, name)
+
+    def simulationStep(self, *args) -> None:
+        self._api.simulationStep(*args)
+        self._n += 1
+        if self._n == self._after:
+            self._t0 = time.process_time()
+
+    def close(self) -> None:
+        self.cpu = time.process_time() - self._t0
+        self._api.close()
+
+
 def plain(toml: Path, warmup: int, steps: int) -> tuple[float, float]:
-    """(median s/step, mean vehicles) of SUMO alone on the variant's configuration."""
+    """(CPU s/step, mean vehicles) of SUMO alone on the variant's configuration."""
     import libsumo
-    sc = load_open(toml, [f"duration={(warmup + steps) * 0.1}"])
+    sc = load_open(toml, [f"duration={(warmup + steps + 1) * 0.1}"])
     libsumo.start(sumo_command(sc, None))
     try:
         for _ in range(warmup + 1):
             libsumo.simulationStep()
-        times, counts = np.zeros(steps), np.zeros(steps)
+        counts = np.zeros(steps)
+        t = time.process_time()
         for k in range(steps):
-            t = time.perf_counter()
             libsumo.simulationStep()
-            times[k] = time.perf_counter() - t
             counts[k] = libsumo.vehicle.getIDCount()
-        return float(np.median(times)), float(counts.mean())
+        return (time.process_time() - t) / steps, float(counts.mean())
     finally:
         libsumo.close()
 
 
 def open_loop(toml: Path, warmup: int, steps: int) -> tuple[float, float]:
-    """(median s/step, mean vehicles) of the open loop (record=True) over the measured steps."""
-    sc = load_open(toml, [f"duration={(warmup + steps) * 0.1}"])
-    res = OpenLoop(sc, time_steps=True).run(sumo_command(sc, None))
+    """(CPU s/step, mean vehicles) of the open loop (record=True) over the measured steps."""
+    import libsumo
+    sc = load_open(toml, [f"duration={(warmup + steps + 1) * 0.1}"])
+    api = Clocked(libsumo, warmup + 1)
+    res = OpenLoop(sc, api=api, time_steps=True).run(sumo_command(sc, None))
     assert res.status == "ok", res.collisions[:3]
-    return float(np.median(res.step_times[warmup:])), float(res.vehicle_counts[warmup:].mean())
+    return api.cpu / steps, float(res.vehicle_counts[warmup:].mean())
 
 
 def _load() -> str:
@@ -158,30 +200,38 @@ def _load() -> str:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--sizes", default="500,1000,2000,5000", help="vehicles in the network, comma-separated")
+    p.add_argument("--sizes", default="500,2000,5000", help="vehicles in the network, comma-separated")
     p.add_argument("--warmup", type=int, default=100, help="unmeasured steps first")
     p.add_argument("--steps", type=int, default=300, help="measured steps per run")
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--all-rows", action="store_true", help="also nothing driven with record = \"all\"")
     args = p.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
+    names = ["plain", "driven", "nothing"] + (["nothing-all"] if args.all_rows else [])
     print(_load(), flush=True)
-    print(f"{'size':>5} {'road':>8} {'vehicles':>9} {'plain ms/step':>14} {'open ms/step':>13} {'ratio':>6}")
+    print("CPU ms per step (medians of the repeats) and ratio to plain SUMO (median of the per-repeat ratios)")
+    print(f"{'size':>5} {'road':>8} {'vehicles':>9} {'plain':>8} " + " ".join(f"{n:>17}" for n in names[1:]))
     with tempfile.TemporaryDirectory() as tmp:
         for size in sizes:
             folder = Path(tmp) / str(size)
             folder.mkdir()
             toml, length = build_variant(size, folder)
-            rows = {"plain": [], "open": []}
-            veh = {"plain": [], "open": []}
+            tomls = {"plain": toml, "driven": toml, "nothing": variant_toml(toml, "nothing", "driven"),
+                     "nothing-all": variant_toml(toml, "nothing-all", "all")}
+            cpu: dict[str, list[float]] = {n: [] for n in names}
+            veh: list[float] = []
             for _ in range(args.repeats):
-                for name, fn in (("plain", plain), ("open", open_loop)):
-                    t, n = fn(toml, args.warmup, args.steps)
-                    rows[name].append(t)
-                    veh[name].append(n)
-            ratio = statistics.median(o / q for o, q in zip(rows["open"], rows["plain"]))
-            print(f"{size:>5} {length / 1000:>6.1f}km {statistics.mean(veh['open']):>9.0f} "
-                  f"{1e3 * statistics.median(rows['plain']):>14.2f} {1e3 * statistics.median(rows['open']):>13.2f} "
-                  f"{ratio:>5.2f}x", flush=True)
+                for name in names:
+                    t, n = (plain if name == "plain" else open_loop)(tomls[name], args.warmup, args.steps)
+                    cpu[name].append(t)
+                    if name == "driven":
+                        veh.append(n)
+            cells = []
+            for name in names[1:]:
+                ratio = statistics.median(o / q for o, q in zip(cpu[name], cpu["plain"]))
+                cells.append(f"{1e3 * statistics.median(cpu[name]):>9.2f} {ratio:>6.2f}x")
+            print(f"{size:>5} {length / 1000:>6.1f}km {statistics.mean(veh):>9.0f} "
+                  f"{1e3 * statistics.median(cpu['plain']):>8.2f} " + " ".join(cells), flush=True)
     print(_load())
 
 
