@@ -75,14 +75,17 @@ class DelayLine:
         for j in range(-self.size, 0):
             self.buffer[j % self.size, ..., column] = values_at(j)
 
-    def upcoming(self) -> np.ndarray:
-        """u_n(t_k - tau_n) for the step k that will be pushed next (every d_n >= 1)."""
-        return self._at(self.k + 1)
+    def upcoming(self, columns: np.ndarray | None = None) -> np.ndarray:
+        """u_n(t_k - tau_n) for the step k that will be pushed next (every d_n >= 1); of the vehicles (last axis)
+        ``columns`` only, when given (a 1-D line)."""
+        return self._at(self.k + 1, columns)
 
     def delayed(self) -> np.ndarray:
         return self._at(self.k)
 
-    def _at(self, k: int) -> np.ndarray:
+    def _at(self, k: int, columns: np.ndarray | None = None) -> np.ndarray:
+        if columns is not None and (self.d.ndim > 1 or self.buffer.ndim > 2):
+            return self._at(k)[..., columns]
         if self.d.ndim > 1:   # a delay per run and vehicle [runs, n] (a fit's finite differences in tau)
             if not hasattr(self, "_flat"):
                 self._flat = np.arange(self.d.size).reshape(self.d.shape)
@@ -90,6 +93,11 @@ class DelayLine:
             u0 = flat[((k - self.d) % self.size) * self.d.size + self._flat]
             u1 = flat[((k - self.d - 1) % self.size) * self.d.size + self._flat]
             return (1.0 - self.f) * u0 + self.f * u1
+        if columns is not None:
+            d, f = self.d[columns], self.f[columns]
+            u0 = self.buffer[(k - d) % self.size, columns]
+            u1 = self.buffer[(k - d - 1) % self.size, columns]
+            return np.where(f == 0.0, u0, (1.0 - f) * u0 + f * u1)
         i0 = (k - self.d) % self.size
         i1 = (k - self.d - 1) % self.size
         u0 = self.buffer[i0, ..., self.columns] if self.buffer.ndim > 2 else self.buffer[i0, self.columns]

@@ -11,7 +11,11 @@ SUMO's quirks, absorbed here (and nowhere else):
 * **getLeader's gap omits the follower's minGap**: our headway (the leader's rear to the follower's front)
   is ``gap + minGap`` (:func:`headway`); with no leader within the distance asked
   the raw libsumo getter answers ``("", -1)``, TraCI's ``None`` (both become ``("", -1.0)``);
-  ``getLeader`` looks across junctions and lane ends along the route's next lanes only;
+  ``getLeader`` looks across junctions and lane ends along the route's next lanes only; for a vehicle with a
+  vehicle ahead in its lane's list (``lane.getLastStepVehicleIDs``, rear to front) it answers that vehicle
+  and (p_x - l_x) - p_f - minGap_f whatever the distance asked, so the same arithmetic answers it bit for bit
+  (:meth:`Walks.leaders`; checked on 90 000 pairs of the shipped highway, SUMO 1.28); not with the sublane
+  model (``--lateral-resolution``), where the lane's list does not say who is ahead;
 * **getFollower's gap** is (p_x - p_f) - l_x - minGap_f in lane positions p (front bumpers) and lengths l:
   the same arithmetic answers it from a lane's vehicle list bit for bit (:func:`follower_gap`);
 * **positions**: SUMO's lane position is the front bumper; ``getDistance`` is an odometer since insertion, so
@@ -27,7 +31,10 @@ SUMO's quirks, absorbed here (and nowhere else):
 
 from __future__ import annotations
 
+from itertools import repeat
 from typing import Any
+
+import numpy as np
 
 
 def collision_record(k: int, dt: float, vehicle: str, leader: str, headway: float | None,
@@ -47,6 +54,14 @@ def headway(gap: Any, min_gap: Any) -> Any:
 def follower_gap(pos_ahead: float, pos_follower: float, length_ahead: float, min_gap_follower: float) -> float:
     """getFollower's gap from lane positions (front bumpers), bit for bit SUMO's own arithmetic [m]."""
     return pos_ahead - pos_follower - length_ahead - min_gap_follower
+
+
+def lateral_resolution(api: Any) -> bool:
+    """Whether the running SUMO uses the sublane model (``--lateral-resolution`` > 0)."""
+    try:
+        return float(api.simulation.getOption("lateral-resolution")) > 0.0
+    except Exception:   # an API without getOption: assume it does, the lane lists are then not used
+        return True
 
 
 class SumoCalls:
@@ -106,8 +121,62 @@ class Walks:
     def new_step(self, leaders: dict[str, tuple[str, float]], lanes: dict[str, str]) -> None:
         self.lead_cache = leaders
         self.lane_of = lanes
+        self.lane_list: dict[str, tuple[str, ...]] = {}
         self.lane_order: dict[str, tuple[tuple[str, ...], dict[str, int]]] = {}
         self.follow_cache: dict[float, dict[str, tuple[str, float]]] = {}   # per lookahead
+        self.pos: dict[str, float] = {}   # lane positions read this step [m]
+
+    def _on(self, lane: str) -> tuple[str, ...]:
+        """The lane's vehicles, rear to front (once per lane and step)."""
+        on = self.lane_list.get(lane)
+        if on is None:
+            on = self.lane_list[lane] = tuple(self.fn.lane_vehicles(lane)) if lane else ()
+        return on
+
+    def _order(self, lane: str) -> tuple[tuple[str, ...], dict[str, int]]:
+        """The lane's vehicles, rear to front, and each one's index (once per lane and step)."""
+        order = self.lane_order.get(lane)
+        if order is None:
+            on = self._on(lane)
+            order = self.lane_order[lane] = (on, {x: i for i, x in enumerate(on)})
+        return order
+
+    def position(self, vid: str) -> float:
+        """SUMO's lane position (front bumper) of ``vid`` [m], once per vehicle and step."""
+        p = self.pos.get(vid)
+        if p is None:
+            p = self.pos[vid] = self.fn.lane_position(vid)
+        return p
+
+    def leaders(self, ids: list[str], lanes: list[str], min_gap: np.ndarray, length: np.ndarray,
+                look: float) -> list[tuple[str, float]]:
+        """SUMO's ``getLeader(x, look)`` of every vehicle ``ids`` (on ``lanes``, with these minGaps and lengths
+        [m]): the next vehicle ahead in its lane's list with SUMO's gap arithmetic, getLeader itself for the
+        front vehicle of a lane (its leader may be on the next lanes) or a gap beyond SAME_LANE_GAP or ``look``
+        (module docstring). Reads every vehicle's lane position (kept for the step: :meth:`position`)."""
+        fn, n = self.fn, len(ids)
+        pos = np.fromiter(map(fn.lane_position, ids), float, n)
+        self.pos.update(zip(ids, pos.tolist()))
+        ahead_of: dict[str, str] = {}
+        for lane in set(lanes):
+            on = self._on(lane)
+            ahead_of.update(zip(on, on[1:]))
+        ahead = list(map(ahead_of.get, ids))           # None: the front of its lane
+        row = dict(zip(ids, range(n)))
+        r = np.fromiter(map(row.get, ahead, repeat(-1, n)), int, n)
+        listed = r >= 0                                 # the vehicle ahead is one of ``ids``
+        gap = np.full(n, np.inf)
+        gap[listed] = (pos[r[listed]] - length[r[listed]]) - pos[listed] - min_gap[listed]
+        for i in np.flatnonzero(~listed):               # ahead but not among ``ids``: its own reads
+            x = ahead[i]
+            lg = self.len_gap.get(x) if x is not None else None
+            if lg is not None:
+                gap[i] = (self.position(x) - lg[1]) - pos[i] - min_gap[i]
+        out = list(zip(ahead, gap.tolist()))
+        for i in np.flatnonzero(~((gap <= SAME_LANE_GAP) & (gap <= look))):
+            got = fn.get_leader(ids[i], look)
+            out[i] = (got[0], got[1]) if got and got[0] else ("", -1.0)
+        return out
 
     def min_gap_length(self, vid: str) -> tuple[float, float]:
         lg = self.len_gap.get(vid)
@@ -160,11 +229,7 @@ class Walks:
             lane = lane_of.get(cur)
             if lane is None:
                 lane = lane_of[cur] = fn.get_lane(cur)
-            order = lane_order.get(lane)
-            if order is None:
-                on = fn.lane_vehicles(lane) if lane else ()
-                order = lane_order[lane] = (on, {x: i for i, x in enumerate(on)})
-            on, where = order
+            on, where = self._order(lane)
             i = where.get(cur, 0)
             p_cur = None
             while i > 0 and len(chain) < last:   # along the lane: the next vehicle back in its list
@@ -173,8 +238,8 @@ class Walks:
                 if own is None or other is None:
                     break
                 if p_cur is None:
-                    p_cur = fn.lane_position(cur)
-                p_f = fn.lane_position(f)
+                    p_cur = self.position(cur)
+                p_f = self.position(f)
                 gap = follower_gap(p_cur, p_f, own[1], other[0])
                 if gap > SAME_LANE_GAP or gap > look:
                     break

@@ -60,11 +60,11 @@ import numpy as np
 from controllers import registry
 from controllers.base import reads_accel_ahead
 from sumo_vring.dynamics import saturate, split_delay
-from sumo_vring.engines.adapter import SumoCalls, Walks, collision_record, headway
+from sumo_vring.engines.adapter import SumoCalls, Walks, collision_record, headway, lateral_resolution
 from sumo_vring.open.cut_in import transition
 from sumo_vring.open.partners import Partners, RoadBehind
 from sumo_vring.open.result import OpenResult, TypeStats
-from sumo_vring.open.slots import EdgeOf, Slots
+from sumo_vring.open.slots import EdgeOf, Lengths, Slots
 from sumo_vring.scenario.open import LOOKAHEAD, RANGE_MAX, OpenScenario, OpenType
 from sumo_vring.scenario.sumo_files import is_sumo_error, sumo_error
 
@@ -106,6 +106,23 @@ def vtype_index(types) -> dict[str, int]:
     return out
 
 
+@dataclasses.dataclass
+class Driven:
+    """One step of the driven vehicles (indices into the present ones: ``drv``): ids, slots, lanes ([] when not
+    read), leaders ("" none), headways h [m], commands u [m/s^2], realised accelerations [m/s^2], modes, and the
+    speeds to set [m/s]."""
+
+    d_ids: list[str]
+    d_slots: np.ndarray
+    lanes: list[str]
+    leaders: tuple[str, ...]
+    h: np.ndarray
+    u: np.ndarray
+    a_real: np.ndarray
+    mode: np.ndarray
+    v_next: np.ndarray
+
+
 class OpenLoop:
     """One open run over libsumo (see the module docstring)."""
 
@@ -127,6 +144,7 @@ class OpenLoop:
         self.masked: dict[tuple[int, tuple[bool, ...]], Any] = {}
         self.states: dict[int, np.ndarray] = {}           # per stateful type: its state rows by slot
         self.len_gap: dict[str, tuple[float, float]] = {}   # minGap, length per vehicle in the network
+        self.lengths = Lengths(api)                          # length per vehicle [m]
         self.edge_of = EdgeOf(api)
         self.roles = np.array([t.role for t in sc.types] + [""], dtype=object)   # by type index (-1: "")
         # by type index: whether its law feeds back the acceleration ahead (gamma != 0)
@@ -143,8 +161,9 @@ class OpenLoop:
         self.h_law: np.ndarray | None = None
         self.conn_k: dict[str, int] = {}          # per vehicle with connected terms: the last step counted
         self.conn_time: dict[str, float] = {}     # ... and its time with them in the network [s]
-        self.partners = Partners(RoadBehind(api, self._fn), self._lane_walk, self._is_cav, lambda: self.index,
-                                 self._length_of)
+        self.lane_leaders = True   # leaders from the lanes' lists (adapter: Walks.leaders); set at start
+        self.partners = Partners(RoadBehind(api, self._fn, lambda: self.walks.pos), self._lane_walk, self._is_cav, lambda: self.index,
+                                 self.lengths.__getitem__)
 
     def _lane_walk(self, vid: str, positions: tuple[int, ...], last: int, rng: float, look: float) -> list[str]:
         return self._behind(vid, positions, last, rng, look, self.walks.follow_cache.setdefault(look, {}))
@@ -152,10 +171,6 @@ class OpenLoop:
     def _is_cav(self, vid: str) -> bool:
         i = self.index.get(vid)
         return i is not None and self.roles[self.slots.type[self.slot_list[i]]] == "CAV"
-
-    def _length_of(self, vid: str) -> float:
-        lg = self.len_gap.get(vid)
-        return lg[1] if lg is not None else self._fn.length(vid)
 
     # ------------------------------------------------------------------------------------------------------
     def _classify(self, vid: str, vtype: str) -> int:
@@ -186,6 +201,7 @@ class OpenLoop:
         sl.type[j], sl.k_dep[j], sl.t_dep[j] = ti, k, t
         sl.min_gap[j], sl.length[j] = api.vehicle.getMinGap(vid), api.vehicle.getLength(vid)
         self.len_gap[vid] = (float(sl.min_gap[j]), float(sl.length[j]))
+        self.lengths[vid] = float(sl.length[j])
         sl.w[j] = 0.0
         sl.odo0[j] = sl.odo_last[j] = api.vehicle.getDistance(vid)
         sl.s0[j] = api.vehicle.getLanePosition(vid) - sl.length[j]
@@ -203,6 +219,8 @@ class OpenLoop:
             self.new.append(j)
         self.vtype_of[vid] = vtype
         self.all_vtypes[vid] = vtype
+        sl.vtype[j] = vtype
+        sl.sent[j] = np.nan   # no setSpeed yet
         if sl.driven[j]:
             top = self.vtype_speed.get(vtype)
             if top is None:
@@ -230,6 +248,7 @@ class OpenLoop:
         self.slots.driven[j] = False
         self.slots.free.append(j)
         self.len_gap.pop(vid, None)
+        self.lengths.pop(vid, None)
         self.type_speed.pop(vid, None)
         self.partners.forget(vid)
         return True
@@ -476,6 +495,130 @@ class OpenLoop:
             self.states[ti] = table = new
         return table
 
+    def _totals(self, k: int, ids: list[str], slots: np.ndarray, v: np.ndarray) -> None:
+        """Totals of every present vehicle: energy of the step just done (measured speeds), stops, clamps."""
+        sl, dt = self.slots, self.dt
+        v0 = sl.v_prev[slots]
+        fresh = sl.k_dep[slots] == k
+        w_inc = self.sc.energy.step_energy(v0, v, (v - v0) / dt, dt)
+        sl.w[slots] += np.where(fresh, 0.0, w_inc)
+        stopped = (v < STOP_SPEED) & (v0 >= STOP_SPEED) & ~fresh
+        clamped = sl.driven[slots] & ~fresh & (np.abs(v - sl.v_cmd[slots]) > CLAMP_TOL)
+        for i in np.flatnonzero(stopped | clamped):
+            st = self.stats[self.vtype_of[ids[i]]]
+            st.stops += int(stopped[i])
+            st.clamped_steps += int(clamped[i])
+
+    def _drive_step(self, k: int, ids: list[str], slots: np.ndarray, v: np.ndarray, drv: np.ndarray,
+                    missing: dict[str, float]) -> Driven:
+        """Steps 3-5 of the module docstring for the driven vehicles ``drv`` (indices into ``ids``, not empty)."""
+        sl, fn, dt = self.slots, self._fn, self.dt
+        n = len(ids)
+        d_ids = [ids[i] for i in drv]
+        d_slots = slots[drv]
+        m = drv.size
+        capping = bool(self.speed_capped[sl.type[d_slots]].any())
+        lanes = list(map(fn.get_lane, d_ids)) if self.record or capping else []
+        if capping:
+            self.caps = self._speed_caps(d_ids, lanes)
+        # every driven vehicle's leader once (kept for the walks of laws reading several ahead)
+        self.walks.new_step({}, dict(zip(d_ids, lanes)) if self.walks_behind else {})
+        if lanes and self.lane_leaders:
+            leaders = self.walks.leaders(d_ids, lanes, sl.min_gap[d_slots], sl.length[d_slots], LOOKAHEAD)
+        else:
+            leaders = list(map(fn.get_leader, d_ids, repeat(LOOKAHEAD, m)))
+        if self.multi_ahead:
+            self.walks.lead_cache = dict(zip(d_ids, leaders))
+        vd = v[drv]
+        lids, gaps = zip(*leaders)
+        j_ahead = np.fromiter(map(self.index.get, lids, repeat(-1, m)), int, m)
+        has = np.fromiter(map(bool, lids), bool, m)
+        gaps = np.array(gaps, dtype=float)
+        h = np.where(has, headway(gaps, sl.min_gap[d_slots]), LOOKAHEAD)
+        v_ahead = np.where(has, v[j_ahead], vd)
+        for i in np.flatnonzero(has & (j_ahead < 0)):   # a leader not (yet) listed: ask SUMO
+            v_ahead[i] = fn.get_speed(lids[i])
+        self.h_law = self._headway_for_laws(k, d_slots, h, vd, v_ahead) if self.tau.any() else None
+        u = np.zeros(sl.cap)
+        mode = np.empty(m, dtype=object)
+        d_typ = sl.type[d_slots]
+        prescribed = np.zeros(m, dtype=bool)
+        present = np.unique(d_typ)
+        later = present[self.feedback[present]]   # laws reading a_1: after the realised accelerations
+        for ti in present[~self.feedback[present]]:
+            t_ = self.types[ti]
+            sel = np.flatnonzero(d_typ == ti)
+            if t_.law is None:   # the prescribed lead
+                prescribed[sel] = True
+                mode[sel] = "prescribed"
+                continue
+            self._drive_capped(k, t_, ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u, mode, missing)
+        if self.new:   # history of a new delay-line column
+            held = (self._hold_of_feedback(k, later, d_typ, d_slots, d_ids, v, vd, h, v_ahead)
+                    if later.size else {})
+            for j in self.new:
+                sl.delay.buffer[:, j] = held.get(j, u[j]) if self.types[sl.type[j]].history == "hold" else 0.0
+        # the realised accelerations over [t_k, t_k+1): known before the commands (every delay >= 1 step)
+        a = saturate(sl.delay.upcoming(d_slots), sl.a_min[d_slots], sl.a_max[d_slots])
+        if prescribed.any():
+            k_local = k - sl.k_dep[d_slots[prescribed]]
+            a[prescribed] = self.lead_accel[k_local]
+        v_free = vd + a * dt
+        v_next = np.where(v_free < 0.0, 0.0, v_free)
+        a_real = np.where(v_free < 0.0, -vd / dt, a)
+        if later.size:
+            a1 = self._leader_accel(drv, n, j_ahead, has, lids, a_real)
+            for ti in later:
+                sel = np.flatnonzero(d_typ == ti)
+                self._drive_capped(k, self.types[ti], ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u,
+                                   mode, missing, a1=a1)
+        sl.delay.push(u)
+        if prescribed.any():
+            u[d_slots[prescribed]] = a[prescribed]
+        return Driven(d_ids, d_slots, lanes, lids, h, u[d_slots], a_real, mode, v_next)
+
+    def _record(self, rec: dict[str, list], t: float, ids: list[str], slots: np.ndarray, v: np.ndarray,
+                odo: np.ndarray, drv: np.ndarray, listed: np.ndarray, step: Driven | None) -> None:
+        """This step's rows of the vehicles ``listed`` (indices into ``ids``; the driven ones ``drv``)."""
+        sl, n = self.slots, len(ids)
+        ls = slots[listed]
+        u_all = np.full(n, np.nan)
+        a_all = np.full(n, np.nan)
+        h_all = np.full(n, np.nan)
+        mode_all = np.full(n, "sumo", dtype=object)
+        lane_all = np.full(n, "", dtype=object)
+        if step is not None:
+            u_all[drv], a_all[drv], h_all[drv] = step.u, step.a_real, step.h
+            h_all[drv[step.h >= LOOKAHEAD]] = np.nan
+            mode_all[drv] = step.mode
+            lane_all[drv] = step.lanes
+        und = listed[~sl.driven[ls]]
+        if und.size:
+            lane_all[und] = list(map(self._fn.get_lane, [ids[i] for i in und]))
+        lanes = lane_all[listed]
+        rec["time"].append(np.full(listed.size, t))
+        rec["id"].append(np.array(ids, dtype=object)[listed])
+        rec["role"].append(self.roles[sl.type[ls]])
+        rec["vtype"].append(sl.vtype[ls])
+        rec["position"].append(sl.s0[ls] + odo[listed] - sl.odo0[ls])
+        for key, arr in (("speed", v), ("accel_cmd", u_all), ("accel", a_all), ("headway", h_all),
+                         ("mode", mode_all)):
+            rec[key].append(arr[listed])
+        rec["energy"].append(sl.w[ls])
+        rec["lane"].append(lanes)
+        rec["edge"].append(np.array(list(map(self.edge_of.__getitem__, lanes)), dtype=object))
+
+    def _send(self, step: Driven) -> None:
+        """setSpeed(v + a dt) of the driven vehicles whose command changed (SUMO keeps a speed set: the adapter's
+        quirks)."""
+        sl = self.slots
+        sl.v_cmd[step.d_slots] = step.v_next
+        changed = np.flatnonzero(step.v_next != sl.sent[step.d_slots])
+        if changed.size:
+            sl.sent[step.d_slots[changed]] = step.v_next[changed]
+            d_ids = step.d_ids
+            deque(map(self._fn.set_speed, [d_ids[i] for i in changed], step.v_next[changed].tolist()), maxlen=0)
+
     def _sumo_failed(self, exc: BaseException, when: str) -> BaseException:
         """SUMO's error as one line naming the file and element (exit 2; the run folder is removed)."""
         if not is_sumo_error(exc):
@@ -518,6 +661,7 @@ class OpenLoop:
             raise self._sumo_failed(exc, when) from None
         try:
             self._derive_cav_types()
+            self.lane_leaders = not lateral_resolution(api)
             when = "at the first step"
             api.simulationStep()
             when = "during the run"
@@ -539,109 +683,22 @@ class OpenLoop:
                 slots = np.array(self.slot_list, dtype=int)
                 v = np.fromiter(map(fn.get_speed, ids), float, n)
                 odo = np.fromiter(map(fn.get_distance, ids), float, n)
-                typ = sl.type[slots]
-                # totals of every present vehicle: energy of the step just done (measured speeds), stops, clamps
                 if k > 0 and n:
-                    v0 = sl.v_prev[slots]
-                    fresh = sl.k_dep[slots] == k
-                    w_inc = sc.energy.step_energy(v0, v, (v - v0) / dt, dt)
-                    sl.w[slots] += np.where(fresh, 0.0, w_inc)
-                    stopped = (v < STOP_SPEED) & (v0 >= STOP_SPEED) & ~fresh
-                    clamped = sl.driven[slots] & ~fresh & (np.abs(v - sl.v_cmd[slots]) > CLAMP_TOL)
-                    for i in np.flatnonzero(stopped | clamped):
-                        st = self.stats[self.vtype_of[ids[i]]]
-                        st.stops += int(stopped[i])
-                        st.clamped_steps += int(clamped[i])
+                    self._totals(k, ids, slots, v)
                 sl.v_prev[slots] = v
                 sl.odo_last[slots] = odo
                 drv = np.flatnonzero(sl.driven[slots])
-                d_ids = [ids[i] for i in drv]
-                d_slots = slots[drv]
-                m = drv.size
-                capping = bool(self.speed_capped[sl.type[d_slots]].any()) if m else False
-                lanes = list(map(fn.get_lane, d_ids)) if self.record or capping else []
-                if capping:
-                    self.caps = self._speed_caps(d_ids, lanes)
-                # every driven vehicle's leader once (kept for the walks of laws reading several ahead)
-                leaders = list(map(fn.get_leader, d_ids, repeat(LOOKAHEAD, m)))
-                self.walks.new_step(dict(zip(d_ids, leaders)) if self.multi_ahead else {},
-                                    dict(zip(d_ids, lanes)) if self.walks_behind else {})
-                vd = v[drv]
-                lids, gaps = zip(*leaders) if m else ((), ())
-                j_ahead = np.fromiter(map(self.index.get, lids, repeat(-1, m)), int, m)
-                has = np.fromiter(map(bool, lids), bool, m)
-                gaps = np.array(gaps, dtype=float)
-                h = np.where(has, headway(gaps, sl.min_gap[d_slots]), LOOKAHEAD)
-                v_ahead = np.where(has, v[j_ahead], vd)
-                for i in np.flatnonzero(has & (j_ahead < 0)):   # a leader not (yet) listed: ask SUMO
-                    v_ahead[i] = fn.get_speed(lids[i])
-                self.h_law = self._headway_for_laws(k, d_slots, h, vd, v_ahead) if self.tau.any() else None
-                u = np.zeros(sl.cap)
-                mode = np.empty(m, dtype=object)
-                d_typ = sl.type[d_slots]
-                prescribed = np.zeros(m, dtype=bool)
-                present = np.unique(d_typ)
-                later = present[self.feedback[present]]   # laws reading a_1: after the realised accelerations
-                for ti in present[~self.feedback[present]]:
-                    t_ = self.types[ti]
-                    sel = np.flatnonzero(d_typ == ti)
-                    if t_.law is None:   # the prescribed lead
-                        prescribed[sel] = True
-                        mode[sel] = "prescribed"
-                        continue
-                    self._drive_capped(k, t_, ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u, mode, missing)
-                if self.new:   # history of a new delay-line column
-                    held = (self._hold_of_feedback(k, later, d_typ, d_slots, d_ids, v, vd, h, v_ahead)
-                            if later.size else {})
-                    for j in self.new:
-                        sl.delay.buffer[:, j] = held.get(j, u[j]) if self.types[sl.type[j]].history == "hold" else 0.0
-                # the realised accelerations over [t_k, t_k+1): known before the commands (every delay >= 1 step)
-                a = saturate(sl.delay.upcoming()[d_slots], sl.a_min[d_slots], sl.a_max[d_slots])
-                if prescribed.any():
-                    k_local = k - sl.k_dep[d_slots[prescribed]]
-                    a[prescribed] = self.lead_accel[k_local]
-                v_free = vd + a * dt
-                v_next = np.where(v_free < 0.0, 0.0, v_free)
-                a_real = np.where(v_free < 0.0, -vd / dt, a)
-                if later.size:
-                    a1 = self._leader_accel(drv, n, j_ahead, has, lids, a_real)
-                    for ti in later:
-                        sel = np.flatnonzero(d_typ == ti)
-                        self._drive_capped(k, self.types[ti], ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u,
-                                           mode, missing, a1=a1)
-                sl.delay.push(u)
-                if prescribed.any():
-                    u[d_slots[prescribed]] = a[prescribed]
+                step = self._drive_step(k, ids, slots, v, drv, missing) if drv.size else None
                 if self.record:
                     listed = np.arange(n) if self.record_all else drv
-                    pos = sl.s0[slots] + odo - sl.odo0[slots]
-                    u_all = np.full(n, np.nan)
-                    a_all = np.full(n, np.nan)
-                    h_all = np.full(n, np.nan)
-                    u_all[drv], a_all[drv], h_all[drv] = u[d_slots], a_real, h
-                    h_all[drv[h >= LOOKAHEAD]] = np.nan
-                    mode_all = np.array(["sumo"] * n, dtype=object)
-                    mode_all[drv] = mode
-                    lane_all = np.full(n, "", dtype=object)
-                    lane_all[drv] = lanes
-                    und = listed[~sl.driven[slots][listed]]
-                    if und.size:
-                        lane_all[und] = list(map(fn.get_lane, [ids[i] for i in und]))
-                    rec["time"].append(np.full(listed.size, t))
-                    rec["id"].append(np.array(ids, dtype=object)[listed])
-                    rec["role"].append(self.roles[typ[listed]])
-                    rec["vtype"].append(np.array([self.vtype_of[ids[i]] for i in listed], dtype=object))
-                    for key, arr in (("position", pos), ("speed", v), ("accel_cmd", u_all), ("accel", a_all),
-                                     ("headway", h_all), ("energy", sl.w[slots]), ("mode", mode_all),
-                                     ("lane", lane_all)):
-                        rec[key].append(arr[listed])
-                    rec["edge"].append(np.array(list(map(self.edge_of.__getitem__, lane_all[listed])), dtype=object))
-                hit = np.flatnonzero(h <= 0.0)
+                    if listed.size:
+                        self._record(rec, t, ids, slots, v, odo, drv, listed, step)
+                hit = np.flatnonzero(step.h <= 0.0) if step is not None else ()
                 sumo_hits = fn.colliding()
-                if hit.size or sumo_hits:
+                if len(hit) or sumo_hits:
                     for i in hit:
                         res.collisions.append(collision_record(
-                            k, dt, d_ids[i], leaders[i][0], h[i], t0=t_begin))
+                            k, dt, step.d_ids[i], step.leaders[i], step.h[i], t0=t_begin))
                     for vid in sumo_hits:
                         if vid not in {c["vehicle"] for c in res.collisions}:
                             res.collisions.append(collision_record(k, dt, vid, "", None, t0=t_begin))
@@ -651,8 +708,8 @@ class OpenLoop:
                     if step_times is not None:
                         step_times[k] = _time.perf_counter() - tick
                     break
-                sl.v_cmd[d_slots] = v_next
-                deque(map(fn.set_speed, d_ids, v_next.tolist()), maxlen=0)
+                if step is not None:
+                    self._send(step)
                 # time in the network over the coming step, distance: from the odometers at the end
                 tick2 = _time.perf_counter()
                 api.simulationStep()

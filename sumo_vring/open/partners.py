@@ -37,17 +37,18 @@ class RoadBehind:
     """Road distances behind a vehicle, over the network's edges (see the module docstring).
 
     ``api`` is the running libsumo (or traci); per step the caller calls :meth:`new_step`; lane positions,
-    edges and edge vehicle lists are then asked of SUMO at most once per vehicle (edge) and step."""
+    edges and edge vehicle lists are then asked of SUMO at most once per vehicle (edge) and step;
+    ``positions()``: the step's lane positions the caller already read (shared, filled here too)."""
 
-    def __init__(self, api: Any, fn: Any):
-        self.api, self.fn = api, fn
+    def __init__(self, api: Any, fn: Any, positions: Callable[[], dict[str, float]] | None = None):
+        self.api, self.fn, self.shared = api, fn, positions
         self._pred: dict[str, set[str]] | None = None
         self._length: dict[str, float] = {}
         self._upstream: dict[tuple[str, float], dict[str, float]] = {}
         self.new_step()
 
     def new_step(self) -> None:
-        self._pos: dict[str, float] = {}
+        self._pos: dict[str, float] = self.shared() if self.shared is not None else {}
         self._road: dict[str, str] = {}
         self._on_edge: dict[str, tuple[str, ...]] = {}
         self._rears: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
@@ -133,7 +134,10 @@ class RoadBehind:
         got = self._rears.get(edge)
         if got is None:
             on = self.vehicles_on(edge)
-            got = self._rears[edge] = (on, np.fromiter((self.position(x) - length(x) for x in on), float, len(on)))
+            pos = list(map(self._pos.get, on))
+            for i in [i for i, p in enumerate(pos) if p is None]:   # not read yet this step
+                pos[i] = self.position(on[i])
+            got = self._rears[edge] = (on, np.array(pos, dtype=float) - np.fromiter(map(length, on), float, len(on)))
         return got
 
     def behind(self, cav: str, limit: float, length: Callable[[str], float],

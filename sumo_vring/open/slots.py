@@ -22,13 +22,14 @@ class Slots:
         self._grow(capacity)
 
     FLOATS = ("min_gap", "length", "w", "s0", "odo0", "odo_last", "t_dep", "v_prev", "v_cmd", "a_min", "a_max",
-              "h_prev", "dv_prev", "h_off")
+              "h_prev", "dv_prev", "h_off", "sent")
     INTS = ("type", "k_dep")
 
     def _grow(self, cap: int) -> None:
         old = self.cap
         new = {k: np.zeros(cap) for k in self.FLOATS} | {k: np.full(cap, -1, dtype=int) for k in self.INTS}
         new["driven"] = np.zeros(cap, dtype=bool)
+        new["vtype"] = np.full(cap, "", dtype=object)
         for k, a in self.arrays.items():
             new[k][:old] = a
         self.arrays = new
@@ -62,3 +63,14 @@ class EdgeOf(dict):
     def __missing__(self, lane: str) -> str:
         edge = self[lane] = self.api.lane.getEdgeID(lane)
         return edge
+
+
+class Lengths(dict):
+    """vehicle id -> its length [m]: the loop's for the vehicles in the network, SUMO's for any other (not kept)."""
+
+    def __init__(self, api: Any):
+        super().__init__()
+        self.api = api
+
+    def __missing__(self, vid: str) -> float:
+        return self.api.vehicle.getLength(vid)
