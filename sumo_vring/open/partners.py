@@ -38,10 +38,12 @@ class RoadBehind:
 
     ``api`` is the running libsumo (or traci); per step the caller calls :meth:`new_step`; lane positions,
     edges and edge vehicle lists are then asked of SUMO at most once per vehicle (edge) and step;
-    ``positions()``: the step's lane positions the caller already read (shared, filled here too)."""
+    ``positions()``: the step's lane positions the caller already read (shared, filled here too); ``lanes()``
+    the step's lanes it read, whose edges (``edge_of[lane]``, as getRoadID answers) replace getRoadID."""
 
-    def __init__(self, api: Any, fn: Any, positions: Callable[[], dict[str, float]] | None = None):
-        self.api, self.fn, self.shared = api, fn, positions
+    def __init__(self, api: Any, fn: Any, positions: Callable[[], dict[str, float]] | None = None,
+                 lanes: Callable[[], dict[str, str]] | None = None, edge_of: Any = None):
+        self.api, self.fn, self.shared, self.lanes, self.edge_of = api, fn, positions, lanes, edge_of
         self._pred: dict[str, set[str]] | None = None
         self._length: dict[str, float] = {}
         self._upstream: dict[tuple[str, float], dict[str, float]] = {}
@@ -49,6 +51,7 @@ class RoadBehind:
 
     def new_step(self) -> None:
         self._pos: dict[str, float] = self.shared() if self.shared is not None else {}
+        self._lane: dict[str, str] = self.lanes() if self.lanes is not None else {}
         self._road: dict[str, str] = {}
         self._on_edge: dict[str, tuple[str, ...]] = {}
         self._rears: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
@@ -107,7 +110,8 @@ class RoadBehind:
     def road(self, vid: str) -> str:
         r = self._road.get(vid)
         if r is None:
-            r = self._road[vid] = self.fn.get_road(vid)
+            lane = self._lane.get(vid)
+            r = self._road[vid] = self.edge_of[lane] if lane is not None else self.fn.get_road(vid)
         return r
 
     def vehicles_on(self, edge: str) -> tuple[str, ...]:
