@@ -10,10 +10,12 @@ SUMO is stepped exactly ``sc.n_steps`` times; snapshot k is the state after its 
    speed bounds our command), lane-change mode 0 with ``lane_change = "off"`` (else SUMO's), and a column of the
    one delay line whose history is zero command (``history = "zero"``) or its first command
    (``history = "hold"``);
-3. every present vehicle is read once (speed, odometer); every driven one also its lane, edge and
-   ``getLeader(id, LOOKAHEAD)``: the headway h = gap + minGap (SUMO's gap omits the follower's minGap) and the
-   leader's speed, across lanes and junctions; with no leader within LOOKAHEAD the road is free (h = LOOKAHEAD,
-   v_ahead = v);
+3. every present vehicle is read once (speed, odometer: the totals need no more, and a step with no driven
+   vehicle does nothing else but record the vehicles listed); every driven one also its lane, edge and
+   ``getLeader(id, LOOKAHEAD)`` (answered from the lanes' vehicle lists, bit for bit:
+   :meth:`sumo_vring.engines.adapter.Walks.leaders`): the headway h = gap + minGap (SUMO's gap omits the
+   follower's minGap) and the leader's speed, across lanes and junctions; with no leader within LOOKAHEAD the
+   road is free (h = LOOKAHEAD, v_ahead = v);
    A law reading M > 1 vehicles ahead (ccc, ctc) walks the leader chain (each vehicle's ``getLeader`` once per
    step) while the m-th rear is within LOOKAHEAD of the own front; a missing one counts at the own speed;
    a type with ``headway_transition`` > 0 has its laws read the headway with each jump (cut-in, cut-out)
@@ -27,11 +29,11 @@ SUMO is stepped exactly ``sc.n_steps`` times; snapshot k is the state after its 
 5. each type's law is called once with the arrays of all its vehicles (once per live pattern, and for a law
    with a state once per cohort departed in the same step: its state from ``init_state`` at the departure,
    then ``accel(state=)`` and ``update`` every step as in the closed loop), the commands go through the delay line
-   and ``saturate`` (eq. dyn), and ``setSpeed(v + a dt)`` (SUMO's ballistic update moves the vehicle by
-   dt (v_k + v_{k+1}) / 2, as in the closed mode; its Euler update, the default, by dt v_{k+1}: the
-   configuration's choice); with ``speed_limit = "lane"`` each vehicle's law has the v_max min(law's, lane's,
-   vType's) (:meth:`OpenLoop._drive_capped`); a ``lead`` type follows the ``[lead]`` profile from its
-   departure, without delay or saturation;
+   and ``saturate`` (eq. dyn), and ``setSpeed(v + a dt)`` where it changed (SUMO keeps a speed set; its
+   ballistic update moves the vehicle by dt (v_k + v_{k+1}) / 2, as in the closed mode; its Euler update, the
+   default, by dt v_{k+1}: the configuration's choice); with ``speed_limit = "lane"`` each vehicle's law has
+   the v_max min(law's, lane's, vType's) (:meth:`OpenLoop._drive_capped`); a ``lead`` type follows the
+   ``[lead]`` profile from its departure, without delay or saturation;
    a law with acceleration feedback (acc, ccc, atc with ``gamma`` != 0: u += gamma a_1) is called after the
    others, once the realised accelerations over [t_k, t_k+1) of every driven vehicle are known (every delay
    is at least one step: the delay line's upcoming value, saturated; the prescribed lead's profile; the stop
