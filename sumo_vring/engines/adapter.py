@@ -16,6 +16,9 @@ SUMO's quirks, absorbed here (and nowhere else):
   and (p_x - l_x) - p_f - minGap_f whatever the distance asked, so the same arithmetic answers it bit for bit
   (:meth:`Walks.leaders`; checked on 90 000 pairs of the shipped highway, SUMO 1.28); not with the sublane
   model (``--lateral-resolution``), where the lane's list does not say who is ahead;
+* **a vehicle's lane** (``getLaneID``) is the lane whose ``getLastStepVehicleIDs`` lists it (checked on 126 000
+  vehicles x steps): on a network with fewer lanes than vehicles the lanes' lists answer every vehicle's lane
+  (:meth:`Walks.lanes`);
 * **getFollower's gap** is (p_x - p_f) - l_x - minGap_f in lane positions p (front bumpers) and lengths l:
   the same arithmetic answers it from a lane's vehicle list bit for bit (:func:`follower_gap`);
 * **positions**: SUMO's lane position is the front bumper; ``getDistance`` is an odometer since insertion, so
@@ -116,6 +119,7 @@ class Walks:
 
     def __init__(self, fn: SumoCalls, len_gap: dict[str, tuple[float, float]]):
         self.fn, self.len_gap = fn, len_gap
+        self.all_lanes: tuple[str, ...] = ()   # every lane of the network (the caller sets it once SUMO runs)
         self.new_step({}, {})
 
     def new_step(self, leaders: dict[str, tuple[str, float]], lanes: dict[str, str]) -> None:
@@ -125,6 +129,20 @@ class Walks:
         self.lane_order: dict[str, tuple[tuple[str, ...], dict[str, int]]] = {}
         self.follow_cache: dict[float, dict[str, tuple[str, float]]] = {}   # per lookahead
         self.pos: dict[str, float] = {}   # lane positions read this step [m]
+        self._lane_map: dict[str, str] | None = None
+
+    def lanes(self, ids: list[str]) -> list[str]:
+        """SUMO's ``getLaneID`` of every vehicle ``ids``: from the lanes' vehicle lists when the network has no
+        more lanes than ``ids`` has vehicles or the lists were read this step (one call per lane instead of one
+        per vehicle; a vehicle is in its lane's list), else, and for a vehicle in no list, getLaneID itself."""
+        if self._lane_map is None and (not self.all_lanes or len(self.all_lanes) > len(ids)):
+            return list(map(self.fn.get_lane, ids))
+        if self._lane_map is None:
+            self._lane_map = {x: lane for lane in self.all_lanes for x in self._on(lane)}
+        out = list(map(self._lane_map.get, ids))
+        for i in [i for i, x in enumerate(out) if x is None]:
+            out[i] = self.fn.get_lane(ids[i])
+        return out
 
     def _on(self, lane: str) -> tuple[str, ...]:
         """The lane's vehicles, rear to front (once per lane and step)."""

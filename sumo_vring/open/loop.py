@@ -521,11 +521,11 @@ class OpenLoop:
         d_slots = slots[drv]
         m = drv.size
         capping = bool(self.speed_capped[sl.type[d_slots]].any())
-        lanes = list(map(fn.get_lane, d_ids)) if self.record or capping else []
+        lanes = self.walks.lanes(d_ids) if self.record or capping else []
         if capping:
             self.caps = self._speed_caps(d_ids, lanes)
         # every driven vehicle's leader once (kept for the walks of laws reading several ahead)
-        self.walks.new_step({}, dict(zip(d_ids, lanes)) if self.walks_behind else {})
+        self.walks.lane_of = dict(zip(d_ids, lanes)) if self.walks_behind else {}
         if lanes and self.lane_leaders:
             leaders = self.walks.leaders(d_ids, lanes, sl.min_gap[d_slots], sl.length[d_slots], LOOKAHEAD)
         else:
@@ -597,7 +597,7 @@ class OpenLoop:
             lane_all[drv] = step.lanes
         und = listed[~sl.driven[ls]]
         if und.size:
-            lane_all[und] = list(map(self._fn.get_lane, [ids[i] for i in und]))
+            lane_all[und] = self.walks.lanes([ids[i] for i in und])
         lanes = lane_all[listed]
         rec["time"].append(np.full(listed.size, t))
         rec["id"].append(np.array(ids, dtype=object)[listed])
@@ -665,6 +665,7 @@ class OpenLoop:
         try:
             self._derive_cav_types()
             self.lane_leaders = not lateral_resolution(api)
+            self.walks.all_lanes = tuple(api.lane.getIDList())
             when = "at the first step"
             api.simulationStep()
             when = "during the run"
@@ -691,6 +692,7 @@ class OpenLoop:
                 sl.v_prev[slots] = v
                 sl.odo_last[slots] = odo
                 drv = np.flatnonzero(sl.driven[slots])
+                self.walks.new_step({}, {})
                 step = self._drive_step(k, ids, slots, v, drv, missing) if drv.size else None
                 if self.record:
                     listed = np.arange(n) if self.record_all else drv
