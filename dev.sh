@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up the project's virtual environment (once; again whenever pyproject.toml changes) and then
 #   bash dev.sh run  [run_scenario.py args]   run scenarios (default: fig5-acc and fig5-atc)
-#   bash dev.sh test [pytest args]            run the whole test suite (2 workers; TEST_WORKERS=N to change)
+#   bash dev.sh test [pytest args]            run the whole test suite (2 workers; TEST_WORKERS=N to change;
+#                                             the tests sharing a module fixture run on one worker)
 #   bash dev.sh python ...                    any command in the environment
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -24,7 +25,7 @@ cmd="${1:-run}"
 [ $# -gt 0 ] && shift
 case "$cmd" in
   run)    exec .venv/bin/python run_scenario.py "$@" ;;
-  test)   exec .venv/bin/python -m pytest -q -n "${TEST_WORKERS:-2}" "$@" ;;
+  test)   exec .venv/bin/python -m pytest -q -n "${TEST_WORKERS:-2}" --dist loadgroup "$@" ;;
   python) exec .venv/bin/python "$@" ;;
   *)      echo "dev.sh: unknown command '$cmd': use run, test or python" >&2; exit 2 ;;
 esac

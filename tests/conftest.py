@@ -69,6 +69,12 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "pure: in-process, no SUMO: the fast tier, pytest -m 'not sumo'")
 
 
+def _uses_a_module_fixture(item: pytest.Item) -> bool:
+    """Whether the test uses a module-scoped fixture (an expensive shared run, built once per worker)."""
+    info = getattr(item, "_fixtureinfo", None)
+    return info is not None and any(defs and defs[-1].scope == "module" for defs in info.name2fixturedefs.values())
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     rank = {name: i for i, name in enumerate(SLOW_FIRST)}
     order = {}
@@ -77,6 +83,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         pure = rel in PURE_MODULES and item.get_closest_marker("sumo") is None
         item.add_marker(pytest.mark.pure if pure else pytest.mark.sumo)
         order[item.nodeid] = rank.get(f"{rel}::{item.name}", len(SLOW_FIRST))
+        if _uses_a_module_fixture(item):   # one worker builds it (dev.sh runs xdist with --dist loadgroup)
+            item.add_marker(pytest.mark.xdist_group(rel))
     items.sort(key=lambda item: order[item.nodeid])     # stable: every other test keeps its place
 
 

@@ -267,10 +267,17 @@ def test_a_large_replay_csv_is_read_with_a_bounded_footprint(tmp_path):
     import numpy as np
     path = tmp_path / "big.csv"
     n = 3_000_000
-    t = np.arange(n) * 0.01
-    with path.open("w") as fh:
-        fh.write("time,speed,note\n")
-        np.savetxt(fh, np.column_stack([t, 20.0 + np.sin(t), np.zeros(n)]), fmt="%.2f,%.3f,%d")
+    t = np.round(np.arange(n) * 0.01, 2)
+    speed, note = np.round(20.0 + np.sin(t), 3), np.zeros(n, dtype=np.int64)
+    with path.open("wb") as fh:
+        fh.write(b"time,speed,note\n")
+        try:   # pyarrow (the parquet extra) writes the 3e6 rows in 0.8 s of CPU, np.savetxt in 5.5 s
+            import pyarrow as pa
+            import pyarrow.csv as pacsv
+            pacsv.write_csv(pa.table({"time": t, "speed": speed, "note": note}), fh,
+                            pacsv.WriteOptions(include_header=False))
+        except ImportError:
+            np.savetxt(fh, np.column_stack([t, speed, note]), fmt="%.2f,%.3f,%d")
     size = path.stat().st_size
     assert size > 50e6
     code = ("import resource, sys\n"
