@@ -225,8 +225,8 @@ def open_mode(repeats: int, tmp: Path, duration: float) -> None:
     plain_dir = tmp / "plain-open"
     plain_dir.mkdir(exist_ok=True)
     sc = load_open("highway-onramp-10", [f"duration={duration}"])
-    plain = sumo_command(sc, plain_dir) + ["--end", repr(duration)]
-    plain_fcd = sumo_command(sc, plain_dir, fcd=True) + ["--end", repr(duration)]
+    plain = sumo_command(sc, plain_dir)                      # its --end is the scenario's duration
+    plain_fcd = sumo_command(sc, plain_dir, fcd=True)
     ovm = [PY, RUN, "highway-onramp-10", "--set", f"duration={duration}", "--out", str(out)]
     variants = {
         "plain sumo -c": plain,
