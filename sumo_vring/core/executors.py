@@ -18,6 +18,8 @@ from sumo_vring.core.errors import SweepError
 
 #: how long ``--scheduler`` may take to connect [s]
 SCHEDULER_TIMEOUT = 5.0
+#: how long an interrupted pool's workers get to end on SIGTERM before they are killed [s]
+STOP_GRACE = 2.0
 #: local worker processes allowed per core (``--workers``)
 WORKERS_PER_CORE = 4
 
@@ -49,13 +51,23 @@ def stop_pool(pool: ProcessPoolExecutor) -> None:
     """Interrupted: drop the queued tasks and end the running ones now instead of waiting for them.
 
     The futures are not cancelled from here: Python 3.11's pool manager thread would then mark them
-    broken after they were cancelled and print an InvalidStateError traceback."""
+    broken after they were cancelled and print an InvalidStateError traceback.
+
+    A worker can outlive SIGTERM (seen once, in an interruption that came while the pool was forking: a
+    worker blocked on the task queue's lock that a terminated one held, and the manager thread spinning
+    while it waited for it, so the command never ended): a worker still alive after :data:`STOP_GRACE`
+    seconds is killed (SIGKILL)."""
     processes = list((getattr(pool, "_processes", None) or {}).values())   # shutdown() forgets them
     manager = getattr(pool, "_executor_manager_thread", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         with contextlib.suppress(Exception):
             proc.terminate()
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.join(STOP_GRACE)
+            if proc.is_alive():
+                proc.kill()
     if manager is not None:          # it winds the pool up; left running, it races the exit handlers
         manager.join(timeout=30)
 
