@@ -46,11 +46,11 @@ SUMO_MODULES = ("libsumo", "traci")
 #: fixture (moving such a test away from its module would set the fixture up twice). tests/test_suite_order.py
 #: checks that every entry names a test that exists.
 SLOW_FIRST = (
-    "test_batch_engine.py::test_batch_engine_matches_sumo_at_every_step_and_the_single_run_loop_bitwise"
-    "[mixed-traffic]",                             # ~20 s (84 s before its drivers shared one law call)
     "test_open_highway.py::test_fifteen_minute_mixed_run_with_ten_percent_cavs_has_no_collision",   # ~31 s
     "test_open_highway.py::test_stop_and_go_waves_upstream_of_the_merge_without_cavs",              # ~25 s
     "test_docs.py::test_reproduction_page_is_fresh",                         # ~23 s, on a pool of 2 processes
+    "test_batch_engine.py::test_batch_engine_matches_sumo_at_every_step_and_the_single_run_loop_bitwise"
+    "[mixed-traffic]",                             # ~20 s (84 s before its drivers shared one law call)
     "hostile/test_analysis_cli.py::test_concurrent_charts_into_one_out_never_mix",   # ~15 s, 6 chart processes
 )
 
