@@ -172,13 +172,9 @@ def use_compiled(rows: int) -> bool:
     return rows >= COMPILED_ROWS or kernel.loaded()
 
 
-def _slow_py(x):
-    """Whether ``%.13g`` of x is left to Python (see the module docstring); NaN is not (an empty field)."""
-    a = abs(x)
-    if a != a or a == 0.0:
-        return False
-    if not (a >= _TINY and a < _HUGE):
-        return True
+def _decade_py(a):
+    """(e, y) for a finite a > 0: its decimal exponent e and y = a 10^(12 - e), the 13-digit mantissa scaled
+    into [1e12, 1e13) (log10's estimate of e corrected by one either way)."""
     e = int(math.floor(math.log10(a)))
     y = a * _POW10[12 - e + _P0]
     if y < 1e12:
@@ -187,6 +183,17 @@ def _slow_py(x):
     if y >= 1e13:
         e += 1
         y = a * _POW10[12 - e + _P0]
+    return e, y
+
+
+def _slow_py(x):
+    """Whether ``%.13g`` of x is left to Python (see the module docstring); NaN is not (an empty field)."""
+    a = abs(x)
+    if a != a or a == 0.0:
+        return False
+    if not (a >= _TINY and a < _HUGE):
+        return True
+    e, y = _decade(a)
     return abs(y - math.floor(y) - 0.5) < _TIE
 
 
@@ -208,14 +215,7 @@ def _put_py(x, out, pos):
     if a == 0.0:
         out[pos] = 48
         return pos + 1
-    e = int(math.floor(math.log10(a)))
-    y = a * _POW10[12 - e + _P0]
-    if y < 1e12:
-        e -= 1
-        y = a * _POW10[12 - e + _P0]
-    if y >= 1e13:
-        e += 1
-        y = a * _POW10[12 - e + _P0]
+    e, y = _decade(a)
     m = math.floor(y + 0.5)          # = rint(y): y is not within _TIE of a half
     if m >= 10 ** 12 * 10:
         m = 10 ** 12
@@ -288,15 +288,16 @@ def _rows_py(vals, spec, codes, blob, offs, alt, out):
     return pos
 
 
-_slow, _slow_all, _put, _rows = _slow_py, _slow_all_py, _put_py, _rows_py
+_decade, _slow, _slow_all, _put, _rows = _decade_py, _slow_py, _slow_all_py, _put_py, _rows_py
 _jitted = False
 
 
 def _compile() -> None:
-    global _slow, _slow_all, _put, _rows, _jitted
+    global _decade, _slow, _slow_all, _put, _rows, _jitted
     if not _jitted:
         import numba
         inline = numba.njit(cache=True, inline="always", error_model="numpy")
+        _decade = inline(_decade_py)          # before the functions that call it are compiled
         _slow, _put = inline(_slow_py), inline(_put_py)
         _slow_all = numba.njit(cache=True, error_model="numpy")(_slow_all_py)
         _rows = numba.njit(cache=True, error_model="numpy")(_rows_py)

@@ -164,7 +164,7 @@ class OpenLoop:
         self.conn_k: dict[str, int] = {}          # per vehicle with connected terms: the last step counted
         self.conn_time: dict[str, float] = {}     # ... and its time with them in the network [s]
         self.lane_leaders = True   # leaders from the lanes' lists (adapter: Walks.leaders); set at start
-        self.partners = Partners(RoadBehind(api, self._fn, lambda: self.walks.pos, lambda: self.walks.lane_of,
+        self.partners = Partners(RoadBehind(api, self._fn, lambda vid: self.walks.position(vid), lambda: self.walks.lane_of,
                                             self.edge_of), self._lane_walk, self._is_cav, lambda: self.index,
                                  self.lengths.__getitem__)
 

@@ -33,21 +33,21 @@ import numpy as np
 class RoadBehind:
     """Road distances behind a vehicle, over the network's edges (see the module docstring).
 
-    ``api`` is the running libsumo (or traci); per step the caller calls :meth:`new_step`; lane positions,
-    edges and edge vehicle lists are then asked of SUMO at most once per vehicle (edge) and step;
-    ``positions()``: the step's lane positions the caller already read (shared, filled here too); ``lanes()``
-    the step's lanes it read, whose edges (``edge_of[lane]``, as getRoadID answers) replace getRoadID."""
+    ``api`` is the running libsumo (or traci); per step the caller calls :meth:`new_step`; edges and edge
+    vehicle lists are then asked of SUMO at most once per vehicle (edge) and step; ``position(vid)`` is the
+    caller's lane position of the step, read once per vehicle and step (the adapter's ``Walks.position``,
+    shared with the leader and follower walks); ``lanes()`` the step's lanes it read, whose edges
+    (``edge_of[lane]``, as getRoadID answers) replace getRoadID."""
 
-    def __init__(self, api: Any, fn: Any, positions: Callable[[], dict[str, float]] | None = None,
+    def __init__(self, api: Any, fn: Any, position: Callable[[str], float],
                  lanes: Callable[[], dict[str, str]] | None = None, edge_of: Any = None):
-        self.api, self.fn, self.shared, self.lanes, self.edge_of = api, fn, positions, lanes, edge_of
+        self.api, self.fn, self.position, self.lanes, self.edge_of = api, fn, position, lanes, edge_of
         self._pred: dict[str, set[str]] | None = None
         self._length: dict[str, float] = {}
         self._upstream: dict[tuple[str, float], dict[str, float]] = {}
         self.new_step()
 
     def new_step(self) -> None:
-        self._pos: dict[str, float] = self.shared() if self.shared is not None else {}
         self._lane: dict[str, str] = self.lanes() if self.lanes is not None else {}
         self._road: dict[str, str] = {}
         self._on_edge: dict[str, tuple[str, ...]] = {}
@@ -98,12 +98,6 @@ class RoadBehind:
         self._upstream[key] = out
         return out
 
-    def position(self, vid: str) -> float:
-        p = self._pos.get(vid)
-        if p is None:
-            p = self._pos[vid] = self.fn.lane_position(vid)
-        return p
-
     def road(self, vid: str) -> str:
         r = self._road.get(vid)
         if r is None:
@@ -135,9 +129,7 @@ class RoadBehind:
         got = self._rears.get(edge)
         if got is None:
             on = self.vehicles_on(edge)
-            pos = list(map(self._pos.get, on))
-            for i in [i for i, p in enumerate(pos) if p is None]:   # not read yet this step
-                pos[i] = self.position(on[i])
+            pos = list(map(self.position, on))
             got = self._rears[edge] = (on, np.array(pos, dtype=float) - np.fromiter(map(length, on), float, len(on)))
         return got
 
