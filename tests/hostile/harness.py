@@ -14,6 +14,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import forkserver  # noqa: E402  (tests/forkserver.py)
+
 ROOT = Path(__file__).resolve().parents[2]
 COMMANDS = {
     "run": [str(ROOT / "run_scenario.py")],
@@ -54,9 +57,17 @@ def command(cli: str, *args: str) -> list[str]:
     return [sys.executable, *COMMANDS[cli], *map(str, args)]
 
 
-def run(cli: str, *args: str, cwd: Path, timeout: float = 1800, env: dict | None = None) -> Result:
-    proc = subprocess.run(command(cli, *args), cwd=cwd, capture_output=True, text=True, timeout=timeout,
-                          env={**os.environ, **(env or {})}, stdin=subprocess.DEVNULL)
+def run(cli: str, *args: str, cwd: Path, timeout: float = 1800, env: dict | None = None,
+        fresh: bool = False) -> Result:
+    """``cli args`` in a process of its own, stdin /dev/null, its output captured: forked from the warm
+    interpreter of :mod:`forkserver` (the same process a user starts, without its 0.3 s of imports), or with
+    ``fresh`` (or ``SUMO_VRING_TEST_FORK=0``) a new interpreter."""
+    full_env = {**os.environ, **(env or {})}
+    if fresh or not forkserver.enabled():
+        proc = subprocess.run(command(cli, *args), cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                              env=full_env, stdin=subprocess.DEVNULL)
+    else:
+        proc = forkserver.run([*COMMANDS[cli], *map(str, args)], cwd=cwd, env=full_env, timeout=timeout)
     return Result(proc.returncode, proc.stdout, proc.stderr)
 
 
@@ -124,7 +135,7 @@ def cpu_seconds(pid: int) -> float:
 def startup_cpu(cli: str, cwd: Path) -> float:
     """CPU seconds a start-up of ``cli`` costs (a refused flag: imports, parsing, the one line)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    run(cli, "--no-such-flag", cwd=cwd, timeout=HANG)
+    run(cli, "--no-such-flag", cwd=cwd, timeout=HANG, fresh=True)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
