@@ -71,7 +71,8 @@ class Samples:
 
     def main_road(self) -> "Samples":
         """Only the vehicles that were on up (the ramp's positions count from the ramp's start)."""
-        return self.select(np.isin(self.vid, np.unique(self.vid[self.edge == "up"])))
+        up = set(self.vid[self.edge == "up"].tolist())      # (np.isin on object ids compares pair by pair)
+        return self.select(np.fromiter((v in up for v in self.vid.tolist()), dtype=bool, count=self.vid.size))
 
     def on_up(self) -> "Samples":
         return self.select(self.edge == "up")

@@ -1,5 +1,7 @@
-"""Shared checks of the hostile-input tests: run a CLI in a subprocess as a user would, and assert that bad
-input is one line naming the field, exit 2, no traceback, and the disk byte-identical before and after."""
+"""Shared checks of the hostile-input tests: run a CLI in a process of its own as a user would (forked from a
+warm interpreter, tests/forkserver.py; a fresh interpreter where a test measures the start-up or sends a
+signal), and assert that bad input is one line naming the field, exit 2, no traceback, and the disk
+byte-identical before and after."""
 
 from __future__ import annotations
 
