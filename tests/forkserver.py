@@ -32,8 +32,8 @@ from pathlib import Path
 #: the modules the commands import anyway (not their ``__main__`` modules, which the child runs): imported once
 #: in the server, before any fork
 WARM = ("numpy", "sumo_vring.core.interrupts", "sumo_vring.core.cli_common", "sumo_vring.cli",
-        "sumo_vring.sweep.cli", "sumo_vring.analysis.laws", "sumo_vring.analysis.stability", "sumo_vring.study.cli", "sumo_vring.energy_study",
-        "sumo_vring.compare", "sumo_vring.identify")
+        "sumo_vring.sweep.cli", "sumo_vring.analysis.laws", "sumo_vring.analysis.stability",
+        "sumo_vring.study.cli", "sumo_vring.energy_study", "sumo_vring.compare", "sumo_vring.identify")
 
 
 def enabled() -> bool:
@@ -46,14 +46,15 @@ def _child(req: dict) -> None:
     """In the forked child: become the command's process and run it; never returns."""
     code = 1
     try:
-        os.chdir(req["cwd"])
-        os.environ.clear()
-        os.environ.update(req["env"])
-        for fd, path, mode in ((0, os.devnull, os.O_RDONLY), (1, req["out"], os.O_WRONLY), (2, req["err"], os.O_WRONLY)):
+        for fd, path, mode in ((0, os.devnull, os.O_RDONLY), (1, req["out"], os.O_WRONLY),
+                               (2, req["err"], os.O_WRONLY)):   # first: nothing may reach the server's pipe
             new = os.open(path, mode)
             os.dup2(new, fd)
             os.close(new)
         sys.stdin = open(0, closefd=False)   # the server's reader may hold read-ahead of its own pipe
+        os.chdir(req["cwd"])
+        os.environ.clear()
+        os.environ.update(req["env"])
         argv = req["argv"]
         import runpy
         from sumo_vring.core import interrupts
