@@ -7,6 +7,9 @@ analysis package.
   T_B = beta_B s / D, D = s^2 e^{s sigma} + (alpha + beta + beta_B) s + alpha kappa, G = T_F T_H^M /
   (1 - T_B T_H^N) -- with kappa_H and kappa the slopes of the range policies' closed forms at h*(v*), and
   evaluated on a dense frequency grid.
+* The objective's second criterion, the growth per period g = mean over the speeds of ln sup |G|: the chosen
+  design's g equals that of the closed form's supremum on the dense grid (to 1e-3), and the objective ranks the
+  count of string-stable speeds first, then g (not the worst speed).
 * Capacity: the CAV's equilibrium headway h*(v) of its policy's closed form is <= the human's quadratic
   h_H(v) = h_go - (h_go - h_st) sqrt(1 - v / v_max) at every speed of a fine grid.
 * The command: its [[types]] table is valid TOML that the scenario accepts as written (pasted, or as --set),
@@ -26,7 +29,7 @@ import pytest
 
 from sumo_vring.design import design, humans
 from sumo_vring.design.model import followers, load, probe_speeds
-from sumo_vring.design.search import OMEGA_MAX, OMEGA_MIN
+from sumo_vring.design.search import OMEGA_MAX, OMEGA_MIN, growth, score
 
 ROOT = Path(__file__).resolve().parents[1]
 #: motorway speeds at which the shipped humans are near their string-stability boundary (|T_H| ~ 1)
@@ -122,6 +125,40 @@ def test_a_jam_speed_is_reported_not_string_stable(shipped):
     assert slow.humans_gain == pytest.approx(np.max(np.abs(
         (BETA_H * 1j * omega + ALPHA_H * human_slope(5.0)) / ((1j * omega) ** 2 * np.exp(1j * omega * TAU)
          + (ALPHA_H + BETA_H) * 1j * omega + ALPHA_H * human_slope(5.0)))) ** 10, rel=1e-3)
+
+
+JAM_SPEEDS = (5.0, 12.0, 28.0)
+
+
+@pytest.fixture(scope="module")
+def jammed(shipped):
+    _, hs = shipped
+    return design(hs, JAM_SPEEDS, sigma=0.6, m=9, v_max=V_MAX, do_refine=False)
+
+
+def test_the_growth_per_period_is_the_mean_log_gain_of_the_closed_form(jammed):
+    """g = (1/K) sum_k ln sup |G(i omega; v_k)| with the closed-form |G| on a dense grid: the supremum is refined
+    upwards by < 1e-3 of a gain >= 0.85, so ln differs by < 1.2e-3 at each speed."""
+    omega = np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 4000), np.linspace(0.1, OMEGA_MAX, 20000)])
+    sups = [period_gain(jammed.candidate, 0.6, 9, v, omega).max() for v in JAM_SPEEDS]
+    expected = sum(math.log(g) for g in sups) / len(sups)
+    assert jammed.growth == pytest.approx(expected, abs=1.2e-3)
+    assert expected > 0.0                       # the jam speeds amplify: waves grow on average per period
+    # the CAV lowers it below the humans-only traffic's: sup |T_H|^10 at each speed
+    hum = [r.humans_gain for r in jammed.results]
+    assert jammed.growth < sum(math.log(g) for g in hum) / len(hum)
+
+
+def test_the_objective_counts_stable_speeds_first_then_the_growth_not_the_worst_speed():
+    worse_worst = [[0.9], [1.2], [2.5]]          # worst 2.5, mean ln 0.3310
+    better_worst = [[0.9], [1.8], [1.8]]         # worst 1.8, mean ln 0.3568
+    assert growth(worse_worst) == pytest.approx((math.log(0.9) + math.log(1.2) + math.log(2.5)) / 3, abs=1e-12)
+    assert score(worse_worst) > score(better_worst)
+    # one more string-stable speed wins whatever the growth
+    assert score([[0.99], [3.0], [3.0]]) > score([[1.01], [1.1], [1.1]])
+    # several human vTypes: the worst at each speed; weights: the speeds' time shares
+    assert growth([[0.5, 2.0], [1.0, 1.0]]) == pytest.approx(math.log(2.0) / 2, abs=1e-12)
+    assert growth([[2.0], [1.0]], weights=[3, 1]) == pytest.approx(0.75 * math.log(2.0), abs=1e-12)
 
 
 def _run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:

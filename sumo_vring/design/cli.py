@@ -123,8 +123,14 @@ def types_toml(entry: dict[str, Any], objective: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def set_flags(entry: dict[str, Any]) -> str:
+def set_flags(entry: dict[str, Any], sc=None) -> str:
+    """The entry as ``--set`` flags on the scenario. --set cannot remove a key, so an ACC design on a scenario
+    whose CAV reads a vehicle behind (an ATC entry) is given as that ATC with beta_B = 0: the same law (T_B = 0
+    in eq. ATC_TF_general, eq. ATC_H2TTF becomes eq. ACC_H2TTF)."""
     vt = entry["vtype"]
+    cav = sc.cav_type() if sc is not None else None
+    if entry["law"] == "acc" and cav is not None and cav.law is not None and cav.law.n_connected:
+        entry = {**entry, "law": "atc", "beta_b": 0.0}
     flags = [f"--set {vt}.{k}={_toml_value(v)}" for k, v in entry.items()
              if k not in ("vtype", "ids", "role", "connected") and k not in KEPT_KEYS]
     if "connected" in entry:
@@ -135,11 +141,20 @@ def set_flags(entry: dict[str, Any]) -> str:
 def objective_text(m: int, p: float, speeds_how: str, humans: Sequence[model.Human]) -> str:
     return (f"objective: the margin m(v*) = 1 - sup |G(i omega)|, omega in [{search.OMEGA_MIN:g}, "
             f"{search.OMEGA_MAX:.3g}] rad/s, at each speed v* and human vType; maximise first the number of speeds "
-            f"with m > 0 (string stable), then the worst m;\n"
+            f"with m > 0 (string stable), then minimise the growth per period g = mean over the speeds of "
+            f"ln sup |G| (the worst vType; each speed an equal share of the driving time): a wave crossing K "
+            f"periods grows at most by exp(K g);\n"
             f"  G = head-to-tail of one period of the traffic at CAV share {p:g}: the CAV and the M = {m} humans "
             f"behind it (G = T_F T_H^M / (1 - T_B T_H^N));\n"
             f"  subject to plant stability at every speed and h_CAV(v) <= h_H(v) at every v (capacity);\n"
             f"  humans: {', '.join(f'{h.vtype} ({h.source})' for h in humans)}; speeds: {speeds_how}")
+
+
+def _humans_gains(d: search.Design, base: dict) -> list[list[float]]:
+    """sup |T_H|^(M+1) as [speeds, human vTypes], in the design's order."""
+    n = len({r.vtype for r in d.results})
+    flat = [base[(r.speed, r.vtype)] for r in d.results]
+    return [flat[i:i + n] for i in range(0, len(flat), n)]
 
 
 def report(d: search.Design, base: dict, speeds_how: str) -> str:
@@ -151,6 +166,9 @@ def report(d: search.Design, base: dict, speeds_how: str) -> str:
              f"{'' if d.string_stable else ' (NOT at every speed)'}; worst margin {d.margin:+.4f} (at v* = "
              f"{d.worst.speed:g} m/s, {d.worst.vtype}); "
              f"plant stable: {d.plant_stable}; capacity slack min(h_H - h_CAV) = {d.capacity_slack:.3f} m",
+             f"growth per period g = {d.growth:+.4f} (a wave crossing 10 periods: x {math.exp(10 * d.growth):.3g}); "
+             f"humans only: {search.growth(_humans_gains(d, base)):+.4f} "
+             f"(x {math.exp(10 * search.growth(_humans_gains(d, base))):.3g})",
              "| v* [m/s] | human vType | head-to-tail sup|G| | omega_peak [rad/s] | (ln G)''(0) [s^2] | "
              "rightmost Re s [1/s] | humans only sup|T_H|^(M+1) |",
              "|---|---|---|---|---|---|---|"]
@@ -192,7 +210,7 @@ def _body(args: argparse.Namespace) -> int:
     print(report(d, base, how))
     print()
     print(text, end="")
-    print(f"# or: {set_flags(entry)}")
+    print(f"# or: {set_flags(entry, sc)}")
     if out is not None:
         atomic_write(out, lambda fh: fh.write(text))
         print(f"-> {out}")

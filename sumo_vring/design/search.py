@@ -1,5 +1,5 @@
-"""The design search: which CAV (range policy, gains, connected vehicle) gives the mixed traffic the largest
-string-stability margin at the speeds that occur, without removing capacity.
+"""The design search: which CAV (range policy, gains, connected vehicle) makes the mixed traffic string stable at
+the most of the speeds that occur, and then lets waves grow the least per period, without removing capacity.
 
 The traffic at CAV share p is modelled as a repeated period: a CAV followed by M = round((1 - p) / p) humans.
 The CAV (ATC, eq. ATC; ACC when beta_B = 0) reads the vehicle ahead and the N-th human behind it (N <= M), so
@@ -13,14 +13,17 @@ stable when |G(i omega)| < 1 (eq. string_stability), since the periods repeat. T
     m(v*) = 1 - sup |G(i omega)| over omega in [omega_min, omega_max]
 
 (positive: every wave in that band decays over a period; the omega -> 0 limit, where |G| -> 1 for any design,
-is the separate condition (ln G)''(0) > 0). The speeds v* are the ones that occur (e.g. the deciles of the
-humans' recorded speeds, each standing for the same share of the driving time). The design maximises, in this
-order,
+is the separate condition (ln G)''(0) > 0). The speeds v*_k are the ones that occur (e.g. the deciles of the
+humans' recorded speeds, each standing for the same share w_k of the driving time). The design maximises, in
+this order,
 
 1. the number of those speeds (and human vTypes) at which the mixed traffic is string stable, m(v*) > 0: the
    share of the driving time in which waves decay;
-2. the worst margin min m(v*) over all of them (where no design is string stable, e.g. in a jam, the least
-   amplification);
+2. minus the **growth per period** g = sum_k w_k ln sup |G(i omega; v*_k)| (:func:`growth`; the worst human
+   vType at each speed): a wave that crosses K periods of the road, of which the share w_k runs at v*_k, is
+   amplified by at most exp(K g), since the periods' head-to-tail functions multiply along the chain (the
+   heterogeneous chain's product after eq. HV_H2TTF). Where no design is string stable (a jam) this ranks a
+   design by the amplification it leaves over the whole road, not by its worst speed alone;
 
 subject to
 
@@ -32,7 +35,8 @@ longest the capacity bound allows (a longer h_go is a flatter slope, kappa = V'(
 the gains alpha, beta, beta_B, gamma (acceleration feedback); the connected vehicle N. sigma is the CAV's own
 delay (the scenario's), not a design choice. A coarse grid is screened on a coarse frequency grid, the best
 candidates are checked exactly (:func:`sumo_vring.analysis.stability.analyse_chain`: roots and the refined
-supremum), and the best plant-stable one is refined locally (bounded Powell) on the gains.
+supremum), and the best of them by the exact score among the plant-stable ones is refined locally (bounded
+Powell) on the gains.
 """
 
 from __future__ import annotations
@@ -61,7 +65,8 @@ BETA_BS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 GAMMAS = (0.0, 0.2, 0.4, 0.6)
 #: bounds of the local refinement (alpha, beta, beta_B, gamma) [1/s, 1/s, 1/s, s]
 BOUNDS = ((0.05, 1.2), (0.0, 2.0), (0.0, 1.2), (0.0, 0.6))
-#: candidates of the screening checked exactly, best first, until a plant-stable one is found
+#: candidates of the screening checked exactly (the coarse grid can miss a narrow peak of |G|): the best of them
+#: by the exact :func:`score` among the plant-stable ones is the design
 VERIFY = 12
 #: speeds [m/s] on which the capacity bound is checked: 0..v_max
 CAPACITY_POINTS = 601
@@ -130,7 +135,18 @@ class Design:
 
     @property
     def score(self) -> tuple[int, float]:
-        return score([r.margin for r in self.results])
+        """:func:`score`, the count being :attr:`stable_count` (the exact check: also (ln G)''(0) > 0 and plant
+        stability)."""
+        return self.stable_count, score(self.gains())[1]
+
+    def gains(self) -> np.ndarray:
+        """sup |G| as [speeds, human vTypes] (the results are speed-major)."""
+        return np.array([r.gain for r in self.results]).reshape(-1, len({r.vtype for r in self.results}))
+
+    @property
+    def growth(self) -> float:
+        """:func:`growth` of this design at its speeds."""
+        return growth(self.gains())
 
     @property
     def stable_count(self) -> int:
@@ -151,10 +167,22 @@ class Design:
         return self.plant_stable and all(r.margin > 0 and r.low_frequency > 0 for r in self.results)
 
 
-def score(margins) -> tuple[int, float]:
-    """(number of speeds with margin > 0, worst margin): the design's objective, compared lexicographically."""
-    m = np.asarray(margins, dtype=float)
-    return int(np.sum(m > 0.0)), float(np.min(m))
+def growth(gains, weights=None) -> float:
+    """The growth per period g = sum_k w_k ln max_h sup |G(i omega; v*_k, h)|: ``gains`` as [speeds, human
+    vTypes] (the worst vType at each speed), ``weights`` the speeds' time shares w_k (default equal: the design's
+    speeds are quantiles of the driving time). exp(g) is the mean amplification per period of a wave crossing
+    the road (eq. ATC_H2TTF per period, multiplied along the chain as after eq. HV_H2TTF)."""
+    g = np.atleast_2d(np.asarray(gains, dtype=float))
+    w = np.full(g.shape[0], 1.0 / g.shape[0]) if weights is None else np.asarray(weights, dtype=float) / np.sum(weights)
+    with np.errstate(divide="ignore"):
+        return float(np.sum(w * np.log(np.max(g, axis=1))))
+
+
+def score(gains) -> tuple[int, float]:
+    """(number of speeds and human vTypes with sup |G| < 1, -:func:`growth`): the design's objective, compared
+    lexicographically (larger is better). ``gains``: sup |G| as [speeds, human vTypes]."""
+    g = np.atleast_2d(np.asarray(gains, dtype=float))
+    return int(np.sum(g < 1.0)), -growth(g)
 
 
 def capacity_slack(policy: RangePolicy, humans: Sequence[Human]) -> float:
@@ -217,16 +245,16 @@ def screen(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
     for shape, h_st, h_go in policies(humans, v_max):
         policy = RangePolicy(h_st=h_st, h_go=h_go, v_max=v_max, shape=shape)
         for n in behinds:
-            margins = []
+            sups = []
             for v in speeds:
                 ego = expand(_ego_link(atc_cls, policy, sigma, gains, v))
                 for h in humans:
                     g = np.abs(head_to_tail(_period(ego, linearise(h.law, v), m, n), s[None, :]))
-                    margins.append(1.0 - np.nanmax(np.where(np.isfinite(g), g, np.inf), axis=-1))
-            margins = np.array(margins).T          # [candidates, speeds x humans]
+                    sups.append(np.nanmax(np.where(np.isfinite(g), g, np.inf), axis=-1))
+            sups = np.array(sups).T.reshape(len(grid), len(speeds), len(humans))
             for k, row in enumerate(grid):
                 cand = Candidate(shape, h_st, h_go, v_max, *map(float, row), n if row[2] > 0 else 0)
-                scored.append((score(margins[k]), cand))
+                scored.append((score(sups[k]), cand))
     scored.sort(key=lambda x: (-x[0][0], -x[0][1]))
     unique, seen = [], set()
     for sc, c in scored:             # beta_B = 0 makes N irrelevant: one ACC per (policy, gains)
@@ -262,17 +290,17 @@ def evaluate(c: Candidate, humans: Sequence[Human], speeds: Sequence[float], sig
 
 
 def _fine_score(c: Candidate, humans, speeds, sigma: float, m: int) -> float:
-    """:func:`score` on the fine frequency grid as one number: count + 0.5 tanh(worst) (the count first)."""
+    """:func:`score` on the fine frequency grid as one number: count - 0.5 tanh(growth) (the count first)."""
     law = c.law(sigma)
     s = 1j * _FINE
-    margins = []
+    sups = []
     for v in speeds:
         ego = linearise(law, v)
         for h in humans:
             g = np.abs(head_to_tail(_period(ego, linearise(h.law, v), m, c.behind), s))
-            margins.append(1.0 - float(np.max(np.where(np.isfinite(g), g, np.inf))))
-    count, worst = score(margins)
-    return count + 0.5 * float(np.tanh(worst))
+            sups.append(float(np.max(np.where(np.isfinite(g), g, np.inf))))
+    count, minus_growth = score(np.reshape(sups, (len(speeds), len(humans))))
+    return count + 0.5 * float(np.tanh(minus_growth))
 
 
 def refine(best: Design, humans, speeds, sigma: float, m: int) -> Design:
@@ -305,12 +333,8 @@ def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
     scored = screen(humans, speeds, sigma, m, v_max, behinds)
     if not scored:
         raise DesignError("no range policy of the design space keeps h_CAV(v) <= h_H(v) at every speed")
-    best = None
-    for _, c in scored[:VERIFY]:
-        d = evaluate(c, humans, speeds, sigma, m)
-        if d.plant_stable:
-            best = d
-            break
+    checked = [d for d in (evaluate(c, humans, speeds, sigma, m) for _, c in scored[:VERIFY]) if d.plant_stable]
+    best = max(checked, key=lambda d: d.score, default=None)
     if best is None:
         raise DesignError(f"none of the {VERIFY} best screened designs is plant stable at every speed: give other "
                           f"--speeds or --sigma")
