@@ -17,14 +17,16 @@ the first must hold the 0 % baseline (its ``penetration = 0`` rows). For every s
   vehicles, collisions;
 * predicted by the design's model (:func:`sumo_vring.design.search.evaluate`, the period of one CAV and
   M = round((1 - p) / p) humans, eq. (ATC_H2TTF)), at the speeds the design linearises at: how many are string
-  stable, the worst head-to-tail gain sup |G| (1 - the design's margin) and its speed, plant stability, and the
+  stable, the growth per period g (:func:`sumo_vring.design.search.growth`, the design's second criterion: the
+  mean over the speeds of ln sup |G|), the worst head-to-tail gain sup |G| (1 - the worst margin) and its speed,
+  plant stability, and the
   capacity slack min(h_H - h_CAV). A connected vehicle further behind than M is taken as the M-th (the period
   model has no vehicle beyond); the table says so.
 
 ``--png``: the frontier against issue 16 §5's targets, one point per setting (mean ± 95 % interval, paired by
 seed): stopped vehicles / baseline (y) against the throughput difference (left panel) and against energy /
 baseline (right panel), the targets dashed (stopped <= 0.5, throughput >= 0, energy <= 0.95), each point's
-label its predicted string-stable speeds.
+label its predicted string-stable speeds and growth per period.
 
 Speeds: ``--speeds``, or the design's own probe (the first study's scenario as ``python -m sumo_vring.design``
 runs it: without the study's ``--set``, its whole duration at 0 % CAVs).
@@ -47,7 +49,8 @@ from sumo_vring.study.store import t_quantile
 
 ROW_HEAD = ("| study folder, setting | CAV policy and gains | N | beta_B | stopped vehicles | Δ stopped (paired) | stopped / baseline | throughput [veh/h] | "
             "Δ throughput | travel time [s] | Δ travel time [s] | energy / baseline | fuel / baseline | live share | "
-            "collisions | predicted: string stable speeds | predicted: worst sup abs(G) (v* [m/s]) | plant stable | "
+            "collisions | predicted: string stable speeds | predicted: growth per period g | "
+            "predicted: worst sup abs(G) (v* [m/s]) | plant stable | "
             "capacity slack [m] |")
 
 
@@ -127,6 +130,14 @@ def settings_of(meta: Mapping[str, Any], rows: Sequence[Mapping[str, str]], p: f
     return out
 
 
+def humans_by_speed(gains: Mapping[tuple[float, str], float]) -> list[list[float]]:
+    """:func:`sumo_vring.design.search.baseline`'s gains as [speeds, human vTypes] (for ``growth``)."""
+    out: dict[float, list[float]] = {}
+    for (v, _), g in gains.items():
+        out.setdefault(v, []).append(g)
+    return list(out.values())
+
+
 def candidate(sc, m: int) -> tuple[search.Candidate, bool]:
     """The scenario's CAV as the design's Candidate, and whether its connected vehicle was moved to the M-th."""
     cav = sc.cav_type()
@@ -199,7 +210,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"| 0 % CAVs (baseline) | - | - | - | {_pm(_plain(base, 'stopped_vehicles'), 1)} | 0 | "
           f"1 | {_pm(_plain(base, 'throughput_veh_h'), 0)} | 0 | {_pm(_plain(base, 'mean_travel_time_s'), 1)} | 0 | 1 | 1 | "
           f"- | {sum(int(r['collisions']) for r in base.values())} | humans only: sup < 1 at "
-          f"{sum(1 for g in humans_gain.values() if g < 1)} of {len(humans_gain)} | {worst_h[1]:.3f} "
+          f"{sum(1 for g in humans_gain.values() if g < 1)} of {len(humans_gain)} | "
+          f"{search.growth(humans_by_speed(humans_gain)):+.3f} | {worst_h[1]:.3f} "
           f"({worst_h[0][0]:g}) | - | - |")
     notes = []
     points: list[dict[str, Any]] = []
@@ -229,12 +241,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"{_pm(paired(runs, base, 'fuel_g_per_km', 'ratio'), 3)} | "
                   f"{_pm(_plain(runs, 'connected_live_share'), 3)} | "
                   f"{sum(int(r['collisions']) for r in runs.values())} | {d.stable_count} of {len(d.results)} | "
+                  f"{d.growth:+.3f} | "
                   f"{w.gain:.3f} ({w.speed:g}) | {'yes' if d.plant_stable else 'no'} | {d.capacity_slack:.2f} |")
             ratio = stopped_ratio(runs, base)
             dq, er = paired(runs, base, "throughput_veh_h", "diff"), paired(runs, base, "energy_per_km", "ratio")
             if ratio and dq and er:
                 points.append({"label": f"{name}: N={behind}, beta_B={getattr(cav.law, 'beta_b', 0):g}; predicted "
-                                        f"{d.stable_count}/{len(d.results)} stable, sup|G| {w.gain:.2f}",
+                                        f"{d.stable_count}/{len(d.results)} stable, g {d.growth:+.3f}",
                                "stopped_ratio": ratio, "d_throughput": dq, "energy_ratio": er})
     print(f"\nbaseline (0 % CAVs): energy {_pm(_plain(base, 'energy_per_km'), 1)} J/kg/km, fuel "
           f"{_pm(_plain(base, 'fuel_g_per_km'), 2)} g/km, stopped vehicles per seed "

@@ -341,6 +341,13 @@ def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
     return refine(best, humans, speeds, sigma, m) if do_refine else best
 
 
+def gain_curve(c: Candidate | None, human: Human, v: float, sigma: float, m: int, omega) -> np.ndarray:
+    """|G(i omega)| of one period at v (eq. ATC_H2TTF); ``c = None``: a human in the CAV's place, |T_H|^(M+1)."""
+    hl = linearise(human.law, v)
+    chain = EgoChain(hl, (), (hl,) * m) if c is None else _period(linearise(c.law(sigma), v), hl, m, c.behind)
+    return np.abs(head_to_tail(chain, 1j * np.asarray(omega, dtype=float)))
+
+
 def baseline(humans: Sequence[Human], speeds: Sequence[float], m: int) -> dict[tuple[float, str], float]:
     """sup |T_H|^(M+1) per (speed, vtype): the period with a human in the CAV's place (0 % CAVs)."""
     out = {}
