@@ -10,6 +10,8 @@ analysis package.
 * The objective's second criterion, the growth per period g = mean over the speeds of ln sup |G|: the chosen
   design's g equals that of the closed form's supremum on the dense grid (to 1e-3), and the objective ranks the
   count of string-stable speeds first, then g (not the worst speed).
+* The CAV's own response |V_0 / V_L| = |T_F / (1 - T_B T_H^N)| (closed form) is at most a human's sup |T_H| at
+  every speed, on the dense grid (the reported supremum agrees with it to 1e-3).
 * Capacity: the CAV's equilibrium headway h*(v) of its policy's closed form is <= the human's quadratic
   h_H(v) = h_go - (h_go - h_st) sqrt(1 - v / v_max) at every speed of a fine grid.
 * The command: its [[types]] table is valid TOML that the scenario accepts as written (pasted, or as --set),
@@ -63,6 +65,23 @@ def policy_closed_form(shape: str, h_st: float, h_go: float, v_max: float, v):
                            and -1e-12 <= r.real <= 1 + 1e-12), key=lambda r: abs(r - yi)) for yi in np.atleast_1d(y)])
         slope = 6.0 * v_max * x * (1.0 - x) / d
     return h_st + x * d, slope
+
+
+def human_tf(v: float, omega) -> np.ndarray:
+    """T_H(i omega) of eq. (HV_TF)."""
+    s = 1j * np.asarray(omega)
+    k_h = human_slope(v)
+    return (BETA_H * s + ALPHA_H * k_h) / (s * s * np.exp(s * TAU) + (ALPHA_H + BETA_H) * s + ALPHA_H * k_h)
+
+
+def own_response(c, sigma: float, v: float, omega) -> np.ndarray:
+    """|V_0 / V_L| = |T_F / (1 - T_B T_H^N)| of eq. (ATC_TF): the CAV's own speed over the vehicle ahead's."""
+    s = 1j * np.asarray(omega)
+    _, kappa = policy_closed_form(c.shape, c.h_st, c.h_go, c.v_max, v)
+    bb = c.beta_b if c.law_name == "atc" else 0.0
+    den = s * s * np.exp(s * sigma) + (c.alpha + c.beta + bb) * s + c.alpha * kappa
+    return np.abs((c.gamma * s * s + c.beta * s + c.alpha * kappa) / den
+                  / (1.0 - bb * s / den * human_tf(v, omega) ** c.behind))
 
 
 def period_gain(c, sigma: float, m: int, v: float, omega) -> np.ndarray:
@@ -147,6 +166,17 @@ def test_the_growth_per_period_is_the_mean_log_gain_of_the_closed_form(jammed):
     # the CAV lowers it below the humans-only traffic's: sup |T_H|^10 at each speed
     hum = [r.humans_gain for r in jammed.results]
     assert jammed.growth < sum(math.log(g) for g in hum) / len(hum)
+
+
+def test_the_cav_responds_to_the_vehicle_ahead_no_more_than_a_human(jammed, chosen):
+    omega = np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 4000), np.linspace(0.1, OMEGA_MAX, 20000)])
+    for d in (jammed, chosen):
+        assert d.own_ok
+        for r in d.results:
+            own = own_response(d.candidate, 0.6, r.speed, omega).max()
+            bound = np.abs(human_tf(r.speed, omega)).max()
+            assert own <= bound * (1 + 1e-6) + 4e-6, (r.speed, own, bound)
+            assert r.own_gain == pytest.approx(own, abs=1e-3) and r.own_bound == pytest.approx(bound, abs=1e-3)
 
 
 def test_the_objective_counts_stable_speeds_first_then_the_growth_not_the_worst_speed():

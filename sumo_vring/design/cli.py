@@ -146,7 +146,8 @@ def objective_text(m: int, p: float, speeds_how: str, humans: Sequence[model.Hum
             f"periods grows at most by exp(K g);\n"
             f"  G = head-to-tail of one period of the traffic at CAV share {p:g}: the CAV and the M = {m} humans "
             f"behind it (G = T_F T_H^M / (1 - T_B T_H^N));\n"
-            f"  subject to plant stability at every speed and h_CAV(v) <= h_H(v) at every v (capacity);\n"
+            f"  subject to plant stability at every speed, h_CAV(v) <= h_H(v) at every v (capacity) and the CAV's own "
+            f"response to the vehicle ahead no larger than a human's (sup |V_0 / V_L| <= sup |T_H|);\n"
             f"  humans: {', '.join(f'{h.vtype} ({h.source})' for h in humans)}; speeds: {speeds_how}")
 
 
@@ -169,6 +170,9 @@ def report(d: search.Design, base: dict, speeds_how: str) -> str:
              f"growth per period g = {d.growth:+.4f} (a wave crossing 10 periods: x {math.exp(10 * d.growth):.3g}); "
              f"humans only: {search.growth(_humans_gains(d, base)):+.4f} "
              f"(x {math.exp(10 * search.growth(_humans_gains(d, base))):.3g})",
+             f"the CAV's own response max sup |V_0 / V_L| = {max(r.own_gain for r in d.results):.4f} "
+             f"(bound at every speed: a human's sup |T_H|, here {min(r.own_bound for r in d.results):.4f} to "
+             f"{max(r.own_bound for r in d.results):.4f})",
              "| v* [m/s] | human vType | head-to-tail sup|G| | omega_peak [rad/s] | (ln G)''(0) [s^2] | "
              "rightmost Re s [1/s] | humans only sup|T_H|^(M+1) |",
              "|---|---|---|---|---|---|---|"]

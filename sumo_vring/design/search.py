@@ -29,6 +29,11 @@ subject to
 
 * plant stability of the period chain at every speed (rightmost root Re s < 0, eq. plant_stability), and
 * capacity: h_CAV(v) <= h_H(v) for every v in [0, v_max] and every human vType (equilibrium headways).
+* the CAV's own response: sup |V_0 / V_L| = sup |T_F / (1 - T_B T_H^N)| (eq. ATC_TF_general) <= a human's
+  sup |T_H| (eq. HV_TF_general) at every speed: the CAV follows the vehicle ahead no more strongly than the
+  human it replaces. G sees the CAV's own response only through T_H^M, which hides a resonance at a frequency
+  the humans filter out (a CAV amplifying its leader's 2.5 s oscillations 14-fold had |G| < 1 there); in SUMO
+  the CAV's energy rises with it (docs/design.md, tools/design_criteria.py).
 
 The design space: the range policy's shape (linear, quadratic, cubic) and standstill gap h_st, with h_go the
 longest the capacity bound allows (a longer h_go is a flatter slope, kappa = V'(h*), hence more damping);
@@ -68,6 +73,8 @@ BOUNDS = ((0.05, 1.2), (0.0, 2.0), (0.0, 1.2), (0.0, 0.6))
 #: candidates of the screening checked exactly (the coarse grid can miss a narrow peak of |G|): the best of them
 #: by the exact :func:`score` among the plant-stable ones is the design
 VERIFY = 12
+#: relative tolerance of the bound on the CAV's own response (the coarse grid's supremum is below the refined one)
+OWN_TOL = 1e-6
 #: speeds [m/s] on which the capacity bound is checked: 0..v_max
 CAPACITY_POINTS = 601
 _COARSE = np.unique(np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 25), np.linspace(0.1, OMEGA_MAX, 160)]))
@@ -115,6 +122,8 @@ class SpeedResult:
     rightmost: float        #: Re of the rightmost root of the period chain [1/s]
     low_frequency: float    #: (ln G)''(0) [s^2], > 0: string stable as omega -> 0
     humans_gain: float      #: sup |T_H(i omega)|^(M + 1): the same period with a human in the CAV's place
+    own_gain: float = float("nan")    #: sup |V_0 / V_L| = sup |T_F / (1 - T_B T_H^N)|: the CAV's own response
+    own_bound: float = float("nan")   #: sup |T_H|: a human's own response, the bound of own_gain
 
     @property
     def margin(self) -> float:
@@ -161,6 +170,11 @@ class Design:
     @property
     def plant_stable(self) -> bool:
         return all(r.plant_stable for r in self.results)
+
+    @property
+    def own_ok(self) -> bool:
+        """The CAV responds to the vehicle ahead no more than a human: own_gain <= own_bound at every speed."""
+        return all(r.own_gain <= r.own_bound * (1.0 + OWN_TOL) for r in self.results)
 
     @property
     def string_stable(self) -> bool:
@@ -230,6 +244,11 @@ def _period(ego: LinearLink, human: LinearLink, m: int, behind: int) -> EgoChain
     return EgoChain(ego, (), (human,) * m, (behind,) if ego.c_behind else ())
 
 
+def _human_response(hl: LinearLink, s) -> np.ndarray:
+    """|T_H(s)| of one human (eq. HV_TF_general)."""
+    return np.abs(head_to_tail(EgoChain(hl, (), ()), s))
+
+
 def _ego_link(law_cls, policy: RangePolicy, sigma: float, gains: dict, v: float) -> LinearLink:
     return linearise(unchecked(law_cls(policy=policy, sigma=sigma), **gains), v)
 
@@ -245,14 +264,20 @@ def screen(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
     for shape, h_st, h_go in policies(humans, v_max):
         policy = RangePolicy(h_st=h_st, h_go=h_go, v_max=v_max, shape=shape)
         for n in behinds:
-            sups = []
+            sups, own_ok = [], np.ones(len(grid), dtype=bool)
             for v in speeds:
                 ego = expand(_ego_link(atc_cls, policy, sigma, gains, v))
                 for h in humans:
-                    g = np.abs(head_to_tail(_period(ego, linearise(h.law, v), m, n), s[None, :]))
-                    sups.append(np.nanmax(np.where(np.isfinite(g), g, np.inf), axis=-1))
+                    hl = linearise(h.law, v)
+                    g = np.abs(head_to_tail(_period(ego, hl, m, n), s[None, :]))
+                    g = np.where(np.isfinite(g), g, np.inf)
+                    sups.append(np.nanmax(g, axis=-1))
+                    t_h = _human_response(hl, s)
+                    own_ok &= np.nanmax(g / t_h ** m, axis=-1) <= np.max(t_h)
             sups = np.array(sups).T.reshape(len(grid), len(speeds), len(humans))
             for k, row in enumerate(grid):
+                if not own_ok[k]:
+                    continue
                 cand = Candidate(shape, h_st, h_go, v_max, *map(float, row), n if row[2] > 0 else 0)
                 scored.append((score(sups[k]), cand))
     scored.sort(key=lambda x: (-x[0][0], -x[0][1]))
@@ -284,8 +309,12 @@ def evaluate(c: Candidate, humans: Sequence[Human], speeds: Sequence[float], sig
                 gain, w = sup_gain(g, OMEGA_MIN, OMEGA_MAX)
                 plant, right, lf = True, float("nan"), low_frequency_index(g)
             th = lambda s, hl=hl: head_to_tail(EgoChain(hl, (), (hl,) * m), s)
+            own = lambda s, g=g, hl=hl: g(s) / head_to_tail(EgoChain(hl, (), ()), s) ** m
             out.append(SpeedResult(float(v), h.vtype, float(gain), float(w), bool(plant), float(right), float(lf),
-                                   float(sup_gain(th, OMEGA_MIN, OMEGA_MAX)[0])))
+                                   float(sup_gain(th, OMEGA_MIN, OMEGA_MAX)[0]),
+                                   float(sup_gain(own, OMEGA_MIN, OMEGA_MAX)[0]),
+                                   float(sup_gain(lambda s, hl=hl: head_to_tail(EgoChain(hl, (), ()), s),
+                                                  OMEGA_MIN, OMEGA_MAX)[0])))
     return Design(c, sigma, m, tuple(out), capacity_slack(c.policy(), humans))
 
 
@@ -297,8 +326,13 @@ def _fine_score(c: Candidate, humans, speeds, sigma: float, m: int) -> float:
     for v in speeds:
         ego = linearise(law, v)
         for h in humans:
-            g = np.abs(head_to_tail(_period(ego, linearise(h.law, v), m, c.behind), s))
-            sups.append(float(np.max(np.where(np.isfinite(g), g, np.inf))))
+            hl = linearise(h.law, v)
+            g = np.abs(head_to_tail(_period(ego, hl, m, c.behind), s))
+            g = np.where(np.isfinite(g), g, np.inf)
+            t_h = _human_response(hl, s)
+            if np.max(g / t_h ** m) > np.max(t_h):
+                return -1e6                     # the CAV's own response above a human's: outside the design
+            sups.append(float(np.max(g)))
     count, minus_growth = score(np.reshape(sups, (len(speeds), len(humans))))
     return count + 0.5 * float(np.tanh(minus_growth))
 
@@ -322,7 +356,7 @@ def refine(best: Design, humans, speeds, sigma: float, m: int) -> Design:
     if c1.law_name == "acc":
         c1 = dataclasses.replace(c1, behind=0, beta_b=0.0)
     d1 = evaluate(c1, humans, speeds, sigma, m)
-    return d1 if d1.plant_stable and d1.score > best.score else best
+    return d1 if d1.plant_stable and d1.own_ok and d1.score > best.score else best
 
 
 def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int, v_max: float,
@@ -332,12 +366,14 @@ def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
     behinds = tuple(behinds) if behinds else tuple(sorted({n for n in (1, 2, 3, 5, 8, 10, 15, 20, m) if n <= m}))
     scored = screen(humans, speeds, sigma, m, v_max, behinds)
     if not scored:
-        raise DesignError("no range policy of the design space keeps h_CAV(v) <= h_H(v) at every speed")
-    checked = [d for d in (evaluate(c, humans, speeds, sigma, m) for _, c in scored[:VERIFY]) if d.plant_stable]
+        raise DesignError("no design of the space keeps h_CAV(v) <= h_H(v) at every speed with the CAV's own "
+                          "response sup |V_0 / V_L| <= a human's sup |T_H|")
+    checked = [d for d in (evaluate(c, humans, speeds, sigma, m) for _, c in scored[:VERIFY])
+               if d.plant_stable and d.own_ok]
     best = max(checked, key=lambda d: d.score, default=None)
     if best is None:
-        raise DesignError(f"none of the {VERIFY} best screened designs is plant stable at every speed: give other "
-                          f"--speeds or --sigma")
+        raise DesignError(f"none of the {VERIFY} best screened designs is plant stable, with the CAV's own response "
+                          f"<= a human's, at every speed: give other --speeds or --sigma")
     return refine(best, humans, speeds, sigma, m) if do_refine else best
 
 
