@@ -14,7 +14,7 @@ an equal share of the driving time), with |G(i omega; v_k)| of one period (eq. A
 * ``own``: max_k sup |V_0 / V_L| = |G| / |T_H|^M, the CAV's own speed response to the vehicle ahead (which the
   period's gain sees only through T_H^M: a resonance at a high frequency, where |T_H|^M is small, is hidden);
 
-beside the measured stopped vehicles / baseline and Δ throughput (paired by seed, as the table's) and the CAVs'
+and sup |G| per speed (a second table), beside the measured stopped vehicles / baseline and Δ throughput (paired by seed, as the table's) and the CAVs'
 energy per km over the humans' in the same runs (the paper's eq. (energy), mean of the per-seed ratios), then
 Kendall's tau between each criterion and each measure (+1: the criterion orders the settings as SUMO does; a
 smaller criterion should mean fewer stops and more throughput), over all rows and over the rows that keep
@@ -52,7 +52,7 @@ def criteria(c, humans, speeds: Sequence[float], sigma: float, m: int) -> dict[s
     own = logs - hum * m / (m + 1.0)
     return {"worst": float(np.exp(logs.max())), "g": float(logs.max(axis=1).mean()),
             "g_band": float(logs[:, band].max(axis=1).mean()), "r": float(logs.mean(axis=0).max()),
-            "own": float(np.exp(own.max()))}
+            "own": float(np.exp(own.max())), "sups": np.exp(logs.max(axis=1))}
 
 
 def cav_energy(runs) -> tuple[float, float | None] | None:
@@ -98,6 +98,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, cr, st, dq, keeps, ce in rows:
         print(f"| `{name}` | {'yes' if keeps else 'no'} | {cr['worst']:.3f} | {cr['g']:+.4f} | {cr['g_band']:+.4f} | "
               f"{cr['r']:+.4f} | {cr['own']:.2f} | {dst._pm(st, 2)} | {dst._pm(dq, 0, True)} | {dst._pm(ce, 2)} |")
+    print()
+    print("sup abs(G) of one period per speed [m/s]:")
+    print()
+    print("| setting | " + " | ".join(f"{v:g}" for v in speeds) + " |")
+    print("|---|" + "---|" * len(speeds))
+    for name, cr, *_ in rows:
+        print(f"| `{name}` | " + " | ".join(f"{x:.3f}" for x in cr["sups"]) + " |")
     print()
     print("| criterion | tau with stopped, all rows | tau with -Δ throughput, all rows | tau with stopped, capacity "
           "kept | tau with -Δ throughput, capacity kept |")
