@@ -7,15 +7,16 @@ The study folders as :mod:`design_study_table` reads them (the first holds the 0
 (the humans only: a human in the CAV's place, |T_H|^(M+1)) and every setting, at the design's speeds v_k (each
 an equal share of the driving time), with |G(i omega; v_k)| of one period (eq. ATC_H2TTF, on a dense grid):
 
-* ``worst``: max_k sup |G| over [OMEGA_MIN, OMEGA_MAX] (the worst margin's, the objective before);
+* ``worst``: max_k sup |G| over [OMEGA_MIN, OMEGA_MAX] (1 - the worst margin: the objective before);
 * ``g``: mean_k ln sup |G| over the same band (:func:`sumo_vring.design.search.growth`, the objective's);
 * ``g_band``: the same with the supremum over periods of 1 to 4 minutes only (omega in [2 pi / 240, 2 pi / 60]);
 * ``r``: sup over omega of mean_k ln |G(i omega; v_k)| (one frequency followed through every speed);
 * ``own``: max_k sup |V_0 / V_L| = |G| / |T_H|^M, the CAV's own speed response to the vehicle ahead (which the
   period's gain sees only through T_H^M: a resonance at a high frequency, where |T_H|^M is small, is hidden);
 
-and sup |G| per speed (a second table), beside the measured stopped vehicles / baseline and Δ throughput (paired by seed, as the table's) and the CAVs'
-energy per km over the humans' in the same runs (the paper's eq. (energy), mean of the per-seed ratios), then
+and sup |G| per speed (a second table), beside the measured stopped vehicles / baseline and Δ throughput
+(paired by seed, as the table's) and the CAVs' energy per km over the humans' in the same runs (the paper's
+eq. (energy_consumption), mean of the per-seed ratios), then
 Kendall's tau between each criterion and each measure (+1: the criterion orders the settings as SUMO does; a
 smaller criterion should mean fewer stops and more throughput), over all rows and over the rows that keep
 capacity (capacity slack >= 0: the design's constraint).

@@ -27,8 +27,8 @@ this order,
 
 subject to
 
-* plant stability of the period chain at every speed (rightmost root Re s < 0, eq. plant_stability), and
-* capacity: h_CAV(v) <= h_H(v) for every v in [0, v_max] and every human vType (equilibrium headways).
+* plant stability of the period chain at every speed (rightmost root Re s < 0, eq. plant_stability),
+* capacity: h_CAV(v) <= h_H(v) for every v in [0, v_max] and every human vType (equilibrium headways), and
 * the CAV's own response: sup |V_0 / V_L| = sup |T_F / (1 - T_B T_H^N)| (eq. ATC_TF_general) <= a human's
   sup |T_H| (eq. HV_TF_general) at every speed: the CAV follows the vehicle ahead no more strongly than the
   human it replaces. G sees the CAV's own response only through T_H^M, which hides a resonance at a frequency
@@ -40,8 +40,8 @@ longest the capacity bound allows (a longer h_go is a flatter slope, kappa = V'(
 the gains alpha, beta, beta_B, gamma (acceleration feedback); the connected vehicle N. sigma is the CAV's own
 delay (the scenario's), not a design choice. A coarse grid is screened on a coarse frequency grid, the best
 candidates are checked exactly (:func:`sumo_vring.analysis.stability.analyse_chain`: roots and the refined
-supremum), and the best of them by the exact score among the plant-stable ones is refined locally (bounded
-Powell) on the gains.
+supremum), and the best of them by the exact score among those plant stable and within the own-response bound
+is refined locally (bounded Powell) on the gains.
 """
 
 from __future__ import annotations
@@ -187,7 +187,8 @@ def growth(gains, weights=None) -> float:
     speeds are quantiles of the driving time). exp(g) is the mean amplification per period of a wave crossing
     the road (eq. ATC_H2TTF per period, multiplied along the chain as after eq. HV_H2TTF)."""
     g = np.atleast_2d(np.asarray(gains, dtype=float))
-    w = np.full(g.shape[0], 1.0 / g.shape[0]) if weights is None else np.asarray(weights, dtype=float) / np.sum(weights)
+    w = np.ones(g.shape[0]) if weights is None else np.asarray(weights, dtype=float)
+    w = w / np.sum(w)
     with np.errstate(divide="ignore"):
         return float(np.sum(w * np.log(np.max(g, axis=1))))
 
