@@ -1,5 +1,5 @@
-"""The design search: which CAV (range policy, gains, connected vehicle) gives the mixed traffic the largest
-string-stability margin at the speeds that occur, without removing capacity.
+"""The design search: which CAV (range policy, gains, connected vehicle) makes the mixed traffic string stable at
+the most of the speeds that occur, and then lets waves grow the least per period, without removing capacity.
 
 The traffic at CAV share p is modelled as a repeated period: a CAV followed by M = round((1 - p) / p) humans.
 The CAV (ATC, eq. ATC; ACC when beta_B = 0) reads the vehicle ahead and the N-th human behind it (N <= M), so
@@ -13,26 +13,35 @@ stable when |G(i omega)| < 1 (eq. string_stability), since the periods repeat. T
     m(v*) = 1 - sup |G(i omega)| over omega in [omega_min, omega_max]
 
 (positive: every wave in that band decays over a period; the omega -> 0 limit, where |G| -> 1 for any design,
-is the separate condition (ln G)''(0) > 0). The speeds v* are the ones that occur (e.g. the deciles of the
-humans' recorded speeds, each standing for the same share of the driving time). The design maximises, in this
-order,
+is the separate condition (ln G)''(0) > 0). The speeds v*_k are the ones that occur (e.g. the deciles of the
+humans' recorded speeds, each standing for the same share w_k of the driving time). The design maximises, in
+this order,
 
 1. the number of those speeds (and human vTypes) at which the mixed traffic is string stable, m(v*) > 0: the
    share of the driving time in which waves decay;
-2. the worst margin min m(v*) over all of them (where no design is string stable, e.g. in a jam, the least
-   amplification);
+2. minus the **growth per period** g = sum_k w_k ln sup |G(i omega; v*_k)| (:func:`growth`; the worst human
+   vType at each speed): a wave that crosses K periods of the road, of which the share w_k runs at v*_k, is
+   amplified by at most exp(K g), since the periods' head-to-tail functions multiply along the chain (the
+   heterogeneous chain's product after eq. HV_H2TTF). Where no design is string stable (a jam) this ranks a
+   design by the amplification it leaves over the whole road, not by its worst speed alone;
 
 subject to
 
-* plant stability of the period chain at every speed (rightmost root Re s < 0, eq. plant_stability), and
-* capacity: h_CAV(v) <= h_H(v) for every v in [0, v_max] and every human vType (equilibrium headways).
+* plant stability of the period chain at every speed (rightmost root Re s < 0, eq. plant_stability),
+* capacity: h_CAV(v) <= h_H(v) for every v in [0, v_max] and every human vType (equilibrium headways), and
+* the CAV's own response: sup |V_0 / V_L| = sup |T_F / (1 - T_B T_H^N)| (eq. ATC_TF_general) <= a human's
+  sup |T_H| (eq. HV_TF_general) at every speed: the CAV follows the vehicle ahead no more strongly than the
+  human it replaces. G sees the CAV's own response only through T_H^M, which hides a resonance at a frequency
+  the humans filter out (a CAV amplifying its leader's 2.5 s oscillations 14-fold had |G| < 1 there); in SUMO
+  the CAV's energy rises with it (docs/design.md, tools/design_criteria.py).
 
 The design space: the range policy's shape (linear, quadratic, cubic) and standstill gap h_st, with h_go the
 longest the capacity bound allows (a longer h_go is a flatter slope, kappa = V'(h*), hence more damping);
 the gains alpha, beta, beta_B, gamma (acceleration feedback); the connected vehicle N. sigma is the CAV's own
 delay (the scenario's), not a design choice. A coarse grid is screened on a coarse frequency grid, the best
 candidates are checked exactly (:func:`sumo_vring.analysis.stability.analyse_chain`: roots and the refined
-supremum), and the best plant-stable one is refined locally (bounded Powell) on the gains.
+supremum), and the best of them by the exact score among those plant stable and within the own-response bound
+is refined locally (bounded Powell) on the gains.
 """
 
 from __future__ import annotations
@@ -61,8 +70,11 @@ BETA_BS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 GAMMAS = (0.0, 0.2, 0.4, 0.6)
 #: bounds of the local refinement (alpha, beta, beta_B, gamma) [1/s, 1/s, 1/s, s]
 BOUNDS = ((0.05, 1.2), (0.0, 2.0), (0.0, 1.2), (0.0, 0.6))
-#: candidates of the screening checked exactly, best first, until a plant-stable one is found
+#: candidates of the screening checked exactly (the coarse grid can miss a narrow peak of |G|): the best of them
+#: by the exact :func:`score` among the plant-stable ones is the design
 VERIFY = 12
+#: relative tolerance of the bound on the CAV's own response (the coarse grid's supremum is below the refined one)
+OWN_TOL = 1e-6
 #: speeds [m/s] on which the capacity bound is checked: 0..v_max
 CAPACITY_POINTS = 601
 _COARSE = np.unique(np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 25), np.linspace(0.1, OMEGA_MAX, 160)]))
@@ -110,6 +122,8 @@ class SpeedResult:
     rightmost: float        #: Re of the rightmost root of the period chain [1/s]
     low_frequency: float    #: (ln G)''(0) [s^2], > 0: string stable as omega -> 0
     humans_gain: float      #: sup |T_H(i omega)|^(M + 1): the same period with a human in the CAV's place
+    own_gain: float = float("nan")    #: sup |V_0 / V_L| = sup |T_F / (1 - T_B T_H^N)|: the CAV's own response
+    own_bound: float = float("nan")   #: sup |T_H|: a human's own response, the bound of own_gain
 
     @property
     def margin(self) -> float:
@@ -130,7 +144,18 @@ class Design:
 
     @property
     def score(self) -> tuple[int, float]:
-        return score([r.margin for r in self.results])
+        """:func:`score`, the count being :attr:`stable_count` (the exact check: also (ln G)''(0) > 0 and plant
+        stability)."""
+        return self.stable_count, score(self.gains())[1]
+
+    def gains(self) -> np.ndarray:
+        """sup |G| as [speeds, human vTypes] (the results are speed-major)."""
+        return np.array([r.gain for r in self.results]).reshape(-1, len({r.vtype for r in self.results}))
+
+    @property
+    def growth(self) -> float:
+        """:func:`growth` of this design at its speeds."""
+        return growth(self.gains())
 
     @property
     def stable_count(self) -> int:
@@ -147,14 +172,32 @@ class Design:
         return all(r.plant_stable for r in self.results)
 
     @property
+    def own_ok(self) -> bool:
+        """The CAV responds to the vehicle ahead no more than a human: own_gain <= own_bound at every speed."""
+        return all(r.own_gain <= r.own_bound * (1.0 + OWN_TOL) for r in self.results)
+
+    @property
     def string_stable(self) -> bool:
         return self.plant_stable and all(r.margin > 0 and r.low_frequency > 0 for r in self.results)
 
 
-def score(margins) -> tuple[int, float]:
-    """(number of speeds with margin > 0, worst margin): the design's objective, compared lexicographically."""
-    m = np.asarray(margins, dtype=float)
-    return int(np.sum(m > 0.0)), float(np.min(m))
+def growth(gains, weights=None) -> float:
+    """The growth per period g = sum_k w_k ln max_h sup |G(i omega; v*_k, h)|: ``gains`` as [speeds, human
+    vTypes] (the worst vType at each speed), ``weights`` the speeds' time shares w_k (default equal: the design's
+    speeds are quantiles of the driving time). exp(g) is the mean amplification per period of a wave crossing
+    the road (eq. ATC_H2TTF per period, multiplied along the chain as after eq. HV_H2TTF)."""
+    g = np.atleast_2d(np.asarray(gains, dtype=float))
+    w = np.ones(g.shape[0]) if weights is None else np.asarray(weights, dtype=float)
+    w = w / np.sum(w)
+    with np.errstate(divide="ignore"):
+        return float(np.sum(w * np.log(np.max(g, axis=1))))
+
+
+def score(gains) -> tuple[int, float]:
+    """(number of speeds and human vTypes with sup |G| < 1, -:func:`growth`): the design's objective, compared
+    lexicographically (larger is better). ``gains``: sup |G| as [speeds, human vTypes]."""
+    g = np.atleast_2d(np.asarray(gains, dtype=float))
+    return int(np.sum(g < 1.0)), -growth(g)
 
 
 def capacity_slack(policy: RangePolicy, humans: Sequence[Human]) -> float:
@@ -202,6 +245,11 @@ def _period(ego: LinearLink, human: LinearLink, m: int, behind: int) -> EgoChain
     return EgoChain(ego, (), (human,) * m, (behind,) if ego.c_behind else ())
 
 
+def _human_response(hl: LinearLink, s) -> np.ndarray:
+    """|T_H(s)| of one human (eq. HV_TF_general)."""
+    return np.abs(head_to_tail(EgoChain(hl, (), ()), s))
+
+
 def _ego_link(law_cls, policy: RangePolicy, sigma: float, gains: dict, v: float) -> LinearLink:
     return linearise(unchecked(law_cls(policy=policy, sigma=sigma), **gains), v)
 
@@ -217,16 +265,22 @@ def screen(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
     for shape, h_st, h_go in policies(humans, v_max):
         policy = RangePolicy(h_st=h_st, h_go=h_go, v_max=v_max, shape=shape)
         for n in behinds:
-            margins = []
+            sups, own_ok = [], np.ones(len(grid), dtype=bool)
             for v in speeds:
                 ego = expand(_ego_link(atc_cls, policy, sigma, gains, v))
                 for h in humans:
-                    g = np.abs(head_to_tail(_period(ego, linearise(h.law, v), m, n), s[None, :]))
-                    margins.append(1.0 - np.nanmax(np.where(np.isfinite(g), g, np.inf), axis=-1))
-            margins = np.array(margins).T          # [candidates, speeds x humans]
+                    hl = linearise(h.law, v)
+                    g = np.abs(head_to_tail(_period(ego, hl, m, n), s[None, :]))
+                    g = np.where(np.isfinite(g), g, np.inf)
+                    sups.append(np.nanmax(g, axis=-1))
+                    t_h = _human_response(hl, s)
+                    own_ok &= np.nanmax(g / t_h ** m, axis=-1) <= np.max(t_h)
+            sups = np.array(sups).T.reshape(len(grid), len(speeds), len(humans))
             for k, row in enumerate(grid):
+                if not own_ok[k]:
+                    continue
                 cand = Candidate(shape, h_st, h_go, v_max, *map(float, row), n if row[2] > 0 else 0)
-                scored.append((score(margins[k]), cand))
+                scored.append((score(sups[k]), cand))
     scored.sort(key=lambda x: (-x[0][0], -x[0][1]))
     unique, seen = [], set()
     for sc, c in scored:             # beta_B = 0 makes N irrelevant: one ACC per (policy, gains)
@@ -256,23 +310,32 @@ def evaluate(c: Candidate, humans: Sequence[Human], speeds: Sequence[float], sig
                 gain, w = sup_gain(g, OMEGA_MIN, OMEGA_MAX)
                 plant, right, lf = True, float("nan"), low_frequency_index(g)
             th = lambda s, hl=hl: head_to_tail(EgoChain(hl, (), (hl,) * m), s)
+            own = lambda s, g=g, hl=hl: g(s) / head_to_tail(EgoChain(hl, (), ()), s) ** m
             out.append(SpeedResult(float(v), h.vtype, float(gain), float(w), bool(plant), float(right), float(lf),
-                                   float(sup_gain(th, OMEGA_MIN, OMEGA_MAX)[0])))
+                                   float(sup_gain(th, OMEGA_MIN, OMEGA_MAX)[0]),
+                                   float(sup_gain(own, OMEGA_MIN, OMEGA_MAX)[0]),
+                                   float(sup_gain(lambda s, hl=hl: head_to_tail(EgoChain(hl, (), ()), s),
+                                                  OMEGA_MIN, OMEGA_MAX)[0])))
     return Design(c, sigma, m, tuple(out), capacity_slack(c.policy(), humans))
 
 
 def _fine_score(c: Candidate, humans, speeds, sigma: float, m: int) -> float:
-    """:func:`score` on the fine frequency grid as one number: count + 0.5 tanh(worst) (the count first)."""
+    """:func:`score` on the fine frequency grid as one number: count - 0.5 tanh(growth) (the count first)."""
     law = c.law(sigma)
     s = 1j * _FINE
-    margins = []
+    sups = []
     for v in speeds:
         ego = linearise(law, v)
         for h in humans:
-            g = np.abs(head_to_tail(_period(ego, linearise(h.law, v), m, c.behind), s))
-            margins.append(1.0 - float(np.max(np.where(np.isfinite(g), g, np.inf))))
-    count, worst = score(margins)
-    return count + 0.5 * float(np.tanh(worst))
+            hl = linearise(h.law, v)
+            g = np.abs(head_to_tail(_period(ego, hl, m, c.behind), s))
+            g = np.where(np.isfinite(g), g, np.inf)
+            t_h = _human_response(hl, s)
+            if np.max(g / t_h ** m) > np.max(t_h):
+                return -1e6                     # the CAV's own response above a human's: outside the design
+            sups.append(float(np.max(g)))
+    count, minus_growth = score(np.reshape(sups, (len(speeds), len(humans))))
+    return count + 0.5 * float(np.tanh(minus_growth))
 
 
 def refine(best: Design, humans, speeds, sigma: float, m: int) -> Design:
@@ -294,7 +357,7 @@ def refine(best: Design, humans, speeds, sigma: float, m: int) -> Design:
     if c1.law_name == "acc":
         c1 = dataclasses.replace(c1, behind=0, beta_b=0.0)
     d1 = evaluate(c1, humans, speeds, sigma, m)
-    return d1 if d1.plant_stable and d1.score > best.score else best
+    return d1 if d1.plant_stable and d1.own_ok and d1.score > best.score else best
 
 
 def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int, v_max: float,
@@ -304,17 +367,22 @@ def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
     behinds = tuple(behinds) if behinds else tuple(sorted({n for n in (1, 2, 3, 5, 8, 10, 15, 20, m) if n <= m}))
     scored = screen(humans, speeds, sigma, m, v_max, behinds)
     if not scored:
-        raise DesignError("no range policy of the design space keeps h_CAV(v) <= h_H(v) at every speed")
-    best = None
-    for _, c in scored[:VERIFY]:
-        d = evaluate(c, humans, speeds, sigma, m)
-        if d.plant_stable:
-            best = d
-            break
+        raise DesignError("no design of the space keeps h_CAV(v) <= h_H(v) at every speed with the CAV's own "
+                          "response sup |V_0 / V_L| <= a human's sup |T_H|")
+    checked = [d for d in (evaluate(c, humans, speeds, sigma, m) for _, c in scored[:VERIFY])
+               if d.plant_stable and d.own_ok]
+    best = max(checked, key=lambda d: d.score, default=None)
     if best is None:
-        raise DesignError(f"none of the {VERIFY} best screened designs is plant stable at every speed: give other "
-                          f"--speeds or --sigma")
+        raise DesignError(f"none of the {VERIFY} best screened designs is plant stable, with the CAV's own response "
+                          f"<= a human's, at every speed: give other --speeds or --sigma")
     return refine(best, humans, speeds, sigma, m) if do_refine else best
+
+
+def gain_curve(c: Candidate | None, human: Human, v: float, sigma: float, m: int, omega) -> np.ndarray:
+    """|G(i omega)| of one period at v (eq. ATC_H2TTF); ``c = None``: a human in the CAV's place, |T_H|^(M+1)."""
+    hl = linearise(human.law, v)
+    chain = EgoChain(hl, (), (hl,) * m) if c is None else _period(linearise(c.law(sigma), v), hl, m, c.behind)
+    return np.abs(head_to_tail(chain, 1j * np.asarray(omega, dtype=float)))
 
 
 def baseline(humans: Sequence[Human], speeds: Sequence[float], m: int) -> dict[tuple[float, str], float]:
