@@ -49,14 +49,24 @@ def _csv_fields(values: list[str]) -> list[str]:
     return out
 
 
+def _factorize(column: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """The distinct texts of a column (in the order they first appear) and each row's index into them: one
+    dict look-up a value, where sorting (``np.unique``) cost ~4x as much; the order does not change a byte."""
+    seen: dict = {}
+    add = seen.setdefault
+    codes = np.fromiter([add(x, len(seen)) for x in np.asarray(column, dtype=object).tolist()], np.int64,
+                        len(column))
+    return [str(x) for x in seen], codes
+
+
 def _block(r: dict[str, np.ndarray], lo: int, hi: int) -> bytes:
     """Rows lo .. hi - 1 of trajectories.csv: numbers as ``%.13g`` ("" for NaN), csvtext's writers."""
     numbers = np.stack([np.asarray(r[k][lo:hi], dtype=float) for k in NUMBERS], axis=-1)
     tables, codes = [], []
     for k in TEXTS:
-        values, inverse = np.unique(np.asarray(r[k][lo:hi], dtype=object).astype(str), return_inverse=True)
-        tables.append(_csv_fields(values.tolist()))
-        codes.append(np.asarray(inverse).reshape(-1))
+        values, inverse = _factorize(r[k][lo:hi])
+        tables.append(_csv_fields(values))
+        codes.append(inverse)
     spec = [0, -1, -2, 1, 2, 3, 4, 5, 6, -3, -4, -5, -6]
     if csvtext.use_compiled(hi - lo):
         first = np.cumsum([0] + [len(t) for t in tables[:-1]])
