@@ -138,10 +138,16 @@ class Walks:
         if self._lane_map is None and (not self.all_lanes or len(self.all_lanes) > len(ids)):
             return list(map(self.fn.get_lane, ids))
         if self._lane_map is None:
-            self._lane_map = {x: lane for lane in self.all_lanes for x in self._on(lane)}
+            lane_map: dict[str, str] = {}
+            for lane in self.all_lanes:
+                on = self._on(lane)
+                if on:
+                    lane_map.update(zip(on, repeat(lane)))
+            self._lane_map = lane_map
         out = list(map(self._lane_map.get, ids))
-        for i in [i for i, x in enumerate(out) if x is None]:
-            out[i] = self.fn.get_lane(ids[i])
+        if None in out:
+            for i in [i for i, x in enumerate(out) if x is None]:
+                out[i] = self.fn.get_lane(ids[i])
         return out
 
     def _on(self, lane: str) -> tuple[str, ...]:

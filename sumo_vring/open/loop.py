@@ -498,14 +498,19 @@ class OpenLoop:
             self.states[ti] = table = new
         return table
 
-    def _totals(self, k: int, ids: list[str], slots: np.ndarray, v: np.ndarray) -> None:
-        """Totals of every present vehicle: energy of the step just done (measured speeds), stops, clamps."""
+    def _totals(self, k: int, ids: list[str], slots: np.ndarray, v: np.ndarray, driven: bool) -> None:
+        """Totals of every present vehicle: energy of the step just done (measured speeds), stops, clamps
+        (``driven``: whether any present vehicle is driven; none, none clamped)."""
         sl, dt = self.slots, self.dt
         v0 = sl.v_prev[slots]
         fresh = sl.k_dep[slots] == k
         w_inc = self.sc.energy.step_energy(v0, v, (v - v0) / dt, dt)
         sl.w[slots] += np.where(fresh, 0.0, w_inc)
         stopped = (v < STOP_SPEED) & (v0 >= STOP_SPEED) & ~fresh
+        if not driven:
+            for i in np.flatnonzero(stopped):
+                self.stats[self.vtype_of[ids[i]]].stops += 1
+            return
         clamped = sl.driven[slots] & ~fresh & (np.abs(v - sl.v_cmd[slots]) > CLAMP_TOL)
         for i in np.flatnonzero(stopped | clamped):
             st = self.stats[self.vtype_of[ids[i]]]
@@ -585,28 +590,34 @@ class OpenLoop:
         """This step's rows of the vehicles ``listed`` (indices into ``ids``; the driven ones ``drv``)."""
         sl, n = self.slots, len(ids)
         ls = slots[listed]
-        u_all = np.full(n, np.nan)
-        a_all = np.full(n, np.nan)
-        h_all = np.full(n, np.nan)
-        mode_all = np.full(n, "sumo", dtype=object)
-        lane_all = np.full(n, "", dtype=object)
-        if step is not None:
+        if step is None:   # nothing driven: every row SUMO's, its lane from the lanes' lists
+            lanes = np.array(self.walks.lanes([ids[i] for i in listed] if listed.size < n else ids), dtype=object)
+            nan = np.full(listed.size, np.nan)
+            cols = (("speed", v[listed]), ("accel_cmd", nan), ("accel", nan), ("headway", nan),
+                    ("mode", np.full(listed.size, "sumo", dtype=object)))
+        else:
+            u_all = np.full(n, np.nan)
+            a_all = np.full(n, np.nan)
+            h_all = np.full(n, np.nan)
+            mode_all = np.full(n, "sumo", dtype=object)
+            lane_all = np.full(n, "", dtype=object)
             u_all[drv], a_all[drv], h_all[drv] = step.u, step.a_real, step.h
             h_all[drv[step.h >= LOOKAHEAD]] = np.nan
             mode_all[drv] = step.mode
             lane_all[drv] = step.lanes
-        und = listed[~sl.driven[ls]]
-        if und.size:
-            lane_all[und] = self.walks.lanes([ids[i] for i in und])
-        lanes = lane_all[listed]
+            und = listed[~sl.driven[ls]]
+            if und.size:
+                lane_all[und] = self.walks.lanes([ids[i] for i in und])
+            lanes = lane_all[listed]
+            cols = tuple((key, arr[listed]) for key, arr in (("speed", v), ("accel_cmd", u_all), ("accel", a_all),
+                                                             ("headway", h_all), ("mode", mode_all)))
         rec["time"].append(np.full(listed.size, t))
         rec["id"].append(np.array(ids, dtype=object)[listed])
         rec["role"].append(self.roles[sl.type[ls]])
         rec["vtype"].append(sl.vtype[ls])
         rec["position"].append(sl.s0[ls] + odo[listed] - sl.odo0[ls])
-        for key, arr in (("speed", v), ("accel_cmd", u_all), ("accel", a_all), ("headway", h_all),
-                         ("mode", mode_all)):
-            rec[key].append(arr[listed])
+        for key, arr in cols:
+            rec[key].append(arr)
         rec["energy"].append(sl.w[ls])
         rec["lane"].append(lanes)
         rec["edge"].append(np.array(list(map(self.edge_of.__getitem__, lanes)), dtype=object))
@@ -687,11 +698,11 @@ class OpenLoop:
                 slots = np.array(self.slot_list, dtype=int)
                 v = np.fromiter(map(fn.get_speed, ids), float, n)
                 odo = np.fromiter(map(fn.get_distance, ids), float, n)
+                drv = np.flatnonzero(sl.driven[slots])
                 if k > 0 and n:
-                    self._totals(k, ids, slots, v)
+                    self._totals(k, ids, slots, v, bool(drv.size))
                 sl.v_prev[slots] = v
                 sl.odo_last[slots] = odo
-                drv = np.flatnonzero(sl.driven[slots])
                 self.walks.new_step({}, {})
                 step = self._drive_step(k, ids, slots, v, drv, missing) if drv.size else None
                 if self.record:
