@@ -94,26 +94,32 @@ def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: 
     """Run one prepared scenario into OUT/<name>/ and return its status; the trajectories are streamed to
     ``trajectories.<fmt>`` while it runs (every ``every``-th step and the last)."""
     from sumo_vring.io import export
+    from sumo_vring.io.figure_worker import FigureWorker
     from sumo_vring.engines.single import simulate
 
     scenario = run.scenario
-    with run_folder(root, scenario.name) as folder:
-        fcd_file = folder / "fcd.xml" if fcd and engine == "sumo" else None
-        writer = export.trajectory_writer(folder, scenario, fmt)
-        try:
-            result = simulate(scenario, engine, gui=gui, fcd_file=fcd_file, prepared=run, record_every=every,
-                              sink=writer)
-            writer.close()
-        except BaseException:
-            writer.abort()
-            raise
-        if Path(run.road.net_file).parent == cache_dir():   # a generated network: keep it with the run
-            shutil.copyfile(run.road.net_file, folder / "network.net.xml")
-            result.net_file = "network.net.xml"
-        export.write_summary(result, folder / "summary.json")
-        if plots:
-            from sumo_vring.io.plots import save_run_figures
-            save_run_figures(result, folder)
+    # the figures' process imports matplotlib on the other core while the run goes on (io/figure_worker.py)
+    figures = FigureWorker() if plots else None
+    try:
+        with run_folder(root, scenario.name) as folder:
+            fcd_file = folder / "fcd.xml" if fcd and engine == "sumo" else None
+            writer = export.trajectory_writer(folder, scenario, fmt)
+            try:
+                result = simulate(scenario, engine, gui=gui, fcd_file=fcd_file, prepared=run, record_every=every,
+                                  sink=writer)
+                writer.close()
+            except BaseException:
+                writer.abort()
+                raise
+            if Path(run.road.net_file).parent == cache_dir():   # a generated network: keep it with the run
+                shutil.copyfile(run.road.net_file, folder / "network.net.xml")
+                result.net_file = "network.net.xml"
+            export.write_summary(result, folder / "summary.json")
+            if figures is not None:
+                figures.draw(result, folder)
+    finally:
+        if figures is not None:
+            figures.close()
     note = "" if result.status == "ok" else f"  ** {result.status.upper()} at t = {result.time[-1]:.2f} s **"
     steps = result.time.size - 1 if result.summary is None else result.summary.steps_run   # streamed: all steps
     print(f"{scenario.name}: {result.status}, {steps} steps in {result.wall_time:.2f} s -> "

@@ -10,6 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure   # not pyplot: no GUI backend machinery to import (~0.1 s)
 
 from sumo_vring.engines.result import RunResult
+from sumo_vring.io.figure_data import FigureData
 
 #: colours of Fig. 1: lead black, HVs gray, CAV blue, CHV red, AV green
 COLOURS = {"lead": "black", "HV": "0.6", "CHV": "tab:red", "AV": "tab:green", "CAV": "tab:blue"}
@@ -63,6 +64,21 @@ def plot_time_space(result: RunResult, ax, stride: int = 10):
 
 def save_run_figures(result: RunResult, folder: Path) -> list[Path]:
     """Write ``figure.png`` (speeds, headways, energy) and, for rings, ``time_space.png``."""
+    return save_figures(FigureData.of(result), folder)
+
+
+def warm_up() -> None:
+    """Render one text into a small canvas: the fonts and the renderer load before the run's figure needs them
+    (the figure worker calls this while the run goes on)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    fig = Figure(figsize=(1, 1))
+    ax = fig.subplots()
+    ax.set_title("t")
+    FigureCanvasAgg(fig).draw()
+
+
+def save_figures(result: FigureData, folder: Path) -> list[Path]:
+    """:func:`save_run_figures` from the run's :class:`~sumo_vring.io.figure_data.FigureData`."""
     folder = Path(folder)
     out = []
     fig = Figure(figsize=(7, 8))
@@ -71,7 +87,7 @@ def save_run_figures(result: RunResult, folder: Path) -> list[Path]:
     plot_headways(result, axes[1])
     plot_energy(result, axes[2])
     axes[2].set_xlabel("time t [s]")
-    title = f"{result.scenario.name} ({result.engine})"
+    title = f"{result.name} ({result.engine})"
     if result.status != "ok":
         title += f": {result.status} at t = {result.time[-1]:.2f} s"
     axes[0].set_title(title)
@@ -83,12 +99,12 @@ def save_run_figures(result: RunResult, folder: Path) -> list[Path]:
     fig.tight_layout()
     out.append(folder / "figure.png")
     fig.savefig(out[-1], dpi=110)
-    if result.scenario.network.is_ring:
+    if result.is_ring:
         fig = Figure(figsize=(7, 4.5))
         ax = fig.subplots()
         art = plot_time_space(result, ax)
         fig.colorbar(art[0], ax=ax, label="speed [m/s]")
-        ax.set_title(f"{result.scenario.name}: time-space diagram")
+        ax.set_title(f"{result.name}: time-space diagram")
         fig.tight_layout()
         out.append(folder / "time_space.png")
         fig.savefig(out[-1], dpi=110)

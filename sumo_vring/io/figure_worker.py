@@ -1,0 +1,60 @@
+"""A run's figures drawn by a second process, so that matplotlib's import and font loading (~0.5 s) overlap the
+run on the other core instead of following it.
+
+:class:`FigureWorker` starts the process before the run (it imports :mod:`sumo_vring.io.plots` and renders a
+first text while the run goes on), then hands it what the figures show
+(:class:`~sumo_vring.io.figure_data.FigureData`, pickled through its stdin) and waits for the files: the same
+figures :func:`sumo_vring.io.plots.save_run_figures` draws in-process, from the same numbers. This module does
+not import matplotlib.
+"""
+
+from __future__ import annotations
+
+import pickle
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+from sumo_vring.io.figure_data import FigureData
+
+#: the folder holding the sumo_vring package (the worker's import path)
+_ROOT = str(Path(__file__).resolve().parents[2])
+_CHILD = "import sys; sys.path.insert(0, sys.argv[1]); from sumo_vring.io.figure_worker import serve; serve()"
+
+
+class FigureWorker:
+    """The second process of one run's figures (see the module docstring); :meth:`close` ends it unused."""
+
+    def __init__(self) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-c", _CHILD, _ROOT], stdin=subprocess.PIPE,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+    def draw(self, result, folder: Path) -> None:
+        """Hand the run's figure data to the process and wait until it has written the figures into
+        ``folder``; its error, if any, is raised here."""
+        _, err = self.proc.communicate(pickle.dumps((FigureData.of(result), str(folder)), pickle.HIGHEST_PROTOCOL))
+        if self.proc.returncode != 0:
+            lines = err.decode(errors="replace").strip().splitlines()
+            raise RuntimeError(f"drawing the figures failed: {lines[-1] if lines else f'exit {self.proc.returncode}'}")
+
+    def close(self) -> None:
+        """End the process if it is still waiting (the run failed or was interrupted)."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        for pipe in (self.proc.stdin, self.proc.stderr):
+            if pipe is not None and not pipe.closed:
+                pipe.close()
+
+
+def serve() -> None:
+    """The worker process: import the figures' code, warm it up, then draw what stdin brings (nothing: exit)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the run's process ends this one on an interruption
+    from sumo_vring.io import plots
+    plots.warm_up()
+    try:
+        data, folder = pickle.load(sys.stdin.buffer)
+    except EOFError:   # the run ended without figures
+        return
+    plots.save_figures(data, Path(folder))
