@@ -6,7 +6,8 @@ Every figure is one child process from start to exit, timed twice: wall time, an
 the child and everything it waited for, ``os.wait4``), because other jobs on a shared machine inflate wall time
 far more than CPU time. The variants of a section run one after the other within each repeat and the repeats
 are interleaved; printed are the medians and the median of the per-repeat ratios, with the load average
-before and after each section.
+before and after each section. The project's bytecode is compiled first (as in an installed copy), so that no
+child compiles it under ``PYTHONDONTWRITEBYTECODE``.
 
 * ``closed``: ``run_scenario.py`` on 1000 vehicles (a prescribed lead braking, one ACC, 998 OVM drivers) on the
   straight road for 1000 steps (10 s), ``--no-plots``: ``--format csv`` (the default), ``--format parquet``,
@@ -19,7 +20,9 @@ before and after each section.
   same with SUMO driving the humans, ``law = "sumo"``; and nothing driven: that with 0 % CAVs),
   ``--open-duration`` seconds, with and without ``--fcd``, against plain ``sumo`` with the very command line
   the open mode starts SUMO with (:func:`sumo_vring.open.command.sumo_command`, outputs redirected into a
-  temporary folder) plus ``--end``. Targets: <= 2x (goal 4), nothing driven <= 1.2x.
+  temporary folder) plus ``--end``; nothing driven also with ``record = "driven"`` (no rows), and the floor
+  under it (``benchmarks/open_floor.py``: the interpreter with libsumo, SUMO stepped in-process, and the same
+  reading every vehicle's speed and odometer each step). Targets: <= 2x (goal 4), nothing driven <= 1.2x.
 * ``energy``: ``python -m sumo_vring.energy_study --out DIR --workers 1`` (the Fig. 6 map, the savings over N,
   their CSVs and figures) against ``benchmarks/fig6_numpy_reference.py`` (a plain numpy loop of the map
   alone). Target: <= 0.55x.
@@ -33,6 +36,7 @@ before and after each section.
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import os
 import re
@@ -49,6 +53,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 PY = sys.executable
 RUN = str(ROOT / "run_scenario.py")
+FLOOR = str(ROOT / "benchmarks" / "open_floor.py")
 
 CLOSED_TOML = """name = "e2e-1000"
 description = "1000 vehicles on the straight road: a braking lead, one ACC vehicle, 998 OVM drivers"
@@ -221,12 +226,15 @@ def open_mode(repeats: int, tmp: Path, duration: float) -> None:
     sumo_humans.write_text(OPEN_SUMO_HUMANS.format(duration=duration, config=config, share=0.1))
     nothing.write_text(OPEN_SUMO_HUMANS.format(duration=duration, config=config, share=0.0)
                        .replace("SUMO driving the humans, 10 % ATC CAVs", "nothing driven (0 % CAVs)"))
+    only_driven = tmp / "open-nothing-driven.toml"   # the same, recording only the driven vehicles: none
+    only_driven.write_text(nothing.read_text().replace("step = 0.1\n", 'step = 0.1\nrecord = "driven"\n', 1))
     out = tmp / "open"
     plain_dir = tmp / "plain-open"
     plain_dir.mkdir(exist_ok=True)
     sc = load_open("highway-onramp-10", [f"duration={duration}"])
     plain = sumo_command(sc, plain_dir)                      # its --end is the scenario's duration
     plain_fcd = sumo_command(sc, plain_dir, fcd=True)
+    steps = round(duration / 0.1)
     ovm = [PY, RUN, "highway-onramp-10", "--set", f"duration={duration}", "--out", str(out)]
     variants = {
         "plain sumo -c": plain,
@@ -235,11 +243,16 @@ def open_mode(repeats: int, tmp: Path, duration: float) -> None:
         "open: OVM humans + 10 % ATC, --fcd": ovm + ["--fcd"],
         "open: SUMO humans + 10 % ATC": [PY, RUN, str(sumo_humans), "--out", str(out)],
         "open: nothing driven (0 % CAVs)": [PY, RUN, str(nothing), "--out", str(out)],
+        "open: nothing driven, record = \"driven\"": [PY, RUN, str(only_driven), "--out", str(out)],
+        "floor: python + libsumo, SUMO stepped": [PY, FLOOR, str(steps), "--", *plain],
+        "floor + every speed and odometer read": [PY, FLOOR, str(steps), "--read", "--", *plain],
     }
-    res = section(f"open mode: the shipped highway, {duration:g} s ({round(duration / 0.1)} steps), whole process",
+    res = section(f"open mode: the shipped highway, {duration:g} s ({steps} steps), whole process",
                   variants, repeats, "plain sumo -c", cleanup=out)
     f = res["open: OVM humans + 10 % ATC, --fcd"]["cpu"] / res["plain sumo -c --fcd-output"]["cpu"]
     print(f"  with --fcd on both sides: {f:.2f}x CPU")
+    f = res["open: nothing driven (0 % CAVs)"]["cpu"] / res["plain sumo -c --fcd-output"]["cpu"]
+    print(f"  nothing driven, record = \"all\" (a row per vehicle and step) against plain with FCD: {f:.2f}x CPU")
     summary = next(out.rglob("summary.json"), None) if out.exists() else None
     if summary is not None:
         print(f"  (largest vehicle count of the last run: {json.loads(summary.read_text())['settings']['max_vehicles']})")
@@ -291,6 +304,10 @@ def main() -> None:
     p.add_argument("--open-duration", type=float, default=300.0, help="seconds of the open runs")
     args = p.parse_args()
     only = set(args.only.split(","))
+    # the project's bytecode cached, as in any installed copy: under PYTHONDONTWRITEBYTECODE every child would
+    # compile ~100 modules again (~0.1 s each time)
+    compileall.compile_dir(str(ROOT / "sumo_vring"), quiet=1)
+    compileall.compile_dir(str(ROOT / "controllers"), quiet=1)
     print(load(), flush=True)
     with tempfile.TemporaryDirectory(prefix="bench-e2e-") as tmp:
         tmp = Path(tmp)

@@ -1,0 +1,35 @@
+"""The floor under an open run with nothing driven (bench_e2e.py's ``open`` section runs it as a child process).
+
+    python benchmarks/open_floor.py STEPS [--read] -- SUMO COMMAND LINE ...
+
+The interpreter, numpy and libsumo imported, SUMO started in-process with the given command line and stepped
+STEPS times, nothing else; ``--read`` also reads every vehicle's speed and odometer once a step (libsumo's raw
+getters, as the open loop does), which the summary's totals need (energy, stops, distance) whatever is recorded.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+
+def main(argv: list[str]) -> None:
+    split = argv.index("--")
+    steps, read, cmd = int(argv[0]), "--read" in argv[1:split], argv[split + 1:]
+    import libsumo
+    raw = libsumo._libsumo
+    speed, odometer, ids = raw.vehicle_getSpeed, raw.vehicle_getDistance, raw.vehicle_getIDList
+    libsumo.start(cmd)
+    libsumo.simulationStep()
+    for _ in range(steps - 1):
+        if read:
+            now = ids()
+            np.fromiter(map(speed, now), float, len(now))
+            np.fromiter(map(odometer, now), float, len(now))
+        libsumo.simulationStep()
+    libsumo.close()
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
