@@ -4,6 +4,7 @@ tests/scenarios/mixed-road/: a vTypeDistribution of two vehicle classes (passeng
 
 from __future__ import annotations
 
+import csv
 import json
 import re
 import shutil
@@ -129,6 +130,49 @@ def test_nothing_driven_equals_plain_sumo_trip_for_trip(road: Path, extra: tuple
     plain = plain_sumo(road, *extra)
     assert len(plain) > 25 and {v[0] for v in plain.values()} == {"passenger", "truck"}
     assert ours == plain
+
+
+def fcd_rows(path: Path) -> dict[tuple[int, str], tuple[str, float]]:
+    """SUMO's FCD output: (time in ms, vehicle) -> (lane, speed as SUMO printed it)."""
+    out = {}
+    for _, el in ET.iterparse(path):
+        if el.tag == "timestep":
+            t = round(float(el.get("time")) * 1000)
+            for veh in el.iter("vehicle"):
+                out[(t, veh.get("id"))] = (veh.get("lane"), float(veh.get("speed")))
+            el.clear()
+    return out
+
+
+def test_nothing_driven_rows_are_sumos_and_its_totals_do_not_depend_on_what_is_recorded(road: Path) -> None:
+    """0 % CAVs, every type law = "sumo": trajectories.csv has one row per vehicle SUMO has in the network at each
+    step and nothing else, with SUMO's lane and speed (plain `sumo -c --fcd-output` of the same files, to the
+    6 decimals it prints), mode "sumo", no command, acceleration or headway, and the edge of its lane;
+    record = "driven" writes only the header, and summary.json is the same but for ``record`` (and the
+    ``source`` naming the --set)."""
+    text = (road / "mixed-road.toml").read_text()
+    text += '\n[[types]]\nvtype = "cav"\nrole = "CAV"\nlaw = "acc"\n\n[roles]\nseed = 3\ncav = 0.0\n'
+    edit(road, "zero.toml", text)
+    for out, extra in (("all", ()), ("driven", ("--set", "record=driven"))):
+        proc = run_cli("zero.toml", "--out", out, *extra, cwd=road)
+        assert proc.returncode == 0, proc.stderr
+    every, driven = (road / out / "mixed-road" for out in ("all", "driven"))
+    fcd = road / "plain-fcd.xml"
+    subprocess.run([sumo_binary(False), "-c", str(road / "road.sumocfg"), "--fcd-output", str(fcd), "--precision",
+                    "6", "--no-step-log", "true"], check=True, capture_output=True, timeout=1800)
+    plain = fcd_rows(fcd)
+    with open(every / "trajectories.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(plain) > 10_000
+    for row in rows:   # our snapshot at t is the state FCD prints at t
+        lane, speed = plain[(round(float(row["time"]) * 1000), row["id"])]
+        assert (row["lane"], row["mode"], row["accel_cmd"], row["accel"], row["headway"]) == (lane, "sumo", "", "", "")
+        assert row["edge"] == lane.rsplit("_", 1)[0] and abs(float(row["speed"]) - speed) <= 5e-7
+    assert (driven / "trajectories.csv").read_text().count("\n") == 1
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (every, driven))
+    assert a["settings"].pop("record") == "all" and b["settings"].pop("record") == "driven"
+    a.pop("source"), b.pop("source")   # the scenario as given: b's with its --set
+    assert a == b and sum(t["vehicles"] for t in a["types"].values()) > 25
 
 
 def test_euler_and_ballistic_position_updates(road: Path) -> None:
