@@ -94,12 +94,12 @@ def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: 
     """Run one prepared scenario into OUT/<name>/ and return its status; the trajectories are streamed to
     ``trajectories.<fmt>`` while it runs (every ``every``-th step and the last)."""
     from sumo_vring.io import export
-    from sumo_vring.io.figure_worker import FigureWorker
+    from sumo_vring.io.figure_worker import FigureWorker, spare_core
     from sumo_vring.engines.single import simulate
 
     scenario = run.scenario
-    # the figures' process imports matplotlib on the other core while the run goes on (io/figure_worker.py)
-    figures = FigureWorker() if plots else None
+    # the figures' process imports matplotlib on a spare core while the run goes on (io/figure_worker.py)
+    figures = FigureWorker() if plots and spare_core() else None
     try:
         with run_folder(root, scenario.name) as folder:
             fcd_file = folder / "fcd.xml" if fcd and engine == "sumo" else None
@@ -117,6 +117,9 @@ def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: 
             export.write_summary(result, folder / "summary.json")
             if figures is not None:
                 figures.draw(result, folder)
+            elif plots:
+                from sumo_vring.io.plots import save_run_figures
+                save_run_figures(result, folder)
     finally:
         if figures is not None:
             figures.close()

@@ -5,11 +5,12 @@ run on the other core instead of following it.
 first text while the run goes on), then hands it what the figures show
 (:class:`~sumo_vring.io.figure_data.FigureData`, pickled through its stdin) and waits for the files: the same
 figures :func:`sumo_vring.io.plots.save_run_figures` draws in-process, from the same numbers. This module does
-not import matplotlib.
+not import matplotlib. Where no core is spare (:func:`spare_core`) the run draws its figures itself, as before.
 """
 
 from __future__ import annotations
 
+import os
 import pickle
 import signal
 import subprocess
@@ -21,6 +22,13 @@ from sumo_vring.io.figure_data import FigureData
 #: the folder holding the sumo_vring package (the worker's import path)
 _ROOT = str(Path(__file__).resolve().parents[2])
 _CHILD = "import sys; sys.path.insert(0, sys.argv[1]); from sumo_vring.io.figure_worker import serve; serve()"
+
+
+def spare_core() -> bool:
+    """Whether a core is free for the worker: two or more for this process and a 1-minute load average that
+    leaves one (on a busy machine the worker would only take turns with the run, and cost its own start)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return cores >= 2 and os.getloadavg()[0] <= cores - 1
 
 
 class FigureWorker:

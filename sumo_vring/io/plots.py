@@ -5,12 +5,15 @@ and a time-space diagram for rings. Each panel function draws into a given ``ax`
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure   # not pyplot: no GUI backend machinery to import (~0.1 s)
 
-from sumo_vring.engines.result import RunResult
 from sumo_vring.io.figure_data import FigureData
+
+if TYPE_CHECKING:   # the figure worker draws without the engines and scenarios (io/figure_worker.py)
+    from sumo_vring.engines.result import RunResult
 
 #: colours of Fig. 1: lead black, HVs gray, CAV blue, CHV red, AV green
 COLOURS = {"lead": "black", "HV": "0.6", "CHV": "tab:red", "AV": "tab:green", "CAV": "tab:blue"}
