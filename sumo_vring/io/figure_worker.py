@@ -10,6 +10,7 @@ not import matplotlib. Where no core is spare (:func:`spare_core`) the run draws
 
 from __future__ import annotations
 
+import gc
 import os
 import pickle
 import signal
@@ -61,6 +62,7 @@ def serve() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the run's process ends this one on an interruption
     from sumo_vring.io import plots
     plots.warm_up()
+    gc.freeze()   # matplotlib's ~10^5 objects out of the collector's passes: the first figure draws ~0.1 s sooner
     try:
         data, folder = pickle.load(sys.stdin.buffer)
     except EOFError:   # the run ended without figures
