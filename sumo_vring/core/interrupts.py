@@ -10,7 +10,8 @@ An entry point lives in three phases:
   :class:`~sumo_vring.core.errors.Terminated`), and later ones are ignored so that the clean-up of the first one
   (temporary folders, workers) is not cut short; ``run_command`` prints the line saying what was kept;
 * shut-down, after the command returned: the outputs are complete; a signal prints one line (unless the
-  command already printed its interruption) and, once the other exit handlers have run, sets the exit code.
+  command already printed its interruption) and, once the other exit handlers have run, sets the exit code
+  (an entry point may then end at once with :func:`exit_now`, without the interpreter's tear-down).
 
 This module imports only small standard modules (sumo_vring.core.errors only when a signal comes), so that
 :func:`guard_start` is in place a few milliseconds after the process starts.
@@ -24,7 +25,7 @@ import os
 import signal
 import sys
 import threading
-from typing import Iterator
+from typing import Iterator, NoReturn
 
 HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: the entry point as the handlers see it: its name, its phase ("start", "run", "done"), the signal received
@@ -82,6 +83,20 @@ def _exit_code() -> None:
             sys.stdout.flush()
             sys.stderr.flush()
         os._exit(128 + life["received"][0])
+
+
+def exit_now(code: int | None) -> NoReturn:
+    """End an entry point with ``code`` once every exit handler has run (temporary folders removed, workers
+    joined, a signal's exit code set by :func:`_exit_code`, which runs last), skipping only the interpreter's
+    own tear-down of every module and object (0.1-0.2 s with numpy, libsumo, numba and matplotlib loaded:
+    every output is written and closed by then); with another thread still running, the ordinary exit."""
+    if threading.active_count() > 1:
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):   # a reader that went away: the exit code still says it
+            stream.flush()
+    os._exit(code or 0)
 
 
 def _interrupt(signum, frame) -> None:
