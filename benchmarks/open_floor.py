@@ -9,6 +9,7 @@ getters, as the open loop does), which the summary's totals need (energy, stops,
 
 from __future__ import annotations
 
+import os
 import sys
 
 import numpy as np
@@ -33,3 +34,4 @@ def main(argv: list[str]) -> None:
 
 if __name__ == "__main__":
     main(sys.argv[1:])
+    os._exit(0)   # without the interpreter's tear-down, as run_scenario.py ends (sumo_vring.core.interrupts.exit_now)
