@@ -27,7 +27,11 @@ child compiles it under ``PYTHONDONTWRITEBYTECODE``.
   their CSVs and figures) against ``benchmarks/fig6_numpy_reference.py`` (a plain numpy loop of the map
   alone). Target: <= 0.55x.
 * ``cold``: ``run_scenario.py fig5-atc`` (12 vehicles, 60 s, with its figure), whole process, and the stepping
-  loop's own seconds as the command prints them ("6000 steps in X s"). Targets: <= 1.5 s and <= 0.2 s.
+  loop's own seconds as the command prints them ("6000 steps in X s"), with the figure drawn by the worker
+  process and in-process (``SUMO_VRING_FIGURES``), without figures, with the numpy step; beside it the fixed
+  costs alone: the interpreter, libsumo's import, 10 steps of fig5-atc on the array engine with the
+  compiled step (numba's import and cache load) and with the numpy one (their difference: numba's fixed
+  cost), matplotlib's import. Targets: <= 1.5 s and <= 0.2 s.
 * ``points``: :func:`sumo_vring.sweep.prepare` of a 100 000-point grid (``cav.beta`` x ``cav.beta_b`` on
   fig5-atc) in this process, CPU time per point, beside :func:`sumo_vring.sweep.build_point` (every point
   validated from scratch, as before) on its first 1000 points. Target: <= 0.2 ms per point.
@@ -269,12 +273,30 @@ def energy(repeats: int, tmp: Path) -> None:
             "plain numpy reference (map only)", cleanup=out)
 
 
+#: 10 steps of fig5-atc on the array engine, the compiled step ({0} = True: numba imported, the loop loaded from
+#: its cache) or the numpy one (False)
+LOAD_KERNEL = ("from sumo_vring.engines import kernel; kernel.worth_loading = lambda steps, n: {0}; "
+               "from sumo_vring.scenario import load_scenario; from sumo_vring.engines.single import simulate; "
+               "simulate(load_scenario('fig5-atc', ['duration=0.1']), 'array') and None; "
+               "import sys; sys.exit(0 if kernel.loaded() == {0} else 1)")
+
+
 def cold(repeats: int, tmp: Path) -> None:
     out = tmp / "cold"
     variants = {
         "run_scenario.py fig5-atc": [PY, RUN, "fig5-atc", "--out", str(out)],
+        "the same, figure drawn by the worker": ["env", "SUMO_VRING_FIGURES=process", PY, RUN, "fig5-atc", "--out",
+                                                 str(out)],
+        "the same, figure drawn in-process": ["env", "SUMO_VRING_FIGURES=inline", PY, RUN, "fig5-atc", "--out",
+                                              str(out)],
         "run_scenario.py fig5-atc --no-plots": [PY, RUN, "fig5-atc", "--no-plots", "--out", str(out)],
+        "the same, numpy step (no numba)": ["env", "SUMO_VRING_KERNEL=numpy", PY, RUN, "fig5-atc", "--no-plots",
+                                            "--out", str(out)],
         "python -c pass (the interpreter alone)": [PY, "-c", "pass"],
+        "python: import libsumo": [PY, "-c", "import libsumo"],
+        "python: 10 steps of fig5-atc (array engine, compiled)": [PY, "-c", LOAD_KERNEL.format(True)],
+        "python: 10 steps of fig5-atc (array engine, numpy)": [PY, "-c", LOAD_KERNEL.format(False)],
+        "python: import matplotlib's Figure": [PY, "-c", "import matplotlib.figure"],
     }
     section("small run: fig5-atc (12 vehicles, 6000 steps), whole process", variants, repeats,
             "run_scenario.py fig5-atc", cleanup=out, parse=_loop_seconds)
