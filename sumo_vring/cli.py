@@ -99,7 +99,7 @@ def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: 
 
     scenario = run.scenario
     # the figures' process imports matplotlib on a spare core while the run goes on (io/figure_worker.py)
-    figures = FigureWorker() if plots and spare_core() else None
+    figures = FigureWorker.start() if plots and spare_core() else None
     try:
         with run_folder(root, scenario.name) as folder:
             fcd_file = folder / "fcd.xml" if fcd and engine == "sumo" else None
@@ -115,9 +115,7 @@ def run_one(run: PreparedRun, root: OutputRoot, *, engine: str, fcd: bool, gui: 
                 shutil.copyfile(run.road.net_file, folder / "network.net.xml")
                 result.net_file = "network.net.xml"
             export.write_summary(result, folder / "summary.json")
-            if figures is not None:
-                figures.draw(result, folder)
-            elif plots:
+            if plots and (figures is None or not figures.draw(result, folder)):   # no worker, or it failed
                 from sumo_vring.io.plots import save_run_figures
                 save_run_figures(result, folder)
     finally:

@@ -22,7 +22,7 @@ def test_the_worker_draws_the_figures_the_run_draws_itself(tmp_path: Path, name:
     files = [p.name for p in save_run_figures(result, own)]
     w = FigureWorker()
     try:
-        w.draw(result, worker)
+        assert w.draw(result, worker), w.error
     finally:
         w.close()
     assert w.proc.returncode == 0
@@ -36,3 +36,15 @@ def test_an_unused_worker_ends_when_closed() -> None:
     w = FigureWorker()
     w.close()
     assert w.proc.returncode is not None
+
+
+def test_a_failed_worker_says_so_and_the_run_draws_its_figures(tmp_path: Path) -> None:
+    """A worker that cannot write (here: no such folder) reports False with its error; run_scenario.py then
+    draws in-process (sumo_vring/cli.py), so the worker never changes what a run writes or raises."""
+    result = simulate(load_scenario("fig5-atc", ["duration=1"]), "array")
+    w = FigureWorker()
+    try:
+        assert not w.draw(result, tmp_path / "missing")
+    finally:
+        w.close()
+    assert "No such file or directory" in w.error

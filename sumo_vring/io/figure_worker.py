@@ -42,14 +42,25 @@ class FigureWorker:
     def __init__(self) -> None:
         self.proc = subprocess.Popen([sys.executable, "-c", _CHILD, _ROOT], stdin=subprocess.PIPE,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        self.error = ""
 
-    def draw(self, result, folder: Path) -> None:
+    @classmethod
+    def start(cls) -> FigureWorker | None:
+        """A started worker, or None where no process can be started (the run then draws its figures)."""
+        try:
+            return cls()
+        except OSError:
+            return None
+
+    def draw(self, result, folder: Path) -> bool:
         """Hand the run's figure data to the process and wait until it has written the figures into
-        ``folder``; its error, if any, is raised here."""
+        ``folder``; False if it failed (its last line in ``error``): the caller draws them itself, so that
+        the worker never changes what a run writes or which error it reports."""
         _, err = self.proc.communicate(pickle.dumps((FigureData.of(result), str(folder)), pickle.HIGHEST_PROTOCOL))
         if self.proc.returncode != 0:
             lines = err.decode(errors="replace").strip().splitlines()
-            raise RuntimeError(f"drawing the figures failed: {lines[-1] if lines else f'exit {self.proc.returncode}'}")
+            self.error = lines[-1] if lines else f"exit {self.proc.returncode}"
+        return self.proc.returncode == 0
 
     def close(self) -> None:
         """End the process if it is still waiting (the run failed or was interrupted)."""
