@@ -26,14 +26,15 @@ _CHILD = "import sys; sys.path.insert(0, sys.argv[1]); from sumo_vring.io.figure
 
 
 def spare_core() -> bool:
-    """Whether a core is free for the worker: two or more for this process and a 1-minute load average that
-    leaves one (on a busy machine the worker would only take turns with the run, and cost its own start).
+    """Whether a core is free for the worker: two or more for this process and a 1-minute load average below
+    cores - 1/2 (on 2 cores, fig5-atc measured 1.23 s with the worker against 1.48 s without at load 1.2-1.5,
+    1.85 s against 1.56 s at load 1.7-2.1: on a busy machine it only takes turns with the run).
     ``SUMO_VRING_FIGURES=process`` or ``inline`` decides instead (benchmarks measure both)."""
     choice = os.environ.get("SUMO_VRING_FIGURES", "")
     if choice in ("process", "inline"):
         return choice == "process"
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return cores >= 2 and os.getloadavg()[0] <= cores - 1
+    return cores >= 2 and os.getloadavg()[0] < cores - 0.5
 
 
 class FigureWorker:
