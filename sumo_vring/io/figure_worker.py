@@ -34,7 +34,7 @@ def spare_core() -> bool:
     if choice in ("process", "inline"):
         return choice == "process"
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return cores >= 2 and os.getloadavg()[0] < cores - 0.5
+    return cores >= 2 and hasattr(os, "getloadavg") and os.getloadavg()[0] < cores - 0.5
 
 
 class FigureWorker:
