@@ -125,7 +125,7 @@ def parse_speeds(text: str, v_max: float) -> tuple[float, ...]:
         else:
             values = [float(x) for x in text.split(",")]
     except ValueError:
-        raise DesignError(f"{flag}: must be V1,V2,... or LO:HI:STEP (STEP > 0) in m/s") from None
+        raise DesignError(f"{flag}: must be V1,V2,... or LO:HI:STEP (LO <= HI, STEP > 0) in m/s") from None
     if not values or len(values) > SPEEDS_MAX:
         raise DesignError(f"{flag}: give 1 to {SPEEDS_MAX} speeds")
     for v in values:
