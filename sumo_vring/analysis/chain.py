@@ -2,7 +2,9 @@
 
 Vehicles are listed from the one directly behind the lead (index 0) to the tail (index n-1). Each vehicle
 reads ``len(c_ahead)`` vehicles ahead (the lead counts as index -1 and is the input) and the connected
-vehicles behind named by ``behind``. In a ring (eq. periodicBC_linear) vehicle 0 follows vehicle n-1.
+vehicles named by ``behind`` (one per gain c_behind; usually behind it, but a connected term may read a
+vehicle ahead, e.g. the CAV ahead of issue 16 §2: in a straight chain any index other than its own, -1 the
+lead). In a ring (eq. periodicBC_linear) vehicle 0 follows vehicle n-1.
 
 State per vehicle, in headway coordinates: (h~_k, v~_k), with h~_k' = v~_ahead - v~_k and
 v~_k'(t) = u~_k(t - tau_k) (- d_k v~_k with road resistance); a law with an integral state adds z~_k,
@@ -25,7 +27,7 @@ from sumo_vring.analysis.linearise import LinearLink, linearise
 @dataclass(frozen=True)
 class LinearChain:
     links: tuple[LinearLink, ...]
-    behind: tuple[tuple[int, ...], ...] = ()   #: per vehicle, indices of its connected vehicles behind
+    behind: tuple[tuple[int, ...], ...] = ()   #: per vehicle, indices of its connected vehicles (-1: the lead)
     ring: bool = False
 
     def __post_init__(self) -> None:
@@ -48,8 +50,11 @@ class LinearChain:
                 raise AnalysisError(f"chain vehicle {k}: law reads {len(l.c_behind)} vehicle(s) behind, "
                                     f"behind = {b} names {len(b)}; give 'behind' explicitly")
             for j in b:
-                if not (0 <= j < n) or (j <= k and not self.ring):
-                    raise AnalysisError(f"chain vehicle {k}: connected vehicle {j} must be behind it, in 0..{n - 1}")
+                if self.ring and not 0 <= j < n:
+                    raise AnalysisError(f"chain vehicle {k}: connected vehicle {j} must be in 0..{n - 1}")
+                if not self.ring and (not -1 <= j < n or j == k):
+                    raise AnalysisError(f"chain vehicle {k}: connected vehicle {j} must be another vehicle, "
+                                        f"in -1..{n - 1} (-1: the lead)")
             if not self.ring and k - len(l.c_ahead) < -1:
                 raise AnalysisError(f"chain vehicle {k}: law reads {len(l.c_ahead)} vehicles ahead, "
                                     f"only {k + 1} (incl. the lead) exist")
@@ -190,7 +195,10 @@ def chain_dde(chain: LinearChain) -> DDE:
             else:
                 b[l.delay][vk] += c
         for c, jb in zip(l.c_behind, bk):
-            a[l.delay][vk, idx_v[jb]] += c
+            if jb >= 0:
+                a[l.delay][vk, idx_v[jb]] += c
+            else:                 # a connected term reading the lead (straight chain): the input, like c_ahead
+                b[l.delay][vk] += c
         if l.neutral:     # c_accel a~_1 = c_accel v~_1': the speed derivative of the vehicle ahead
             j = ahead(k, 0)
             if j >= 0:

@@ -8,6 +8,11 @@ The vehicles, in the order of travel (vehicle k follows k - 1)::
 
 CAV_j's connected vehicle behind (its gain on vehicles behind: ATC's beta_B, TC's, CTC's ``betas_behind`` one
 per CAV behind) is CAV_{j+1}, n + 1 places behind it; a law with K > 1 gains behind reads the next K CAVs.
+``ahead`` (one flag per gain, or one for all) turns a connected term around: it reads the CAV *ahead*
+(the open world's ``pick = "cav-ahead"``): CAV_j's i-th such term reads CAV_{j-i} (mod M on the ring; in the
+straight platoon CAV_0's CAV ahead is the lead, the chain's input, index -1). A term reading the CAV ahead is
+feedforward (like CCC's vehicles ahead); with every CAV reading both, the ring closes both ways. With M = 2
+on the ring the CAV ahead and the next CAV behind are the same vehicle.
 Penetration p = 1 / (n + 1); a spacing of n humans at equilibrium headway h* is (n + 1) h* per CAV.
 
 * ``ring=True``: the ring road of M (n + 1) vehicles (eq. periodicBC_linear); CAV_{M-1}'s next CAV behind is
@@ -40,8 +45,9 @@ SIZE_MAX = 120
 
 
 def platoon_chain(law: str, n: int, m: int, values: Mapping[str, object] = {}, ring: bool = True,
-                  v_star: float = V_STAR) -> LinearChain:
-    """The chain of M units (CAV + n humans) described in the module docstring (scalar values only)."""
+                  v_star: float = V_STAR, ahead: bool | Sequence[bool] = False) -> LinearChain:
+    """The chain of M units (CAV + n humans) described in the module docstring (scalar values only);
+    ``ahead``: per gain behind (or one for all), read the CAV ahead instead of the next CAV behind."""
     if isinstance(m, bool) or not isinstance(m, int) or m < 1:
         raise AnalysisError(f"M = {m!r}: must be an integer >= 1 (CAVs)")
     if isinstance(n, bool) or not isinstance(n, int) or n < 0:
@@ -56,21 +62,42 @@ def platoon_chain(law: str, n: int, m: int, values: Mapping[str, object] = {}, r
     k = len(cav.c_behind)
     if k == 0:
         raise AnalysisError(f"law {law!r} reads no vehicle behind: a ring of CAVs needs a gain on vehicles behind")
+    flags = _ahead_flags(ahead, k)
+    # the i-th term of its kind (behind / ahead) reads the i-th CAV that way
+    order = [sum(1 for f in flags[:t + 1] if f == flags[t]) for t in range(k)]
     links, behind = [], []
     for j in range(m):
         links.append(cav)
         idx = j * (n + 1)
+        back = [i for i, f in zip(order, flags) if not f]
+        front = [i for i, f in zip(order, flags) if f]
         if ring:
-            conn = [((j + i) % m) * (n + 1) for i in range(1, k + 1)]
-        else:                                      # beyond the last CAV: the tail
-            conn = [(j + i) * (n + 1) if j + i < m else size - 1 for i in range(1, k + 1)]
-            if len(set(conn)) != k or min(conn) <= idx:
-                raise AnalysisError(f"straight platoon: CAV {j} reads {k} vehicles behind; with n = {n} and M = "
-                                    f"{m} they are not distinct vehicles behind it (give n >= 1, or M > {k})")
-        behind.append(tuple(conn))
+            conn = {t: ((j + (-i if f else i)) % m) * (n + 1) for t, (i, f) in enumerate(zip(order, flags))}
+        else:                                      # beyond the last CAV: the tail; before the first: the lead
+            conn = {t: ((j - i) * (n + 1) if j - i >= 0 else -1) if f else
+                    ((j + i) * (n + 1) if j + i < m else size - 1) for t, (i, f) in enumerate(zip(order, flags))}
+            rear = [conn[t] for t in range(k) if not flags[t]]
+            fore = [conn[t] for t in range(k) if flags[t]]
+            if len(set(rear)) != len(back) or (rear and min(rear) <= idx):
+                raise AnalysisError(f"straight platoon: CAV {j} reads {len(back)} vehicles behind; with n = {n} and "
+                                    f"M = {m} they are not distinct vehicles behind it (give n >= 1, or M > {k})")
+            if len(set(fore)) != len(front):
+                raise AnalysisError(f"straight platoon: CAV {j} reads {len(front)} CAVs ahead; only {j} CAVs and "
+                                    f"the lead are ahead of it")
+        behind.append(tuple(conn[t] for t in range(k)))
         links += [human] * n
         behind += [()] * n
     return LinearChain(tuple(links), tuple(behind), ring)
+
+
+def _ahead_flags(ahead: bool | Sequence[bool], k: int) -> tuple[bool, ...]:
+    """One flag per gain behind: True = the term reads the CAV ahead."""
+    if isinstance(ahead, bool):
+        return (ahead,) * k
+    flags = tuple(ahead)
+    if len(flags) != k or not all(isinstance(f, bool) for f in flags):
+        raise AnalysisError(f"ahead = {ahead!r}: one true/false per gain behind ({k}), or one for all")
+    return flags
 
 
 def _behind_gains(law: str) -> tuple:
@@ -95,11 +122,11 @@ class PlatoonPoint:
 
 
 def platoon_point(law: str, n: int, m: int, values: Mapping[str, object] = {}, v_star: float = V_STAR,
-                  omega_max: float | None = None) -> PlatoonPoint:
+                  omega_max: float | None = None, ahead: bool | Sequence[bool] = False) -> PlatoonPoint:
     """Ring and head-to-tail stability of M CAVs with n humans between (module docstring)."""
     kw = {} if omega_max is None else {"omega_max": omega_max}
-    r = analyse_chain(platoon_chain(law, n, m, values, True, v_star), **kw)
-    s = analyse_chain(platoon_chain(law, n, m, values, False, v_star), **kw)
+    r = analyse_chain(platoon_chain(law, n, m, values, True, v_star, ahead), **kw)
+    s = analyse_chain(platoon_chain(law, n, m, values, False, v_star, ahead), **kw)
     root = complex(*r.rightmost_root)
     return PlatoonPoint(root, bool(r.plant_stable), bool(s.plant_stable), float(s.max_gain), bool(s.string_stable))
 
@@ -125,7 +152,8 @@ class PlatoonChart:
 
 
 def platoon_chart(law: str, n: int, m: int, plane: tuple[str, str], x: Sequence[float], y: Sequence[float],
-                  values: Mapping[str, object] = {}, v_star: float = V_STAR) -> PlatoonChart:
+                  values: Mapping[str, object] = {}, v_star: float = V_STAR,
+                  ahead: bool | Sequence[bool] = False) -> PlatoonChart:
     """:func:`platoon_point` on the grid x (plane[0]) by y (plane[1]), the other parameters from ``values``."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     ring_real = np.empty((y.size, x.size))
@@ -133,7 +161,8 @@ def platoon_chart(law: str, n: int, m: int, plane: tuple[str, str], x: Sequence[
     string = np.zeros((y.size, x.size), dtype=bool)
     for iy, vy in enumerate(y):
         for ix, vx in enumerate(x):
-            p = platoon_point(law, n, m, {**values, plane[0]: float(vx), plane[1]: float(vy)}, v_star)
+            p = platoon_point(law, n, m, {**values, plane[0]: float(vx), plane[1]: float(vy)}, v_star,
+                              ahead=ahead)
             ring_real[iy, ix] = p.ring_root.real
             gain[iy, ix] = p.max_gain if p.plant_stable else np.nan
             string[iy, ix] = p.string_stable
