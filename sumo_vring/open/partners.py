@@ -13,7 +13,10 @@ first; a list ``[5, 10]``: one per gain; a candidate already held by another ter
 * ``pick = "edge"``: the N-th vehicle behind on any lane, nearest first by road distance;
 * ``pick = "distance"``: the N-th nearest vehicle at least ``at_least`` = D m behind (rear to rear), any lane;
 * ``pick = "cav"``: the N-th CAV behind (any lane), so that several CAVs and the humans between them close
-  one virtual ring (:mod:`sumo_vring.analysis.platoon_ring` gives its stability).
+  one virtual ring (:mod:`sumo_vring.analysis.platoon_ring` gives its stability);
+* ``pick = "cav-ahead"``: the N-th CAV *ahead* (any lane, nearest first), the roles swapped: the CAV is behind
+  its partner by the same road distance, in [0, range]; followed by id while it stays ahead within range
+  (``platoon_ring``'s ``ahead``: a feedforward term).
 
 Road distance behind (rear to rear) of a vehicle x behind the CAV c: on c's edge (any lane) it is
 (p_c - l_c) - (p_x - l_x) with SUMO's lane positions p (front bumpers) and lengths l; on an edge E leading
@@ -124,6 +127,20 @@ class RoadBehind:
             return rear_c - (self.position(x) - length(x))
         return rear_c + d_e + self._length.get(e_x, 0.0) - (self.position(x) - length(x))
 
+    def ahead(self, cav: str, limit: float, length: Callable[[str], float],
+              candidates: Any) -> list[tuple[float, str]]:
+        """Every vehicle of ``candidates`` that ``cav`` is behind within ``limit`` m (road distance rear to rear,
+        any lane; :meth:`distance` with the roles swapped), nearest first."""
+        out: list[tuple[float, str]] = []
+        for x in candidates:
+            if x == cav:
+                continue
+            d = self.distance(x, cav, self.upstream(self.road(x), limit), length)
+            if d is not None and 0.0 <= d <= limit:
+                out.append((float(d), x))
+        out.sort()
+        return out
+
     def _edge_arrays(self, edge: str, length: Callable[[str], float]) -> tuple[tuple[str, ...], np.ndarray]:
         """The vehicles on ``edge`` and their rear positions p - l this step (once per edge and step)."""
         got = self._rears.get(edge)
@@ -194,9 +211,12 @@ class Partners:
             if p not in present:
                 held[j] = ""
                 continue
-            if up is None:
-                up = self.road.upstream(self.road.road(vid), look)
-            d = self.road.distance(vid, p, up, self.length)
+            if c.pick == "cav-ahead":     # the CAV is behind its partner
+                d = self.road.distance(p, vid, self.road.upstream(self.road.road(p), look), self.length)
+            else:
+                if up is None:
+                    up = self.road.upstream(self.road.road(vid), look)
+                d = self.road.distance(vid, p, up, self.length)
             if d is None or not 0.0 <= d <= rng:
                 held[j] = ""
         if not all(held):
@@ -211,7 +231,10 @@ class Partners:
         if c.pick == "lane":
             found = self.lane_walk(vid, positions, max(positions), c.range, look)
             return ["" if x in taken else x for x in found]
-        near = self.road.behind(vid, min(c.range, look), self.length, self.is_cav if c.pick == "cav" else None)
+        if c.pick == "cav-ahead":
+            near = self.road.ahead(vid, min(c.range, look), self.length, filter(self.is_cav, self.present()))
+        else:
+            near = self.road.behind(vid, min(c.range, look), self.length, self.is_cav if c.pick == "cav" else None)
         if c.pick == "distance":
             near = [(d, x) for d, x in near if d >= c.at_least]
         order = [x for _, x in near if x not in taken]

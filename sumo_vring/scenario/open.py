@@ -33,7 +33,7 @@ from sumo_vring.scenario.tables import build_law, checked_number, make_checked, 
 
 #: the pick rules of ``connected.pick``: how a CAV's connected vehicle behind is chosen
 #: (:mod:`sumo_vring.open.partners`)
-PICKS = ("lane", "edge", "distance", "cav")
+PICKS = ("lane", "edge", "distance", "cav", "cav-ahead")
 
 TOP_KEYS = ("name", "description", "duration", "step", "sumo", "types", "roles", "lead", "energy", "record")
 TYPE_KEYS = ("vtype", "ids", "role", "law", "connected", "safety", "lane_change", "history", "a_min", "a_max",
@@ -69,7 +69,7 @@ class Connected:
     behind: int | tuple[int, ...] = 0   #: N (one vehicle), or the positions [5, 10] in the order of the gains
     ids: tuple[str, ...] = ()
     range: float = float("inf")
-    pick: str = "edge"         #: how a vehicle behind is chosen: lane | edge | distance | cav (open/partners.py)
+    pick: str = "edge"         #: how it is chosen: lane | edge | distance | cav | cav-ahead (open/partners.py)
     follow: bool = True        #: keep a chosen vehicle by id while it is behind within range
     at_least: float = 0.0      #: pick = "distance": the nearest at least this far behind, rear to rear [m]
 

@@ -1,0 +1,90 @@
+"""``connected.pick = "cav-ahead"`` (issue 16 §2; sumo_vring/open/partners.py): each CAV's connected vehicle is
+the nearest CAV *ahead* of it (any lane), checked in SUMO on the shipped highway (3 lanes, an on-ramp, lane
+changes) against SUMO's router distance (``simulation.getDistanceRoad``, test_open_partners.reference_distance)
+with the roles swapped: the CAV is behind its partner by [0, range] m, rear to rear."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sumo_vring.core.errors import ScenarioError
+from sumo_vring.open.command import sumo_command
+from sumo_vring.open.loop import OpenLoop
+from sumo_vring.scenario.open import load_open
+from test_open_partners import RANGE, reference_distance
+
+
+class Ahead(OpenLoop):
+    """The open loop, recording per step each CAV's partner with SUMO's distance of the CAV behind it, and at each
+    acquisition SUMO's distances to every CAV ahead."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.log: list[tuple[int, str, str, float | None]] = []
+        self.acquired: list[tuple[int, str, str, list[tuple[float, str]]]] = []
+        self.dropped: list[tuple[int, str, str, float | None]] = []
+        inner = self.partners.of
+
+        def of(k, vid, c, look):
+            before = (self.partners.held.get(vid) or [""])[0]
+            p = inner(k, vid, c, look)[0]
+            if before and p != before:
+                there = before in self.api.vehicle.getIDList()
+                self.dropped.append((k, vid, before, reference_distance(self.api, before, vid) if there else None))
+            if p and p != before:
+                near = []
+                for x in self.api.vehicle.getIDList():
+                    if x != vid and self._is_cav(x):
+                        d = reference_distance(self.api, x, vid)
+                        if d is not None and (not np.isfinite(d) or 0.0 <= d <= RANGE):
+                            near.append((d, x))
+                self.acquired.append((k, vid, p, sorted(near)))
+            self.log.append((k, vid, p, reference_distance(self.api, p, vid) if p else None))
+            return [p]
+        self.partners.of = of
+
+
+@pytest.fixture(scope="module")
+def ahead_run():
+    sc = load_open("highway-onramp-10", ["duration=240", "cav.connected.pick=cav-ahead",
+                                         "cav.connected.behind=1", f"cav.connected.range={RANGE}"])
+    loop = Ahead(sc, record=True)
+    res = loop.run(sumo_command(sc, None))
+    return loop, res
+
+
+def test_partner_is_a_cav_ahead_within_range(ahead_run) -> None:
+    loop, res = ahead_run
+    assert res.status == "ok"
+    held = [(k, c, p, d) for k, c, p, d in loop.log if p]
+    assert len(held) > 500
+    assert all(loop._is_cav(p) or p not in loop.index for _, _, p, _ in held)
+    checked = [d for *_, d in held if d is not None and np.isfinite(d)]
+    # the loop's distance (roles swapped) equals SUMO's router to rounding (1e-6 m)
+    assert len(checked) > 0.9 * len(held)
+    assert min(checked) >= -1e-6 and max(checked) <= RANGE + 1e-6
+
+
+def test_partner_is_the_nearest_cav_ahead_when_acquired_and_dropped_only_when_it_leaves(ahead_run) -> None:
+    loop, res = ahead_run
+    for k, c, old, d in loop.dropped:
+        assert d is None or not np.isfinite(d) or d < 0.0 or d > RANGE, (k, c, old, d)
+    ok = 0
+    for k, c, p, near in loop.acquired:
+        if any(not np.isfinite(d) for d, _ in near):
+            continue
+        assert near, (k, c, p)
+        assert p in [x for d, x in near if abs(d - near[0][0]) < 1e-3], (k, c, p, near[:3])
+        ok += 1
+    assert ok >= 5
+    share = res.connected_live_share()
+    expected = 1.0 - sum(res.feedback_missing_s.values()) / sum(res.connected_time_s.values())
+    assert share == pytest.approx(expected, abs=1e-12) and 0.0 < share < 1.0
+
+
+def test_cav_ahead_is_an_allowed_pick() -> None:
+    assert load_open("highway-onramp-10", ["cav.connected.pick=cav-ahead"]).types[1].connected.pick == "cav-ahead"
+    with pytest.raises(ScenarioError, match=r"connected\.pick = 'ahead': must be one of lane, edge, distance, cav, "
+                                            r"cav-ahead$"):
+        load_open("highway-onramp-10", ["cav.connected.pick=ahead"])
