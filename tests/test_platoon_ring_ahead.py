@@ -63,3 +63,15 @@ def test_ahead_flags_and_chain_indices_are_checked() -> None:
     with pytest.raises(AnalysisError, match=r"must be in 0\.\.1"):
         LinearChain((link, link), ((-1,), (0,)), ring=True)
     assert LinearChain((link, link), ((-1,), (0,))).behind == ((-1,), (0,))
+
+
+def test_open_check_tool_writes_the_cav_ahead_pick(tmp_path) -> None:
+    import importlib.util
+    from pathlib import Path
+    from sumo_vring.scenario.open import load_open
+    path = Path(__file__).resolve().parents[1] / "tools" / "platoon_ring_open.py"
+    spec = importlib.util.spec_from_file_location("platoon_ring_open", path)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    sc = load_open(tool.scenario(tmp_path, 2, 3, 0.6, 10.0, 0.05, "cav-ahead"))
+    assert [t.connected.pick for t in sc.types if t.role == "CAV"] == ["cav-ahead"]

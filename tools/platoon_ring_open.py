@@ -3,9 +3,10 @@ single-lane SUMO ring, each CAV connected to the next CAV behind by ``connected 
 (chosen on SUMO's road and followed by id, sumo_vring/open/partners.py), started at the uniform equilibrium at
 v* = 20 m/s with one human slower by --kick; the measured growth rate of the speed disturbance against the
 rightmost root of the analysis's ring (sumo_vring.analysis.platoon_ring) with the effective delays of the
-discrete step, tau + dt/2 and sigma + dt/2.
+discrete step, tau + dt/2 and sigma + dt/2. ``--ahead``: each CAV reads the CAV *ahead* instead
+(``pick = "cav-ahead"``; the analysis's ``platoon_point(ahead=True)``; on M = 2 the same CAV as the next behind).
 
-    python tools/platoon_ring_open.py [--m 2] [--n 9] [--beta-b 0.2,0.8] [--duration 400]
+    python tools/platoon_ring_open.py [--m 2] [--n 9] [--beta-b 0.2,0.8] [--duration 400] [--ahead]
 
 Per beta_b it prints one JSON line: the predicted Re s of the ring's rightmost root [1/s], the measured rate
 (least-squares slope of log of the standard deviation of the vehicles' speeds over [t0, t_end], per second;
@@ -34,7 +35,8 @@ from sumo_vring.scenario.open import load_open
 V_STAR, LENGTH = 20.0, 5.0
 
 
-def scenario(folder: Path, m: int, n: int, beta_b: float, duration: float, kick: float) -> Path:
+def scenario(folder: Path, m: int, n: int, beta_b: float, duration: float, kick: float,
+             pick: str = "cav") -> Path:
     h_cav, h_hum = float(ATC().equilibrium_headway(V_STAR)), float(OVM().equilibrium_headway(V_STAR))
     roles = (["cav"] + ["human"] * n) * m
     heads = [h_cav if r == "cav" else h_hum for r in roles]
@@ -79,14 +81,15 @@ vtype = "cav"
 role = "CAV"
 law = "atc"
 beta_b = {beta_b}
-connected = {{ behind = 1, pick = "cav", range = {lap / 2 + lap / m:.1f} }}
+connected = {{ behind = 1, pick = "{pick}", range = {lap / 2 + lap / m:.1f} }}
 """)
     return folder / "ring.toml"
 
 
-def measure(m: int, n: int, beta_b: float, duration: float, t0: float, kick: float) -> dict:
+def measure(m: int, n: int, beta_b: float, duration: float, t0: float, kick: float, ahead: bool = False) -> dict:
+    pick = "cav-ahead" if ahead else "cav"
     with tempfile.TemporaryDirectory() as tmp:
-        sc = load_open(scenario(Path(tmp), m, n, beta_b, duration, kick))
+        sc = load_open(scenario(Path(tmp), m, n, beta_b, duration, kick, pick))
         res = OpenLoop(sc).run(sumo_command(sc, None))
     r = res.rows
     times = np.unique(r["time"])
@@ -99,8 +102,8 @@ def measure(m: int, n: int, beta_b: float, duration: float, t0: float, kick: flo
     # SUMO holds each command over its step (ballistic update): the effective delays are tau + dt/2 and
     # sigma + dt/2 (as tests/test_sim_vs_analysis.py derives for the closed mode)
     eff = {"tau": OVM().tau + sc.step / 2, "sigma": ATC().sigma + sc.step / 2}
-    pred = platoon_point("atc", n, m, {"beta_b": beta_b, **eff}).ring_root
-    return {"m": m, "n": n, "beta_b": beta_b, "predicted_re": pred.real, "predicted_im": abs(pred.imag),
+    pred = platoon_point("atc", n, m, {"beta_b": beta_b, **eff}, ahead=ahead).ring_root
+    return {"m": m, "n": n, "pick": pick, "beta_b": beta_b, "predicted_re": pred.real, "predicted_im": abs(pred.imag),
             "measured_rate": rate, "std_t0": float(std[keep][0]), "std_end": float(std[keep][-1]),
             "connected_live_share": res.connected_live_share(), "status": res.status}
 
@@ -113,9 +116,11 @@ def main() -> None:
     p.add_argument("--duration", type=float, default=400.0)
     p.add_argument("--t0", type=float, default=100.0, help="start of the fit [s] (after the transient)")
     p.add_argument("--kick", type=float, default=2.0, help="initial speed deficit of one human [m/s]")
+    p.add_argument("--ahead", action="store_true", help='each CAV reads the CAV ahead (pick = "cav-ahead")')
     args = p.parse_args()
     for b in args.beta_b.split(","):
-        print(json.dumps(measure(args.m, args.n, float(b), args.duration, args.t0, args.kick)), flush=True)
+        print(json.dumps(measure(args.m, args.n, float(b), args.duration, args.t0, args.kick, args.ahead)),
+              flush=True)
 
 
 if __name__ == "__main__":
