@@ -88,3 +88,39 @@ def test_cav_ahead_is_an_allowed_pick() -> None:
     with pytest.raises(ScenarioError, match=r"connected\.pick = 'ahead': must be one of lane, edge, distance, cav, "
                                             r"cav-ahead$"):
         load_open("highway-onramp-10", ["cav.connected.pick=ahead"])
+
+
+class Both(OpenLoop):
+    """Records per step each CAV's two terms with SUMO's distance: term 0 behind the CAV, term 1 ahead of it."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.log: list[tuple[str, str, float | None, str, float | None]] = []
+        inner = self.partners.of
+
+        def of(k, vid, c, look):
+            got = inner(k, vid, c, look)
+            b, a = got
+            self.log.append((vid, b, reference_distance(self.api, vid, b) if b else None,
+                             a, reference_distance(self.api, a, vid) if a else None))
+            return got
+        self.partners.of = of
+
+
+def test_per_term_picks_read_the_cav_behind_and_the_cav_ahead() -> None:
+    """``pick = ["cav", "cav-ahead"]``, ``behind = [1, 1]``: one gain of ATC_multi's beta_b list each."""
+    sc = load_open("highway-onramp-10", ["duration=240", 'cav.connected.pick=["cav", "cav-ahead"]',
+                                         "cav.connected.behind=[1, 1]", "cav.beta_b=[0.2, 0.2]",
+                                         f"cav.connected.range={RANGE}"])
+    assert sc.types[1].connected.picks == ("cav", "cav-ahead")
+    loop = Both(sc, record=False)
+    res = loop.run(sumo_command(sc, None))
+    assert res.status == "ok"
+    for j in (2, 4):         # term 0: rear-to-rear distance of the partner behind; term 1: of the CAV behind it
+        d = [x[j] for x in loop.log if x[j - 1] and x[j] is not None and np.isfinite(x[j])]
+        assert len(d) > 300 and min(d) >= -1e-6 and max(d) <= RANGE + 1e-6, j
+    assert all(loop._is_cav(p) for x in loop.log for p in (x[1], x[3]) if p and p in loop.index)
+    with pytest.raises(ScenarioError, match=r"names a position twice with the same pick"):
+        load_open("highway-onramp-10", ['cav.connected.pick=["cav", "cav"]', "cav.connected.behind=[1, 1]"])
+    with pytest.raises(ScenarioError, match=r"a list needs one of lane, .* per position of behind \(2\)"):
+        load_open("highway-onramp-10", ['cav.connected.pick=["cav"]', "cav.connected.behind=[1, 1]"])

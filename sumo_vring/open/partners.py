@@ -5,7 +5,8 @@ connected vehicles, by id, while that vehicle is *behind* it within ``range``: i
 (below) is in [0, range], on any lane, however many vehicles pass it or it passes. A connected vehicle that
 leaves (arrives, overtakes the CAV, falls more than ``range`` behind, or takes a road that does not lead to the
 CAV's) is re-acquired in the same step by the type's ``pick`` rule (``behind = N``: the N-th candidate, nearest
-first; a list ``[5, 10]``: one per gain; a candidate already held by another term is skipped):
+first; a list ``[5, 10]``: one per gain; a candidate already held by another term of the same rule is skipped;
+a list of picks, ``pick = ["cav", "cav-ahead"]`` with ``behind = [1, 1]``, gives each term its own rule):
 
 * ``pick = "lane"``: the N-th vehicle behind on the CAV's own lane (SUMO's ``getFollower`` walked N times, as
   :meth:`sumo_vring.open.loop.OpenLoop._behind` does; ``follow = false``: found anew every step, the
@@ -205,13 +206,14 @@ class Partners:
         present = self.present()
         rng = c.range
         up = None
+        picks = c.picks
         for j, p in enumerate(held):
             if not p:
                 continue
             if p not in present:
                 held[j] = ""
                 continue
-            if c.pick == "cav-ahead":     # the CAV is behind its partner
+            if picks[j] == "cav-ahead":   # the CAV is behind its partner
                 d = self.road.distance(p, vid, self.road.upstream(self.road.road(p), look), self.length)
             else:
                 if up is None:
@@ -220,22 +222,36 @@ class Partners:
             if d is None or not 0.0 <= d <= rng:
                 held[j] = ""
         if not all(held):
-            fresh = self._candidates(vid, c, look, positions, taken=set(held) - {""})
+            fresh = self._candidates(vid, c, look, positions, held)
             held = [p or q for p, q in zip(held, fresh)]
         self.held[vid] = held
         return list(held)
 
     def _candidates(self, vid: str, c: Any, look: float, positions: tuple[int, ...],
-                    taken: set[str] = frozenset()) -> list[str]:
-        """The ``positions``-th candidates by the pick rule, skipping ``taken`` ("" where there are too few)."""
-        if c.pick == "lane":
+                    held: list[str] | None = None) -> list[str]:
+        """The ``positions``-th candidates, each by its term's pick rule, skipping those ``held`` by a term of the
+        same rule ("" where there are too few)."""
+        picks = c.picks
+        out = [""] * len(positions)
+        for rule in dict.fromkeys(picks):
+            terms = [j for j, r in enumerate(picks) if r == rule]
+            taken = {held[j] for j in terms if held[j]} if held else set()
+            got = self._by_rule(vid, rule, c, look, tuple(positions[j] for j in terms), taken)
+            for j, x in zip(terms, got):
+                out[j] = x
+        return out
+
+    def _by_rule(self, vid: str, rule: str, c: Any, look: float, positions: tuple[int, ...],
+                 taken: set[str]) -> list[str]:
+        """The ``positions``-th candidates by one pick rule, skipping ``taken``."""
+        if rule == "lane":
             found = self.lane_walk(vid, positions, max(positions), c.range, look)
             return ["" if x in taken else x for x in found]
-        if c.pick == "cav-ahead":
+        if rule == "cav-ahead":
             near = self.road.ahead(vid, min(c.range, look), self.length, filter(self.is_cav, self.present()))
         else:
-            near = self.road.behind(vid, min(c.range, look), self.length, self.is_cav if c.pick == "cav" else None)
-        if c.pick == "distance":
+            near = self.road.behind(vid, min(c.range, look), self.length, self.is_cav if rule == "cav" else None)
+        if rule == "distance":
             near = [(d, x) for d, x in near if d >= c.at_least]
         order = [x for _, x in near if x not in taken]
         return [order[n - 1] if n <= len(order) else "" for n in positions]

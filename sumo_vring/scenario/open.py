@@ -69,7 +69,8 @@ class Connected:
     behind: int | tuple[int, ...] = 0   #: N (one vehicle), or the positions [5, 10] in the order of the gains
     ids: tuple[str, ...] = ()
     range: float = float("inf")
-    pick: str = "edge"         #: how it is chosen: lane | edge | distance | cav | cav-ahead (open/partners.py)
+    #: how it is chosen: lane | edge | distance | cav | cav-ahead (open/partners.py), or one per position
+    pick: str | tuple[str, ...] = "edge"
     follow: bool = True        #: keep a chosen vehicle by id while it is behind within range
     at_least: float = 0.0      #: pick = "distance": the nearest at least this far behind, rear to rear [m]
 
@@ -77,6 +78,11 @@ class Connected:
     def positions(self) -> tuple[int, ...]:
         """The positions behind (1 = the follower) of the connected vehicles, in the order of the gains."""
         return self.behind if isinstance(self.behind, tuple) else ((self.behind,) if self.behind else ())
+
+    @property
+    def picks(self) -> tuple[str, ...]:
+        """The pick rule of each position, in the order of the gains."""
+        return self.pick if isinstance(self.pick, tuple) else (self.pick,) * len(self.positions)
 
     @property
     def count(self) -> int:
@@ -231,8 +237,6 @@ def _connected(where: str, value: Any) -> Connected:
                             for b in items):
             raise ScenarioError(f"{where}.connected.behind = {behind!r}: must be an integer in [1, {BEHIND_MAX}] "
                                 f"or a non-empty list of them (one per gain on vehicles behind)")
-        if len(set(items)) != len(items):
-            raise ScenarioError(f"{where}.connected.behind = {behind!r}: names a position twice")
         if isinstance(behind, list):
             behind = tuple(behind)
         if ids:
@@ -246,7 +250,11 @@ def _connected(where: str, value: Any) -> Connected:
         except ValueError as exc:
             raise ScenarioError(str(exc)) from None
     pick, follow, at_least = _pick(where, value, behind)
-    return Connected(behind=behind, ids=tuple(ids), range=float(rng), pick=pick, follow=follow, at_least=at_least)
+    c = Connected(behind=behind, ids=tuple(ids), range=float(rng), pick=pick, follow=follow, at_least=at_least)
+    if len(set(zip(c.picks, c.positions))) != len(c.positions):
+        raise ScenarioError(f"{where}.connected.behind = {value.get('behind')!r}: names a position twice"
+                            f"{' with the same pick' if isinstance(pick, tuple) else ''}")
+    return c
 
 
 def _pick(where: str, value: dict[str, Any], behind: Any) -> tuple[str, bool, float]:
@@ -255,13 +263,19 @@ def _pick(where: str, value: dict[str, Any], behind: Any) -> tuple[str, bool, fl
     if given and not behind:
         raise ScenarioError(f"{where}.connected.{given[0]}: only with behind = N (fixed ids are not chosen)")
     pick = value.get("pick", Connected.pick)
-    if pick not in PICKS:
+    if isinstance(pick, list):     # one rule per term, in the order of behind's positions (the gains)
+        n = len(behind) if isinstance(behind, (list, tuple)) else 1
+        if len(pick) != n or not all(isinstance(p, str) and p in PICKS for p in pick):
+            raise ScenarioError(f"{where}.connected.pick = {pick!r}: a list needs one of {', '.join(PICKS)} per "
+                                f"position of behind ({n})")
+        pick = tuple(pick)
+    elif pick not in PICKS:
         raise ScenarioError(f"{where}.connected.pick = {pick!r}: must be one of {', '.join(PICKS)}")
     follow = value.get("follow", Connected.follow)
     if not isinstance(follow, bool):
         raise ScenarioError(f"{where}.connected.follow = {follow!r}: must be true or false")
     at_least = value.get("at_least", 0.0)
-    if "at_least" in value and pick != "distance":
+    if "at_least" in value and "distance" not in (pick if isinstance(pick, tuple) else (pick,)):
         raise ScenarioError(f"{where}.connected.at_least: only with pick = \"distance\"")
     try:
         b = LIMITS["connected.at_least"]
