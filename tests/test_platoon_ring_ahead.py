@@ -75,3 +75,24 @@ def test_open_check_tool_writes_the_cav_ahead_pick(tmp_path) -> None:
     spec.loader.exec_module(tool)
     sc = load_open(tool.scenario(tmp_path, 2, 3, 0.6, 10.0, 0.05, "cav-ahead"))
     assert [t.connected.pick for t in sc.types if t.role == "CAV"] == ["cav-ahead"]
+
+
+@pytest.mark.parametrize("n", [4, 9])
+def test_ring_reading_the_cav_behind_and_the_cav_ahead_has_the_roots_of_its_bloch_modes(n: int) -> None:
+    """ATC_multi with beta_b = (b0, b1), term 0 on the next CAV behind, term 1 on the CAV ahead: C_j = T_F T_H^n
+    C_{j-1} + T_B0 C_{j+1} + T_B1 C_{j-1}, so with C_j = z^j C_0 every ring root solves
+    1 = (T_F T_H^n + T_B1) / z + T_B0 z for a z with z^M = 1. The terms share ATC's denominator
+    s + (alpha + beta + b0 + b1) e^{-s sigma} (eq. ATC_TF), so T_Bi = T_B(b0 + b1) b_i / (b0 + b1)."""
+    m, b0, b1 = 3, 0.2, 0.3
+    chain = platoon_chain("atc", n, m, {"beta_b": (b0, b1)}, ring=True, ahead=(False, True))
+    assert chain.behind[0] == (n + 1, 2 * (n + 1))     # CAV_0: CAV_1 behind, CAV_2 (= CAV_{-1}) ahead
+    roots = chain_spectrum(chain, 8).roots
+    zs = np.exp(2j * np.pi * np.arange(m) / m)
+    one_way = 0
+    for s in roots:
+        t_f, t_b, th = _parts(beta_b=b0 + b1)(np.array([s]))
+        g, tb0, tb1 = th[0] ** n, t_b[0] * b0 / (b0 + b1), t_b[0] * b1 / (b0 + b1)
+        both = min(abs(1.0 - (t_f[0] * g + tb1) / z - tb0 * z) for z in zs)
+        assert both < 1e-6, (s, both)
+        one_way += min(abs(1.0 - t_f[0] * g / z - t_b[0] * z) for z in zs) > 0.1   # all of b0 + b1 behind
+    assert one_way >= 2

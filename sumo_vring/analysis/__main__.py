@@ -89,7 +89,7 @@ def _values(args) -> dict[str, object]:
     """The given parameters, each checked against its bound (a list gain: 'x,y,...', each entry)."""
     out: dict[str, object] = {}
     for name, text in _given(args).items():
-        if name in ("betas", "betas_behind"):
+        if name in ("betas", "betas_behind") or (name == "beta_b" and "," in str(text)):   # ATC_multi
             parts = [t for t in str(text).split(",")]
             out[name] = tuple(_number(f"{flag(name)}[{i}]", t.strip(), name) for i, t in enumerate(parts))
         else:

@@ -86,6 +86,15 @@ def _fields(law) -> dict[str, object]:
     return {f.name: getattr(law, f.name) for f in dataclasses.fields(law)} if dataclasses.is_dataclass(law) else {}
 
 
+def _takes_list(law, name: str) -> bool:
+    """Whether the law's field ``name`` is a list gain, or a gain that may be one (ATC's ``beta_b``: beta_B,
+    or beta_{-1..-N} of eq. ATC_multi; its annotation admits a tuple)."""
+    if isinstance(_fields(law).get(name), tuple):
+        return True
+    types = {f.name: str(f.type) for f in dataclasses.fields(law)} if dataclasses.is_dataclass(law) else {}
+    return "tuple" in types.get(name, "")
+
+
 def _is_number(x) -> bool:
     return isinstance(x, Real) and not isinstance(x, bool)
 
@@ -164,7 +173,7 @@ def set_params(law, values: Mapping[str, object], who: str = "law"):
             raise AnalysisError(f"{who} ({type(law).__name__}) has no parameter {key!r}; it has "
                                 f"{', '.join(known) or 'no parameters'}")
         if isinstance(value, (list, tuple)):
-            if not isinstance(f.get(base), tuple) or index is not None:
+            if not _takes_list(law, base) or index is not None:
                 raise AnalysisError(f"{who}: {key} = {value!r}: a list is only for a list gain ({base} is one "
                                     f"number)")
             if not value:

@@ -110,6 +110,22 @@ def test_beta_on_a_ccc_vehicle_is_beta_1(capsys):
     assert by_alias == by_index and by_alias.ego.c_ahead[0] == pytest.approx(-0.4, abs=1e-10)
 
 
+
+def test_a_list_beta_b_makes_atc_the_multi_law(capsys):
+    # eq. (ATC_multi): one gain per connected vehicle behind; du/dv_-n = beta_-n, their sum in du/dv
+    chain = law_chain("atc", 4, {"beta_b": (0.2, 0.3)})
+    assert_allclose(chain.ego.c_behind, (0.2, 0.3), rtol=1e-8)
+    one = law_chain("atc", 4, {"beta_b": 0.5})
+    assert chain.ego.c_v == pytest.approx(one.ego.c_v, rel=1e-8)
+    rc, out, err = cli(capsys, "point", "--controller", "atc", "--N", "4", "--beta-b", "0.2,0.3", "--omega", "0.5")
+    assert rc == 0, err
+    paper = law_chain("atc", 4, {**paper_chart("atc"), "beta_b": (0.2, 0.3)})   # --values paper, atc's default
+    assert_allclose(json.loads(out)["gain"], analyse(paper, [0.5]).gain, rtol=1e-12)
+    rc, out, err = cli(capsys, "point", "--controller", "atc", "--beta-b", "0.2,99")
+    assert rc == 2 and "--beta-b[1] = '99'" in err
+    with pytest.raises(AnalysisError, match=r"a list is only for a list gain \(beta is one number\)"):
+        law_chain("acc", 4, {"beta": (0.2, 0.3)})
+
 # ---- every law's parameters, list gains by index, negative gains ------------------------------------------
 
 def test_ccc_chart_in_the_beta1_beta2_plane_with_negative_gains(tmp_path, capsys):
