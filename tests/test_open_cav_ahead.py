@@ -12,37 +12,19 @@ from sumo_vring.core.errors import ScenarioError
 from sumo_vring.open.command import sumo_command
 from sumo_vring.open.loop import OpenLoop
 from sumo_vring.scenario.open import load_open
-from test_open_partners import RANGE, reference_distance
+from test_open_partners import (RANGE, Recorded, assert_dropped_only_when_gone, assert_held_within_range,
+                                reference_distance)
 
 
-class Ahead(OpenLoop):
-    """The open loop, recording per step each CAV's partner with SUMO's distance of the CAV behind it, and at each
-    acquisition SUMO's distances to every CAV ahead."""
+class Ahead(Recorded):
+    """:class:`test_open_partners.Recorded` with the roles swapped: the distance is the CAV's behind its
+    partner, and only CAVs are candidates."""
 
-    def __init__(self, *a, **kw):
-        super().__init__(*a, **kw)
-        self.log: list[tuple[int, str, str, float | None]] = []
-        self.acquired: list[tuple[int, str, str, list[tuple[float, str]]]] = []
-        self.dropped: list[tuple[int, str, str, float | None]] = []
-        inner = self.partners.of
+    def gap(self, cav: str, x: str) -> float | None:
+        return reference_distance(self.api, x, cav)
 
-        def of(k, vid, c, look):
-            before = (self.partners.held.get(vid) or [""])[0]
-            p = inner(k, vid, c, look)[0]
-            if before and p != before:
-                there = before in self.api.vehicle.getIDList()
-                self.dropped.append((k, vid, before, reference_distance(self.api, before, vid) if there else None))
-            if p and p != before:
-                near = []
-                for x in self.api.vehicle.getIDList():
-                    if x != vid and self._is_cav(x):
-                        d = reference_distance(self.api, x, vid)
-                        if d is not None and (not np.isfinite(d) or 0.0 <= d <= RANGE):
-                            near.append((d, x))
-                self.acquired.append((k, vid, p, sorted(near)))
-            self.log.append((k, vid, p, reference_distance(self.api, p, vid) if p else None))
-            return [p]
-        self.partners.of = of
+    def candidate(self, x: str) -> bool:
+        return self._is_cav(x)
 
 
 @pytest.fixture(scope="module")
@@ -57,19 +39,15 @@ def ahead_run():
 def test_partner_is_a_cav_ahead_within_range(ahead_run) -> None:
     loop, res = ahead_run
     assert res.status == "ok"
-    held = [(k, c, p, d) for k, c, p, d in loop.log if p]
+    held = [(k, c, p, d) for k, c, p, d, _ in loop.log if p]
     assert len(held) > 500
     assert all(loop._is_cav(p) or p not in loop.index for _, _, p, _ in held)
-    checked = [d for *_, d in held if d is not None and np.isfinite(d)]
-    # the loop's distance (roles swapped) equals SUMO's router to rounding (1e-6 m)
-    assert len(checked) > 0.9 * len(held)
-    assert min(checked) >= -1e-6 and max(checked) <= RANGE + 1e-6
+    assert_held_within_range([d for *_, d in held])      # the loop's distance, roles swapped
 
 
 def test_partner_is_the_nearest_cav_ahead_when_acquired_and_dropped_only_when_it_leaves(ahead_run) -> None:
     loop, res = ahead_run
-    for k, c, old, d in loop.dropped:
-        assert d is None or not np.isfinite(d) or d < 0.0 or d > RANGE, (k, c, old, d)
+    assert_dropped_only_when_gone(loop)
     ok = 0
     for k, c, p, near in loop.acquired:
         if any(not np.isfinite(d) for d, _ in near):

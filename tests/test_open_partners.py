@@ -40,7 +40,8 @@ def reference_distance(api, cav: str, x: str) -> float | None:
 
 class Recorded(OpenLoop):
     """The open loop, recording each CAV's connected vehicle per step and SUMO's reference distance of it and
-    of every candidate (for the acquisitions)."""
+    of every candidate (for the acquisitions). :meth:`gap` and :meth:`candidate` say which side a partner is
+    on and who may be one (here: any vehicle behind)."""
 
     def __init__(self, *a, **kw):
         super().__init__(*a, **kw)
@@ -56,19 +57,40 @@ class Recorded(OpenLoop):
             if before[0] and p != before[0]:   # the old partner left: SUMO's distance of it now
                 old = before[0]
                 there = old in self.api.vehicle.getIDList()
-                self.dropped.append((k, vid, old, reference_distance(self.api, vid, old) if there else None))
+                self.dropped.append((k, vid, old, self.gap(vid, old) if there else None))
             if p and p != before[0]:       # a new partner: the candidates as SUMO measures them
                 near = []
                 for x in self.api.vehicle.getIDList():
-                    if x != vid:
-                        d = reference_distance(self.api, vid, x)
+                    if x != vid and self.candidate(x):
+                        d = self.gap(vid, x)
                         if d is not None and (not np.isfinite(d) or 0.0 <= d <= RANGE):
                             near.append((d, x))
                 self.acquired.append((k, vid, p, sorted(near)))
-            d = reference_distance(self.api, vid, p) if p else None
+            d = self.gap(vid, p) if p else None
             self.log.append((k, vid, p, d, self.api.vehicle.getLaneID(p) if p else ""))
             return got
         self.partners.of = of
+
+    def gap(self, cav: str, x: str) -> float | None:
+        """SUMO's rear-to-rear distance of ``x`` behind ``cav``."""
+        return reference_distance(self.api, cav, x)
+
+    def candidate(self, x: str) -> bool:
+        return True
+
+
+def assert_held_within_range(distances: list) -> None:
+    """The loop's own distances (lane positions, edge lengths) equal SUMO's router to rounding (1e-6 m): the
+    held partners' router distances (>= 90 % of them checkable) all lie in [0, RANGE]."""
+    checked = [d for d in distances if d is not None and np.isfinite(d)]
+    assert len(checked) > 0.9 * len(distances)
+    assert min(checked) >= -1e-6 and max(checked) <= RANGE + 1e-6
+
+
+def assert_dropped_only_when_gone(loop: Recorded) -> None:
+    """A partner is dropped only when it is gone, on the wrong side or beyond range (SUMO's distance)."""
+    for k, c, old, d in loop.dropped:
+        assert d is None or not np.isfinite(d) or d < 0.0 or d > RANGE, (k, c, old, d)
 
 
 @pytest.fixture(scope="module")
@@ -85,10 +107,7 @@ def test_followed_vehicle_stays_behind_within_range_across_lane_changes(edge_run
     assert res.status == "ok"
     held = [(k, c, p, d, lane) for k, c, p, d, lane in loop.log if p]
     assert len(held) > 1000
-    checked = [d for *_, d, _ in held if d is not None and np.isfinite(d)]
-    # the loop's own distance (lane positions, edge lengths) equals SUMO's router to rounding (1e-6 m)
-    assert len(checked) > 0.9 * len(held)
-    assert min(checked) >= -1e-6 and max(checked) <= RANGE + 1e-6
+    assert_held_within_range([d for *_, d, _ in held])
     # followed through lane changes: a CAV keeps a partner whose lane changes
     by_pair: dict[tuple[str, str], set[str]] = {}
     for k, c, p, d, lane in held:
@@ -101,8 +120,7 @@ def test_partner_changes_only_when_it_leaves_and_is_reacquired_by_the_rule(edge_
     3rd nearest vehicle behind within range on any lane (pick = "edge", behind = 3) by SUMO's distance."""
     loop, res = edge_run
     assert len(loop.dropped) >= 3
-    for k, c, old, d in loop.dropped:
-        assert d is None or not np.isfinite(d) or d < 0.0 or d > RANGE, (k, c, old, d)
+    assert_dropped_only_when_gone(loop)
     ok = 0
     for k, c, p, near in loop.acquired:
         if any(not np.isfinite(d) for d, _ in near):
