@@ -65,26 +65,26 @@ def platoon_chain(law: str, n: int, m: int, values: Mapping[str, object] = {}, r
     flags = _ahead_flags(ahead, k)
     # the i-th term of its kind (behind / ahead) reads the i-th CAV that way
     order = [sum(1 for f in flags[:t + 1] if f == flags[t]) for t in range(k)]
+    n_front = sum(flags)
+    n_back = k - n_front
     links, behind = [], []
     for j in range(m):
         links.append(cav)
         idx = j * (n + 1)
-        back = [i for i, f in zip(order, flags) if not f]
-        front = [i for i, f in zip(order, flags) if f]
         if ring:
-            conn = {t: ((j + (-i if f else i)) % m) * (n + 1) for t, (i, f) in enumerate(zip(order, flags))}
+            conn = [((j - i if f else j + i) % m) * (n + 1) for i, f in zip(order, flags)]
         else:                                      # beyond the last CAV: the tail; before the first: the lead
-            conn = {t: ((j - i) * (n + 1) if j - i >= 0 else -1) if f else
-                    ((j + i) * (n + 1) if j + i < m else size - 1) for t, (i, f) in enumerate(zip(order, flags))}
-            rear = [conn[t] for t in range(k) if not flags[t]]
-            fore = [conn[t] for t in range(k) if flags[t]]
-            if len(set(rear)) != len(back) or (rear and min(rear) <= idx):
-                raise AnalysisError(f"straight platoon: CAV {j} reads {len(back)} vehicles behind; with n = {n} and "
+            conn = [((j - i) * (n + 1) if j >= i else -1) if f else ((j + i) * (n + 1) if j + i < m else size - 1)
+                    for i, f in zip(order, flags)]
+            rear = [c for c, f in zip(conn, flags) if not f]
+            fore = [c for c, f in zip(conn, flags) if f]
+            if len(set(rear)) != n_back or (rear and min(rear) <= idx):
+                raise AnalysisError(f"straight platoon: CAV {j} reads {n_back} vehicles behind; with n = {n} and "
                                     f"M = {m} they are not distinct vehicles behind it (give n >= 1, or M > {k})")
-            if len(set(fore)) != len(front):
-                raise AnalysisError(f"straight platoon: CAV {j} reads {len(front)} CAVs ahead; only {j} CAVs and "
+            if len(set(fore)) != n_front:
+                raise AnalysisError(f"straight platoon: CAV {j} reads {n_front} CAVs ahead; only {j} CAVs and "
                                     f"the lead are ahead of it")
-        behind.append(tuple(conn[t] for t in range(k)))
+        behind.append(tuple(conn))
         links += [human] * n
         behind += [()] * n
     return LinearChain(tuple(links), tuple(behind), ring)
