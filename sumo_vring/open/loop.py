@@ -381,15 +381,17 @@ class OpenLoop:
                 partners = [self.partners.of(k, d_ids[i], c, look) for i in sel]
             else:
                 partners = [[p if p in self.index else "" for p in c.ids] for i in sel]
-            live = np.array([[bool(p) for p in ps] for ps in partners], dtype=bool).reshape(sel.size, -1)
-            vbm = np.array([[v[self.index[p]] if p else own[r] for p in ps] for r, ps in enumerate(partners)],
-                           dtype=float).reshape(sel.size, -1)
-            vb = list(vbm.T)
+            flat = [p for ps in partners for p in ps]   # "" (none) is not in the index: -1
+            j = np.fromiter(map(self.index.get, flat, repeat(-1)), int, len(flat)).reshape(sel.size, -1)
+            live = j >= 0
+            vb = list(np.where(live, v[j], own[:, None]).T)
         stateful = registry.info(law0).stateful
-        fb = {} if a1 is None else {"a_ahead": [a1[sel]]}
-        if live is None and not stateful:   # the common case: one call
+        if not stateful and (live is None or live.all()):   # the common case: one call
+            fb = {} if a1 is None else {"a_ahead": [a1[sel]]}
             u[d_slots[sel]] = law0.accel(h_in[sel], own, va, vb, **fb)
             mode[sel] = t_.law_name
+            if live is not None:
+                self._count_connected(k, d_ids, sel, missing)
             return
         labels = np.zeros(sel.size, dtype=np.int64)
         rows = None
@@ -434,13 +436,18 @@ class OpenLoop:
                 for i in idx:
                     missing[d_ids[i]] = missing.get(d_ids[i], 0.0) + self.dt
         if live is not None:
-            seen, timed, dt = self.conn_k, self.conn_time, self.dt
-            for i in sel:
-                vid = d_ids[i]
-                missing.setdefault(vid, 0.0)
-                if seen.get(vid) != k:   # once per vehicle and step (the hold call may drive it twice)
-                    seen[vid] = k
-                    timed[vid] = timed.get(vid, 0.0) + dt
+            self._count_connected(k, d_ids, sel, missing)
+
+    def _count_connected(self, k: int, d_ids: list[str], sel: np.ndarray, missing: dict[str, float]) -> None:
+        """connected_time_s of the driven vehicles ``sel`` with connected terms grows by dt (once per vehicle
+        and step: the hold call may drive one twice), and each has an entry in feedback_missing_s."""
+        seen, timed, dt = self.conn_k, self.conn_time, self.dt
+        for i in sel.tolist():
+            vid = d_ids[i]
+            missing.setdefault(vid, 0.0)
+            if seen.get(vid) != k:
+                seen[vid] = k
+                timed[vid] = timed.get(vid, 0.0) + dt
 
     def _hold_of_feedback(self, k: int, later: np.ndarray, d_typ: np.ndarray, d_slots: np.ndarray,
                           d_ids: list[str], v: np.ndarray, vd: np.ndarray, h: np.ndarray,
