@@ -22,7 +22,10 @@ child compiles it under ``PYTHONDONTWRITEBYTECODE``.
   the open mode starts SUMO with (:func:`sumo_vring.open.command.sumo_command`, outputs redirected into a
   temporary folder) plus ``--end``; nothing driven also with ``record = "driven"`` (no rows), and the floor
   under it (``benchmarks/open_floor.py``: the interpreter with libsumo, SUMO stepped in-process, and the same
-  reading every vehicle's speed and odometer each step). Targets: <= 2x (goal 4), nothing driven <= 1.2x.
+  reading every vehicle's speed and odometer each step), and the floor under the driven run
+  (``benchmarks/open_replay.py``: SUMO given the OVM run's own commands, logged once before the section, with
+  those reads and each driven vehicle's ``getLeader``, no law: the same traffic, checked step by step).
+  Targets: <= 2x (goal 4), nothing driven <= 1.2x.
 * ``energy``: ``python -m sumo_vring.energy_study --out DIR --workers 1`` (the Fig. 6 map, the savings over N,
   their CSVs and figures) against ``benchmarks/fig6_numpy_reference.py`` (a plain numpy loop of the map
   alone). Target: <= 0.55x.
@@ -58,6 +61,7 @@ sys.path.insert(0, str(ROOT))
 PY = sys.executable
 RUN = str(ROOT / "run_scenario.py")
 FLOOR = str(ROOT / "benchmarks" / "open_floor.py")
+REPLAY = str(ROOT / "benchmarks" / "open_replay.py")
 
 CLOSED_TOML = """name = "e2e-1000"
 description = "1000 vehicles on the straight road: a braking lead, one ACC vehicle, 998 OVM drivers"
@@ -240,6 +244,8 @@ def open_mode(repeats: int, tmp: Path, duration: float) -> None:
     plain_fcd = sumo_command(sc, plain_dir, fcd=True)
     steps = round(duration / 0.1)
     ovm = [PY, RUN, "highway-onramp-10", "--set", f"duration={duration}", "--out", str(out)]
+    log = tmp / "open-driven-commands.npz"   # the OVM run's commands to SUMO, for the driven floor (untimed)
+    subprocess.run([PY, REPLAY, "record", "highway-onramp-10", repr(duration), str(log)], check=True)
     variants = {
         "plain sumo -c": plain,
         "plain sumo -c --fcd-output": plain_fcd,
@@ -250,11 +256,15 @@ def open_mode(repeats: int, tmp: Path, duration: float) -> None:
         "open: nothing driven, record = \"driven\"": [PY, RUN, str(only_driven), "--out", str(out)],
         "floor: python + libsumo, SUMO stepped": [PY, FLOOR, str(steps), "--", *plain],
         "floor + every speed and odometer read": [PY, FLOOR, str(steps), "--read", "--", *plain],
+        "driven floor: its commands replayed": [PY, REPLAY, "replay", str(log)],
+        "driven floor + each driven getLeader": [PY, REPLAY, "replay", str(log), "--leaders"],
     }
     res = section(f"open mode: the shipped highway, {duration:g} s ({steps} steps), whole process",
                   variants, repeats, "plain sumo -c", cleanup=out)
     f = res["open: OVM humans + 10 % ATC, --fcd"]["cpu"] / res["plain sumo -c --fcd-output"]["cpu"]
     print(f"  with --fcd on both sides: {f:.2f}x CPU")
+    f = res["open: OVM humans + 10 % ATC"]["cpu"] / res["driven floor + each driven getLeader"]["cpu"]
+    print(f"  OVM humans + 10 % ATC against its floor (the same traffic, no law, nothing kept): {f:.2f}x CPU")
     f = res["open: nothing driven (0 % CAVs)"]["cpu"] / res["plain sumo -c --fcd-output"]["cpu"]
     print(f"  nothing driven, record = \"all\" (a row per vehicle and step) against plain with FCD: {f:.2f}x CPU")
     summary = next(out.rglob("summary.json"), None) if out.exists() else None

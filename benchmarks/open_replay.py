@@ -1,0 +1,161 @@
+"""The floor under a *driven* open run: the same SUMO traffic with only the calls a driven vehicle needs.
+
+    python benchmarks/open_replay.py record SCENARIO DURATION LOG.npz   # one open run, its commands logged
+    python benchmarks/open_replay.py replay LOG.npz [--leaders]         # SUMO replaying them (the floor)
+
+``record`` runs the open loop (:class:`sumo_vring.open.loop.OpenLoop`, nothing recorded) through an API that
+passes every call to libsumo and logs, step by step, each command the loop gives SUMO: every ``setSpeed``, and
+at a departure ``setType`` / ``setSpeedMode`` / ``setLaneChangeMode`` (and the derived CAV vTypes' ``copy`` /
+``setColor`` at the start), with the vehicle count after every step. ``replay`` starts SUMO with the same
+command line in-process and, each step, gives it the logged commands, reads every vehicle's speed and
+odometer (as the open loop does whatever it records) and, with ``--leaders``, asks ``getLeader`` of every
+driven vehicle (a vehicle that got a ``setSpeedMode``, until it arrives): the inputs of a car-following law.
+No law is evaluated and nothing is kept. SUMO then drives the very same traffic (``replay`` checks the vehicle
+count of every step against the log and fails on the first difference), so its CPU time is what the run
+costs before any law or bookkeeping of ours: bench_e2e.py's ``open`` section times it beside the run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+LOGGED_VEHICLE = ("setType", "setSpeedMode", "setLaneChangeMode")
+LOGGED_VTYPE = ("copy", "setColor")
+LEADER_LOOK = 250.0   # [m], the open loop's LOOKAHEAD
+
+
+class _Logged:
+    """``target``'s attributes, the ``names`` among them logged as (prefix + name, args) into ``log[-1]``."""
+
+    def __init__(self, target: Any, names: tuple[str, ...], prefix: str, log: list[list]):
+        self._target, self._names, self._prefix, self._log = target, names, prefix, log
+
+    def __getattr__(self, name: str) -> Any:
+        got = getattr(self._target, name)
+        if name not in self._names:
+            return got
+
+        def call(*args: Any) -> Any:
+            self._log[-1].append([self._prefix + name, list(args)])
+            return got(*args)
+        return call
+
+
+class RecordingAPI:
+    """libsumo, with the loop's commands to SUMO logged per step (``steps``: one list per simulation step,
+    the first for the commands before the first step) and the vehicle count after each step (``counts``)."""
+
+    def __init__(self):
+        import libsumo
+        self._api = libsumo
+        self.steps: list[list] = [[]]
+        self.counts: list[int] = []
+        self.vehicle = _Logged(libsumo.vehicle, LOGGED_VEHICLE, "vehicle.", self.steps)
+        self.vehicletype = _Logged(libsumo.vehicletype, LOGGED_VTYPE, "vehicletype.", self.steps)
+        self._libsumo = _Logged(libsumo._libsumo, ("vehicle_setSpeed",), "", self.steps)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._api, name)
+
+    def simulationStep(self, *args: Any) -> Any:
+        got = self._api.simulationStep(*args)
+        self.counts.append(self._api.vehicle.getIDCount())
+        self.steps.append([])
+        return got
+
+
+def record(scenario: str, duration: float, log_path: Path) -> None:
+    """Run ``scenario`` for ``duration`` s in the open loop, its commands logged into ``log_path`` (.npz) and the
+    run's folder beside it (``LOG.run/``: the input files SUMO's command line names, used again by replay)."""
+    from sumo_vring.open.command import sumo_command
+    from sumo_vring.open.loop import OpenLoop
+    from sumo_vring.scenario.open import load_open
+    sc = load_open(scenario, [f"duration={duration}"])
+    api = RecordingAPI()
+    folder = run_folder(log_path)
+    folder.mkdir(parents=True, exist_ok=True)
+    cmd = sumo_command(sc, folder)
+    res = OpenLoop(sc, api=api, record=False).run(cmd)
+    if res.status != "ok":
+        raise SystemExit(f"the recorded run ended {res.status}")
+    names: dict[str, int] = {}
+    start, vid, speed, other = [0], [], [], []
+    for k, commands in enumerate(api.steps):
+        for name, args in commands:
+            if name == "vehicle_setSpeed":
+                vid.append(names.setdefault(args[0], len(names)))
+                speed.append(args[1])
+            else:
+                other.append([k, name, args])
+        start.append(len(vid))
+    head = json.dumps({"cmd": cmd, "names": list(names), "other": other})
+    np.savez(log_path, head=np.array(head), counts=np.array(api.counts), start=np.array(start),
+             vid=np.array(vid, dtype=np.int64), speed=np.array(speed, dtype=float))
+
+
+def run_folder(log_path: Path) -> Path:
+    return log_path.with_suffix(".run")
+
+
+def replay(log_path: Path, leaders: bool) -> None:
+    import libsumo
+    with np.load(log_path) as z:
+        head, counts, start = json.loads(str(z["head"])), z["counts"].tolist(), z["start"].tolist()
+        vid, speed = z["vid"].tolist(), z["speed"].tolist()
+    names = head["names"]
+    other: dict[int, list] = {}
+    for k, name, args in head["other"]:
+        other.setdefault(k, []).append((name, args))
+    raw = libsumo._libsumo
+    get_speed, odometer, ids, leader = raw.vehicle_getSpeed, raw.vehicle_getDistance, raw.vehicle_getIDList, \
+        raw.vehicle_getLeader
+    set_speed = raw.vehicle_setSpeed
+    call = {**{f"vehicle.{n}": getattr(libsumo.vehicle, n) for n in LOGGED_VEHICLE},
+            **{f"vehicletype.{n}": getattr(libsumo.vehicletype, n) for n in LOGGED_VTYPE}}
+    driven: set[str] = set()
+    libsumo.start(head["cmd"])
+    for k in range(len(start) - 1):
+        if k:
+            now = ids()
+            np.fromiter(map(get_speed, now), float, len(now))
+            np.fromiter(map(odometer, now), float, len(now))
+            if leaders:
+                driven.difference_update(libsumo.simulation.getArrivedIDList())
+                for x in driven:
+                    leader(x, LEADER_LOOK)
+        for name, args in other.get(k, ()):
+            call[name](*args)
+            if name == "vehicle.setSpeedMode":
+                driven.add(args[0])
+        for i in range(start[k], start[k + 1]):
+            set_speed(names[vid[i]], speed[i])
+        if k == len(counts):
+            break
+        libsumo.simulationStep()
+        if libsumo.vehicle.getIDCount() != counts[k]:
+            raise SystemExit(f"step {k + 1}: {libsumo.vehicle.getIDCount()} vehicles, the run had {counts[k]}: "
+                             f"not the same traffic")
+    libsumo.close()
+
+
+def main(argv: list[str]) -> None:
+    if argv[:1] == ["record"] and len(argv) == 4:
+        record(argv[1], float(argv[2]), Path(argv[3]))
+    elif argv[:1] == ["replay"] and len(argv) in (2, 3):
+        replay(Path(argv[1]), "--leaders" in argv[2:])
+    else:
+        raise SystemExit(__doc__.split("\n\n")[1])
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
+    os._exit(0)   # without the interpreter's tear-down, as run_scenario.py ends
