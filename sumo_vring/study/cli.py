@@ -20,7 +20,7 @@ from sumo_vring.study.store import markdown, summary_rows
 def build_parser() -> argparse.ArgumentParser:
     p = OneLineParser(prog=f"python -m {PROG}",
                       description="CAV parameters (--grid) x penetration x seeds on an open scenario, beside the "
-                                  "configuration as written: a table with 95 %% intervals and figures.")
+                                  "configuration as written: a table with 95 % intervals and figures.")
     p.add_argument("scenario", help="open preset name (e.g. highway-onramp) or TOML file with a [sumo] table")
     p.add_argument("--penetration", nargs="+", default=list(DEFAULT_PENETRATIONS), metavar="P",
                    help=f"CAV shares in [0, 1] (roles.cav; default {' '.join(DEFAULT_PENETRATIONS)})")
