@@ -51,7 +51,7 @@ import numpy as np
 from sumo_vring.core.cli_common import EXIT_OK, OneLineParser, run_command
 from sumo_vring.model.energy import EnergyModel
 from sumo_vring.core.errors import DataError, ScenarioError
-from sumo_vring.core.outputs import OutputRoot, check_identifier, check_out
+from sumo_vring.core.outputs import OutputRoot, check_identifier, check_out, folder_arg
 from sumo_vring.model.replay import Recording, load_recording
 
 PROG = "python -m sumo_vring.compare"
@@ -426,7 +426,7 @@ def parser() -> OneLineParser:
                    help="the recording's time at the run's t = 0 [s] (default: its first row)")
     p.add_argument("--window", type=float, nargs=2, default=None, metavar=("T0", "T1"),
                    help="compare only T0 <= t <= T1, in run time [s] (default: the whole run)")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+    p.add_argument("--out", type=folder_arg, default=None, metavar="DIR",
                    help="folder for compare-<ID>.png (default: RUN_DIR)")
     return p
 

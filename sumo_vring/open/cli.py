@@ -17,7 +17,7 @@ from typing import Any, Sequence
 
 from sumo_vring.core.cli_common import EXIT_OK, EXIT_RUN_FAILED, OneLineParser, run_command
 from sumo_vring.core.errors import ScenarioError
-from sumo_vring.core.outputs import OutputRoot, check_out, run_folder
+from sumo_vring.core.outputs import OutputRoot, check_out, folder_arg, run_folder
 
 PROG = "run_scenario.py"
 #: one scenario as the front door read it: (raw, base, kind)
@@ -28,7 +28,7 @@ def parser() -> argparse.ArgumentParser:
     """run_scenario.py's flags (sumo_vring.cli, which dispatches here) plus ``--emissions``."""
     p = OneLineParser(prog=PROG, description="Co-simulate in a user's SUMO scenario (open mode).")
     p.add_argument("scenarios", nargs="*", metavar="SCENARIO", help="open preset name or TOML file with [sumo]")
-    p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder (default: out)")
+    p.add_argument("--out", type=folder_arg, default=Path("out"), metavar="DIR", help="output folder (default: out)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--fcd", action="store_true", help="SUMO's FCD output (fcd.xml in the run folder)")
     p.add_argument("--gui", action="store_true", help="run sumo-gui (through TraCI) instead of headless sumo")

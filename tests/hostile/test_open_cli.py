@@ -74,6 +74,13 @@ def test_bad_connected_and_roles(workdir: Path) -> None:
                    workdir)
 
 
+def test_empty_out_is_refused_not_the_current_folder(workdir: Path) -> None:
+    """``--out ""`` (an unset shell variable) names no folder: refused before SUMO starts, the current folder
+    (which Path("") would be) untouched."""
+    (workdir / "c.toml").write_text(BASE.format(config="c.sumocfg", vtype="car", extra=""))
+    assert_refused("run", ["c.toml", "--out", ""], r"--out: '': must name a folder", workdir)
+
+
 def test_bad_multi_behind_and_accel_feedback(workdir: Path) -> None:
     """``behind`` as a list: one position per gain on vehicles behind, each in [1, 100], none twice; an
     acceleration feedback gamma outside [0, 1] s (the closed mode's bound)."""

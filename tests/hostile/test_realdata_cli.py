@@ -164,6 +164,7 @@ COMPARE_CASES = [
     ("window-reversed", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--window", "10", "5"], r"--window"),
     ("window-after-run", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--window", "100", "200"], r"--window"),
     ("out-is-file", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--out", "a_file"], r"--out"),
+    ("out-empty", ["run", "rec.csv", "--vehicle", "cav", *COLUMNS, "--out", ""], r"--out: '': must name a folder"),
     # issue 20 section 3: readers of a run folder name the file and the line
     ("trajectories-corrupt", ["corrupt", "rec.csv", "--vehicle", "cav", *COLUMNS],
      r"corrupt/trajectories\.csv': line 1: missing columns position, speed, accel, headway"),
