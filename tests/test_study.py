@@ -236,10 +236,12 @@ def test_the_configuration_as_written_is_plain_sumo(study, tmp_path):
     trips = tmp_path / "trips.xml"
     proc = subprocess.run([sumo_binary(False), "-c", str(net / "highway-onramp.sumocfg"), "--seed", "1", "--end",
                            str(float(DURATION)), "--tripinfo-output", str(trips),
-                           "--tripinfo-output.write-unfinished", "true", "--no-step-log", "true"],
+                           "--tripinfo-output.write-unfinished", "true", "--tripinfo-output.write-undeparted", "true",
+                           "--statistic-output", str(tmp_path / "stats.xml"), "--no-step-log", "true"],
                           capture_output=True, text=True, timeout=1800)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    infos = list(ET.parse(trips).getroot().iter("tripinfo"))
+    every = list(ET.parse(trips).getroot().iter("tripinfo"))
+    infos = [t for t in every if float(t.get("depart")) >= 0]
     done = [float(t.get("duration")) for t in infos if float(t.get("arrival")) >= 0]
     row = _rows(study / CSV_NAME)[0]
     assert row["setting"] == "as-written" and row["seed"] == "1"
@@ -247,6 +249,11 @@ def test_the_configuration_as_written_is_plain_sumo(study, tmp_path):
     assert float(row["mean_travel_time_s"]) == pytest.approx(np.mean(done), rel=1e-12)
     assert int(row["stopped_vehicles"]) == sum(1 for t in infos if int(t.get("waitingCount")) > 0)
     assert row["energy_per_km"] == "" and row["cav_share"] == "0.0"
+    # the entry queue: SUMO's own statistics (vehicles loaded, not yet inserted) and mean departDelay
+    waiting = ET.parse(tmp_path / "stats.xml").getroot().find("vehicles").get("waiting")
+    assert int(row["not_inserted"]) == int(waiting)
+    assert float(row["depart_delay_s"]) == pytest.approx(np.mean([float(t.get("departDelay")) for t in every]),
+                                                         rel=1e-12)
 
 
 def test_trip_columns_by_route_class():
@@ -260,14 +267,19 @@ def test_trip_columns_by_route_class():
             '<tripinfo id="c" departLane="ramp_0" arrivalLane="down_0" arrival="120" duration="60" timeLoss="5" '
             'waitingCount="1" routeLength="1000"><emissions fuel_abs="100000" CO2_abs="300000"/></tripinfo>'
             '<tripinfo id="d" departLane="up_1" arrivalLane="" arrival="-1" duration="-1" timeLoss="4" '
-            'waitingCount="0" routeLength="2000"><emissions fuel_abs="100000" CO2_abs="200000"/></tripinfo>'
+            'waitingCount="0" routeLength="2000" departDelay="3"><emissions fuel_abs="100000" CO2_abs="200000"/>'
+            '</tripinfo>'
+            # not inserted by the end (write-undeparted): waited 45 s so far, no distance, no stop
+            '<tripinfo id="e" depart="-1" departLane="" arrivalLane="" arrival="-1" duration="0" timeLoss="0" '
+            'waitingCount="0" routeLength="5.1" departDelay="45"><emissions fuel_abs="0" CO2_abs="0"/></tripinfo>'
             '</tripinfos>')
     c = trip_columns(text, road)
     assert (c["trips_through"], c["travel_time_through_s"], c["time_loss_through_s"]) == (2, 100.0, 20.0)
     assert (c["trips_onramp"], c["travel_time_onramp_s"], c["time_loss_onramp_s"]) == (1, 60.0, 5.0)
     assert (c["trips_offramp"], c["travel_time_offramp_s"]) == (0, None)
     assert c["stopped_vehicles"] == 2
-    # 700 g of fuel and 2000 g of CO2 over 10 km (every trip, the unfinished one with its distance so far)
+    assert c["not_inserted"] == 1 and c["depart_delay_s"] == pytest.approx((3 + 45) / 5)
+    # 700 g of fuel and 2000 g of CO2 over 10 km (every inserted trip, the unfinished one with its distance so far)
     assert c["fuel_g_per_km"] == pytest.approx(70.0) and c["co2_g_per_km"] == pytest.approx(200.0)
 
 
@@ -319,3 +331,36 @@ def test_a_grid_over_the_cav_type_crosses_penetrations_and_runs_the_baseline_onc
                                                                     "timespace_g1-p0.5.png"]
     assert (out / "tradeoff.png").read_bytes()[:4] == b"\x89PNG"
     assert json.loads((out / "study.json").read_text())["grid"] == {"cav.h_go": ["40", "55"], "cav.beta_b": ["0.1"]}
+
+
+def test_vehicles_sumo_cannot_insert_are_counted_with_their_wait(tmp_path):
+    """A one-lane road fed above its capacity (a vehicle every 0.5 s for 30 s: 60 due, 7200 veh/h): the
+    vehicles still waiting to enter at the end are ``not_inserted`` = 60 - ``vehicles`` (inserted), both with
+    OVM drivers and as written (SUMO's Krauss; its own statistics' ``waiting`` checked in a run made here), and
+    ``depart_delay_s`` is the mean wait of all 60, larger than the inserted vehicles' own (they entered)."""
+    from sumo_vring.core.sumo_home import sumo_binary
+    (tmp_path / "r.rou.xml").write_text(
+        '<routes><vType id="human" length="5" minGap="2.5" maxSpeed="30" accel="2.6" decel="4.5" sigma="0"/>'
+        '<vType id="cav" length="5" minGap="2.5" maxSpeed="30" accel="2.6" decel="4.5" sigma="0"/>'
+        '<flow id="f" type="human" begin="0" end="30" period="0.5" from="E0" to="E0" departSpeed="0"/></routes>')
+    (tmp_path / "c.sumocfg").write_text(
+        f'<configuration><input><net-file value="{ROOT / "networks" / "straight.net.xml"}"/>'
+        '<route-files value="r.rou.xml"/></input></configuration>')
+    (tmp_path / "q.toml").write_text(
+        'duration = 60.0\nstep = 0.1\n[sumo]\nconfig = "c.sumocfg"\n'
+        '[[types]]\nvtype = "human"\nrole = "HV"\nlaw = "ovm"\nsafety = "sumo"\n'
+        '[[types]]\nvtype = "cav"\nrole = "CAV"\nlaw = "acc"\nsafety = "sumo"\n[roles]\ncav = 0.0\n')
+    plan = prepare(tmp_path / "q.toml", [0.0], 1)
+    out = tmp_path / "out"
+    run_study(plan, out, executor=InlineExecutor())
+    rows = _rows(out / CSV_NAME)
+    assert [r["setting"] for r in rows] == ["as-written", ""]   # as written, then the 0 % point
+    for r in rows:
+        assert 0 < int(r["not_inserted"]) == 60 - int(r["vehicles"])
+        assert float(r["depart_delay_s"]) > 0
+    stats = tmp_path / "stats.xml"
+    proc = subprocess.run([sumo_binary(False), "-c", str(tmp_path / "c.sumocfg"), "--seed", "1", "--end", "60",
+                           "--statistic-output", str(stats), "--no-step-log", "true"],
+                          capture_output=True, text=True, timeout=1800)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert int(rows[0]["not_inserted"]) == int(ET.parse(stats).getroot().find("vehicles").get("waiting"))

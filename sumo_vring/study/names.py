@@ -32,7 +32,8 @@ TRIPINFO = "tripinfo.xml"
 SCRATCH = ".sumo-"
 #: the quantities of a row that study_summary.csv averages over the seeds
 SUMMARY_METRICS = ("throughput_veh_h", "mean_travel_time_s", "speed_std", "upstream_mean_speed", "energy_per_km",
-                   "cav_share", "vehicles", "arrived", "stopped_vehicles", "connected_live_share",
+                   "cav_share", "vehicles", "arrived", "stopped_vehicles", "not_inserted", "depart_delay_s",
+                   "connected_live_share",
                    *[f"{q}_{c}_s" for c in ROUTE_CLASSES for q in ("travel_time", "time_loss")],
                    "fuel_g_per_km", "co2_g_per_km")
 #: the law parameters a title names (those the law has)

@@ -106,8 +106,8 @@ class Plan:
         emissions = ["fuel_g_per_km", "co2_g_per_km"] if self.emissions else []
         return ("setting", *[a.key for a in self.axes], "penetration", "seed", "status", "collisions",
                 "teleports", "throughput_veh_h", "mean_travel_time_s", "speed_std", "upstream_mean_speed",
-                "energy_per_km", "vehicles", "arrived", "cav_share", "stopped_vehicles", "connected_live_share",
-                *routes, *emissions, *per)
+                "energy_per_km", "vehicles", "arrived", "cav_share", "stopped_vehicles", "not_inserted", "depart_delay_s",
+                "connected_live_share", *routes, *emissions, *per)
 
     def scenario_of(self, point: Point):
         """The point's scenario: its setting's and penetration's, with roles.seed = the seed."""

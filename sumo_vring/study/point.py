@@ -57,18 +57,31 @@ def route_class(depart_edge: str, arrival_edge: str, road: Road) -> str | None:
     return "through" if a and b else "onramp" if b else "offramp" if a else None
 
 
+def undeparted(el: ET.Element) -> bool:
+    """A tripinfo of a vehicle SUMO could not insert by the end (``write-undeparted``: depart = -1)."""
+    return float(el.get("depart", 0.0)) < 0
+
+
 def trip_columns(text: str | None, road: Road) -> dict[str, Any]:
-    """From SUMO's tripinfo output (every vehicle inserted, unfinished ones with arrival -1): per route class
-    the finished trips, their mean ``duration`` (travel time) and ``timeLoss``; ``stopped_vehicles`` (trips with
-    ``waitingCount`` >= 1: the speed fell to 0.1 m/s or below at least once); ``fuel_g_per_km`` and
-    ``co2_g_per_km`` (the ``<emissions>`` of every trip, summed, per km of their ``routeLength``; with the
-    emissions device only)."""
+    """From SUMO's tripinfo output (every vehicle due to depart: unfinished ones with arrival -1, those not
+    inserted by the end with depart -1): per route class the finished trips, their mean ``duration`` (travel
+    time) and ``timeLoss``; ``stopped_vehicles`` (inserted trips with ``waitingCount`` >= 1: the speed fell to
+    0.1 m/s or below at least once); ``not_inserted`` (the queue at the network's entries at the end) and
+    ``depart_delay_s`` (the mean ``departDelay`` of every vehicle due to depart, the time it waited to enter,
+    so far for those not inserted); ``fuel_g_per_km`` and ``co2_g_per_km`` (the ``<emissions>`` of every
+    inserted trip, summed, per km of their ``routeLength``; with the emissions device only)."""
     out: dict[str, Any] = {}
     if text is None:
         return out
     per = {c: [0, 0.0, 0.0] for c in ROUTE_CLASSES}
     stopped, fuel, co2, dist, with_em = 0, 0.0, 0.0, 0.0, False
+    waiting, delay, due = 0, 0.0, 0
     for el in ET.fromstring(text).iter("tripinfo"):
+        due += 1
+        delay += float(el.get("departDelay", 0.0))
+        if undeparted(el):
+            waiting += 1
+            continue
         if int(float(el.get("waitingCount", 0))) > 0:
             stopped += 1
         em = el.find("emissions")
@@ -90,6 +103,8 @@ def trip_columns(text: str | None, road: Road) -> dict[str, Any]:
         out[f"travel_time_{c}_s"] = tt / n if n else None
         out[f"time_loss_{c}_s"] = tl / n if n else None
     out["stopped_vehicles"] = stopped
+    out["not_inserted"] = waiting
+    out["depart_delay_s"] = delay / due if due else None
     if with_em and dist > 0:
         out["fuel_g_per_km"] = fuel / MG_PER_G / (dist / 1000.0)
         out["co2_g_per_km"] = co2 / MG_PER_G / (dist / 1000.0)
@@ -228,9 +243,11 @@ def _scratch(info: Mapping[str, Any], point: Point):
 
 
 def _outputs(folder: Path, emissions: bool) -> tuple[str, ...]:
-    """SUMO options of every study run: the trip information (unfinished trips too) and, with ``emissions``,
+    """SUMO options of every study run: the trip information (unfinished and undeparted trips too) and, with
+    ``emissions``,
     the emissions device on every vehicle (its totals go into the tripinfo)."""
-    extra = ("--tripinfo-output", str(folder / TRIPINFO), "--tripinfo-output.write-unfinished", "true")
+    extra = ("--tripinfo-output", str(folder / TRIPINFO), "--tripinfo-output.write-unfinished", "true",
+             "--tripinfo-output.write-undeparted", "true")
     return extra + (("--device.emissions.probability", "1") if emissions else ())
 
 
@@ -326,6 +343,8 @@ def run_as_written(sc, point: Point, road: Road, info: Mapping[str, Any]) -> dic
     vehicles = 0
     if trips is not None:
         for el in ET.fromstring(trips).iter("tripinfo"):
+            if undeparted(el):
+                continue
             vt = el.get("vType", "")
             vehicles += 1
             per_type.setdefault(vt, [0, 0, 0.0])

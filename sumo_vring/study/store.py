@@ -157,8 +157,8 @@ def markdown(rows: Sequence[Mapping[str, Any]], plan: Plan | None = None) -> str
             return "-"
         return f"{mean:.{digits}f}" + ("" if ci is None else f" ± {ci:.{digits}f}")
     lines = ["| setting | CAV share | runs (ok) | collisions | throughput [veh/h] | travel time [s] | "
-             "stopped vehicles | energy [J/kg/km] | fuel [g/km] | ring closed [-] |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "stopped vehicles | not inserted | energy [J/kg/km] | fuel [g/km] | ring closed [-] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         tag = r["setting"] or "-"
         if plan is not None and plan.axes and r["setting"] != AS_WRITTEN:
@@ -166,6 +166,6 @@ def markdown(rows: Sequence[Mapping[str, Any]], plan: Plan | None = None) -> str
         share = "-" if r["penetration"] is None else f"{r['penetration']:g}"
         lines.append(f"| {tag} | {share} | {r['runs']} ({r['ok_runs']}) | {r['collisions']} | "
                      f"{pm(r, 'throughput_veh_h', 0)} | {pm(r, 'mean_travel_time_s', 1)} | "
-                     f"{pm(r, 'stopped_vehicles', 1)} | {pm(r, 'energy_per_km', 1)} | {pm(r, 'fuel_g_per_km', 2)} | "
+                     f"{pm(r, 'stopped_vehicles', 1)} | {pm(r, 'not_inserted', 1)} | {pm(r, 'energy_per_km', 1)} | {pm(r, 'fuel_g_per_km', 2)} | "
                      f"{pm(r, 'connected_live_share', 3)} |")
     return "\n".join(lines)
