@@ -37,16 +37,28 @@ OK, COLLISION, UNSTABLE = 0, 1, 2
 
 
 def available() -> bool:
-    """Whether the compiled loop may be used (numba importable, not switched off by SUMO_VRING_KERNEL)."""
-    return _HAS_NUMBA and os.environ.get("SUMO_VRING_KERNEL", "") != "numpy"
+    """Whether the compiled loop may be used (built ahead of time, or numba importable; not switched off by
+    SUMO_VRING_KERNEL=numpy)."""
+    return os.environ.get("SUMO_VRING_KERNEL", "") != "numpy" and (_HAS_NUMBA or _aot_ready())
+
+
+def _aot_ready() -> bool:
+    """Whether the loop built ahead of time for this kernel.py is there (:mod:`.kernel_aot`) and not switched
+    off (SUMO_VRING_KERNEL=jit)."""
+    from sumo_vring.engines import kernel_aot
+    return os.environ.get("SUMO_VRING_KERNEL", "") != "jit" and kernel_aot.present()
 
 
 _compiled = None
 
 
 def compiled():
-    """The compiled :func:`_run` (numba imported and the loop loaded from its cache on the first call)."""
+    """The compiled :func:`_run`: the module built ahead of time (:mod:`.kernel_aot`) where it is there for this
+    kernel.py, else numba's (imported, and the loop loaded from its cache, on the first call)."""
     global _compiled
+    if _compiled is None and _aot_ready():
+        from sumo_vring.engines import kernel_aot
+        _compiled = kernel_aot.load()
     if _compiled is None:
         import numba
         # helpers inlined: a call passing a dozen arrays costs more than the arithmetic (reference counts)
@@ -57,8 +69,9 @@ def compiled():
 
 
 def loaded() -> bool:
-    """Whether the compiled loop has run in this process (numba and its target loaded: more numba is cheap)."""
-    return _compiled is not None and bool(_compiled.signatures)
+    """Whether numba's compiled loop has run in this process (numba and its target loaded: more numba is
+    cheap; the loop built ahead of time loads no numba)."""
+    return _compiled is not None and bool(getattr(_compiled, "signatures", ()))
 
 
 @dataclass
@@ -319,10 +332,11 @@ class Loop:
     def __init__(self, p: Plan, model, energy, runs: int, lead_a, real, K: int, dt: float, record: bool):
         chain, R, n = model.chain, runs, model.chain.n
         shape = (R, n)
-        full = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), shape))
-        per_run = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float).reshape(-1), (R,)))
-        lead = np.zeros((K + 1, R)) if lead_a is None else np.ascontiguousarray(
-            np.broadcast_to(np.asarray(lead_a, dtype=float).reshape(K + 1, -1), (K + 1, R)))
+        # every array C-ordered and writable (copies): the one argument type of each (kernel_aot.SIGNATURE)
+        full = lambda x: np.array(np.broadcast_to(np.asarray(x, dtype=float), shape), order="C")
+        per_run = lambda x: np.array(np.broadcast_to(np.asarray(x, dtype=float).reshape(-1), (R,)), order="C")
+        lead = np.zeros((K + 1, R)) if lead_a is None else np.array(
+            np.broadcast_to(np.asarray(lead_a, dtype=float).reshape(K + 1, -1), (K + 1, R)), order="C")
         self.K, self.dt, self.record = K, dt, record
         self._run = compiled()
         self.out = np.full((6, K + 1, R, n), np.nan) if record else np.zeros((6, 1, 1, 1))
@@ -332,10 +346,10 @@ class Loop:
         size = int(model.delay.size)
         self.bufs = np.zeros((R, size, n))
         self.h, self.u, self.a, self.s1, self.v1 = (np.full(shape, np.nan) for _ in range(5))
-        real_ = np.ones(shape, dtype=np.bool_) if real is None else np.ascontiguousarray(real)
-        self._model = (lead, bool(chain.has_lead), np.asarray(chain.leader, dtype=np.int64), full(chain.wrap),
+        real_ = np.ones(shape, dtype=np.bool_) if real is None else np.array(real, dtype=np.bool_, order="C")
+        self._model = (lead, bool(chain.has_lead), np.array(chain.leader, dtype=np.int64), full(chain.wrap),
                        full(chain.lengths), full(chain.a_min), full(chain.a_max),
-                       np.asarray(model.delay.d, dtype=np.int64), np.asarray(model.delay.f, dtype=float), size,
+                       np.array(model.delay.d, dtype=np.int64), np.array(model.delay.f, dtype=float), size,
                        per_run(energy.a_r), per_run(energy.c_r), real_, p.kind, p.quad, p.refc, p.ahead1, p.alpha,
                        p.beta, p.h_st, p.h_go, p.v_max, p.v_ref, p.src, p.gain, p.nterm, bool(record), self.out,
                        self.min_v, self.min_h, self.status, self.last, self.h_end, self.bufs, self.h, self.u,
@@ -379,8 +393,8 @@ LOAD_S, NUMPY_STEP_S, NUMPY_VEHICLE_S = 0.7, 120e-6, 0.5e-6
 
 def worth_loading(steps: int, n: int) -> bool:
     """Whether a single run of ``steps`` steps of ``n`` vehicles repays loading the compiled loop: always
-    once it is loaded, else when the numpy steps it saves cost more than :data:`LOAD_S`."""
-    return loaded() or steps * (NUMPY_STEP_S + NUMPY_VEHICLE_S * n) >= LOAD_S
+    once it is loaded or where it was built ahead of time (nothing to load), else when the numpy steps it saves cost more than :data:`LOAD_S`."""
+    return loaded() or _aot_ready() or steps * (NUMPY_STEP_S + NUMPY_VEHICLE_S * n) >= LOAD_S
 
 
 def single_run(model, energy, lead_a, K: int, dt: float, collisions=None) -> SingleRun | None:

@@ -1,0 +1,103 @@
+"""The compiled loop built ahead of time (sumo_vring.engines.kernel_aot) against the numpy loop, the reference.
+
+The module is built here, into the test's own folder (numba's pycc and the machine's C compiler, ~15 s), so
+the check does not depend on whether the set-up built one; the loop it exports then runs the batch engine's
+cases of test_perf_equivalence and a single run, and must give the numpy loop's numbers bit for bit (the same
+operations in the same order, no fused multiply-add)."""
+
+from __future__ import annotations
+
+import importlib.util
+import shutil
+
+import numpy as np
+import pytest
+
+from sumo_vring.scenario import load_scenario
+
+pytest.importorskip("numba")
+if shutil.which("cc") is None and shutil.which("gcc") is None:
+    pytest.skip("no C compiler: the loop cannot be built ahead of time here", allow_module_level=True)
+
+
+@pytest.fixture(scope="module")
+def aot_run(tmp_path_factory):
+    from sumo_vring.engines import kernel_aot
+    folder = tmp_path_factory.mktemp("aot")
+    (folder / f"{kernel_aot.PREFIX}000000000000.so").write_text("an older build")
+    built = kernel_aot.build(folder)
+    assert built.name.startswith(kernel_aot.module_name() + ".")
+    assert [p.name for p in folder.iterdir()] == [built.name]          # the older build removed
+    spec = importlib.util.spec_from_file_location(kernel_aot.module_name(), built)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.run
+
+
+@pytest.fixture
+def with_aot(aot_run, monkeypatch):
+    """kernel.compiled() answering the module built here; the list of its calls (one per kernel call)."""
+    from sumo_vring.engines import kernel
+    calls: list[int] = []
+
+    def counted(*args):
+        calls.append(1)
+        return aot_run(*args)
+    monkeypatch.setattr(kernel, "_compiled", counted)
+    monkeypatch.delenv("SUMO_VRING_KERNEL", raising=False)
+    return calls
+
+
+CASES = {
+    "fig6-chain": ([], ((0.5, 0.2), (0.1, 0.05), (0.9, 0.3))),
+    "collision": (["n_behind=20"], ((0.5, 0.0), (0.5, 0.2), (0.3, 0.0))),
+    "saturating": (["human.tau=0.805", "hv.a_min=1.5", "hv.a_max=0.4"], ((0.5, 0.2), (0.2, 0.1), (0.7, 0.0))),
+}
+FIELDS = ("position", "speed", "accel_cmd", "accel", "headway", "energy")
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_loop_built_ahead_of_time_is_the_numpy_loop_bit_for_bit(case, with_aot, monkeypatch):
+    from sumo_vring.engines import batch as be
+    sets, gains = CASES[case]
+    scs = [load_scenario("fig5-atc", [*sets, f"cav.beta={b}", f"cav.beta_b={bb}"]) for b, bb in gains]
+    monkeypatch.setenv("SUMO_VRING_KERNEL", "numpy")
+    ref = be.simulate_batch(scs, record=True)
+    monkeypatch.delenv("SUMO_VRING_KERNEL")
+    got = be.simulate_batch(scs, record=True)
+    assert with_aot == [1]                      # the whole batch in one call of the built loop
+    assert got.status == ref.status and got.collisions == ref.collisions
+    assert np.array_equal(got.last_step, ref.last_step)
+    for f in ("energy", "min_speed", "min_headway"):
+        assert np.array_equal(getattr(got, f), getattr(ref, f), equal_nan=True), f
+    for i in range(len(scs)):
+        for f in FIELDS:
+            assert np.array_equal(getattr(got.run(i), f), getattr(ref.run(i), f), equal_nan=True), (i, f)
+
+
+@pytest.mark.parametrize("name", ["ring-acc", "ccc", "tc"])
+def test_single_run_on_the_loop_built_ahead_of_time(name, with_aot, monkeypatch):
+    """A single run (one kernel call per step) takes the built loop however short it is (nothing to load) and
+    records the numpy loop's trajectories."""
+    from sumo_vring.engines import kernel
+    from sumo_vring.engines.single import simulate
+    sc = load_scenario(name, ["duration=20"])
+    monkeypatch.setattr(kernel, "_aot_ready", lambda: True)
+    assert kernel.worth_loading(10, 3)
+    got = simulate(sc, engine="array")
+    assert len(with_aot) == sc.n_steps + 1      # one call per step
+    monkeypatch.setenv("SUMO_VRING_KERNEL", "numpy")
+    ref = simulate(sc, engine="array")
+    for f in FIELDS:
+        assert np.array_equal(getattr(got, f), getattr(ref, f), equal_nan=True), f
+
+
+def test_a_build_belongs_to_one_kernel_source(tmp_path):
+    """The module is named after kernel.py's bytes: an edited kernel finds no build of its name."""
+    from sumo_vring.engines import kernel_aot
+    edited = tmp_path / "kernel.py"
+    edited.write_bytes(kernel_aot.KERNEL_SOURCE.read_bytes() + b"\n# edited\n")
+    assert kernel_aot.module_name(edited) != kernel_aot.module_name()
+    assert kernel_aot.module_name().startswith(kernel_aot.PREFIX) and len(kernel_aot.module_name()) == 12 + len(
+        kernel_aot.PREFIX)
+    assert kernel_aot.main(["--bogus"]) == 2
