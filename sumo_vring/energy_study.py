@@ -37,6 +37,7 @@ from sumo_vring.core.outputs import OutputRoot, check_out, folder_lock
 from sumo_vring.scenario import load_scenario
 from sumo_vring.core.cli_common import signals_deferred
 from sumo_vring.core.executors import check_workers, scheduler_executor
+from sumo_vring.io.figure_worker import FigureWorker, spare_core
 from sumo_vring.sweep import Axis, run_sweep
 
 ACC_PRESET, ATC_PRESET = "fig5-acc", "fig5-atc"
@@ -213,21 +214,28 @@ def save_figure(fig, path: Path) -> None:
         fig.savefig(tmp, dpi=150)
 
 
-def write_all(out: Path, writers: Mapping[str, Callable[[Path], None]], *,
+def write_all(out: Path, writers: Mapping[str, Callable[[Path], None] | None], *,
+              together: Callable[[list[Path]], None] | None = None,
               on_written: Callable[[], None] = lambda: None) -> None:
-    """Write ``out/<name>`` through ``writers[name](tmp_path)`` for every name, all or nothing.
+    """Write ``out/<name>`` through ``writers[name](tmp_path)`` for every name, all or nothing; the names whose
+    writer is None are written by one call ``together([their tmp_paths])`` after the others.
 
     Every file is written under a hidden temporary name in ``out`` first; only when all are written are
     they renamed into place, one after another with Ctrl-C / SIGTERM deferred, and ``on_written`` is
     called. An error or interruption before that removes the temporary files and leaves ``out`` as it was."""
     temps: dict[str, Path] = {}
     try:
-        for name, write in writers.items():
+        for name in writers:
             stem, suffix = os.path.splitext(name)
             fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=suffix, dir=out)
             os.close(fd)
             temps[name] = Path(tmp)
-            write(Path(tmp))
+        for name, write in writers.items():
+            if write is not None:
+                write(temps[name])
+        rest = [temps[name] for name, write in writers.items() if write is None]
+        if rest and together is not None:
+            together(rest)
         mode = 0o666 & ~current_umask()
         with signals_deferred(), folder_lock(out):   # concurrent studies: last complete set wins
             for tmp in temps.values():
@@ -242,24 +250,35 @@ def write_all(out: Path, writers: Mapping[str, Callable[[Path], None]], *,
                 os.unlink(tmp)
 
 
-def write_study(out: Path, m: EnergyMap, s: Savings, *, on_written: Callable[[], None] = lambda: None) -> None:
-    """The four files of the study in ``out`` (:data:`OUTPUT_FILES`), all or nothing (:func:`write_all`)."""
+def draw_figures(m: EnergyMap, s: Savings, map_png: str | Path, savings_png: str | Path) -> None:
+    """energy_map.png (energy and minimum headway over the gains) and savings.png into these paths (also the
+    figure worker's job: :mod:`sumo_vring.io.figure_worker`)."""
     from matplotlib.figure import Figure
+    fig = Figure(figsize=(11, 4.2))
+    plot_energy_map(m, fig.add_subplot(1, 2, 1))
+    plot_energy_map(m, fig.add_subplot(1, 2, 2), quantity="ego_min_headway")
+    save_figure(fig, Path(map_png))
+    fig = Figure(figsize=(5.5, 4.2))
+    plot_savings(s, fig.add_subplot())
+    save_figure(fig, Path(savings_png))
 
-    def map_png(path: Path) -> None:
-        fig = Figure(figsize=(11, 4.2))
-        plot_energy_map(m, fig.add_subplot(1, 2, 1))
-        plot_energy_map(m, fig.add_subplot(1, 2, 2), quantity="ego_min_headway")
-        save_figure(fig, path)
 
-    def savings_png(path: Path) -> None:
-        fig = Figure(figsize=(5.5, 4.2))
-        plot_savings(s, fig.add_subplot())
-        save_figure(fig, path)
+#: the figure worker's job of this study's figures
+FIGURES_JOB = "sumo_vring.energy_study:draw_figures"
+
+
+def write_study(out: Path, m: EnergyMap, s: Savings, *, figures=None,
+                on_written: Callable[[], None] = lambda: None) -> None:
+    """The four files of the study in ``out`` (:data:`OUTPUT_FILES`), all or nothing (:func:`write_all`); the
+    figures by ``figures`` (a started :class:`~sumo_vring.io.figure_worker.FigureWorker`) where given and it
+    succeeds, else here."""
+    def draw(paths: list[Path]) -> None:
+        if figures is None or not figures.run(FIGURES_JOB, m, s, *map(str, paths)):
+            draw_figures(m, s, *paths)
 
     write_all(out, {"energy_map.csv": lambda path: write_map_csv(m, path),
                     "savings.csv": lambda path: write_savings_csv(s, path),
-                    "energy_map.png": map_png, "savings.png": savings_png}, on_written=on_written)
+                    "energy_map.png": None, "savings.png": None}, together=draw, on_written=on_written)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -285,16 +304,24 @@ def _body(args: argparse.Namespace, state: dict[str, str]) -> int:
             tempfile.TemporaryFile(dir=out).close()
         except OSError as exc:
             raise OutputError(f"--out {str(out)!r}: cannot write there: {exc.strerror or exc}") from None
-        with scheduler_executor(args.scheduler) as executor:
-            kw = dict(executor=executor, workers=args.workers, progress=False if args.no_progress else None)
-            m = energy_map(args.engine, **kw)
-            s = savings(args.engine, **kw)
-        check_out(out, files=OUTPUT_FILES)      # still usable after the long computation?
+        # one worker process on the study's own machine: the figures' process imports matplotlib on the
+        # spare core while the study runs (io/figure_worker.py)
+        figures = FigureWorker.start(preload=(FIGURES_JOB.partition(":")[0],)) \
+            if args.workers == 1 and args.scheduler is None and spare_core() else None
         try:
-            write_study(out, m, s, on_written=lambda: state.update(kept=f"the complete study was already "
-                                                                         f"written to {out}"))
-        except OSError as exc:                  # e.g. --out removed while the study ran
-            raise OutputError(f"--out {str(out)!r}: cannot write the study: {exc.strerror or exc}") from None
+            with scheduler_executor(args.scheduler) as executor:
+                kw = dict(executor=executor, workers=args.workers, progress=False if args.no_progress else None)
+                m = energy_map(args.engine, **kw)
+                s = savings(args.engine, **kw)
+            check_out(out, files=OUTPUT_FILES)      # still usable after the long computation?
+            try:
+                write_study(out, m, s, figures=figures,
+                            on_written=lambda: state.update(kept=f"the complete study was already written to {out}"))
+            except OSError as exc:                  # e.g. --out removed while the study ran
+                raise OutputError(f"--out {str(out)!r}: cannot write the study: {exc.strerror or exc}") from None
+        finally:
+            if figures is not None:
+                figures.close()
     bad = int(np.sum(m.status != "ok"))
     ego5, chv14 = s.ego_saving_pct[s.n >= 5], s.chv_saving_pct[s.n >= 14]
     print(f"energy map: {m.status.size} runs ({bad} not ok); ego w_0(t_f) in "

@@ -133,3 +133,30 @@ def test_the_files_are_written_all_or_nothing(tmp_path):
     es.write_all(tmp_path, dict.fromkeys(es.OUTPUT_FILES, new), on_written=lambda: done.append(1))
     assert {p.name: p.read_text() for p in tmp_path.iterdir()} == dict.fromkeys(es.OUTPUT_FILES, "new")
     assert done == [1]
+
+
+def test_the_figure_worker_draws_the_study_figures_byte_for_byte(tmp_path):
+    """write_study with a FigureWorker (the command's choice with one worker and a spare core) writes the files
+    drawn in-process, byte for byte; a worker that fails leaves the drawing to the study, same files."""
+    from sumo_vring.io.figure_worker import FigureWorker
+    m = es.energy_map(beta="cav.beta=0.4:0.6:0.1", beta_b="cav.beta_b=0:0.2:0.1", workers=1)
+    s = es.savings(n_grid="n_behind=4,12", workers=1)
+    own, worker, broken = (tmp_path / d for d in ("own", "worker", "broken"))
+    for d in (own, worker, broken):
+        d.mkdir()
+    es.write_study(own, m, s)
+    w = FigureWorker.start(preload=(es.FIGURES_JOB.partition(":")[0],))
+    try:
+        es.write_study(worker, m, s, figures=w)
+    finally:
+        w.close()
+    assert w.proc.returncode == 0 and w.error == ""
+    w = FigureWorker.start()
+    w.run = lambda job, *args: False     # as a worker whose process failed
+    try:
+        es.write_study(broken, m, s, figures=w)
+    finally:
+        w.close()
+    for name in es.OUTPUT_FILES:
+        assert (worker / name).read_bytes() == (own / name).read_bytes() == (broken / name).read_bytes(), name
+    assert sorted(p.name for p in worker.iterdir()) == sorted(es.OUTPUT_FILES)   # no temporary file left

@@ -1,16 +1,19 @@
-"""A run's figures drawn by a second process, so that matplotlib's import and font loading (~0.5 s) overlap the
-run on the other core instead of following it.
+"""A command's figures drawn by a second process, so that matplotlib's import and font loading (~0.5 s) overlap
+the computation on the other core instead of following it.
 
-:class:`FigureWorker` starts the process before the run (it imports :mod:`sumo_vring.io.plots` and renders a
-first text while the run goes on), then hands it what the figures show
-(:class:`~sumo_vring.io.figure_data.FigureData`, pickled through its stdin) and waits for the files: the same
-figures :func:`sumo_vring.io.plots.save_run_figures` draws in-process, from the same numbers. This module does
-not import matplotlib. Where no core is spare (:func:`spare_core`) the run draws its figures itself, as before.
+:class:`FigureWorker` starts the process before the run (it imports :mod:`sumo_vring.io.plots`, renders a first
+text and imports the ``preload`` modules while the run goes on), then hands it one job, a drawing function named
+``"module:function"`` and its arguments (pickled through its stdin), and waits for the files: the same figures
+the function draws in-process, from the same numbers. A run's figures are :meth:`FigureWorker.draw`
+(:class:`~sumo_vring.io.figure_data.FigureData` to :func:`sumo_vring.io.plots.save_figures`); the energy
+study's, :func:`sumo_vring.energy_study.draw_figures`. This module does not import matplotlib. Where no core is
+spare (:func:`spare_core`) the command draws its figures itself, as before.
 """
 
 from __future__ import annotations
 
 import gc
+import importlib
 import os
 import pickle
 import signal
@@ -23,6 +26,8 @@ from sumo_vring.io.figure_data import FigureData
 #: the folder holding the sumo_vring package (the worker's import path)
 _ROOT = str(Path(__file__).resolve().parents[2])
 _CHILD = "import sys; sys.path.insert(0, sys.argv[1]); from sumo_vring.io.figure_worker import serve; serve()"
+#: the job of a run's figures
+RUN_FIGURES = "sumo_vring.io.plots:save_figures"
 
 
 def spare_core() -> bool:
@@ -40,24 +45,29 @@ def spare_core() -> bool:
 class FigureWorker:
     """The second process of one run's figures (see the module docstring); :meth:`close` ends it unused."""
 
-    def __init__(self) -> None:
-        self.proc = subprocess.Popen([sys.executable, "-c", _CHILD, _ROOT], stdin=subprocess.PIPE,
+    def __init__(self, preload: tuple[str, ...] = ()) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-c", _CHILD, _ROOT, *preload], stdin=subprocess.PIPE,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         self.error = ""
 
     @classmethod
-    def start(cls) -> FigureWorker | None:
-        """A started worker, or None where no process can be started (the run then draws its figures)."""
+    def start(cls, preload: tuple[str, ...] = ()) -> FigureWorker | None:
+        """A started worker (importing the modules ``preload`` too while it waits), or None where no process can
+        be started (the command then draws its figures)."""
         try:
-            return cls()
+            return cls(preload)
         except OSError:
             return None
 
     def draw(self, result, folder: Path) -> bool:
-        """Hand the run's figure data to the process and wait until it has written the figures into
-        ``folder``; False if it failed (its last line in ``error``): the caller draws them itself, so that
-        the worker never changes what a run writes or which error it reports."""
-        _, err = self.proc.communicate(pickle.dumps((FigureData.of(result), str(folder)), pickle.HIGHEST_PROTOCOL))
+        """The run's figures into ``folder`` (:meth:`run` of :data:`RUN_FIGURES`)."""
+        return self.run(RUN_FIGURES, FigureData.of(result), str(folder))
+
+    def run(self, job: str, *args) -> bool:
+        """Hand the process its job (``"module:function"`` and picklable arguments) and wait until it has drawn;
+        False if it failed (its last line in ``error``): the caller draws the figures itself, so that the
+        worker never changes what a command writes or which error it reports."""
+        _, err = self.proc.communicate(pickle.dumps((job, args), pickle.HIGHEST_PROTOCOL))
         if self.proc.returncode != 0:
             lines = err.decode(errors="replace").strip().splitlines()
             self.error = lines[-1] if lines else f"exit {self.proc.returncode}"
@@ -74,13 +84,17 @@ class FigureWorker:
 
 
 def serve() -> None:
-    """The worker process: import the figures' code, warm it up, then draw what stdin brings (nothing: exit)."""
+    """The worker process: import the figures' code (and the modules named after the path in argv), warm it
+    up, then run the job stdin brings (nothing: exit)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the run's process ends this one on an interruption
     from sumo_vring.io import plots
     plots.warm_up()
+    for name in sys.argv[2:]:
+        importlib.import_module(name)
     gc.freeze()   # matplotlib's ~10^5 objects out of the collector's passes: the first figure draws ~0.1 s sooner
     try:
-        data, folder = pickle.load(sys.stdin.buffer)
+        job, args = pickle.load(sys.stdin.buffer)
     except EOFError:   # the run ended without figures
         return
-    plots.save_figures(data, Path(folder))
+    module, function = job.split(":")
+    getattr(importlib.import_module(module), function)(*args)
