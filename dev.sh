@@ -21,14 +21,14 @@ if [ ! -f "$stamp" ]; then
   fi
   rm -f .venv/.installed-* && touch "$stamp"
 fi
-# the compiled loop built ahead of time for this kernel.py (sumo_vring/engines/kernel_aot.py; ~15 s, once per
-# kernel source): runs then need not load numba; where it cannot be built they load numba instead
-aot="sumo_vring/engines/_kernel_aot_$(sha1sum sumo_vring/engines/kernel.py | cut -c1-12)"
+# the compiled loops built ahead of time for these sources (sumo_vring/engines/kernel_aot.py; ~20 s, once per
+# source): runs then need not load numba; where they cannot be built they load numba instead
+aot="sumo_vring/engines/_kernel_aot_$(cat sumo_vring/engines/kernel.py sumo_vring/io/csvtext.py | sha1sum | cut -c1-12)"
 failed=".venv/.kernel_aot-failed-${aot##*_}"
 if ! compgen -G "$aot.*" > /dev/null && [ ! -f "$failed" ]; then
-  echo "dev.sh: building the compiled loop (log: .venv/kernel_aot.log) ..." >&2
+  echo "dev.sh: building the compiled loops (log: .venv/kernel_aot.log) ..." >&2
   if ! .venv/bin/python -m sumo_vring.engines.kernel_aot > .venv/kernel_aot.log 2>&1; then
-    echo "dev.sh: not built (.venv/kernel_aot.log); runs load numba for the compiled loop instead" >&2
+    echo "dev.sh: not built (.venv/kernel_aot.log); runs load numba for the compiled loops instead" >&2
     touch "$failed"
   fi
 fi

@@ -21,7 +21,7 @@ if shutil.which("cc") is None and shutil.which("gcc") is None:
 
 
 @pytest.fixture(scope="module")
-def aot_run(tmp_path_factory):
+def aot_module(tmp_path_factory):
     from sumo_vring.engines import kernel_aot
     folder = tmp_path_factory.mktemp("aot")
     (folder / f"{kernel_aot.PREFIX}000000000000.so").write_text("an older build")
@@ -31,7 +31,13 @@ def aot_run(tmp_path_factory):
     spec = importlib.util.spec_from_file_location(kernel_aot.module_name(), built)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.run
+    assert {"run", "slow_all", "rows"} <= set(dir(module))
+    return module
+
+
+@pytest.fixture(scope="module")
+def aot_run(aot_module):
+    return aot_module.run
 
 
 @pytest.fixture
@@ -92,12 +98,31 @@ def test_single_run_on_the_loop_built_ahead_of_time(name, with_aot, monkeypatch)
         assert np.array_equal(getattr(got, f), getattr(ref, f), equal_nan=True), f
 
 
-def test_a_build_belongs_to_one_kernel_source(tmp_path):
-    """The module is named after kernel.py's bytes: an edited kernel finds no build of its name."""
+def test_a_build_belongs_to_its_sources(tmp_path):
+    """The module is named after kernel.py's and csvtext.py's bytes: an edited source finds no build of its
+    name."""
     from sumo_vring.engines import kernel_aot
-    edited = tmp_path / "kernel.py"
-    edited.write_bytes(kernel_aot.KERNEL_SOURCE.read_bytes() + b"\n# edited\n")
-    assert kernel_aot.module_name(edited) != kernel_aot.module_name()
+    kernel_py, csvtext_py = kernel_aot.SOURCES
+    edited = tmp_path / "csvtext.py"
+    edited.write_bytes(csvtext_py.read_bytes() + b"\n# edited\n")
+    assert kernel_aot.module_name((kernel_py, edited)) != kernel_aot.module_name()
     assert kernel_aot.module_name().startswith(kernel_aot.PREFIX) and len(kernel_aot.module_name()) == 12 + len(
         kernel_aot.PREFIX)
     assert kernel_aot.main(["--bogus"]) == 2
+
+
+def test_csv_writer_built_ahead_of_time_is_pythons_text(aot_module, monkeypatch):
+    """csvtext.rows_compiled on the built passes: Python's f"{x:.13g}" of every value (the values of
+    test_csvtext: every layout of %g, ties in the 13th digit, signed zeros, infinities, NaN, subnormals)."""
+    from sumo_vring.io import csvtext
+    from test_csvtext import _expected, _values
+    monkeypatch.setattr(csvtext, "_slow_all", aot_module.slow_all)
+    monkeypatch.setattr(csvtext, "_rows", aot_module.rows)
+    monkeypatch.setattr(csvtext, "_jitted", True)
+    x = _values()
+    numbers = np.stack([x, x[::-1]], axis=-1)
+    table = ["a", "b,c", "é"]
+    texts = (np.arange(x.size) % 3)[:, None]
+    got = csvtext.rows_compiled(numbers, texts, table, [0, -1, 1])
+    want = "".join(f"{a},{table[i % 3]},{b}\n" for i, (a, b) in enumerate(zip(_expected(x), _expected(x[::-1]))))
+    assert got.decode() == want

@@ -46,7 +46,7 @@ def _aot_ready() -> bool:
     """Whether the loop built ahead of time for this kernel.py is there (:mod:`.kernel_aot`) and not switched
     off (SUMO_VRING_KERNEL=jit)."""
     from sumo_vring.engines import kernel_aot
-    return os.environ.get("SUMO_VRING_KERNEL", "") != "jit" and kernel_aot.present()
+    return kernel_aot.ready()
 
 
 _compiled = None
@@ -58,7 +58,7 @@ def compiled():
     global _compiled
     if _compiled is None and _aot_ready():
         from sumo_vring.engines import kernel_aot
-        _compiled = kernel_aot.load()
+        _compiled = kernel_aot.load("run")
     if _compiled is None:
         import numba
         # helpers inlined: a call passing a dozen arrays costs more than the arithmetic (reference counts)
@@ -332,7 +332,7 @@ class Loop:
     def __init__(self, p: Plan, model, energy, runs: int, lead_a, real, K: int, dt: float, record: bool):
         chain, R, n = model.chain, runs, model.chain.n
         shape = (R, n)
-        # every array C-ordered and writable (copies): the one argument type of each (kernel_aot.SIGNATURE)
+        # every array C-ordered and writable (copies): the one argument type of each (kernel_aot.RUN)
         full = lambda x: np.array(np.broadcast_to(np.asarray(x, dtype=float), shape), order="C")
         per_run = lambda x: np.array(np.broadcast_to(np.asarray(x, dtype=float).reshape(-1), (R,)), order="C")
         lead = np.zeros((K + 1, R)) if lead_a is None else np.array(

@@ -1,32 +1,37 @@
-"""The compiled loop built ahead of time: :func:`sumo_vring.engines.kernel._run` as a C extension module (numba's
-``pycc``), so that a run uses it without importing numba or loading numba's cache (~0.5 s of every process
-that runs the compiled loop otherwise).
+"""The compiled loops built ahead of time: :func:`sumo_vring.engines.kernel._run` (the step loop) and the CSV
+writer's two passes of :mod:`sumo_vring.io.csvtext`, as one C extension module (numba's ``pycc``), so that a
+run uses them without importing numba or loading numba's cache (~0.5 s of every process that runs a compiled
+loop otherwise).
 
-    python -m sumo_vring.engines.kernel_aot      # build it (``dev.sh`` does, whenever kernel.py changed)
+    python -m sumo_vring.engines.kernel_aot      # build it (``dev.sh`` does, whenever a source changed)
 
-The module is named after the kernel's source, ``_kernel_aot_<first 12 hex digits of the SHA-1 of kernel.py>``,
-and sits beside kernel.py: a kernel edited since the build finds no module of its name and runs the numba
-loop (JIT, its on-disk cache), as does a machine where the build failed (no C compiler) or an interpreter of
-another version (the extension's file name carries it). The module is machine code of the same LLVM
-compilation as the JIT's, for a generic x86-64 processor (no fused multiply-add, no fast-math), so its numbers
-are the JIT's and the numpy loop's, bit for bit (``tests/test_kernel_aot.py`` builds one and checks).
+The module is named after its sources, ``_kernel_aot_<first 12 hex digits of the SHA-1 of kernel.py and
+csvtext.py, in that order>``, and sits beside kernel.py: a source edited since the build finds no module of
+its name and runs numba's loops (JIT, their on-disk cache), as does a machine where the build failed (no C
+compiler) or an interpreter of another version (the extension's file name carries it). The module is machine
+code of the same LLVM compilation as the JIT's, for a generic x86-64 processor (no fused multiply-add, no
+fast-math), so its numbers and bytes are the JIT's and the numpy paths', bit for bit
+(``tests/test_kernel_aot.py`` builds one and checks).
 
-Its argument types are fixed: :data:`SIGNATURE`, the types :class:`sumo_vring.engines.kernel.Loop` passes
-(every array C-ordered and writable). ``SUMO_VRING_KERNEL=jit`` ignores a built module (the JIT loop),
-``SUMO_VRING_KERNEL=numpy`` switches every compiled loop off.
+Its argument types are fixed (:data:`SIGNATURES`): the types the callers pass (every array C-ordered and
+writable). ``SUMO_VRING_KERNEL=jit`` ignores a built module (numba's loops), ``SUMO_VRING_KERNEL=numpy``
+switches every compiled loop off.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import importlib.util
+import os
 import sys
 from pathlib import Path
 from typing import Any, Callable
 
 HERE = Path(__file__).resolve().parent
-KERNEL_SOURCE = HERE / "kernel.py"
+#: the sources compiled into the module, in the order of its name's hash
+SOURCES = (HERE / "kernel.py", HERE.parent / "io" / "csvtext.py")
 PREFIX = "_kernel_aot_"
 
 
@@ -34,8 +39,9 @@ def _array(dtype: str, ndim: int) -> str:
     return f"{dtype}[{', '.join([':'] * (ndim - 1) + ['::1'])}]"
 
 
-#: kernel._run's arguments, in order (see its docstring; f8 float64, i8 int64, b1 bool; [..., ::1] C order)
-SIGNATURE = "void(" + ", ".join([
+#: kernel._run's arguments, in order (see its docstring; f8 float64, i8 int64, b1 bool, u1 uint8; [..., ::1]
+#: C order)
+RUN = "void(" + ", ".join([
     "i8", "i8", "i8", "f8",                                             # k0 k1 K dt
     *[_array("f8", 2)] * 3,                                             # s v w
     _array("f8", 2), "b1", _array("i8", 1), *[_array("f8", 2)] * 4,    # lead_a has_lead leader wrap length a_min a_max
@@ -46,25 +52,46 @@ SIGNATURE = "void(" + ", ".join([
     _array("f8", 4), *[_array("f8", 2)] * 2, *[_array("i8", 1)] * 2, _array("f8", 2),  # out min_v min_h status last h_end
     _array("f8", 3), *[_array("f8", 2)] * 5,                            # bufs h_o u_o a_o s1_o v1_o
 ]) + ")"
+#: every export: name -> (source module, function, signature); csvtext's two passes (see its _compile)
+SIGNATURES = {
+    "run": ("sumo_vring.engines.kernel", "_run", RUN),
+    "slow_all": ("sumo_vring.io.csvtext", "_slow_all_py", f"void({_array('f8', 2)}, {_array('b1', 2)})"),
+    "rows": ("sumo_vring.io.csvtext", "_rows_py",
+             f"i8({_array('f8', 2)}, {_array('i8', 1)}, {_array('i8', 2)}, {_array('u1', 1)}, {_array('i8', 1)}, "
+             f"{_array('i8', 2)}, {_array('u1', 1)})"),
+}
 
 
-def module_name(source: Path = KERNEL_SOURCE) -> str:
-    """The module name of a build of ``source`` (kernel.py as it is now)."""
-    return PREFIX + hashlib.sha1(source.read_bytes()).hexdigest()[:12]
+@functools.lru_cache(maxsize=None)
+def module_name(sources: tuple[Path, ...] = SOURCES) -> str:
+    """The module name of a build of ``sources`` as they are now."""
+    digest = hashlib.sha1()
+    for path in sources:
+        digest.update(path.read_bytes())
+    return PREFIX + digest.hexdigest()[:12]
 
 
+@functools.lru_cache(maxsize=None)
 def present() -> bool:
-    """Whether a module built from the current kernel.py is importable (no import: a file look-up)."""
+    """Whether a module built from the current sources is importable (no import: a file look-up, once per
+    process)."""
     return importlib.util.find_spec(f"{__package__}.{module_name()}") is not None
 
 
-def load() -> Callable[..., Any] | None:
-    """The built loop (``run``, kernel._run's arguments), or None when there is none for this kernel.py."""
+def ready() -> bool:
+    """Whether the callers should take the built module: it is there and SUMO_VRING_KERNEL says neither
+    ``jit`` nor ``numpy``."""
+    return os.environ.get("SUMO_VRING_KERNEL", "") not in ("jit", "numpy") and present()
+
+
+def load(name: str) -> Callable[..., Any] | None:
+    """The built function ``name`` (a key of :data:`SIGNATURES`), or None when there is no build of the
+    current sources (or it cannot be imported: built elsewhere, damaged)."""
     if not present():
         return None
     try:
-        return importlib.import_module(f"{__package__}.{module_name()}").run
-    except ImportError:   # built for another machine or a damaged file: the JIT loop instead
+        return getattr(importlib.import_module(f"{__package__}.{module_name()}"), name)
+    except (ImportError, AttributeError):
         return None
 
 
@@ -75,18 +102,22 @@ def build(folder: Path = HERE) -> Path:
 
     import numba
     from sumo_vring.engines import kernel
+    from sumo_vring.io import csvtext
     with warnings.catch_warnings():   # pycc is "pending deprecation" since numba 0.57, still shipped
         warnings.simplefilter("ignore")
         from numba.pycc import CC
 
-    inline = numba.njit(inline="always", error_model="numpy")   # as kernel.compiled() inlines them
+    inline = numba.njit(inline="always", error_model="numpy")   # the helpers inlined, as the JIT does
     kernel._w, kernel._policy, kernel._fmax0 = inline(kernel._w_py), inline(kernel._policy_py), \
         inline(kernel._fmax0_py)
+    csvtext._decade = inline(csvtext._decade_py)
+    csvtext._slow, csvtext._put = inline(csvtext._slow_py), inline(csvtext._put_py)
     name = module_name()
     cc = CC(name)
     cc.output_dir = str(folder)
     cc.verbose = False
-    cc.export("run", SIGNATURE)(kernel._run)
+    for export, (module, function, signature) in SIGNATURES.items():
+        cc.export(export, signature)(getattr(importlib.import_module(module), function))
     cc.compile()
     built = next(folder.glob(f"{name}.*"))
     for old in folder.glob(f"{PREFIX}*"):

@@ -164,11 +164,14 @@ def compiled_available() -> bool:
 
 
 def use_compiled(rows: int) -> bool:
-    """The compiled writer for ``rows`` rows: where numba is already loaded for the run's kernel, or the rows
-    are many enough to repay loading it."""
+    """The compiled writer for ``rows`` rows: where it was built ahead of time (nothing to load:
+    :mod:`sumo_vring.engines.kernel_aot`), where numba is already loaded for the run's kernel, or where the
+    rows are many enough to repay loading it."""
+    from sumo_vring.engines import kernel, kernel_aot
+    if kernel_aot.ready():
+        return True
     if not compiled_available():
         return False
-    from sumo_vring.engines import kernel
     return rows >= COMPILED_ROWS or kernel.loaded()
 
 
@@ -293,8 +296,15 @@ _jitted = False
 
 
 def _compile() -> None:
+    """The compiled passes: the module built ahead of time where it is ready (kernel_aot), else numba's."""
     global _decade, _slow, _slow_all, _put, _rows, _jitted
     if not _jitted:
+        from sumo_vring.engines import kernel_aot
+        if kernel_aot.ready():
+            slow_all, rows_ = kernel_aot.load("slow_all"), kernel_aot.load("rows")
+            if slow_all is not None and rows_ is not None:
+                _slow_all, _rows, _jitted = slow_all, rows_, True
+                return
         import numba
         inline = numba.njit(cache=True, inline="always", error_model="numpy")
         _decade = inline(_decade_py)          # before the functions that call it are compiled
@@ -309,7 +319,7 @@ def rows_compiled(numbers: np.ndarray, texts: np.ndarray, table: Sequence[str], 
     [R, T] indices into the strings ``table``, ``spec`` the fields of a line in order (>= 0: that number
     column, < 0: text column -1 - spec)."""
     _compile()
-    vals = np.ascontiguousarray(numbers, dtype=np.float64)
+    vals = np.require(numbers, np.float64, ("C", "W"))
     R, F = vals.shape
     slow = np.zeros((R, F), dtype=np.bool_)
     _slow_all(vals, slow)
@@ -322,9 +332,9 @@ def rows_compiled(numbers: np.ndarray, texts: np.ndarray, table: Sequence[str], 
     data = [t.encode() for t in strings_]
     offs = np.zeros(len(data) + 1, dtype=np.int64)
     np.cumsum([len(d) for d in data], out=offs[1:])
-    blob = np.frombuffer(b"".join(data) or b"\0", dtype=np.uint8)
+    blob = np.frombuffer(bytearray(b"".join(data) or b"\0"), dtype=np.uint8)   # writable: one argument type
     widest = max([len(d) for d in data] + [0])
     out = np.empty(R * (len(spec) * max(WIDTH, widest) + 1) + 1, dtype=np.uint8)
-    size = _rows(vals, np.asarray(spec, dtype=np.int64), np.ascontiguousarray(texts, dtype=np.int64), blob, offs,
-                 alt, out)
+    size = _rows(vals, np.array(spec, dtype=np.int64), np.require(texts, np.int64, ("C", "W")), blob, offs, alt,
+                 out)
     return out[:size].tobytes()
