@@ -27,7 +27,7 @@ aot="sumo_vring/engines/_kernel_aot_$(cat sumo_vring/engines/kernel.py sumo_vrin
 failed=".venv/.kernel_aot-failed-${aot##*_}"
 if ! compgen -G "$aot.*" > /dev/null && [ ! -f "$failed" ]; then
   echo "dev.sh: building the compiled loops (log: .venv/kernel_aot.log) ..." >&2
-  if ! .venv/bin/python -m sumo_vring.engines.kernel_aot > .venv/kernel_aot.log 2>&1; then
+  if ! .venv/bin/python -m sumo_vring.kernel_build > .venv/kernel_aot.log 2>&1; then
     echo "dev.sh: not built (.venv/kernel_aot.log); runs load numba for the compiled loops instead" >&2
     touch "$failed"
   fi

@@ -15,7 +15,8 @@ child compiles it under ``PYTHONDONTWRITEBYTECODE``.
   18 m/s at their 20 m/s equilibrium spacing: every speed changes every step), against plain ``sumo`` on the
   same network with the same vehicles at the same places and speeds (a route file; SUMO's Krauss drives
   them), with and without ``--fcd-output``. Target (issue 19): the default CSV run <= 0.6x plain SUMO writing
-  FCD.
+  FCD. The compiled loops are the ones built ahead of time (``sumo_vring.engines.kernel_aot``, where
+  ``dev.sh`` built them); "numba's JIT" variants (``SUMO_VRING_KERNEL=jit``) load numba instead.
 * ``open``: ``run_scenario.py`` on the shipped highway (``highway-onramp-10``: OVM humans, 10 % ATC CAVs; the
   same with SUMO driving the humans, ``law = "sumo"``; and nothing driven: that with 0 % CAVs),
   ``--open-duration`` seconds, with and without ``--fcd``, against plain ``sumo`` with the very command line
@@ -28,13 +29,13 @@ child compiles it under ``PYTHONDONTWRITEBYTECODE``.
   Targets: <= 2x (goal 4), nothing driven <= 1.2x.
 * ``energy``: ``python -m sumo_vring.energy_study --out DIR --workers 1`` (the Fig. 6 map, the savings over N,
   their CSVs and figures) against ``benchmarks/fig6_numpy_reference.py`` (a plain numpy loop of the map
-  alone). Target: <= 0.55x.
+  alone), beside the same with its figures drawn in-process and with numba's JIT loop. Target: <= 0.55x.
 * ``cold``: ``run_scenario.py fig5-atc`` (12 vehicles, 60 s, with its figure), whole process, and the stepping
   loop's own seconds as the command prints them ("6000 steps in X s"), with the figure drawn by the worker
-  process and in-process (``SUMO_VRING_FIGURES``), without figures, with the numpy step; beside it the fixed
-  costs alone: the interpreter, libsumo's import, 10 steps of fig5-atc on the array engine with the
-  compiled step (numba's import and cache load) and with the numpy one (their difference: numba's fixed
-  cost), matplotlib's import. Targets: <= 1.5 s and <= 0.2 s.
+  process and in-process (``SUMO_VRING_FIGURES``), without figures, with numba's JIT loop, with the numpy
+  step; beside it the fixed costs alone: the interpreter, libsumo's import, 10 steps of fig5-atc on the array
+  engine with the compiled step built ahead of time, with numba's (its import and cache load) and with the
+  numpy one, matplotlib's import. Targets: <= 1.5 s and <= 0.2 s.
 * ``points``: :func:`sumo_vring.sweep.prepare` of a 100 000-point grid (``cav.beta`` x ``cav.beta_b`` on
   fig5-atc) in this process, CPU time per point, beside :func:`sumo_vring.sweep.build_point` (every point
   validated from scratch, as before) on its first 1000 points. Target: <= 0.2 ms per point.
@@ -185,6 +186,7 @@ def closed(repeats: int, tmp: Path) -> None:
         "plain SUMO": plain_closed_command(toml, tmp, False),
         "plain SUMO --fcd-output": plain_closed_command(toml, tmp, True),
         "run_scenario.py (csv)": [PY, RUN, str(toml), "--no-plots", "--out", str(out)],
+        "the same, numba's JIT loops": [*JIT, PY, RUN, str(toml), "--no-plots", "--out", str(out)],
         "run_scenario.py --format parquet": [PY, RUN, str(toml), "--no-plots", "--format", "parquet", "--out", str(out)],
         "run_scenario.py --record-every 1000": [PY, RUN, str(toml), "--no-plots", "--record-every", "1000",
                                                 "--out", str(out)],
@@ -278,17 +280,22 @@ def energy(repeats: int, tmp: Path) -> None:
         "plain numpy reference (map only)": [PY, str(ROOT / "benchmarks" / "fig6_numpy_reference.py")],
         "python -m sumo_vring.energy_study --workers 1": [PY, "-m", "sumo_vring.energy_study", "--out", str(out),
                                                          "--workers", "1", "--no-progress"],
+        "the same, figures drawn in-process": ["env", "SUMO_VRING_FIGURES=inline", PY, "-m", "sumo_vring.energy_study",
+                                               "--out", str(out), "--workers", "1", "--no-progress"],
+        "the same, numba's JIT loop": [*JIT, PY, "-m", "sumo_vring.energy_study", "--out", str(out), "--workers", "1",
+                                       "--no-progress"],
     }
     section("energy study: Fig. 6 map + savings + CSVs + figures, whole process", variants, repeats,
             "plain numpy reference (map only)", cleanup=out)
 
 
-#: 10 steps of fig5-atc on the array engine, the compiled step ({0} = True: numba imported, the loop loaded from
-#: its cache) or the numpy one (False)
+#: 10 steps of fig5-atc on the array engine, the compiled step ({0} = True: the loop built ahead of time, or with
+#: SUMO_VRING_KERNEL=jit numba imported and the loop loaded from its cache) or the numpy one (False)
 LOAD_KERNEL = ("from sumo_vring.engines import kernel; kernel.worth_loading = lambda steps, n: {0}; "
                "from sumo_vring.scenario import load_scenario; from sumo_vring.engines.single import simulate; "
                "simulate(load_scenario('fig5-atc', ['duration=0.1']), 'array') and None; "
-               "import sys; sys.exit(0 if kernel.loaded() == {0} else 1)")
+               "import sys; sys.exit(0 if (kernel._compiled is not None) == {0} else 1)")
+JIT = ["env", "SUMO_VRING_KERNEL=jit"]   # numba's loops, not the ones built ahead of time (kernel_aot)
 
 
 def cold(repeats: int, tmp: Path) -> None:
@@ -300,11 +307,13 @@ def cold(repeats: int, tmp: Path) -> None:
         "the same, figure drawn in-process": ["env", "SUMO_VRING_FIGURES=inline", PY, RUN, "fig5-atc", "--out",
                                               str(out)],
         "run_scenario.py fig5-atc --no-plots": [PY, RUN, "fig5-atc", "--no-plots", "--out", str(out)],
+        "the same, numba's JIT loop": [*JIT, PY, RUN, "fig5-atc", "--no-plots", "--out", str(out)],
         "the same, numpy step (no numba)": ["env", "SUMO_VRING_KERNEL=numpy", PY, RUN, "fig5-atc", "--no-plots",
                                             "--out", str(out)],
         "python -c pass (the interpreter alone)": [PY, "-c", "pass"],
         "python: import libsumo": [PY, "-c", "import libsumo"],
         "python: 10 steps of fig5-atc (array engine, compiled)": [PY, "-c", LOAD_KERNEL.format(True)],
+        "python: the same, numba's JIT loop": [*JIT, PY, "-c", LOAD_KERNEL.format(True)],
         "python: 10 steps of fig5-atc (array engine, numpy)": [PY, "-c", LOAD_KERNEL.format(False)],
         "python: import matplotlib's Figure": [PY, "-c", "import matplotlib.figure"],
     }

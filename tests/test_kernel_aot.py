@@ -1,4 +1,4 @@
-"""The compiled loop built ahead of time (sumo_vring.engines.kernel_aot) against the numpy loop, the reference.
+"""The compiled loops built ahead of time (sumo_vring.engines.kernel_aot) against the numpy paths, the reference.
 
 The module is built here, into the test's own folder (numba's pycc and the machine's C compiler, ~15 s), so
 the check does not depend on whether the set-up built one; the loop it exports then runs the batch engine's
@@ -22,10 +22,11 @@ if shutil.which("cc") is None and shutil.which("gcc") is None:
 
 @pytest.fixture(scope="module")
 def aot_module(tmp_path_factory):
+    from sumo_vring import kernel_build
     from sumo_vring.engines import kernel_aot
     folder = tmp_path_factory.mktemp("aot")
     (folder / f"{kernel_aot.PREFIX}000000000000.so").write_text("an older build")
-    built = kernel_aot.build(folder)
+    built = kernel_build.build(folder)
     assert built.name.startswith(kernel_aot.module_name() + ".")
     assert [p.name for p in folder.iterdir()] == [built.name]          # the older build removed
     spec = importlib.util.spec_from_file_location(kernel_aot.module_name(), built)
@@ -108,7 +109,8 @@ def test_a_build_belongs_to_its_sources(tmp_path):
     assert kernel_aot.module_name((kernel_py, edited)) != kernel_aot.module_name()
     assert kernel_aot.module_name().startswith(kernel_aot.PREFIX) and len(kernel_aot.module_name()) == 12 + len(
         kernel_aot.PREFIX)
-    assert kernel_aot.main(["--bogus"]) == 2
+    from sumo_vring import kernel_build
+    assert kernel_build.main(["--bogus"]) == 2
 
 
 def test_csv_writer_built_ahead_of_time_is_pythons_text(aot_module, monkeypatch):

@@ -3,7 +3,7 @@ writer's two passes of :mod:`sumo_vring.io.csvtext`, as one C extension module (
 run uses them without importing numba or loading numba's cache (~0.5 s of every process that runs a compiled
 loop otherwise).
 
-    python -m sumo_vring.engines.kernel_aot      # build it (``dev.sh`` does, whenever a source changed)
+    python -m sumo_vring.kernel_build    # build it (``dev.sh`` does, whenever a source changed)
 
 The module is named after its sources, ``_kernel_aot_<first 12 hex digits of the SHA-1 of kernel.py and
 csvtext.py, in that order>``, and sits beside kernel.py: a source edited since the build finds no module of
@@ -25,7 +25,6 @@ import hashlib
 import importlib
 import importlib.util
 import os
-import sys
 from pathlib import Path
 from typing import Any, Callable
 
@@ -93,54 +92,3 @@ def load(name: str) -> Callable[..., Any] | None:
         return getattr(importlib.import_module(f"{__package__}.{module_name()}"), name)
     except (ImportError, AttributeError):
         return None
-
-
-def build(folder: Path = HERE) -> Path:
-    """Compile kernel._run into ``folder`` (numba's pycc and a C compiler), remove the builds of older kernel
-    sources there, and return the module's file."""
-    import warnings
-
-    import numba
-    from sumo_vring.engines import kernel
-    from sumo_vring.io import csvtext
-    with warnings.catch_warnings():   # pycc is "pending deprecation" since numba 0.57, still shipped
-        warnings.simplefilter("ignore")
-        from numba.pycc import CC
-
-    inline = numba.njit(inline="always", error_model="numpy")   # the helpers inlined, as the JIT does
-    kernel._w, kernel._policy, kernel._fmax0 = inline(kernel._w_py), inline(kernel._policy_py), \
-        inline(kernel._fmax0_py)
-    csvtext._decade = inline(csvtext._decade_py)
-    csvtext._slow, csvtext._put = inline(csvtext._slow_py), inline(csvtext._put_py)
-    name = module_name()
-    cc = CC(name)
-    cc.output_dir = str(folder)
-    cc.verbose = False
-    for export, (module, function, signature) in SIGNATURES.items():
-        cc.export(export, signature)(getattr(importlib.import_module(module), function))
-    cc.compile()
-    built = next(folder.glob(f"{name}.*"))
-    for old in folder.glob(f"{PREFIX}*"):
-        if not old.name.startswith(name + "."):
-            old.unlink()
-    return built
-
-
-def main(argv: list[str]) -> int:
-    if argv not in ([], ["--if-missing"]):
-        print(f"usage: python -m {__package__}.kernel_aot [--if-missing]", file=sys.stderr)
-        return 2
-    if argv and present():
-        return 0
-    try:
-        path = build()
-    except Exception as exc:   # no numba, no C compiler: the runs use the JIT (or the numpy) loop
-        print(f"kernel_aot: not built ({type(exc).__name__}: {str(exc).splitlines()[0][:200] if str(exc) else ''}); "
-              f"the compiled loop loads numba at run time instead", file=sys.stderr)
-        return 1
-    print(f"kernel_aot: built {path.name}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))

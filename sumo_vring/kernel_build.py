@@ -1,0 +1,68 @@
+"""Build the compiled loops ahead of time (:mod:`sumo_vring.engines.kernel_aot` says what and why).
+
+    python -m sumo_vring.kernel_build [--if-missing]
+
+Writes ``_kernel_aot_<hash>`` beside kernel.py (numba's pycc and the machine's C compiler, ~20 s) and removes
+the builds of older sources; exit 1, with one line, where it cannot (no numba, no C compiler): runs then load
+numba's loops instead.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+
+from sumo_vring.engines import kernel_aot
+from sumo_vring.engines.kernel_aot import HERE, PREFIX, SIGNATURES
+
+
+def build(folder: Path = HERE) -> Path:
+    """Compile the exports of :data:`~sumo_vring.engines.kernel_aot.SIGNATURES` into ``folder`` (numba's pycc and
+    a C compiler), remove the builds of older sources there, and return the module's file."""
+    import warnings
+
+    import numba
+    from sumo_vring.engines import kernel
+    from sumo_vring.io import csvtext
+    with warnings.catch_warnings():   # pycc is "pending deprecation" since numba 0.57, still shipped
+        warnings.simplefilter("ignore")
+        from numba.pycc import CC
+
+    inline = numba.njit(inline="always", error_model="numpy")   # the helpers inlined, as the JIT does
+    kernel._w, kernel._policy, kernel._fmax0 = inline(kernel._w_py), inline(kernel._policy_py), \
+        inline(kernel._fmax0_py)
+    csvtext._decade = inline(csvtext._decade_py)
+    csvtext._slow, csvtext._put = inline(csvtext._slow_py), inline(csvtext._put_py)
+    name = kernel_aot.module_name()
+    cc = CC(name)
+    cc.output_dir = str(folder)
+    cc.verbose = False
+    for export, (module, function, signature) in SIGNATURES.items():
+        cc.export(export, signature)(getattr(importlib.import_module(module), function))
+    cc.compile()
+    built = next(folder.glob(f"{name}.*"))
+    for old in folder.glob(f"{PREFIX}*"):
+        if not old.name.startswith(name + "."):
+            old.unlink()
+    return built
+
+
+def main(argv: list[str]) -> int:
+    if argv not in ([], ["--if-missing"]):
+        print("usage: python -m sumo_vring.kernel_build [--if-missing]", file=sys.stderr)
+        return 2
+    if argv and kernel_aot.present():
+        return 0
+    try:
+        path = build()
+    except Exception as exc:   # no numba, no C compiler: the runs use numba's loops (or the numpy ones)
+        print(f"kernel_build: not built ({type(exc).__name__}: {str(exc).splitlines()[0][:200] if str(exc) else ''}); "
+              f"the compiled loops load numba at run time instead", file=sys.stderr)
+        return 1
+    print(f"kernel_build: built {path.name}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
