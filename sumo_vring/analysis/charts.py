@@ -135,7 +135,10 @@ def _radius_bound(chain: EgoChain, big: float):
     ego = chain.ego
     b = delta(ego)
     for d, c in zip(chain.connected, ego.c_behind):
-        b = b + a(c) / big * q[d]
+        if d >= 0:
+            b = b + a(c) / big * q[d]
+        elif chain.ring:         # a term reading the -d-th vehicle ahead: as the vehicles ahead below
+            b = b + a(c) / big * q[ec.ahead_in_ring(-d, chain.n)[1]]
     p = 0.0
     if chain.ring:
         n = chain.n

@@ -5,7 +5,10 @@ On a straight road (the lead drives the input V_L)::
     lead -> ahead[k-1] -> ... -> ahead[0] -> ego -> behind[0] -> ... -> behind[N-1]
 
 the ego reads M <= k + 1 vehicles ahead (``ego.c_ahead``, nearest first; the (k + 1)-th is the lead) and
-the connected vehicles behind at the distances ``connected`` (``ego.c_behind``, 1..N). On a ring
+the connected vehicles behind at the distances ``connected`` (``ego.c_behind``, 1..N). A negative distance
+-a names a connected vehicle *ahead* instead, the a-th ahead of the ego (a <= k + 1, the lead at k + 1; on a
+ring of K units any a <= K (N + 1) - 1): a term of ``c_behind`` (same form, e^{-s tau} c_b s / D) that reads,
+e.g., the CAV ahead (issue 16 §2, the open world's ``pick = "cav-ahead"``). On a ring
 (``ring=True``, no ``ahead``) the ego and its N followers close the loop: the m-th vehicle ahead of the ego is
 behind[N - m]. Every link is a :class:`~sumo_vring.analysis.linearise.LinearLink` whose coefficients may be
 arrays (one value per chart pixel, broadcast together); they come from linearising the registered laws
@@ -14,8 +17,10 @@ arrays (one value per chart pixel, broadcast together); they come from linearisi
 With T_j the link TF of each neighbour (:func:`~sumo_vring.analysis.transfer.link_terms`), P_m = prod_{j >= m}
 T(ahead[j - 1]) (V_m = P_m V_L, P_{k+1} = 1) and Q_n = prod_{j <= n} T(behind[j - 1]) (V_-n = Q_n V_0):
 
-* straight: G = V_-N / V_L = Q_N sum_m num_m P_m / R,  R = den - sum_n back_n Q_{connected[n]};
-* ring:     R = den - sum_m num_m Q_{N+1-m} - sum_n back_n Q_{connected[n]} (R(0) = 0: the trivial root);
+* straight: G = V_-N / V_L = Q_N (sum_m num_m P_m + sum_{a} back_a P_a) / R,  R = den - sum_n back_n
+  Q_{connected[n]} (n over the terms behind, a over those ahead: feedforward, like num_m);
+* ring:     R = den - sum_m num_m Q_{N+1-m} - sum_n back_n Q_{connected[n]} (R(0) = 0: the trivial root), a
+  term ahead entering as the vehicle ahead it reads, like num_m;
   a ring of K identical units (``copies``: K egos, each followed by its N humans) factors into K Fourier
   modes, :func:`parts` with ``mode``.
 
@@ -53,9 +58,14 @@ class EgoChain:
         if len(self.connected) != len(self.ego.c_behind):
             raise AnalysisError(f"chain: the ego reads {len(self.ego.c_behind)} connected vehicle(s) behind, "
                                 f"{len(self.connected)} distance(s) given")
+        room = self.copies * (n + 1) - 1 if self.ring else len(self.ahead) + 1
         for d in self.connected:
-            if not 0 <= d <= n:
+            if d > n:
                 raise AnalysisError(f"chain: connected vehicle at distance {d} behind, only {n} follow the ego")
+            if -d > room:
+                raise AnalysisError(f"chain: connected vehicle at distance {-d} ahead, only {room} "
+                                    f"{'besides the ego on the ring' if self.ring else '(incl. the lead)'} "
+                                    f"are ahead of it")
         if not (isinstance(self.copies, int) and self.copies >= 1):
             raise AnalysisError(f"chain: copies = {self.copies!r}: must be an integer >= 1")
         if self.copies > 1 and not self.ring:
@@ -90,7 +100,8 @@ class EgoChain:
 
     def linear_chain(self) -> LinearChain:
         """The chain (scalar coefficients) as a LinearChain for the spectral root finder and chain_tf; a
-        connection at distance 0 (ATC with N = 0: beta_B (v_0 - v_0)) is folded into c_v."""
+        connection at distance 0 (ATC with N = 0: beta_B (v_0 - v_0)) is folded into c_v; one at distance -a
+        reads the a-th vehicle ahead (the lead, index -1, at a = k + 1; on a ring, around it)."""
         ego = self.ego
         conn = [(d, c) for d, c in zip(self.connected, ego.c_behind)]
         folded = sum(float(c) for d, c in conn if d == 0)
@@ -103,7 +114,8 @@ class EgoChain:
             start = len(links)
             links += unit
             row = [()] * len(unit)
-            row[k] = tuple(start + k + d for d, _ in conn)
+            row[k] = tuple((start + k + d) % (self.copies * len(unit)) if self.ring else start + k + d
+                           for d, _ in conn)
             behind += row
         return LinearChain(tuple(_scalar(l) for l in links), tuple(behind), self.ring)
 
@@ -173,12 +185,16 @@ def parts(chain: EgoChain, s, mode: int = 0):
         den, nums, backs = link_terms(chain.ego, s)
         q = _identical_powers(chain.behind, s, cache)
         r = den
+        fore = []                                     # (a, back): terms reading the a-th vehicle ahead
         for d, b in zip(chain.connected, backs):
-            r = r - b * q(d)
+            if d < 0:
+                fore.append((-d, b))
+            else:
+                r = r - b * q(d)
         if chain.ring:
             n = chain.n
             w = np.exp(2j * np.pi * mode / chain.copies)
-            for m, a in enumerate(nums, start=1):
+            for m, a in list(enumerate(nums, start=1)) + fore:
                 back_units, pos = ahead_in_ring(m, n)
                 r = r - a * q(pos) * (w ** (-back_units) if mode else 1.0)
             num = np.zeros_like(r)
@@ -189,7 +205,7 @@ def parts(chain: EgoChain, s, mode: int = 0):
                 den_j, nums_j, _ = link_terms(chain.ahead[j - 1], s)
                 pm[j] = nums_j[0] / den_j * pm[j + 1]
             total = 0.0
-            for m, a in enumerate(nums, start=1):
+            for m, a in list(enumerate(nums, start=1)) + fore:
                 total = total + a * pm[m]
             num = q(chain.n) * total
     degree = link_degree(chain.ego)
