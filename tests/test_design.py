@@ -4,9 +4,10 @@ analysis package.
 * String stability: |G(i omega)| of one traffic period (the CAV and M humans behind it) is written here from the
   closed-form link transfer functions of eqs. (HV_TF), (ATC_TF) -- T_H = (beta_H s + alpha_H kappa_H) /
   (s^2 e^{s tau} + (alpha_H + beta_H) s + alpha_H kappa_H), T_F = (gamma s^2 + beta s + alpha kappa) / D,
-  T_B = beta_B s / D, D = s^2 e^{s sigma} + (alpha + beta + beta_B) s + alpha kappa, G = T_F T_H^M /
-  (1 - T_B T_H^N) -- with kappa_H and kappa the slopes of the range policies' closed forms at h*(v*), and
-  evaluated on a dense frequency grid.
+  T_B = beta_B s / D, D = s^2 e^{s sigma} + (alpha + beta + beta_B + beta_A) s + alpha kappa, G = (T_F T_H^M +
+  T_A) / (1 - T_B T_H^N) with T_A = beta_A s / D the term on the CAV ahead (0 without one; G is then eq.
+  ATC_H2TTF's T_F T_H^M / (1 - T_B T_H^N)) -- with kappa_H and kappa the slopes of the range policies' closed
+  forms at h*(v*), and evaluated on a dense frequency grid.
 * The objective's second criterion, the growth per period g = mean over the speeds of ln sup |G|: the chosen
   design's g equals that of the closed form's supremum on the dense grid (to 1e-3), and the objective ranks the
   count of string-stable speeds first, then g (not the worst speed).
@@ -21,6 +22,7 @@ analysis package.
 from __future__ import annotations
 
 import math
+import shlex
 import subprocess
 import sys
 import tomllib
@@ -75,11 +77,12 @@ def human_tf(v: float, omega) -> np.ndarray:
 
 
 def own_response(c, sigma: float, v: float, omega) -> np.ndarray:
-    """|V_0 / V_L| = |T_F / (1 - T_B T_H^N)| of eq. (ATC_TF): the CAV's own speed over the vehicle ahead's."""
+    """|V_0 / V_L| = |T_F / (1 - T_B T_H^N)| of eq. (ATC_TF): the CAV's own speed over the vehicle ahead's
+    (with a term on the CAV ahead: that CAV held, its gain beta_A in D)."""
     s = 1j * np.asarray(omega)
     _, kappa = policy_closed_form(c.shape, c.h_st, c.h_go, c.v_max, v)
-    bb = c.beta_b if c.law_name == "atc" else 0.0
-    den = s * s * np.exp(s * sigma) + (c.alpha + c.beta + bb) * s + c.alpha * kappa
+    bb = c.beta_b if c.reads_behind else 0.0
+    den = s * s * np.exp(s * sigma) + (c.alpha + c.beta + bb + c.beta_a) * s + c.alpha * kappa
     return np.abs((c.gamma * s * s + c.beta * s + c.alpha * kappa) / den
                   / (1.0 - bb * s / den * human_tf(v, omega) ** c.behind))
 
@@ -89,11 +92,11 @@ def period_gain(c, sigma: float, m: int, v: float, omega) -> np.ndarray:
     k_h = human_slope(v)
     t_h = (BETA_H * s + ALPHA_H * k_h) / (s * s * np.exp(s * TAU) + (ALPHA_H + BETA_H) * s + ALPHA_H * k_h)
     _, kappa = policy_closed_form(c.shape, c.h_st, c.h_go, c.v_max, v)
-    bb = c.beta_b if c.law_name == "atc" else 0.0
-    den = s * s * np.exp(s * sigma) + (c.alpha + c.beta + bb) * s + c.alpha * kappa
+    bb = c.beta_b if c.reads_behind else 0.0
+    den = s * s * np.exp(s * sigma) + (c.alpha + c.beta + bb + c.beta_a) * s + c.alpha * kappa
     t_f = (c.gamma * s * s + c.beta * s + c.alpha * kappa) / den
-    t_b = bb * s / den
-    return np.abs(t_f * t_h ** m / (1.0 - t_b * t_h ** c.behind))
+    t_b, t_a = bb * s / den, c.beta_a * s / den
+    return np.abs((t_f * t_h ** m + t_a) / (1.0 - t_b * t_h ** c.behind))
 
 
 @pytest.fixture(scope="module")
@@ -135,9 +138,11 @@ def test_the_chosen_design_removes_no_capacity(chosen):
 
 
 def test_a_jam_speed_is_reported_not_string_stable(shipped):
-    """At 5 m/s a period of 9 OVM humans amplifies by ~4 (|T_H| ~ 1.14 each); the design says so."""
+    """At 5 m/s a period of 9 OVM humans amplifies by ~4 (|T_H| ~ 1.14 each); without the CAV ahead (a CAV
+    reading the vehicles ahead of it and behind it, ``aheads=(0,)``) no design of the space makes it string
+    stable, and the design says so (with the CAV ahead: test_jam_speeds_with_the_cav_ahead)."""
     _, hs = shipped
-    d = design(hs, (5.0, 28.0), sigma=0.6, m=9, v_max=V_MAX, do_refine=False)
+    d = design(hs, (5.0, 28.0), sigma=0.6, m=9, v_max=V_MAX, do_refine=False, aheads=(0.0,))
     slow = next(r for r in d.results if r.speed == 5.0)
     assert slow.margin < 0 and not d.string_stable and d.stable_count >= 1
     omega = np.linspace(0.01, 1.0, 5000)
@@ -152,7 +157,29 @@ JAM_SPEEDS = (5.0, 12.0, 28.0)
 @pytest.fixture(scope="module")
 def jammed(shipped):
     _, hs = shipped
+    return design(hs, JAM_SPEEDS, sigma=0.6, m=9, v_max=V_MAX, do_refine=False, aheads=(0.0,))
+
+
+@pytest.fixture(scope="module")
+def jammed_ahead(shipped):
+    _, hs = shipped
     return design(hs, JAM_SPEEDS, sigma=0.6, m=9, v_max=V_MAX, do_refine=False)
+
+
+def test_jam_speeds_with_the_cav_ahead(jammed_ahead, jammed):
+    """With the CAV ahead in the space (the default grid) the chosen CAV reads it, and the closed form
+    G = (T_F T_H^M + T_A) / (1 - T_B T_H^N) agrees with the report: the supremum to 1e-3 (refined upwards), and
+    the count of string-stable speeds is the closed form's on the dense grid; it beats the best CAV without."""
+    omega = np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 4000), np.linspace(0.1, OMEGA_MAX, 20000)])
+    c = jammed_ahead.candidate
+    assert c.reads_ahead and jammed_ahead.own_ok and jammed_ahead.plant_stable
+    stable = 0
+    for r in jammed_ahead.results:
+        g = period_gain(c, 0.6, 9, r.speed, omega)
+        assert r.gain >= g.max() - 4e-6 and r.gain - g.max() < 1e-3, (r.speed, r.gain, g.max())
+        stable += g.max() < 1.0 and r.low_frequency > 0
+    assert stable == jammed_ahead.stable_count
+    assert jammed_ahead.score > jammed.score
 
 
 def test_the_growth_per_period_is_the_mean_log_gain_of_the_closed_form(jammed):
@@ -205,12 +232,14 @@ def test_the_command_writes_a_types_table_the_scenario_accepts(tmp_path):
     table = tomllib.loads(out.read_text())["types"][0]
     assert table["vtype"] == "cav" and table["role"] == "CAV" and table["law"] in ("atc", "acc")
     line = next(l for l in proc.stdout.splitlines() if l.startswith("# or: "))
-    sets = line.split("--set ")[1:]
-    sc = load_open("highway-onramp", [s.strip() for s in sets])
+    words = shlex.split(line[len("# or: "):])
+    sets = [w for k, w in enumerate(words) if k % 2 and words[k - 1] == "--set"]
+    sc = load_open("highway-onramp", sets)
     law = sc.cav_type().law
     assert law.alpha == table["alpha"] and law.policy.h_go == table["h_go"] and law.policy.shape == table["shape"]
     if table["law"] == "atc":
-        assert sc.cav_type().connected.positions == (table["connected"]["behind"],)
+        behind = table["connected"]["behind"]
+        assert sc.cav_type().connected.positions == tuple(behind if isinstance(behind, list) else [behind])
 
 
 def test_probe_speeds_are_the_quantiles_of_the_humans_recorded_speeds(shipped, tmp_path):
@@ -234,6 +263,8 @@ BAD = [
     (["--speeds", "a:b"], r"--speeds a:b: must be V1,V2,... or LO:HI:STEP"),
     (["--speeds", "5:10:0"], r"--speeds 5:10:0: must be V1,V2,... or LO:HI:STEP"),
     (["--behind", "0"], r"--behind 0: each must be in \[1, 9\]"),
+    (["--ahead", "2"], r"--ahead 2: must be gains B1,B2,.. in \[0, 1\.2\] 1/s"),
+    (["--ahead", "x"], r"--ahead x: must be gains B1,B2,.. in \[0, 1\.2\] 1/s"),
     (["--probe", "-1"], r"--probe -1: must be > 0 s"),
     (["--human-fit", "nosuch.json"], r"--human-fit 'nosuch.json': cannot be read"),
     (["--out", "x.txt"], r"--out 'x.txt': must name a \.toml file"),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shlex
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -12,12 +13,15 @@ from sumo_vring.core.cli_common import OneLineParser, run_command
 from sumo_vring.core.errors import DesignError
 from sumo_vring.core.outputs import check_out
 from sumo_vring.design import model, search
+from sumo_vring.scenario.open import Connected
 
 PROG = "sumo_vring.design"
 #: the share of CAVs designed for when neither --penetration nor the scenario's roles.cav says
 DEFAULT_PENETRATION = 0.1
 #: keys of the CAV's [[types]] entry the design keeps as the scenario has them
 KEPT_KEYS = ("vtype", "ids", "role", "safety", "lane_change", "history", "a_min", "a_max")
+#: the pick rule of the term on the CAV ahead (sumo_vring/open/partners.py)
+AHEAD_PICK = "cav-ahead"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -40,6 +44,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--behind", default=None, metavar="N1,N2,..",
                    help="candidate positions of the connected vehicle behind (default 1,2,3,5,8,10,15,20 and M, "
                         "each <= M)")
+    p.add_argument("--ahead", default=None, metavar="B1,B2,..",
+                   help="candidate gains beta_A [1/s] on the CAV ahead, in [0, "
+                        f"{search.BOUNDS[4][1]:g}] (default {','.join(f'{b:g}' for b in search.BETA_AS)}; 0: none, "
+                        "--ahead 0 keeps the CAV from reading the CAV ahead)")
     p.add_argument("--no-refine", action="store_true", help="stop at the best grid design (no local refinement)")
     p.add_argument("--out", default=None, metavar="FILE.toml", help="also write the [[types]] table to this file")
     return p
@@ -65,6 +73,19 @@ def _behinds(text: str | None, m: int) -> tuple[int, ...] | None:
         raise DesignError(f"--behind {text}: must be integers N1,N2,.. in [1, {m}]") from None
     if not values or any(not 1 <= n <= m for n in values):
         raise DesignError(f"--behind {text}: each must be in [1, {m}] (M = {m} humans follow each CAV)")
+    return values
+
+
+def _aheads(text: str | None) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    hi = search.BOUNDS[4][1]
+    try:
+        values = tuple(sorted({float(x) for x in text.split(",")}))
+    except ValueError:
+        values = ()
+    if not values or any(not (math.isfinite(b) and 0.0 <= b <= hi) for b in values):
+        raise DesignError(f"--ahead {text}: must be gains B1,B2,.. in [0, {hi:g}] 1/s (0: no CAV-ahead term)")
     return values
 
 
@@ -105,10 +126,18 @@ def types_entry(sc, d: search.Design) -> dict[str, Any]:
     c = d.candidate
     entry.update(law=c.law_name, alpha=c.alpha, beta=c.beta)
     if c.law_name == "atc":
-        entry["beta_b"] = c.beta_b
+        g = c.gains_connected
+        entry["beta_b"] = g[0] if len(g) == 1 else list(g)
     entry.update(gamma=c.gamma, sigma=d.sigma, shape=c.shape, h_st=c.h_st, h_go=c.h_go, v_max=c.v_max)
     if c.law_name == "atc":
-        conn = {"behind": c.behind}
+        # the term behind as before (connected.behind = N, the default pick); the CAV ahead: pick "cav-ahead",
+        # the 1st CAV ahead (the period model's previous CAV), its gain the last of beta_b
+        if c.reads_behind and c.reads_ahead:
+            conn = {"behind": [c.behind, 1], "pick": [Connected.pick, AHEAD_PICK]}
+        elif c.reads_ahead:
+            conn = {"behind": 1, "pick": AHEAD_PICK}
+        else:
+            conn = {"behind": c.behind}
         rng = cav.connected.range if cav is not None else math.inf
         if math.isfinite(rng):
             conn["range"] = rng
@@ -131,10 +160,19 @@ def set_flags(entry: dict[str, Any], sc=None) -> str:
     cav = sc.cav_type() if sc is not None else None
     if entry["law"] == "acc" and cav is not None and cav.law is not None and cav.law.n_connected:
         entry = {**entry, "law": "atc", "beta_b": 0.0}
-    flags = [f"--set {vt}.{k}={_toml_value(v)}" for k, v in entry.items()
+    def flag(key: str, value: Any) -> str:        # a list (beta_b, behind, pick) quoted for the shell
+        text = f"{vt}.{key}={_toml_value(value)}"
+        return f"--set {shlex.quote(text) if isinstance(value, (list, tuple)) else text}"
+
+    flags = [flag(k, v) for k, v in entry.items()
              if k not in ("vtype", "ids", "role", "connected") and k not in KEPT_KEYS]
     if "connected" in entry:
-        flags.append(f"--set {vt}.connected.behind={entry['connected']['behind']}")
+        conn = entry["connected"]
+        flags.append(flag("connected.behind", conn["behind"]))
+        if "pick" in conn:
+            flags.append(flag("connected.pick", conn["pick"]))
+        elif cav is not None and cav.connected.pick != Connected.pick:     # --set cannot remove it: reset
+            flags.append(flag("connected.pick", Connected.pick))
     return " ".join(flags)
 
 
@@ -145,7 +183,8 @@ def objective_text(m: int, p: float, speeds_how: str, humans: Sequence[model.Hum
             f"ln sup |G| (the worst vType; each speed an equal share of the driving time): a wave crossing K "
             f"periods grows at most by exp(K g);\n"
             f"  G = head-to-tail of one period of the traffic at CAV share {p:g}: the CAV and the M = {m} humans "
-            f"behind it (G = T_F T_H^M / (1 - T_B T_H^N));\n"
+            f"behind it (G = T_F T_H^M / (1 - T_B T_H^N); with a gain beta_A on the CAV ahead, "
+            f"G = (T_F T_H^M + T_A) / (1 - T_B T_H^N));\n"
             f"  subject to plant stability at every speed, h_CAV(v) <= h_H(v) at every v (capacity) and the CAV's own "
             f"response to the vehicle ahead no larger than a human's (sup |V_0 / V_L| <= sup |T_H|);\n"
             f"  humans: {', '.join(f'{h.vtype} ({h.source})' for h in humans)}; speeds: {speeds_how}")
@@ -162,7 +201,8 @@ def report(d: search.Design, base: dict, speeds_how: str) -> str:
     c = d.candidate
     lines = [f"design: {c.law_name} shape={c.shape} h_st={c.h_st:g} h_go={c.h_go:g} v_max={c.v_max:g} "
              f"alpha={c.alpha:g} beta={c.beta:g} beta_b={c.beta_b:g} gamma={c.gamma:g} sigma={d.sigma:g} "
-             f"connected.behind={c.behind}",
+             f"connected.behind={c.behind}"
+             + (f" beta_a={c.beta_a:g} (the CAV ahead, pick = {AHEAD_PICK!r})" if c.reads_ahead else ""),
              f"string stable at {d.stable_count} of {len(d.results)} speeds"
              f"{'' if d.string_stable else ' (NOT at every speed)'}; worst margin {d.margin:+.4f} (at v* = "
              f"{d.worst.speed:g} m/s, {d.worst.vtype}); "
@@ -197,6 +237,7 @@ def _body(args: argparse.Namespace) -> int:
     p, p_how = _penetration(args, sc)
     m = model.followers(p)
     behinds = _behinds(args.behind, m)
+    aheads = _aheads(args.ahead)
     if args.probe is not None and args.speeds is not None:
         raise DesignError("--probe: only without --speeds (the probe run measures the speeds)")
     if args.probe is not None and args.probe > sc.duration:
@@ -206,7 +247,7 @@ def _body(args: argparse.Namespace) -> int:
     else:
         speeds, how = model.probe_speeds(sc, args.probe or sc.duration, v_max)
     objective = objective_text(m, p, how, humans) + f"\n  CAV share {p:g}: {p_how}"
-    d = search.design(humans, speeds, sigma, m, v_max, behinds, do_refine=not args.no_refine)
+    d = search.design(humans, speeds, sigma, m, v_max, behinds, do_refine=not args.no_refine, aheads=aheads)
     base = search.baseline(humans, speeds, m)
     entry = types_entry(sc, d)
     text = types_toml(entry, objective)

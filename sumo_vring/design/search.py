@@ -8,7 +8,17 @@ with T_F, T_B the CAV's link transfer functions and T_H a human's (eq. ATC_TF_ge
     V_0 = T_F V_L + T_B V_-N,  V_-k = T_H^k V_0   =>   G(s) = V_-M / V_L = T_F T_H^M / (1 - T_B T_H^N)
 
 is the head-to-tail transfer function of one period (eq. ATC_H2TTF for N = M); the whole traffic is string
-stable when |G(i omega)| < 1 (eq. string_stability), since the periods repeat. The margin at one speed v* is
+stable when |G(i omega)| < 1 (eq. string_stability), since the periods repeat. A CAV that also reads the CAV
+ahead (M + 1 vehicles ahead: the previous period's CAV, the open world's ``pick = "cav-ahead"``) with its own
+gain beta_A (eq. ATC_multi, beta_b = [beta_B, beta_A]) has T_B, T_A sharing ATC's denominator, and with
+C_j the CAV of period j, C_j = T_F T_H^M C_{j-1} + T_B T_H^N C_j + T_A C_{j-1}, so one period is
+
+    G(s) = V_-M,j / V_-M,j-1 = (T_F T_H^M + T_A) / (1 - T_B T_H^N)
+
+(the per-unit factor of the analysis' straight platoon of CAVs reading the CAV ahead,
+:mod:`sumo_vring.analysis.platoon_ring`); it is computed as the analysis' chain from the previous CAV to this
+period's tail (:class:`~sumo_vring.analysis.ego_chain.EgoChain` with the connected term at distance -(M + 1))
+divided by the M humans' T_H^M. The margin at one speed v* is
 
     m(v*) = 1 - sup |G(i omega)| over omega in [omega_min, omega_max]
 
@@ -31,14 +41,17 @@ subject to
 * capacity: h_CAV(v) <= h_H(v) for every v in [0, v_max] and every human vType (equilibrium headways), and
 * the CAV's own response: sup |V_0 / V_L| = sup |T_F / (1 - T_B T_H^N)| (eq. ATC_TF_general) <= a human's
   sup |T_H| (eq. HV_TF_general) at every speed: the CAV follows the vehicle ahead no more strongly than the
-  human it replaces. G sees the CAV's own response only through T_H^M, which hides a resonance at a frequency
+  human it replaces (with a term on the CAV ahead: its response to its leader with the CAV ahead held, the
+  path a disturbance at the leader -- a cut-in, a lane change -- takes; the CAV ahead, downstream, does not
+  see it; the CAV ahead's own disturbances reach the CAV through G). G sees the CAV's own response only
+  through T_H^M, which hides a resonance at a frequency
   the humans filter out (a CAV amplifying its leader's 2.5 s oscillations 14-fold had |G| < 1 there); in SUMO
   the CAV's energy rises with it (docs/design.md, tools/design_criteria.py).
 
 The design space: the range policy's shape (linear, quadratic, cubic) and standstill gap h_st, with h_go the
 longest the capacity bound allows (a longer h_go is a flatter slope, kappa = V'(h*), hence more damping);
-the gains alpha, beta, beta_B, gamma (acceleration feedback); the connected vehicle N. sigma is the CAV's own
-delay (the scenario's), not a design choice. A coarse grid is screened on a coarse frequency grid, the best
+the gains alpha, beta, beta_B, gamma (acceleration feedback); the connected vehicle N; the gain beta_A on the
+CAV ahead (0: none). sigma is the CAV's own delay (the scenario's), not a design choice. A coarse grid is screened on a coarse frequency grid, the best
 candidates are checked exactly (:func:`sumo_vring.analysis.stability.analyse_chain`: roots and the refined
 supremum), and the best of them by the exact score among those plant stable and within the own-response bound
 is refined locally (bounded Powell) on the gains.
@@ -68,8 +81,10 @@ ALPHAS = (0.05, 0.1, 0.2, 0.4, 0.6, 0.8)
 BETAS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.3, 1.6)
 BETA_BS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 GAMMAS = (0.0, 0.2, 0.4, 0.6)
-#: bounds of the local refinement (alpha, beta, beta_B, gamma) [1/s, 1/s, 1/s, s]
-BOUNDS = ((0.05, 1.2), (0.0, 2.0), (0.0, 1.2), (0.0, 0.6))
+#: the gain on the CAV ahead, beta_A [1/s] (0: the CAV reads no CAV ahead; ``--ahead`` gives others)
+BETA_AS = (0.0, 0.1, 0.2, 0.3, 0.5)
+#: bounds of the local refinement (alpha, beta, beta_B, gamma, beta_A) [1/s, 1/s, 1/s, s, 1/s]
+BOUNDS = ((0.05, 1.2), (0.0, 2.0), (0.0, 1.2), (0.0, 0.6), (0.0, 1.2))
 #: candidates of the screening checked exactly (the coarse grid can miss a narrow peak of |G|): the best of them
 #: by the exact :func:`score` among the plant-stable ones is the design
 VERIFY = 12
@@ -83,7 +98,8 @@ _FINE = np.unique(np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 60), np.linspace(
 
 @dataclass(frozen=True)
 class Candidate:
-    """One CAV design: its range policy, gains and connected vehicle (``behind`` = N, 0: none, ACC)."""
+    """One CAV design: its range policy, gains and connected vehicles (``behind`` = N, 0: none; ``beta_a``
+    the gain on the CAV ahead, 0: none; neither: ACC)."""
 
     shape: str
     h_st: float
@@ -94,10 +110,24 @@ class Candidate:
     beta_b: float
     gamma: float
     behind: int
+    beta_a: float = 0.0      #: gain on the CAV ahead (eq. ATC_multi's second term) [1/s]
+
+    @property
+    def reads_behind(self) -> bool:
+        return bool(self.behind) and self.beta_b > 0.0
+
+    @property
+    def reads_ahead(self) -> bool:
+        return self.beta_a > 0.0
 
     @property
     def law_name(self) -> str:
-        return "atc" if self.behind and self.beta_b > 0.0 else "acc"
+        return "atc" if self.reads_behind or self.reads_ahead else "acc"
+
+    @property
+    def gains_connected(self) -> tuple[float, ...]:
+        """ATC's beta_b: (beta_B,), (beta_A,) or (beta_B, beta_A), the terms in this order."""
+        return (self.beta_b,) * self.reads_behind + (self.beta_a,) * self.reads_ahead
 
     def policy(self) -> RangePolicy:
         return RangePolicy(h_st=self.h_st, h_go=self.h_go, v_max=self.v_max, shape=self.shape)
@@ -106,7 +136,8 @@ class Candidate:
         """The registered law object (validated: these are simulated values)."""
         kw = dict(alpha=self.alpha, beta=self.beta, sigma=sigma, gamma=self.gamma, policy=self.policy())
         if self.law_name == "atc":
-            kw["beta_b"] = self.beta_b
+            g = self.gains_connected
+            kw["beta_b"] = g[0] if len(g) == 1 else g
         return registry.get(self.law_name).cls(**kw)
 
 
@@ -241,8 +272,32 @@ def policies(humans: Sequence[Human], v_max: float) -> list[tuple[str, float, fl
     return out
 
 
-def _period(ego: LinearLink, human: LinearLink, m: int, behind: int) -> EgoChain:
-    return EgoChain(ego, (), (human,) * m, (behind,) if ego.c_behind else ())
+def _period(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool = False) -> EgoChain:
+    """The chain of one period: the CAV (``ego``, its terms in the order of :attr:`Candidate.gains_connected`)
+    and its M humans. ``ahead``: the CAV's last term reads the CAV ahead, so the previous period's M humans
+    stand between the lead (that CAV) and the ego, at distance -(M + 1): G of the chain is V_-M / V_C,j-1 =
+    T_H^M times one period's (:func:`period_gain`)."""
+    if not ahead:
+        return EgoChain(ego, (), (human,) * m, (behind,) if ego.c_behind else ())
+    return EgoChain(ego, (human,) * m, (human,) * m, ((behind,) if len(ego.c_behind) == 2 else ()) + (-(m + 1),))
+
+
+def _leader_chain(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool = False) -> EgoChain:
+    """The period with the CAV ahead held (its term's input removed, its gain kept in the CAV's damping c_v):
+    V_-M / V_L = T_F T_H^M / (1 - T_B T_H^N), the CAV's response to its leader times the humans'."""
+    if ahead:
+        ego = dataclasses.replace(ego, c_behind=ego.c_behind[:-1])
+    return _period(ego, human, m, behind)
+
+
+def period_gain(chain: EgoChain, human: LinearLink, m: int, s):
+    """G(s) of one period of :func:`_period`: V_-M,j / V_-M,j-1 (the analysis' head-to-tail; with a term on
+    the CAV ahead divided by T_H^M, the previous period's humans between that CAV and this one)."""
+    g = head_to_tail(chain, s)
+    if not chain.ahead:
+        return g
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return g / head_to_tail(EgoChain(human, (), ()), s) ** m
 
 
 def _human_response(hl: LinearLink, s) -> np.ndarray:
@@ -255,35 +310,39 @@ def _ego_link(law_cls, policy: RangePolicy, sigma: float, gains: dict, v: float)
 
 
 def screen(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int, v_max: float,
-           behinds: Sequence[int]) -> list[tuple[tuple[int, float], Candidate]]:
-    """Every grid candidate with its :func:`score` on the coarse frequency grid, best first."""
+           behinds: Sequence[int], aheads: Sequence[float] = (0.0,)) -> list[tuple[tuple[int, float], Candidate]]:
+    """Every grid candidate with its :func:`score` on the coarse frequency grid, best first; ``aheads``: the
+    gains beta_A on the CAV ahead (0: the period of eq. ATC_H2TTF, no such term)."""
     atc_cls = registry.get("atc").cls
     grid = np.array(list(itertools.product(ALPHAS, BETAS, BETA_BS, GAMMAS)))
-    gains = {"alpha": grid[:, 0], "beta": grid[:, 1], "beta_b": grid[:, 2], "gamma": grid[:, 3]}
     s = 1j * _COARSE
     scored: list[tuple[tuple[int, float], Candidate]] = []
     for shape, h_st, h_go in policies(humans, v_max):
         policy = RangePolicy(h_st=h_st, h_go=h_go, v_max=v_max, shape=shape)
-        for n in behinds:
+        for n, b_a in itertools.product(behinds, aheads):
+            fore = b_a > 0.0
+            gains = {"alpha": grid[:, 0], "beta": grid[:, 1], "gamma": grid[:, 3],
+                     "beta_b": (grid[:, 2], np.full(len(grid), float(b_a))) if fore else grid[:, 2]}
             sups, own_ok = [], np.ones(len(grid), dtype=bool)
             for v in speeds:
                 ego = expand(_ego_link(atc_cls, policy, sigma, gains, v))
                 for h in humans:
                     hl = linearise(h.law, v)
-                    g = np.abs(head_to_tail(_period(ego, hl, m, n), s[None, :]))
+                    g = np.abs(period_gain(_period(ego, hl, m, n, fore), hl, m, s[None, :]))
                     g = np.where(np.isfinite(g), g, np.inf)
                     sups.append(np.nanmax(g, axis=-1))
                     t_h = _human_response(hl, s)
-                    own_ok &= np.nanmax(g / t_h ** m, axis=-1) <= np.max(t_h)
+                    lead = np.abs(head_to_tail(_leader_chain(ego, hl, m, n, fore), s[None, :])) if fore else g
+                    own_ok &= np.nanmax(lead / t_h ** m, axis=-1) <= np.max(t_h)
             sups = np.array(sups).T.reshape(len(grid), len(speeds), len(humans))
             for k, row in enumerate(grid):
                 if not own_ok[k]:
                     continue
-                cand = Candidate(shape, h_st, h_go, v_max, *map(float, row), n if row[2] > 0 else 0)
+                cand = Candidate(shape, h_st, h_go, v_max, *map(float, row), n if row[2] > 0 else 0, float(b_a))
                 scored.append((score(sups[k]), cand))
     scored.sort(key=lambda x: (-x[0][0], -x[0][1]))
     unique, seen = [], set()
-    for sc, c in scored:             # beta_B = 0 makes N irrelevant: one ACC per (policy, gains)
+    for sc, c in scored:             # beta_B = 0 makes N irrelevant: one per (policy, gains, beta_A)
         if c not in seen:
             seen.add(c)
             unique.append((sc, c))
@@ -300,8 +359,8 @@ def evaluate(c: Candidate, humans: Sequence[Human], speeds: Sequence[float], sig
         ego = linearise(law, v)
         for h in humans:
             hl = linearise(h.law, v)
-            chain = _period(ego, hl, m, c.behind)
-            g = lambda s, chain=chain: head_to_tail(chain, s)
+            chain = _period(ego, hl, m, c.behind, c.reads_ahead)
+            g = lambda s, chain=chain, hl=hl: period_gain(chain, hl, m, s)
             if roots:
                 res = analyse_chain(chain.linear_chain(), omega_min=OMEGA_MIN, omega_max=OMEGA_MAX, g=g)
                 gain, w, plant, right, lf = (res.max_gain, res.omega_peak, res.plant_stable, res.rightmost_root[0],
@@ -310,7 +369,8 @@ def evaluate(c: Candidate, humans: Sequence[Human], speeds: Sequence[float], sig
                 gain, w = sup_gain(g, OMEGA_MIN, OMEGA_MAX)
                 plant, right, lf = True, float("nan"), low_frequency_index(g)
             th = lambda s, hl=hl: head_to_tail(EgoChain(hl, (), (hl,) * m), s)
-            own = lambda s, g=g, hl=hl: g(s) / head_to_tail(EgoChain(hl, (), ()), s) ** m
+            lead = _leader_chain(ego, hl, m, c.behind, c.reads_ahead)
+            own = lambda s, lead=lead, hl=hl: head_to_tail(lead, s) / head_to_tail(EgoChain(hl, (), ()), s) ** m
             out.append(SpeedResult(float(v), h.vtype, float(gain), float(w), bool(plant), float(right), float(lf),
                                    float(sup_gain(th, OMEGA_MIN, OMEGA_MAX)[0]),
                                    float(sup_gain(own, OMEGA_MIN, OMEGA_MAX)[0]),
@@ -328,10 +388,11 @@ def _fine_score(c: Candidate, humans, speeds, sigma: float, m: int) -> float:
         ego = linearise(law, v)
         for h in humans:
             hl = linearise(h.law, v)
-            g = np.abs(head_to_tail(_period(ego, hl, m, c.behind), s))
+            g = np.abs(period_gain(_period(ego, hl, m, c.behind, c.reads_ahead), hl, m, s))
             g = np.where(np.isfinite(g), g, np.inf)
             t_h = _human_response(hl, s)
-            if np.max(g / t_h ** m) > np.max(t_h):
+            lead = np.abs(head_to_tail(_leader_chain(ego, hl, m, c.behind, c.reads_ahead), s)) if c.reads_ahead else g
+            if np.max(lead / t_h ** m) > np.max(t_h):
                 return -1e6                     # the CAV's own response above a human's: outside the design
             sups.append(float(np.max(g)))
     count, minus_growth = score(np.reshape(sups, (len(speeds), len(humans))))
@@ -339,33 +400,40 @@ def _fine_score(c: Candidate, humans, speeds, sigma: float, m: int) -> float:
 
 
 def refine(best: Design, humans, speeds, sigma: float, m: int) -> Design:
-    """Bounded Powell (:data:`BOUNDS`) on (alpha, beta, beta_B, gamma) from the best verified candidate; kept
-    only if plant stable at every speed and better by :func:`score`."""
+    """Bounded Powell (:data:`BOUNDS`) on (alpha, beta, beta_B, gamma), and beta_A if the candidate reads the
+    CAV ahead, from the best verified candidate; kept only if plant stable at every speed and better by
+    :func:`score`."""
     from scipy.optimize import minimize
     c0 = best.candidate
-    atc = c0.law_name == "atc"
+    behind, ahead = c0.reads_behind, c0.reads_ahead
+    bounds = BOUNDS if ahead else BOUNDS[:4]
 
     def cand(x) -> Candidate:
-        a, b, bb, g = (float(np.clip(xi, lo, hi)) for xi, (lo, hi) in zip(x, BOUNDS))
-        return dataclasses.replace(c0, alpha=a, beta=b, beta_b=bb if atc else 0.0, gamma=g)
+        a, b, bb, g, *ba = (float(np.clip(xi, lo, hi)) for xi, (lo, hi) in zip(x, bounds))
+        return dataclasses.replace(c0, alpha=a, beta=b, beta_b=bb if behind else 0.0, gamma=g,
+                                   beta_a=ba[0] if ahead else 0.0)
 
-    x0 = np.clip(np.array([c0.alpha, c0.beta, c0.beta_b, c0.gamma]), *np.array(BOUNDS).T)
+    x0 = np.clip(np.array([c0.alpha, c0.beta, c0.beta_b, c0.gamma, c0.beta_a][:len(bounds)]), *np.array(bounds).T)
     res = minimize(lambda x: -_fine_score(cand(x), humans, speeds, sigma, m), x0, method="Powell",
-                   bounds=BOUNDS, options={"xtol": 1e-3, "ftol": 1e-5, "maxfev": 400})
+                   bounds=bounds, options={"xtol": 1e-3, "ftol": 1e-5, "maxfev": 400 if not ahead else 500})
     c1 = cand(res.x)
-    c1 = dataclasses.replace(c1, **{k: round(getattr(c1, k), 4) for k in ("alpha", "beta", "beta_b", "gamma")})
-    if c1.law_name == "acc":
+    c1 = dataclasses.replace(c1, **{k: round(getattr(c1, k), 4)
+                                    for k in ("alpha", "beta", "beta_b", "gamma", "beta_a")})
+    if not c1.reads_behind:
         c1 = dataclasses.replace(c1, behind=0, beta_b=0.0)
     d1 = evaluate(c1, humans, speeds, sigma, m)
     return d1 if d1.plant_stable and d1.own_ok and d1.score > best.score else best
 
 
 def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int, v_max: float,
-           behinds: Sequence[int] | None = None, do_refine: bool = True) -> Design:
-    """The design of the module docstring (DesignError-free: the inputs are validated by the caller)."""
+           behinds: Sequence[int] | None = None, do_refine: bool = True,
+           aheads: Sequence[float] | None = None) -> Design:
+    """The design of the module docstring (DesignError-free: the inputs are validated by the caller);
+    ``aheads``: the grid of beta_A on the CAV ahead (default :data:`BETA_AS`; ``(0,)``: no such term)."""
     from sumo_vring.core.errors import DesignError
     behinds = tuple(behinds) if behinds else tuple(sorted({n for n in (1, 2, 3, 5, 8, 10, 15, 20, m) if n <= m}))
-    scored = screen(humans, speeds, sigma, m, v_max, behinds)
+    aheads = tuple(sorted(set(aheads))) if aheads is not None else BETA_AS
+    scored = screen(humans, speeds, sigma, m, v_max, behinds, aheads)
     if not scored:
         raise DesignError("no design of the space keeps h_CAV(v) <= h_H(v) at every speed with the CAV's own "
                           "response sup |V_0 / V_L| <= a human's sup |T_H|")
@@ -381,8 +449,9 @@ def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
 def gain_curve(c: Candidate | None, human: Human, v: float, sigma: float, m: int, omega) -> np.ndarray:
     """|G(i omega)| of one period at v (eq. ATC_H2TTF); ``c = None``: a human in the CAV's place, |T_H|^(M+1)."""
     hl = linearise(human.law, v)
-    chain = EgoChain(hl, (), (hl,) * m) if c is None else _period(linearise(c.law(sigma), v), hl, m, c.behind)
-    return np.abs(head_to_tail(chain, 1j * np.asarray(omega, dtype=float)))
+    chain = EgoChain(hl, (), (hl,) * m) if c is None else _period(linearise(c.law(sigma), v), hl, m, c.behind,
+                                                                    c.reads_ahead)
+    return np.abs(period_gain(chain, hl, m, 1j * np.asarray(omega, dtype=float)))
 
 
 def baseline(humans: Sequence[Human], speeds: Sequence[float], m: int) -> dict[tuple[float, str], float]:
