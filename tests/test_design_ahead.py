@@ -158,3 +158,14 @@ def test_the_written_table_with_the_cav_ahead_loads_and_runs_in_sumo(tmp_path):
     assert res.status == "ok" and res.collisions == []
     share = res.connected_live_share()
     assert share is not None and 0.0 < share <= 1.0       # the terms were held some of the time
+
+
+def test_a_connected_term_ahead_must_name_a_vehicle_ahead(shipped):
+    from sumo_vring.analysis.errors import AnalysisError
+    hl = linearise(shipped[0].law, 20.0)
+    ego = linearise(AHEAD.law(SIGMA), 20.0)
+    with pytest.raises(AnalysisError, match=r"connected vehicle at distance 3 ahead, only 2 \(incl\. the lead\)"):
+        EgoChain(ego, (hl,), (hl,) * 2, (-3,))
+    with pytest.raises(AnalysisError, match=r"distance 6 ahead, only 5 besides the ego on the ring"):
+        EgoChain(ego, (), (hl,) * 2, (-6,), ring=True, copies=2)
+    assert EgoChain(ego, (hl,), (hl,) * 2, (-2,)).linear_chain().behind[1] == (-1,)     # the lead

@@ -13,6 +13,8 @@ an equal share of the driving time), with |G(i omega; v_k)| of one period (eq. A
 * ``r``: sup over omega of mean_k ln |G(i omega; v_k)| (one frequency followed through every speed);
 * ``own``: max_k sup |V_0 / V_L| = |G| / |T_H|^M, the CAV's own speed response to the vehicle ahead (which the
   period's gain sees only through T_H^M: a resonance at a high frequency, where |T_H|^M is small, is hidden);
+  for a CAV that also reads the CAV ahead, its response to the leader with the CAV ahead held
+  (:func:`sumo_vring.design.search.own_curve`, the design's bound);
 
 and sup |G| per speed (a second table), beside the measured stopped vehicles / baseline and Δ throughput
 (paired by seed, as the table's) and the CAVs' energy per km over the humans' in the same runs (the paper's
@@ -51,6 +53,8 @@ def criteria(c, humans, speeds: Sequence[float], sigma: float, m: int) -> dict[s
                     for v in speeds])                           # ln |T_H|^(M+1)
     band = (OMEGA >= BAND[0]) & (OMEGA <= BAND[1])
     own = logs - hum * m / (m + 1.0)
+    if c is not None and c.reads_ahead:   # |G| / |T_H|^M includes the CAV ahead: its response to the leader alone
+        own = np.log([np.max([search.own_curve(c, h, v, sigma, m, OMEGA) for h in humans], axis=0) for v in speeds])
     return {"worst": float(np.exp(logs.max())), "g": float(logs.max(axis=1).mean()),
             "g_band": float(logs[:, band].max(axis=1).mean()), "r": float(logs.mean(axis=0).max()),
             "own": float(np.exp(own.max())), "sups": np.exp(logs.max(axis=1))}

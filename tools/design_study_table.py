@@ -139,14 +139,26 @@ def humans_by_speed(gains: Mapping[tuple[float, str], float]) -> list[list[float
 
 
 def candidate(sc, m: int) -> tuple[search.Candidate, bool]:
-    """The scenario's CAV as the design's Candidate, and whether its connected vehicle was moved to the M-th."""
+    """The scenario's CAV as the design's Candidate, and whether its connected vehicle was moved to the M-th.
+    A term with ``pick = "cav-ahead"`` (the 1st CAV ahead) is the design's beta_A; ``pick = "cav"`` reads the
+    K-th CAV behind, K (M + 1) vehicles behind in the period model (hence moved to the M-th)."""
     cav = sc.cav_type()
     law, pol = cav.law, cav.law.policy
-    beta_b = float(getattr(law, "beta_b", 0.0))
-    behind = int(cav.connected.behind or 0) if beta_b > 0.0 else 0
+    gains = tuple(float(g) for g in getattr(law, "gains_behind", ()))
+    beta_b, behind, beta_a = 0.0, 0, 0.0
+    for g, pick, pos in zip(gains, cav.connected.picks, cav.connected.positions):
+        if pick == "cav-ahead":
+            if pos != 1 or beta_a:
+                raise SystemExit(f"{sc.name}: the period model has one CAV ahead (behind = 1), not the {pos}-th")
+            beta_a = g
+        elif g > 0.0:
+            if behind:
+                raise SystemExit(f"{sc.name}: the period model has one connected vehicle behind, not several")
+            beta_b, behind = g, int(pos) * (m + 1 if pick == "cav" else 1)
     clipped = behind > m
     return search.Candidate(pol.shape, float(pol.h_st), float(pol.h_go), float(pol.v_max), float(law.alpha),
-                            float(law.beta), beta_b, float(getattr(law, "gamma", 0.0)), min(behind, m)), clipped
+                            float(law.beta), beta_b, float(getattr(law, "gamma", 0.0)), min(behind, m),
+                            beta_a), clipped
 
 
 def predict(sc, speeds: Sequence[float], m: int) -> tuple[search.Design, bool]:
@@ -225,11 +237,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             law, pol = cav.law, cav.law.policy
             gains = (f"{pol.shape} h_st={pol.h_st:g} h_go={pol.h_go:g}, alpha={law.alpha:g} beta={law.beta:g} "
                      f"gamma={getattr(law, 'gamma', 0.0):g}")
-            behind = f"{cav.connected.behind}" + (f" (as {m})" if clipped else "")
+            c = d.candidate
+            behind = (f"{c.behind if c.reads_behind else '-'} + CAV ahead" if c.reads_ahead else
+                      f"{cav.connected.behind}") + (f" (as {m})" if clipped else "")
+            beta_bs = "/".join(f"{g:g}" for g in getattr(cav.law, "gains_behind", (0.0,)))
             if clipped:
                 notes.append(f"{name}: connected vehicle {cav.connected.behind} behind, predicted as the {m}-th")
             w = d.worst
-            print(f"| `{name}` | {gains} | {behind} | {getattr(cav.law, 'beta_b', 0):g} | "
+            print(f"| `{name}` | {gains} | {behind} | {beta_bs} | "
                   f"{_pm(_plain(runs, 'stopped_vehicles'), 1)} | "
                   f"{_pm(paired(runs, base, 'stopped_vehicles', 'diff'), 1, True)} | "
                   f"{_pm(stopped_ratio(runs, base), 2)} | "
@@ -246,7 +261,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             ratio = stopped_ratio(runs, base)
             dq, er = paired(runs, base, "throughput_veh_h", "diff"), paired(runs, base, "energy_per_km", "ratio")
             if ratio and dq and er:
-                points.append({"label": f"{name}: N={behind}, beta_B={getattr(cav.law, 'beta_b', 0):g}; predicted "
+                points.append({"label": f"{name}: N={behind}, beta_B={beta_bs}; predicted "
                                         f"{d.stable_count}/{len(d.results)} stable, g {d.growth:+.3f}",
                                "stopped_ratio": ratio, "d_throughput": dq, "energy_ratio": er})
     print(f"\nbaseline (0 % CAVs): energy {_pm(_plain(base, 'energy_per_km'), 1)} J/kg/km, fuel "

@@ -454,6 +454,15 @@ def gain_curve(c: Candidate | None, human: Human, v: float, sigma: float, m: int
     return np.abs(period_gain(chain, hl, m, 1j * np.asarray(omega, dtype=float)))
 
 
+def own_curve(c: Candidate, human: Human, v: float, sigma: float, m: int, omega) -> np.ndarray:
+    """|V_0 / V_L (i omega)| = |T_F / (1 - T_B T_H^N)| at v: the CAV's response to its leader (the CAV ahead
+    held, :func:`_leader_chain`), the quantity of the own-response bound."""
+    hl = linearise(human.law, v)
+    s = 1j * np.asarray(omega, dtype=float)
+    lead = _leader_chain(linearise(c.law(sigma), v), hl, m, c.behind, c.reads_ahead)
+    return np.abs(head_to_tail(lead, s)) / _human_response(hl, s) ** m
+
+
 def baseline(humans: Sequence[Human], speeds: Sequence[float], m: int) -> dict[tuple[float, str], float]:
     """sup |T_H|^(M+1) per (speed, vtype): the period with a human in the CAV's place (0 % CAVs)."""
     out = {}
