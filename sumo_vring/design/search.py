@@ -51,10 +51,11 @@ subject to
 The design space: the range policy's shape (linear, quadratic, cubic) and standstill gap h_st, with h_go the
 longest the capacity bound allows (a longer h_go is a flatter slope, kappa = V'(h*), hence more damping);
 the gains alpha, beta, beta_B, gamma (acceleration feedback); the connected vehicle N; the gain beta_A on the
-CAV ahead (0: none). sigma is the CAV's own delay (the scenario's), not a design choice. A coarse grid is screened on a coarse frequency grid, the best
-candidates are checked exactly (:func:`sumo_vring.analysis.stability.analyse_chain`: roots and the refined
-supremum), and the best of them by the exact score among those plant stable and within the own-response bound
-is refined locally (bounded Powell) on the gains.
+CAV ahead (0: none). sigma is the CAV's own delay (the scenario's), not a design choice. A coarse grid is
+screened on a coarse frequency grid, the best candidates are checked exactly
+(:func:`sumo_vring.analysis.stability.analyse_chain`: roots and the refined supremum), and the best of them by
+the exact score among those plant stable and within the own-response bound is refined locally (bounded
+Powell) on the gains.
 """
 
 from __future__ import annotations
