@@ -177,8 +177,9 @@ def frontier_figure(path: Path, points: Sequence[Mapping[str, Any]], title: str)
     for ax, key, xlabel, target in panels:
         for i, pt in enumerate(points):
             (x, dx), (y, dy) = pt[key], pt["stopped_ratio"]
-            ax.errorbar([x], [y], xerr=[dx or 0.0], yerr=[dy or 0.0], fmt="o", ms=6, capsize=3,
-                        color=OKABE_ITO[1 + i % (len(OKABE_ITO) - 1)], label=pt["label"])
+            n = len(OKABE_ITO) - 1          # past the palette's colours, the next round has another marker
+            ax.errorbar([x], [y], xerr=[dx or 0.0], yerr=[dy or 0.0], fmt="osD^"[(i // n) % 4], ms=6, capsize=3,
+                        color=OKABE_ITO[1 + i % n], label=pt["label"])
         ax.errorbar([0.0 if key == "d_throughput" else 1.0], [1.0], fmt="*", ms=12, color=OKABE_ITO[0],
                     label="0 % CAVs (baseline)")
         ax.axhline(0.5, color="grey", ls="--", lw=1)
