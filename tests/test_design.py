@@ -33,7 +33,7 @@ import pytest
 
 from sumo_vring.design import design, humans
 from sumo_vring.design.model import followers, load, probe_speeds
-from sumo_vring.design.search import OMEGA_MAX, OMEGA_MIN, growth, score
+from sumo_vring.design.search import BETA_AS, OMEGA_MAX, OMEGA_MIN, growth, score
 
 ROOT = Path(__file__).resolve().parents[1]
 #: motorway speeds at which the shipped humans are near their string-stability boundary (|T_H| ~ 1)
@@ -163,11 +163,11 @@ def jammed(shipped):
 @pytest.fixture(scope="module")
 def jammed_ahead(shipped):
     _, hs = shipped
-    return design(hs, JAM_SPEEDS, sigma=0.6, m=9, v_max=V_MAX, do_refine=False)
+    return design(hs, JAM_SPEEDS, sigma=0.6, m=9, v_max=V_MAX, do_refine=False, aheads=BETA_AS)
 
 
 def test_jam_speeds_with_the_cav_ahead(jammed_ahead, jammed):
-    """With the CAV ahead in the space (the default grid) the chosen CAV reads it, and the closed form
+    """With the CAV ahead in the space (the measured grid BETA_AS) the chosen CAV reads it, and the closed form
     G = (T_F T_H^M + T_A) / (1 - T_B T_H^N) agrees with the report: the supremum to 1e-3 (refined upwards), and
     the count of string-stable speeds is the closed form's on the dense grid; it beats the best CAV without."""
     omega = np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 4000), np.linspace(0.1, OMEGA_MAX, 20000)])

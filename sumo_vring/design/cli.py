@@ -46,8 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "each <= M)")
     p.add_argument("--ahead", default=None, metavar="B1,B2,..",
                    help="candidate gains beta_A [1/s] on the CAV ahead, in [0, "
-                        f"{search.BOUNDS[4][1]:g}] (default {','.join(f'{b:g}' for b in search.BETA_AS)}; 0: none, "
-                        "--ahead 0 keeps the CAV from reading the CAV ahead)")
+                        f"{search.BOUNDS[4][1]:g}] (default 0: the CAV reads no CAV ahead; the measured grid: "
+                        f"--ahead {','.join(f'{b:g}' for b in search.BETA_AS)})")
     p.add_argument("--no-refine", action="store_true", help="stop at the best grid design (no local refinement)")
     p.add_argument("--out", default=None, metavar="FILE.toml", help="also write the [[types]] table to this file")
     return p

@@ -82,8 +82,12 @@ ALPHAS = (0.05, 0.1, 0.2, 0.4, 0.6, 0.8)
 BETAS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.3, 1.6)
 BETA_BS = (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 GAMMAS = (0.0, 0.2, 0.4, 0.6)
-#: the gain on the CAV ahead, beta_A [1/s] (0: the CAV reads no CAV ahead; ``--ahead`` gives others)
+#: the grid of the gain on the CAV ahead, beta_A [1/s], measured in docs/design.md (``--ahead`` with these
+#: values; 0: the CAV reads no CAV ahead). Not searched by default (:data:`DEFAULT_AHEADS`): on the shipped
+#: highway its design cost throughput, travel time and the connected vehicles' live share in SUMO
 BETA_AS = (0.0, 0.1, 0.2, 0.3, 0.5)
+#: the default: no term on the CAV ahead (the space the shipped presets were designed in)
+DEFAULT_AHEADS = (0.0,)
 #: bounds of the local refinement (alpha, beta, beta_B, gamma, beta_A) [1/s, 1/s, 1/s, s, 1/s]
 BOUNDS = ((0.05, 1.2), (0.0, 2.0), (0.0, 1.2), (0.0, 0.6), (0.0, 1.2))
 #: candidates of the screening checked exactly (the coarse grid can miss a narrow peak of |G|): the best of them
@@ -430,10 +434,11 @@ def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
            behinds: Sequence[int] | None = None, do_refine: bool = True,
            aheads: Sequence[float] | None = None) -> Design:
     """The design of the module docstring (DesignError-free: the inputs are validated by the caller);
-    ``aheads``: the grid of beta_A on the CAV ahead (default :data:`BETA_AS`; ``(0,)``: no such term)."""
+    ``aheads``: the grid of beta_A on the CAV ahead (default :data:`DEFAULT_AHEADS`, no such term; e.g.
+    :data:`BETA_AS`)."""
     from sumo_vring.core.errors import DesignError
     behinds = tuple(behinds) if behinds else tuple(sorted({n for n in (1, 2, 3, 5, 8, 10, 15, 20, m) if n <= m}))
-    aheads = tuple(sorted(set(aheads))) if aheads is not None else BETA_AS
+    aheads = tuple(sorted(set(aheads))) if aheads is not None else DEFAULT_AHEADS
     scored = screen(humans, speeds, sigma, m, v_max, behinds, aheads)
     if not scored:
         raise DesignError("no design of the space keeps h_CAV(v) <= h_H(v) at every speed with the CAV's own "
