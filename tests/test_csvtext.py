@@ -51,8 +51,8 @@ def test_rows_joins_fields_with_commas_and_newlines():
     assert text.decode() == want
 
 
-def test_compiled_rows_are_the_same_bytes():
-    pytest.importorskip("numba")
+def assert_compiled_rows_are_pythons_text() -> None:
+    """csvtext.rows_compiled, with whichever compiled passes it has, on every value of :func:`_values`."""
     x = _values()
     numbers = np.stack([x, x[::-1]], axis=-1)
     table = ["a", "b,c", "é"]
@@ -60,6 +60,11 @@ def test_compiled_rows_are_the_same_bytes():
     got = csvtext.rows_compiled(numbers, texts, table, [0, -1, 1])
     want = "".join(f"{a},{table[i % 3]},{b}\n" for i, (a, b) in enumerate(zip(_expected(x), _expected(x[::-1]))))
     assert got.decode() == want
+
+
+def test_compiled_rows_are_the_same_bytes():
+    pytest.importorskip("numba")
+    assert_compiled_rows_are_pythons_text()
 
 
 def test_the_pure_python_row_writer_is_the_same_algorithm():

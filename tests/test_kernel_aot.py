@@ -117,14 +117,8 @@ def test_csv_writer_built_ahead_of_time_is_pythons_text(aot_module, monkeypatch)
     """csvtext.rows_compiled on the built passes: Python's f"{x:.13g}" of every value (the values of
     test_csvtext: every layout of %g, ties in the 13th digit, signed zeros, infinities, NaN, subnormals)."""
     from sumo_vring.io import csvtext
-    from test_csvtext import _expected, _values
+    from test_csvtext import assert_compiled_rows_are_pythons_text
     monkeypatch.setattr(csvtext, "_slow_all", aot_module.slow_all)
     monkeypatch.setattr(csvtext, "_rows", aot_module.rows)
     monkeypatch.setattr(csvtext, "_jitted", True)
-    x = _values()
-    numbers = np.stack([x, x[::-1]], axis=-1)
-    table = ["a", "b,c", "é"]
-    texts = (np.arange(x.size) % 3)[:, None]
-    got = csvtext.rows_compiled(numbers, texts, table, [0, -1, 1])
-    want = "".join(f"{a},{table[i % 3]},{b}\n" for i, (a, b) in enumerate(zip(_expected(x), _expected(x[::-1]))))
-    assert got.decode() == want
+    assert_compiled_rows_are_pythons_text()
