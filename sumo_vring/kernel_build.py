@@ -30,17 +30,22 @@ def build(folder: Path = HERE) -> Path:
         from numba.pycc import CC
 
     inline = numba.njit(inline="always", error_model="numpy")   # the helpers inlined, as the JIT does
-    kernel._w, kernel._policy, kernel._fmax0 = inline(kernel._w_py), inline(kernel._policy_py), \
-        inline(kernel._fmax0_py)
-    csvtext._decade = inline(csvtext._decade_py)
-    csvtext._slow, csvtext._put = inline(csvtext._slow_py), inline(csvtext._put_py)
-    name = kernel_aot.module_name()
-    cc = CC(name)
-    cc.output_dir = str(folder)
-    cc.verbose = False
-    for export, (module, function, signature) in SIGNATURES.items():
-        cc.export(export, signature)(getattr(importlib.import_module(module), function))
-    cc.compile()
+    helpers = {kernel: ("_w", "_policy", "_fmax0"), csvtext: ("_decade", "_slow", "_put")}
+    saved = {(m, h): getattr(m, h) for m, names in helpers.items() for h in names}
+    try:
+        for m, names in helpers.items():
+            for h in names:
+                setattr(m, h, inline(getattr(m, h + "_py")))
+        name = kernel_aot.module_name()
+        cc = CC(name)
+        cc.output_dir = str(folder)
+        cc.verbose = False
+        for export, (module, function, signature) in SIGNATURES.items():
+            cc.export(export, signature)(getattr(importlib.import_module(module), function))
+        cc.compile()
+    finally:   # this process's modules as they were (their Python helpers, or the JIT's)
+        for (m, h), f in saved.items():
+            setattr(m, h, f)
     built = next(folder.glob(f"{name}.*"))
     for old in folder.glob(f"{PREFIX}*"):
         if not old.name.startswith(name + "."):

@@ -393,7 +393,8 @@ LOAD_S, NUMPY_STEP_S, NUMPY_VEHICLE_S = 0.7, 120e-6, 0.5e-6
 
 def worth_loading(steps: int, n: int) -> bool:
     """Whether a single run of ``steps`` steps of ``n`` vehicles repays loading the compiled loop: always
-    once it is loaded or where it was built ahead of time (nothing to load), else when the numpy steps it saves cost more than :data:`LOAD_S`."""
+    once it is loaded or where it was built ahead of time (nothing to load), else when the numpy steps it
+    saves cost more than :data:`LOAD_S`."""
     return loaded() or _aot_ready() or steps * (NUMPY_STEP_S + NUMPY_VEHICLE_S * n) >= LOAD_S
 
 
