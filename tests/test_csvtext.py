@@ -67,6 +67,18 @@ def test_compiled_rows_are_the_same_bytes():
     assert_compiled_rows_are_pythons_text()
 
 
+def test_numbas_jit_rows_are_the_same_bytes(monkeypatch):
+    """numba's passes compiled at run time (SUMO_VRING_KERNEL=jit: no build of the loops ahead of time), which
+    the test above does not take where dev.sh built them."""
+    pytest.importorskip("numba")
+    monkeypatch.setenv("SUMO_VRING_KERNEL", "jit")
+    for name in ("_decade", "_slow", "_slow_all", "_put", "_rows", "_jitted"):
+        monkeypatch.setattr(csvtext, name, getattr(csvtext, name))   # put back afterwards
+    csvtext._jitted = False
+    assert_compiled_rows_are_pythons_text()
+    assert hasattr(csvtext._rows, "signatures")  # numba's dispatcher, not the built module
+
+
 def test_the_pure_python_row_writer_is_the_same_algorithm():
     """The compiled function's source run as plain Python (no numba) gives the same text."""
     x = _values()[::50]

@@ -150,6 +150,25 @@ def test_compiled_batch_loop_equals_the_numpy_loop(case, monkeypatch):
             assert_allclose(getattr(b, f), getattr(a, f), rtol=1e-12, atol=1e-12, equal_nan=True, err_msg=f)
 
 
+def test_numbas_jit_loop_equals_the_numpy_loop(monkeypatch):
+    """The loop numba compiles at run time (SUMO_VRING_KERNEL=jit: a machine where the loops built ahead of time
+    are missing or stale) gives the numpy loop's numbers too; the tests above take the built loop where dev.sh
+    built it."""
+    pytest.importorskip("numba")
+    from sumo_vring.engines import kernel
+    monkeypatch.setattr(kernel, "_compiled", None)
+    monkeypatch.setenv("SUMO_VRING_KERNEL", "jit")
+    scs = [load_scenario("fig5-atc", [f"cav.beta={b}", f"cav.beta_b={bb}"]) for b, bb in CASES["fig6-chain"][1]]
+    from sumo_vring.engines import batch as be
+    got = be.simulate_batch(scs, record=True)
+    assert kernel.loaded()                       # numba's dispatcher ran, not the built module
+    monkeypatch.setenv("SUMO_VRING_KERNEL", "numpy")
+    ref = be.simulate_batch(scs, record=True)
+    for i in range(len(scs)):
+        for f in ("position", "speed", "accel_cmd", "accel", "headway", "energy"):
+            assert np.array_equal(getattr(got.run(i), f), getattr(ref.run(i), f), equal_nan=True), (i, f)
+
+
 @pytest.mark.parametrize("name", ["ring-acc", "ccc", "ctc", "tc", "fig1b"])
 def test_compiled_batch_loop_equals_the_numpy_loop_for_every_kernel_law(name, monkeypatch):
     pytest.importorskip("numba")
