@@ -176,15 +176,17 @@ def set_flags(entry: dict[str, Any], sc=None) -> str:
     return " ".join(flags)
 
 
-def objective_text(m: int, p: float, speeds_how: str, humans: Sequence[model.Human]) -> str:
+def objective_text(m: int, p: float, speeds_how: str, humans: Sequence[model.Human], ahead: bool = False) -> str:
+    """The objective as the command prints it; ``ahead``: the space has gains on the CAV ahead (--ahead)."""
+    period = ("G = T_F T_H^M / (1 - T_B T_H^N); with a gain beta_A on the CAV ahead, "
+              "G = (T_F T_H^M + T_A) / (1 - T_B T_H^N)" if ahead else "G = T_F T_H^M / (1 - T_B T_H^N)")
     return (f"objective: the margin m(v*) = 1 - sup |G(i omega)|, omega in [{search.OMEGA_MIN:g}, "
             f"{search.OMEGA_MAX:.3g}] rad/s, at each speed v* and human vType; maximise first the number of speeds "
             f"with m > 0 (string stable), then minimise the growth per period g = mean over the speeds of "
             f"ln sup |G| (the worst vType; each speed an equal share of the driving time): a wave crossing K "
             f"periods grows at most by exp(K g);\n"
             f"  G = head-to-tail of one period of the traffic at CAV share {p:g}: the CAV and the M = {m} humans "
-            f"behind it (G = T_F T_H^M / (1 - T_B T_H^N); with a gain beta_A on the CAV ahead, "
-            f"G = (T_F T_H^M + T_A) / (1 - T_B T_H^N));\n"
+            f"behind it ({period});\n"
             f"  subject to plant stability at every speed, h_CAV(v) <= h_H(v) at every v (capacity) and the CAV's own "
             f"response to the vehicle ahead no larger than a human's (sup |V_0 / V_L| <= sup |T_H|);\n"
             f"  humans: {', '.join(f'{h.vtype} ({h.source})' for h in humans)}; speeds: {speeds_how}")
@@ -246,7 +248,8 @@ def _body(args: argparse.Namespace) -> int:
         speeds, how = model.parse_speeds(args.speeds, v_max), f"--speeds {args.speeds}"
     else:
         speeds, how = model.probe_speeds(sc, args.probe or sc.duration, v_max)
-    objective = objective_text(m, p, how, humans) + f"\n  CAV share {p:g}: {p_how}"
+    objective = objective_text(m, p, how, humans, ahead=any(b > 0 for b in aheads or ())) + \
+        f"\n  CAV share {p:g}: {p_how}"
     d = search.design(humans, speeds, sigma, m, v_max, behinds, do_refine=not args.no_refine, aheads=aheads)
     base = search.baseline(humans, speeds, m)
     entry = types_entry(sc, d)
