@@ -30,7 +30,7 @@ def build(folder: Path = HERE) -> Path:
         from numba.pycc import CC
 
     inline = numba.njit(inline="always", error_model="numpy")   # the helpers inlined, as the JIT does
-    helpers = {kernel: ("_w", "_policy", "_fmax0"), csvtext: ("_decade", "_slow", "_put")}
+    helpers = {kernel: kernel.INLINED, csvtext: csvtext.INLINED}
     saved = {(m, h): getattr(m, h) for m, names in helpers.items() for h in names}
     try:
         for m, names in helpers.items():

@@ -63,7 +63,7 @@ def compiled():
         import numba
         # helpers inlined: a call passing a dozen arrays costs more than the arithmetic (reference counts)
         inline = numba.njit(cache=True, inline="always", error_model="numpy")
-        globals().update(_w=inline(_w_py), _policy=inline(_policy_py), _fmax0=inline(_fmax0_py))
+        globals().update({h: inline(globals()[h + "_py"]) for h in INLINED})
         _compiled = numba.njit(cache=True, nogil=True, error_model="numpy")(_run)
     return _compiled
 
@@ -324,6 +324,9 @@ def _run(k0, k1, K, dt, s, v, w, lead_a, has_lead, leader, wrap, length, a_min, 
 
 
 _w_py, _policy_py, _fmax0_py = _w, _policy, _fmax0
+#: the helpers :func:`_run` calls, inlined where it is compiled (here, and in sumo_vring.kernel_build); each
+#: one's Python function is kept as ``<name>_py``
+INLINED = ("_w", "_policy", "_fmax0")
 
 
 class Loop:

@@ -292,12 +292,14 @@ def _rows_py(vals, spec, codes, blob, offs, alt, out):
 
 
 _decade, _slow, _slow_all, _put, _rows = _decade_py, _slow_py, _slow_all_py, _put_py, _rows_py
+#: the helpers the compiled passes call, inlined where they are compiled (here, and in sumo_vring.kernel_build)
+INLINED = ("_decade", "_slow", "_put")
 _jitted = False
 
 
 def _compile() -> None:
     """The compiled passes: the module built ahead of time where it is ready (kernel_aot), else numba's."""
-    global _decade, _slow, _slow_all, _put, _rows, _jitted
+    global _slow_all, _rows, _jitted
     if not _jitted:
         from sumo_vring.engines import kernel_aot
         if kernel_aot.ready():
@@ -307,8 +309,7 @@ def _compile() -> None:
                 return
         import numba
         inline = numba.njit(cache=True, inline="always", error_model="numpy")
-        _decade = inline(_decade_py)          # before the functions that call it are compiled
-        _slow, _put = inline(_slow_py), inline(_put_py)
+        globals().update({h: inline(globals()[h + "_py"]) for h in INLINED})   # before their callers compile
         _slow_all = numba.njit(cache=True, error_model="numpy")(_slow_all_py)
         _rows = numba.njit(cache=True, error_model="numpy")(_rows_py)
         _jitted = True
