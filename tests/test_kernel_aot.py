@@ -2,7 +2,7 @@
 
 The module is built here, into the test's own folder (numba's pycc and the machine's C compiler, ~15 s), so
 the check does not depend on whether the set-up built one; the loop it exports then runs the batch engine's
-cases of test_perf_equivalence and a single run, and must give the numpy loop's numbers bit for bit (the same
+cases of test_perf_equivalence (its CASES) and single runs, and must give the numpy loop's numbers bit for bit (the same
 operations in the same order, no fused multiply-add)."""
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from sumo_vring.scenario import load_scenario
+from test_perf_equivalence import CASES, _batch_both   # the batch engine's cases, numpy loop first
 
 pytest.importorskip("numba")
 if shutil.which("cc") is None and shutil.which("gcc") is None:
@@ -55,23 +56,14 @@ def with_aot(aot_run, monkeypatch):
     return calls
 
 
-CASES = {
-    "fig6-chain": ([], ((0.5, 0.2), (0.1, 0.05), (0.9, 0.3))),
-    "collision": (["n_behind=20"], ((0.5, 0.0), (0.5, 0.2), (0.3, 0.0))),
-    "saturating": (["human.tau=0.805", "hv.a_min=1.5", "hv.a_max=0.4"], ((0.5, 0.2), (0.2, 0.1), (0.7, 0.0))),
-}
 FIELDS = ("position", "speed", "accel_cmd", "accel", "headway", "energy")
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_loop_built_ahead_of_time_is_the_numpy_loop_bit_for_bit(case, with_aot, monkeypatch):
-    from sumo_vring.engines import batch as be
     sets, gains = CASES[case]
     scs = [load_scenario("fig5-atc", [*sets, f"cav.beta={b}", f"cav.beta_b={bb}"]) for b, bb in gains]
-    monkeypatch.setenv("SUMO_VRING_KERNEL", "numpy")
-    ref = be.simulate_batch(scs, record=True)
-    monkeypatch.delenv("SUMO_VRING_KERNEL")
-    got = be.simulate_batch(scs, record=True)
+    ref, got = _batch_both(scs, monkeypatch)
     assert with_aot == [1]                      # the whole batch in one call of the built loop
     assert got.status == ref.status and got.collisions == ref.collisions
     assert np.array_equal(got.last_step, ref.last_step)

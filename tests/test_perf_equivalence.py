@@ -116,11 +116,13 @@ def test_controlled_vehicles_get_a_one_second_action_step():
 
 # --------------------------------------------------------------------------------------------------------
 # the compiled batch loop (sumo_vring.engines.kernel) against the numpy loop, the reference
-def _batch_both(scs, monkeypatch, record=True):
+def _batch_both(scs, monkeypatch, record=True, loop=""):
+    """(the numpy loop's batch, the compiled one's); ``loop``: SUMO_VRING_KERNEL for the second ("": the
+    loops built ahead of time where they are, else numba's; "jit": numba's)."""
     from sumo_vring.engines import batch as be
     monkeypatch.setenv("SUMO_VRING_KERNEL", "numpy")
     ref = be.simulate_batch(scs, record=record)
-    monkeypatch.delenv("SUMO_VRING_KERNEL")
+    monkeypatch.setenv("SUMO_VRING_KERNEL", loop)
     return ref, be.simulate_batch(scs, record=record)
 
 
@@ -157,13 +159,9 @@ def test_numbas_jit_loop_equals_the_numpy_loop(monkeypatch):
     pytest.importorskip("numba")
     from sumo_vring.engines import kernel
     monkeypatch.setattr(kernel, "_compiled", None)
-    monkeypatch.setenv("SUMO_VRING_KERNEL", "jit")
     scs = [load_scenario("fig5-atc", [f"cav.beta={b}", f"cav.beta_b={bb}"]) for b, bb in CASES["fig6-chain"][1]]
-    from sumo_vring.engines import batch as be
-    got = be.simulate_batch(scs, record=True)
+    ref, got = _batch_both(scs, monkeypatch, loop="jit")
     assert kernel.loaded()                       # numba's dispatcher ran, not the built module
-    monkeypatch.setenv("SUMO_VRING_KERNEL", "numpy")
-    ref = be.simulate_batch(scs, record=True)
     for i in range(len(scs)):
         for f in ("position", "speed", "accel_cmd", "accel", "headway", "energy"):
             assert np.array_equal(getattr(got.run(i), f), getattr(ref.run(i), f), equal_nan=True), (i, f)
