@@ -30,7 +30,6 @@ sys.path.insert(0, str(ROOT))
 
 LOGGED_VEHICLE = ("setType", "setSpeedMode", "setLaneChangeMode")
 LOGGED_VTYPE = ("copy", "setColor")
-LEADER_LOOK = 250.0   # [m], the open loop's LOOKAHEAD
 
 
 class _Logged:
@@ -108,6 +107,7 @@ def run_folder(log_path: Path) -> Path:
 
 def replay(log_path: Path, leaders: bool) -> None:
     import libsumo
+    from sumo_vring.scenario.open import LOOKAHEAD   # the open loop's getLeader distance [m]
     with np.load(log_path) as z:
         head, counts, start = json.loads(str(z["head"])), z["counts"].tolist(), z["start"].tolist()
         vid, speed = z["vid"].tolist(), z["speed"].tolist()
@@ -131,7 +131,7 @@ def replay(log_path: Path, leaders: bool) -> None:
             if leaders:
                 driven.difference_update(libsumo.simulation.getArrivedIDList())
                 for x in driven:
-                    leader(x, LEADER_LOOK)
+                    leader(x, LOOKAHEAD)
         for name, args in other.get(k, ()):
             call[name](*args)
             if name == "vehicle.setSpeedMode":
