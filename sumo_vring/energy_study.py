@@ -208,10 +208,16 @@ def plot_savings(s: Savings, ax=None):
     return lines
 
 
-def save_figure(fig, path: Path) -> None:
+def render(fig, path: str | Path) -> None:
+    """The figure laid out tight, as a 150 dpi PNG written to ``path`` in place."""
     fig.tight_layout()
+    fig.savefig(path, dpi=150)
+
+
+def save_figure(fig, path: Path) -> None:
+    """:func:`render` into ``path`` atomically (a temporary file renamed over it)."""
     with replacing(path) as tmp:
-        fig.savefig(tmp, dpi=150)
+        render(fig, tmp)
 
 
 def write_all(out: Path, writers: Mapping[str, Callable[[Path], None] | None], *,
@@ -251,16 +257,18 @@ def write_all(out: Path, writers: Mapping[str, Callable[[Path], None] | None], *
 
 
 def draw_figures(m: EnergyMap, s: Savings, map_png: str | Path, savings_png: str | Path) -> None:
-    """energy_map.png (energy and minimum headway over the gains) and savings.png into these paths (also the
-    figure worker's job: :mod:`sumo_vring.io.figure_worker`)."""
+    """energy_map.png (energy and minimum headway over the gains) and savings.png into these paths, written in
+    place: they are :func:`write_all`'s temporary files, which it removes on any failure, so no temporary file
+    of this function's own can be left behind (also the figure worker's job: :mod:`sumo_vring.io.figure_worker`,
+    a process that may be ended mid-way)."""
     from matplotlib.figure import Figure
     fig = Figure(figsize=(11, 4.2))
     plot_energy_map(m, fig.add_subplot(1, 2, 1))
     plot_energy_map(m, fig.add_subplot(1, 2, 2), quantity="ego_min_headway")
-    save_figure(fig, Path(map_png))
+    render(fig, map_png)
     fig = Figure(figsize=(5.5, 4.2))
     plot_savings(s, fig.add_subplot())
-    save_figure(fig, Path(savings_png))
+    render(fig, savings_png)
 
 
 #: the figure worker's job of this study's figures

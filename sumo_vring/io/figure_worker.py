@@ -66,8 +66,14 @@ class FigureWorker:
     def run(self, job: str, *args) -> bool:
         """Hand the process its job (``"module:function"`` and picklable arguments) and wait until it has drawn;
         False if it failed (its last line in ``error``): the caller draws the figures itself, so that the
-        worker never changes what a command writes or which error it reports."""
-        _, err = self.proc.communicate(pickle.dumps((job, args), pickle.HIGHEST_PROTOCOL))
+        worker never changes what a command writes or which error it reports. Interrupted (Ctrl-C, SIGTERM)
+        while it draws, the process is ended before the interruption goes on, so that the caller's clean-up
+        finds no file still being written."""
+        try:
+            _, err = self.proc.communicate(pickle.dumps((job, args), pickle.HIGHEST_PROTOCOL))
+        except BaseException:
+            self.close()
+            raise
         if self.proc.returncode != 0:
             lines = err.decode(errors="replace").strip().splitlines()
             self.error = lines[-1] if lines else f"exit {self.proc.returncode}"

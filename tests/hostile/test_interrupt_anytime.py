@@ -140,3 +140,19 @@ def test_the_guard_leaves_a_plain_import_alone():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=HANG,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.stdout.strip() == "True", proc.stderr
+
+
+def test_ctrl_c_while_the_figure_worker_draws_the_energy_study_leaves_nothing(workdir, monkeypatch):
+    # one worker with the figure process forced on: Ctrl-C to the whole group (as a terminal sends it) once the
+    # study's temporary files exist, i.e. while its figures are being drawn by the second process, which is
+    # ended before the temporary files are removed: one line, 130, nothing left, no worker left running
+    monkeypatch.setenv("SUMO_VRING_FIGURES", "process")
+    before = snapshot(workdir)
+    proc = start("energy", "--workers", "1", "--out", "new", cwd=workdir, session=True)
+    wait_for(proc, appears(workdir, "new/.energy_map.*.png"), "the study writes its files")
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=HANG)
+    assert_one_line(Result(proc.returncode, out, err), r"interrupted: nothing written$", code=130)
+    assert snapshot(workdir) == before and leftovers(workdir) == []
+    with pytest.raises(ProcessLookupError):      # the group is gone: the figure worker too
+        os.killpg(proc.pid, 0)
