@@ -376,16 +376,21 @@ class SingleRun:
     """The compiled step of the single-run loop (:func:`sumo_vring.engines.single.run_steps`): one call per step."""
 
     def __init__(self, p: Plan, model, energy, lead_a, K: int, dt: float):
-        self.loop = Loop(p, model, energy, 1, lead_a, None, K, dt, False)
-        self.w = np.zeros((1, model.chain.n))
+        self.loop = loop = Loop(p, model, energy, 1, lead_a, None, K, dt, False)
+        n = model.chain.n
+        self.w = np.zeros((1, n))
+        self._s, self._v = np.zeros((1, n)), np.zeros((1, n))   # the loop's state, updated in place
+        self._out = (loop.h[0], loop.u[0], loop.a[0], loop.s1[0], loop.v1[0])
 
     def step(self, k: int, s: np.ndarray, v: np.ndarray):
         """(h, u, a_realised, s_next, v_next, w_k, ended) of step k from the snapshot (s, v); w_k is the
-        energy at t_k (what step k records)."""
+        energy at t_k (what step k records). The first five are the loop's own arrays, overwritten by the
+        next step."""
         loop = self.loop
         w_k = self.w[0].copy()
-        loop.steps(k, k + 1, np.array(s, dtype=float)[None], np.array(v, dtype=float)[None], self.w)
-        return loop.h[0], loop.u[0], loop.a[0], loop.s1[0], loop.v1[0], w_k, bool(loop.status[0] != OK)
+        self._s[0], self._v[0] = s, v
+        loop.steps(k, k + 1, self._s, self._v, self.w)
+        return (*self._out, w_k, bool(loop.status[0] != OK))
 
 
 #: what the compiled single-run step must repay when numba is not loaded yet in the process: importing it

@@ -80,7 +80,7 @@ def run_steps(sc: Scenario, chain: Chain, eng: Engine, v_star: float, *, record_
                 rec.check(k, h[None], s, v, u, s_next, v_next)
                 if rec.any_alive:
                     raise RuntimeError(f"step {k}: the compiled loop ended the run, the recorder's check did not")
-            if k == K or not rec.any_alive:
+            if k == K or not (rec.all_alive or rec.any_alive):
                 break
             eng.advance(s_next, v_next)
             continue

@@ -211,21 +211,21 @@ class SumoEngine:
 
     def advance(self, s_next: np.ndarray, v_next: np.ndarray) -> None:
         """Command the speeds of the next step and let SUMO move (positions come from SUMO)."""
-        v_next = np.asarray(v_next, dtype=float)
+        v_next = np.array(v_next, dtype=float)   # our own copy: what SUMO drives at from now on
         if self._v_cmd is None or self.resend or self.subscribe:
             ids, speeds = self.ids, v_next.tolist()
         else:
-            changed = v_next != self._v_cmd    # the others keep the speed set before (see the module docstring)
-            if changed.all():
+            # the others keep the speed set before (see the module docstring)
+            idx = (v_next != self._v_cmd).nonzero()[0]
+            if idx.size == v_next.size:
                 ids, speeds = self.ids, v_next.tolist()
             else:
-                idx = np.flatnonzero(changed)
                 ids, speeds = self._id_array[idx].tolist(), v_next[idx].tolist()
         deque(map(self._set_speed, ids, speeds), maxlen=0)
         self.sent += len(ids)
         self._step()
         self._k += 1
-        self._v_cmd = np.array(v_next, dtype=float) if self.takeover else None   # what SUMO now drives at
+        self._v_cmd = v_next if self.takeover else None
 
     def collisions(self) -> list[str]:
         return self.calls.colliding()
