@@ -243,12 +243,12 @@ def _connected(where: str, value: Any) -> Connected:
             raise ScenarioError(f"{where}.connected: give behind or ids, not both")
     if not isinstance(ids, list) or not all(isinstance(i, str) for i in ids):
         raise ScenarioError(f"{where}.connected.ids = {ids!r}: must be a list of vehicle ids")
-    rng = value.get("range", float("inf"))
-    if rng != float("inf"):
+    rng = value.get("range", float("inf"))   # unbounded unless given: a range given is a number of metres
+    if "range" in value:
         try:
             check_range(f"{where}.connected", "range", rng, 0.0, RANGE_MAX, lo_open=True, unit="m")
         except ValueError as exc:
-            raise ScenarioError(str(exc)) from None
+            raise ScenarioError(f"{exc} (leave range out for no limit)") from None
     pick, follow, at_least = _pick(where, value, behind)
     c = Connected(behind=behind, ids=tuple(ids), range=float(rng), pick=pick, follow=follow, at_least=at_least)
     if len(set(zip(c.picks, c.positions))) != len(c.positions):

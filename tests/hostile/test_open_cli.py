@@ -65,6 +65,11 @@ def test_bad_connected_and_roles(workdir: Path) -> None:
                                                  'role = "CAV"\nlaw = "atc"\nconnected = { behind = 0 }'))
     assert_refused("run", ["a.toml", "--out", "out"], r"connected\.behind = 0: must be an integer in \[1, 100\]",
                    workdir)
+    for bad in ("inf", "-inf", "nan"):   # no limit is the range left out: summary.json holds finite numbers only
+        (workdir / "r.toml").write_text(text.replace('role = "HV"\nlaw = "ovm"',
+                                                     f'role = "CAV"\nlaw = "atc"\nconnected = {{ behind = 2, range = {bad} }}'))
+        assert_refused("run", ["r.toml", "--out", "out"], r"connected\.range = [-a-z]+: must be a finite number in "
+                       r"\(0, 10000\] m \(leave range out for no limit\)", workdir)
     (workdir / "b.toml").write_text(text + "[roles]\ncav = 1.5\n")
     assert_refused("run", ["b.toml", "--out", "out"], r"roles\.cav = 1\.5: must be in \[0, 1\]", workdir)
     (workdir / "d.toml").write_text(text.replace('law = "ovm"', 'law = "atc"'))
