@@ -225,7 +225,7 @@ def _run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
 
 def test_the_command_writes_a_types_table_the_scenario_accepts(tmp_path):
     from sumo_vring.scenario.open import load_open
-    out = tmp_path / "cav.toml"
+    out = tmp_path / "designs" / "cav.toml"   # a folder not there yet: made, as --out folders are
     proc = _run("highway-onramp", "--speeds", ",".join(map(str, SPEEDS)), "--no-refine", "--out", str(out))
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "objective:" in proc.stdout and "string stable at 3 of 3 speeds" in proc.stdout

@@ -260,6 +260,7 @@ def _body(args: argparse.Namespace) -> int:
     print(text, end="")
     print(f"# or: {set_flags(entry, sc)}")
     if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)   # checked writable before the design (_check_out)
         atomic_write(out, lambda fh: fh.write(text))
         print(f"-> {out}")
     return 0
