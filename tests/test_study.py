@@ -256,6 +256,18 @@ def test_the_configuration_as_written_is_plain_sumo(study, tmp_path):
                                                          rel=1e-12)
 
 
+def test_the_configuration_as_written_keeps_every_output_in_its_run_folder(tmp_path):
+    """[sumo] args naming an output file elsewhere write it into the run's folder, as in the driven runs."""
+    from sumo_vring.scenario.open import load_open
+    from sumo_vring.study.point import as_written_command
+    elsewhere = tmp_path / "elsewhere" / "fcd.xml"
+    sc = load_open("highway-onramp", [f'sumo.args=["--fcd-output", "{elsewhere}", "--seed", "3"]'])
+    (tmp_path / "run").mkdir()
+    cmd = as_written_command(sc, tmp_path / "run", 1, False)
+    assert cmd[cmd.index("--fcd-output") + 1] == str(tmp_path / "run" / "fcd.xml")
+    assert str(elsewhere) not in cmd and cmd[-2:] == ["--seed", "3"]
+
+
 def test_trip_columns_by_route_class():
     from sumo_vring.study.point import trip_columns
     road = prepare("highway-onramp", [0.1], 1, ["duration=20"]).road

@@ -281,9 +281,11 @@ def as_written_command(sc, folder: Path, seed: int, emissions: bool) -> list[str
     """The user's configuration as SUMO runs it (``sumo -c``, or ``-n``/``-r``/``-a``), with only what the study
     needs added: its outputs redirected into ``folder``, SUMO's ``--seed`` (the study's seed), ``--end`` (the
     scenario's duration after the configuration's begin, so every row covers the same time), the trip
-    information; [sumo] args as given. Nothing else: SUMO's own step, integration and warnings."""
+    information; [sumo] args as given, their output files redirected into ``folder`` as in every open run.
+    Nothing else: SUMO's own step, integration and warnings."""
     from sumo_vring.core.sumo_home import sumo_binary
     from sumo_vring.open.files import additional_copies, redirected_outputs
+    from sumo_vring.scenario.sumo_options import redirected_args
     f = sc.sumo
     cmd = [sumo_binary(False)]
     cmd += ["-c", f.config] if f.config else ["-n", f.net, "-r", ",".join(f.routes)]
@@ -293,7 +295,7 @@ def as_written_command(sc, folder: Path, seed: int, emissions: bool) -> list[str
     if f.config:
         cmd += redirected_outputs(f.config, folder)
     return cmd + ["--seed", str(seed), "--end", repr(config_begin(sc) + sc.duration), "--no-step-log", "true",
-                  *_outputs(folder, emissions)] + list(f.args)
+                  *_outputs(folder, emissions)] + redirected_args(f.args, folder)
 
 
 def config_begin(sc) -> float:
