@@ -261,11 +261,11 @@ def test_the_configuration_as_written_keeps_every_output_in_its_run_folder(tmp_p
     from sumo_vring.scenario.open import load_open
     from sumo_vring.study.point import as_written_command
     elsewhere = tmp_path / "elsewhere" / "fcd.xml"
-    sc = load_open("highway-onramp", [f'sumo.args=["--fcd-output", "{elsewhere}", "--seed", "3"]'])
+    sc = load_open("highway-onramp", [f'sumo.args=["--fcd-output", "{elsewhere}", "--time-to-teleport", "300"]'])
     (tmp_path / "run").mkdir()
     cmd = as_written_command(sc, tmp_path / "run", 1, False)
     assert cmd[cmd.index("--fcd-output") + 1] == str(tmp_path / "run" / "fcd.xml")
-    assert str(elsewhere) not in cmd and cmd[-2:] == ["--seed", "3"]
+    assert str(elsewhere) not in cmd and cmd[-2:] == ["--time-to-teleport", "300"]
 
 
 def test_trip_columns_by_route_class():
