@@ -242,6 +242,33 @@ def test_the_command_writes_a_types_table_the_scenario_accepts(tmp_path):
         assert sc.cav_type().connected.positions == tuple(behind if isinstance(behind, list) else [behind])
 
 
+def test_a_user_scenario_without_a_cav_type_gets_one_to_paste_and_it_runs(tmp_path):
+    """A scenario no one here wrote, with human types only: the design takes ATC's default delay (said in the
+    objective), says how to add the table (--set cannot add a type), and the table pasted in with a CAV share
+    runs in libsumo with CAVs derived from the humans' vTypes."""
+    import json
+    import shutil
+    user = tmp_path / "user"
+    shutil.copytree(ROOT / "tests" / "scenarios" / "mixed-road", user)
+    scenario = user / "mixed-road.toml"
+    scenario.write_text(scenario.read_text().replace('law = "sumo"', 'law = "ovm"'))
+    out = tmp_path / "cav.toml"
+    proc = _run(str(scenario), "--speeds", "15,22,28", "--no-refine", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "CAV delay sigma 0.6 s: ATC's default (the scenario has no CAV type)" in proc.stdout
+    assert "the scenario gives no [roles]" in proc.stdout and "# or: --set" not in proc.stdout
+    assert "# add it to the scenario's [[types]], with [roles] cav = 0.1" in proc.stdout
+    table = tomllib.loads(out.read_text())["types"][0]
+    assert table["vtype"] == "cav" and table["sigma"] == 0.6 and table["law"] in ("atc", "acc")
+    scenario.write_text(scenario.read_text() + "\n" + out.read_text() + "\n[roles]\nseed = 1\ncav = 0.1\n")
+    run = subprocess.run([sys.executable, str(ROOT / "run_scenario.py"), str(scenario), "--set", "duration=120",
+                          "--no-plots", "--out", str(tmp_path / "runs")], capture_output=True, text=True, timeout=1800)
+    assert run.returncode == 0, run.stderr[-2000:]
+    summary = json.loads((tmp_path / "runs" / "mixed-road" / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["collisions"] == []
+    assert any(vt.startswith("cav") and row["vehicles"] > 0 for vt, row in summary["types"].items())
+
+
 def test_probe_speeds_are_the_quantiles_of_the_humans_recorded_speeds(shipped, tmp_path):
     import dataclasses
     from sumo_vring.open.command import sumo_command

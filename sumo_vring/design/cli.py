@@ -8,6 +8,7 @@ import shlex
 from pathlib import Path
 from typing import Any, Sequence
 
+from controllers import registry
 from sumo_vring.core.atomic import atomic_write
 from sumo_vring.core.cli_common import OneLineParser, run_command
 from sumo_vring.core.errors import DesignError
@@ -61,7 +62,15 @@ def _penetration(args, sc) -> tuple[float, str]:
         return p, "--penetration"
     if sc.roles is not None and sc.roles.cav > 0.0:
         return sc.roles.cav, "the scenario's roles.cav"
-    return DEFAULT_PENETRATION, f"default (the scenario's roles.cav is 0; --penetration to change)"
+    given = "gives no [roles]" if sc.roles is None else "'s roles.cav is 0"
+    return DEFAULT_PENETRATION, f"default (the scenario{' ' if sc.roles is None else ''}{given}; --penetration to change)"
+
+
+def _cav_delay(cav) -> float:
+    """The CAV's delay sigma [s]: its law's (the vehicle's, not a design choice), or, for a scenario without a
+    CAV type, ATC's default (the paper's)."""
+    law = cav.law if cav is not None else registry.build("atc", {}, {})
+    return float(getattr(law, "sigma", getattr(law, "delay", 0.6)))
 
 
 def _behinds(text: str | None, m: int) -> tuple[int, ...] | None:
@@ -232,9 +241,10 @@ def _body(args: argparse.Namespace) -> int:
     fit = model.read_fit(args.human_fit) if args.human_fit else None
     humans = model.humans(sc, fit, Path(args.human_fit).name if args.human_fit else "")
     cav = sc.cav_type()
-    if cav is None or cav.law is None:
-        raise DesignError("scenario: needs a [[types]] entry with role = 'CAV' and a law (its delay sigma is kept)")
-    sigma = float(getattr(cav.law, "sigma", getattr(cav.law, "delay", 0.6)))
+    if cav is not None and cav.law is None:
+        raise DesignError(f"types[{cav.vtype}]: the CAV's law = 'sumo' has no delay sigma to keep: give it a law "
+                          f"(atc, acc), or leave the CAV type out to design one with ATC's default delay")
+    sigma = _cav_delay(cav)
     v_max = max(h.v_max for h in humans)
     p, p_how = _penetration(args, sc)
     m = model.followers(p)
@@ -250,6 +260,8 @@ def _body(args: argparse.Namespace) -> int:
         speeds, how = model.probe_speeds(sc, args.probe or sc.duration, v_max)
     objective = objective_text(m, p, how, humans, ahead=any(b > 0 for b in aheads or ())) + \
         f"\n  CAV share {p:g}: {p_how}"
+    if cav is None:
+        objective += f"\n  CAV delay sigma {sigma:g} s: ATC's default (the scenario has no CAV type)"
     d = search.design(humans, speeds, sigma, m, v_max, behinds, do_refine=not args.no_refine, aheads=aheads)
     base = search.baseline(humans, speeds, m)
     entry = types_entry(sc, d)
@@ -258,7 +270,11 @@ def _body(args: argparse.Namespace) -> int:
     print(report(d, base, how))
     print()
     print(text, end="")
-    print(f"# or: {set_flags(entry, sc)}")
+    if cav is not None:
+        print(f"# or: {set_flags(entry, sc)}")
+    else:   # --set cannot add a type: the table goes into the scenario, with the CAVs' share
+        print(f"# add it to the scenario's [[types]], with [roles] cav = {p:g} (or one vType's share: "
+              f"cav = {{ VTYPE = {p:g} }}); a vType {entry['vtype']!r} not in SUMO's files is derived from the humans'")
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)   # checked writable before the design (_check_out)
         atomic_write(out, lambda fh: fh.write(text))
