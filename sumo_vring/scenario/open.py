@@ -437,7 +437,7 @@ def _roles(raw: Mapping[str, Any], types: tuple[OpenType, ...], files: SumoFiles
     cav_types = [t for t in types if t.role == "CAV"]
     if len(cav_types) != 1 or not cav_types[0].vtype:
         raise ScenarioError("roles: needs exactly one [[types]] entry with role = 'CAV' and a vtype "
-                            "(the vType drawn CAVs get)")
+                            "(the vType drawn CAVs get; python -m sumo_vring.design SCENARIO writes one)")
     humans = [t for t in types if t.role in ("HV", "CHV") and t.vtype]
     if not humans:
         raise ScenarioError("roles: needs a [[types]] entry with role = 'HV' (the vehicles drawn from)")
