@@ -62,8 +62,8 @@ def _penetration(args, sc) -> tuple[float, str]:
         return p, "--penetration"
     if sc.roles is not None and sc.roles.cav > 0.0:
         return sc.roles.cav, "the scenario's roles.cav"
-    given = "gives no [roles]" if sc.roles is None else "'s roles.cav is 0"
-    return DEFAULT_PENETRATION, f"default (the scenario{' ' if sc.roles is None else ''}{given}; --penetration to change)"
+    why = "the scenario gives no [roles]" if sc.roles is None else "the scenario's roles.cav is 0"
+    return DEFAULT_PENETRATION, f"default ({why}; --penetration to change)"
 
 
 def _cav_delay(cav) -> float:
