@@ -29,7 +29,7 @@ the same numbers follow for any registered law.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping, Sequence
 
 import numpy as np
@@ -37,17 +37,83 @@ import numpy as np
 from sumo_vring.analysis.chain import LinearChain
 from sumo_vring.analysis.errors import AnalysisError
 from sumo_vring.analysis.laws import law_chain
+from sumo_vring.analysis.linearise import LinearLink
 from sumo_vring.analysis.params import V_STAR
 from sumo_vring.analysis.stability import analyse_chain
 
 #: largest ring (vehicles) a chart computes: M (n + 1)
 SIZE_MAX = 120
+#: :func:`platoon_links` terms: the next CAV behind (``pick = "cav"``), the CAV ahead (``"cav-ahead"``)
+BEHIND, AHEAD = "cav", "cav-ahead"
 
 
 def platoon_chain(law: str, n: int, m: int, values: Mapping[str, object] = {}, ring: bool = True,
                   v_star: float = V_STAR, ahead: bool | Sequence[bool] = False) -> LinearChain:
     """The chain of M units (CAV + n humans) described in the module docstring (scalar values only);
     ``ahead``: per gain behind (or one for all), read the CAV ahead instead of the next CAV behind."""
+    _check_size(n, m, ring)
+    base = law_chain(law, max(n, len(_behind_gains(law)), 1), values, v_star=v_star)
+    cav, human = base.ego, base.behind[0]
+    k = len(cav.c_behind)
+    if k == 0:
+        raise AnalysisError(f"law {law!r} reads no vehicle behind: a ring of CAVs needs a gain on vehicles behind")
+    return platoon_links(cav, human, n, m, ring, tuple(AHEAD if f else BEHIND for f in _ahead_flags(ahead, k)))
+
+
+def platoon_links(cav: LinearLink, human: LinearLink, n: int, m: int, ring: bool = True,
+                  terms: Sequence[str | int] = (), held_last: bool = False) -> LinearChain:
+    """The chain of M units (the linearised ``cav`` + n ``human``), one entry of ``terms`` per ``cav.c_behind``
+    gain: :data:`BEHIND` (the i-th such term reads the i-th CAV behind), :data:`AHEAD` (the i-th CAV ahead) or
+    an integer N in 1..n (the N-th human behind the CAV, in its own unit: the open world's ``pick = "edge"``).
+    ``held_last`` (straight platoon): a CAV with no CAV behind reads none (that input held at equilibrium, its
+    gain kept in the CAV's damping c_v): with CAV speeds C_j the platoon is then the tridiagonal Toeplitz system
+    R C_j = num C_{j-1} + back C_{j+1} (docs/design.md); without it, it reads the tail (the paper's single ATC)."""
+    size = _check_size(n, m, ring)
+    terms = tuple(terms)
+    k = len(cav.c_behind)
+    if len(terms) != k or not all(t in (AHEAD, BEHIND) or (isinstance(t, int) and not isinstance(t, bool)
+                                                          and 1 <= t <= n) for t in terms):
+        raise AnalysisError(f"terms = {terms!r}: one per gain behind ({k}), each {BEHIND!r}, {AHEAD!r} or an "
+                            f"integer N in 1..{n} (the N-th human behind)")
+    # the i-th term of its kind (behind / ahead) reads the i-th CAV that way
+    order = [sum(1 for f in terms[:t + 1] if f == terms[t]) for t in range(k)]
+    n_front = terms.count(AHEAD)
+    n_back = terms.count(BEHIND)
+    links, behind = [], []
+    for j in range(m):
+        idx = j * (n + 1)
+        conn, keep = [], []
+        for t, (kind, i) in enumerate(zip(terms, order)):
+            if not isinstance(kind, str):
+                c = idx + kind
+            elif ring:
+                c = ((j - i if kind == AHEAD else j + i) % m) * (n + 1)
+            elif kind == AHEAD:                    # before the first CAV: the lead; beyond the last: the tail
+                c = (j - i) * (n + 1) if j >= i else -1
+            else:
+                c = (j + i) * (n + 1) if j + i < m else (None if held_last else size - 1)
+            if c is not None:
+                conn.append(c)
+                keep.append(t)
+        if not ring:
+            rear = [c for c, t in zip(conn, keep) if terms[t] == BEHIND]
+            fore = [c for c, t in zip(conn, keep) if terms[t] == AHEAD]
+            if len(set(rear)) != len(rear) or (not held_last and len(rear) != n_back) or \
+                    (rear and min(rear) <= idx):
+                raise AnalysisError(f"straight platoon: CAV {j} reads {n_back} vehicles behind; with n = {n} and "
+                                    f"M = {m} they are not distinct vehicles behind it (give n >= 1, or M > {k})")
+            if len(set(fore)) != n_front:
+                raise AnalysisError(f"straight platoon: CAV {j} reads {n_front} CAVs ahead; only {j} CAVs and "
+                                    f"the lead are ahead of it")
+        links.append(cav if len(keep) == k else replace(cav, c_behind=tuple(cav.c_behind[t] for t in keep)))
+        behind.append(tuple(conn))
+        links += [human] * n
+        behind += [()] * n
+    return LinearChain(tuple(links), tuple(behind), ring)
+
+
+def _check_size(n: int, m: int, ring: bool) -> int:
+    """M (n + 1), the vehicles of the chain (AnalysisError naming M or n)."""
     if isinstance(m, bool) or not isinstance(m, int) or m < 1:
         raise AnalysisError(f"M = {m!r}: must be an integer >= 1 (CAVs)")
     if isinstance(n, bool) or not isinstance(n, int) or n < 0:
@@ -57,37 +123,7 @@ def platoon_chain(law: str, n: int, m: int, values: Mapping[str, object] = {}, r
     size = m * (n + 1)
     if size > SIZE_MAX:
         raise AnalysisError(f"M (n + 1) = {size}: at most {SIZE_MAX} vehicles")
-    base = law_chain(law, max(n, len(_behind_gains(law)), 1), values, v_star=v_star)
-    cav, human = base.ego, base.behind[0]
-    k = len(cav.c_behind)
-    if k == 0:
-        raise AnalysisError(f"law {law!r} reads no vehicle behind: a ring of CAVs needs a gain on vehicles behind")
-    flags = _ahead_flags(ahead, k)
-    # the i-th term of its kind (behind / ahead) reads the i-th CAV that way
-    order = [sum(1 for f in flags[:t + 1] if f == flags[t]) for t in range(k)]
-    n_front = sum(flags)
-    n_back = k - n_front
-    links, behind = [], []
-    for j in range(m):
-        links.append(cav)
-        idx = j * (n + 1)
-        if ring:
-            conn = [((j - i if f else j + i) % m) * (n + 1) for i, f in zip(order, flags)]
-        else:                                      # beyond the last CAV: the tail; before the first: the lead
-            conn = [((j - i) * (n + 1) if j >= i else -1) if f else ((j + i) * (n + 1) if j + i < m else size - 1)
-                    for i, f in zip(order, flags)]
-            rear = [c for c, f in zip(conn, flags) if not f]
-            fore = [c for c, f in zip(conn, flags) if f]
-            if len(set(rear)) != n_back or (rear and min(rear) <= idx):
-                raise AnalysisError(f"straight platoon: CAV {j} reads {n_back} vehicles behind; with n = {n} and "
-                                    f"M = {m} they are not distinct vehicles behind it (give n >= 1, or M > {k})")
-            if len(set(fore)) != n_front:
-                raise AnalysisError(f"straight platoon: CAV {j} reads {n_front} CAVs ahead; only {j} CAVs and "
-                                    f"the lead are ahead of it")
-        behind.append(tuple(conn))
-        links += [human] * n
-        behind += [()] * n
-    return LinearChain(tuple(links), tuple(behind), ring)
+    return size
 
 
 def _ahead_flags(ahead: bool | Sequence[bool], k: int) -> tuple[bool, ...]:
