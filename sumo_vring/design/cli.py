@@ -23,6 +23,8 @@ DEFAULT_PENETRATION = 0.1
 KEPT_KEYS = ("vtype", "ids", "role", "safety", "lane_change", "history", "a_min", "a_max")
 #: the pick rule of the term on the CAV ahead (sumo_vring/open/partners.py)
 AHEAD_PICK = "cav-ahead"
+#: the pick rule of the term on the next CAV behind (sumo_vring/open/partners.py)
+RING_PICK = "cav"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -49,6 +51,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="candidate gains beta_A [1/s] on the CAV ahead, in [0, "
                         f"{search.BOUNDS[4][1]:g}] (default 0: the CAV reads no CAV ahead; the measured grid: "
                         f"--ahead {','.join(f'{b:g}' for b in search.BETA_AS)})")
+    p.add_argument("--ring-cav", default=None, metavar="B1,B2,..",
+                   help="candidate gains beta_R [1/s] on the next CAV behind (pick = \"cav\": the CAVs and the "
+                        f"humans between them one virtual ring), in [0, {search.BOUNDS[5][1]:g}] (default 0: none; "
+                        f"e.g. --ring-cav {','.join(f'{b:g}' for b in search.BETA_RS)})")
     p.add_argument("--no-refine", action="store_true", help="stop at the best grid design (no local refinement)")
     p.add_argument("--out", default=None, metavar="FILE.toml", help="also write the [[types]] table to this file")
     return p
@@ -85,17 +91,25 @@ def _behinds(text: str | None, m: int) -> tuple[int, ...] | None:
     return values
 
 
-def _aheads(text: str | None) -> tuple[float, ...] | None:
+def _gains(text: str | None, flag: str, hi: float, what: str) -> tuple[float, ...] | None:
+    """A grid of gains B1,B2,.. in [0, hi] 1/s (DesignError naming the flag and the range)."""
     if text is None:
         return None
-    hi = search.BOUNDS[4][1]
     try:
         values = tuple(sorted({float(x) for x in text.split(",")}))
     except ValueError:
         values = ()
     if not values or any(not (math.isfinite(b) and 0.0 <= b <= hi) for b in values):
-        raise DesignError(f"--ahead {text}: must be gains B1,B2,.. in [0, {hi:g}] 1/s (0: no CAV-ahead term)")
+        raise DesignError(f"{flag} {text}: must be gains B1,B2,.. in [0, {hi:g}] 1/s (0: no {what} term)")
     return values
+
+
+def _aheads(text: str | None) -> tuple[float, ...] | None:
+    return _gains(text, "--ahead", search.BOUNDS[4][1], "CAV-ahead")
+
+
+def _rings(text: str | None) -> tuple[float, ...] | None:
+    return _gains(text, "--ring-cav", search.BOUNDS[5][1], "next-CAV-behind")
 
 
 def _check_out(path: str | None) -> Path | None:
@@ -140,11 +154,14 @@ def types_entry(sc, d: search.Design) -> dict[str, Any]:
     entry.update(gamma=c.gamma, sigma=d.sigma, shape=c.shape, h_st=c.h_st, h_go=c.h_go, v_max=c.v_max)
     if c.law_name == "atc":
         # the term behind as before (connected.behind = N, the default pick); the CAV ahead: pick "cav-ahead",
-        # the 1st CAV ahead (the period model's previous CAV), its gain the last of beta_b
-        if c.reads_behind and c.reads_ahead:
-            conn = {"behind": [c.behind, 1], "pick": [Connected.pick, AHEAD_PICK]}
-        elif c.reads_ahead:
-            conn = {"behind": 1, "pick": AHEAD_PICK}
+        # the 1st CAV ahead (the period model's previous CAV); the next CAV behind: pick "cav", the 1st CAV
+        # behind (the next period's CAV); in the order of beta_b
+        terms = [(c.behind, Connected.pick)] * c.reads_behind + [(1, AHEAD_PICK)] * c.reads_ahead + \
+            [(1, RING_PICK)] * c.reads_ring
+        if len(terms) > 1:
+            conn = {"behind": [n for n, _ in terms], "pick": [pick for _, pick in terms]}
+        elif terms[0][1] != Connected.pick:
+            conn = {"behind": 1, "pick": terms[0][1]}
         else:
             conn = {"behind": c.behind}
         rng = cav.connected.range if cav is not None else math.inf
@@ -185,10 +202,16 @@ def set_flags(entry: dict[str, Any], sc=None) -> str:
     return " ".join(flags)
 
 
-def objective_text(m: int, p: float, speeds_how: str, humans: Sequence[model.Human], ahead: bool = False) -> str:
-    """The objective as the command prints it; ``ahead``: the space has gains on the CAV ahead (--ahead)."""
+def objective_text(m: int, p: float, speeds_how: str, humans: Sequence[model.Human], ahead: bool = False,
+                   ring: bool = False) -> str:
+    """The objective as the command prints it; ``ahead``: the space has gains on the CAV ahead (--ahead);
+    ``ring``: on the next CAV behind (--ring-cav)."""
     period = ("G = T_F T_H^M / (1 - T_B T_H^N); with a gain beta_A on the CAV ahead, "
               "G = (T_F T_H^M + T_A) / (1 - T_B T_H^N)" if ahead else "G = T_F T_H^M / (1 - T_B T_H^N)")
+    if ring:
+        period += ("; with a gain beta_R on the next CAV behind, G is the root of smaller modulus of "
+                   "T_R G^2 - (1 - T_B T_H^N) G + (T_F T_H^M + T_A) = 0 (a wave's factor per period upstream; the "
+                   "platoon of such periods plant stable where the two roots never meet on the axis)")
     return (f"objective: the margin m(v*) = 1 - sup |G(i omega)|, omega in [{search.OMEGA_MIN:g}, "
             f"{search.OMEGA_MAX:.3g}] rad/s, at each speed v* and human vType; maximise first the number of speeds "
             f"with m > 0 (string stable), then minimise the growth per period g = mean over the speeds of "
@@ -213,7 +236,8 @@ def report(d: search.Design, base: dict, speeds_how: str) -> str:
     lines = [f"design: {c.law_name} shape={c.shape} h_st={c.h_st:g} h_go={c.h_go:g} v_max={c.v_max:g} "
              f"alpha={c.alpha:g} beta={c.beta:g} beta_b={c.beta_b:g} gamma={c.gamma:g} sigma={d.sigma:g} "
              f"connected.behind={c.behind}"
-             + (f" beta_a={c.beta_a:g} (the CAV ahead, pick = {AHEAD_PICK!r})" if c.reads_ahead else ""),
+             + (f" beta_a={c.beta_a:g} (the CAV ahead, pick = {AHEAD_PICK!r})" if c.reads_ahead else "")
+             + (f" beta_r={c.beta_r:g} (the next CAV behind, pick = {RING_PICK!r})" if c.reads_ring else ""),
              f"string stable at {d.stable_count} of {len(d.results)} speeds"
              f"{'' if d.string_stable else ' (NOT at every speed)'}; worst margin {d.margin:+.4f} (at v* = "
              f"{d.worst.speed:g} m/s, {d.worst.vtype}); "
@@ -250,6 +274,7 @@ def _body(args: argparse.Namespace) -> int:
     m = model.followers(p)
     behinds = _behinds(args.behind, m)
     aheads = _aheads(args.ahead)
+    rings = _rings(args.ring_cav)
     if args.probe is not None and args.speeds is not None:
         raise DesignError("--probe: only without --speeds (the probe run measures the speeds)")
     if args.probe is not None and args.probe > sc.duration:
@@ -258,11 +283,12 @@ def _body(args: argparse.Namespace) -> int:
         speeds, how = model.parse_speeds(args.speeds, v_max), f"--speeds {args.speeds}"
     else:
         speeds, how = model.probe_speeds(sc, args.probe or sc.duration, v_max)
-    objective = objective_text(m, p, how, humans, ahead=any(b > 0 for b in aheads or ())) + \
-        f"\n  CAV share {p:g}: {p_how}"
+    objective = objective_text(m, p, how, humans, ahead=any(b > 0 for b in aheads or ()),
+                               ring=any(b > 0 for b in rings or ())) + f"\n  CAV share {p:g}: {p_how}"
     if cav is None:
         objective += f"\n  CAV delay sigma {sigma:g} s: ATC's default (the scenario has no CAV type)"
-    d = search.design(humans, speeds, sigma, m, v_max, behinds, do_refine=not args.no_refine, aheads=aheads)
+    d = search.design(humans, speeds, sigma, m, v_max, behinds, do_refine=not args.no_refine, aheads=aheads,
+                      rings=rings)
     base = search.baseline(humans, speeds, m)
     entry = types_entry(sc, d)
     text = types_toml(entry, objective)

@@ -69,9 +69,10 @@ import numpy as np
 
 from controllers import registry
 from controllers.policies import RangePolicy
-from sumo_vring.analysis.ego_chain import EgoChain, expand, head_to_tail
+from sumo_vring.analysis.ego_chain import EgoChain, expand, head_to_tail, parts
 from sumo_vring.analysis.linearise import LinearLink, linearise, unchecked
 from sumo_vring.analysis.stability import analyse_chain, low_frequency_index, sup_gain
+from sumo_vring.analysis.transfer import link_terms
 from sumo_vring.design.model import Human
 
 OMEGA_MIN = 0.01          #: lower end of the margin's band [rad/s]: waves of periods up to ~10 min
@@ -88,8 +89,13 @@ GAMMAS = (0.0, 0.2, 0.4, 0.6)
 BETA_AS = (0.0, 0.1, 0.2, 0.3, 0.5)
 #: the default: no term on the CAV ahead (the space the shipped presets were designed in)
 DEFAULT_AHEADS = (0.0,)
-#: bounds of the local refinement (alpha, beta, beta_B, gamma, beta_A) [1/s, 1/s, 1/s, s, 1/s]
-BOUNDS = ((0.05, 1.2), (0.0, 2.0), (0.0, 1.2), (0.0, 0.6), (0.0, 1.2))
+#: a grid of the gain on the next CAV behind, beta_R [1/s] (``--ring-cav`` with these values; 0: none), the
+#: CAVs and the humans between them one virtual ring (the open world's ``pick = "cav"``)
+BETA_RS = (0.0, 0.1, 0.2, 0.3, 0.5)
+#: the default: no term on the next CAV behind
+DEFAULT_RINGS = (0.0,)
+#: bounds of the local refinement (alpha, beta, beta_B, gamma, beta_A, beta_R) [1/s, 1/s, 1/s, s, 1/s, 1/s]
+BOUNDS = ((0.05, 1.2), (0.0, 2.0), (0.0, 1.2), (0.0, 0.6), (0.0, 1.2), (0.0, 1.2))
 #: candidates of the screening checked exactly (the coarse grid can miss a narrow peak of |G|): the best of them
 #: by the exact :func:`score` among the plant-stable ones is the design
 VERIFY = 12
@@ -99,6 +105,9 @@ OWN_TOL = 1e-6
 CAPACITY_POINTS = 601
 _COARSE = np.unique(np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 25), np.linspace(0.1, OMEGA_MAX, 160)]))
 _FINE = np.unique(np.concatenate([np.geomspace(OMEGA_MIN, 0.1, 60), np.linspace(0.1, OMEGA_MAX, 600)]))
+#: frequencies [rad/s] on which the exact check looks for the Bloch roots meeting (:func:`branch_crossed`): beyond
+#: the band, up to where |4 rho G_0| is far below 1 (the humans' T_H^M, the CAV's 1 / omega)
+PLANT_OMEGA = np.unique(np.concatenate([np.geomspace(1e-4, 0.1, 200), np.linspace(0.1, 30.0, 15000)]))
 
 
 @dataclass(frozen=True)
@@ -116,6 +125,7 @@ class Candidate:
     gamma: float
     behind: int
     beta_a: float = 0.0      #: gain on the CAV ahead (eq. ATC_multi's second term) [1/s]
+    beta_r: float = 0.0      #: gain on the next CAV behind, M + 1 vehicles behind (eq. ATC_multi's last term) [1/s]
 
     @property
     def reads_behind(self) -> bool:
@@ -126,13 +136,20 @@ class Candidate:
         return self.beta_a > 0.0
 
     @property
+    def reads_ring(self) -> bool:
+        """The CAV reads the next CAV behind: the CAVs and the humans between them one virtual ring."""
+        return self.beta_r > 0.0
+
+    @property
     def law_name(self) -> str:
-        return "atc" if self.reads_behind or self.reads_ahead else "acc"
+        return "atc" if self.reads_behind or self.reads_ahead or self.reads_ring else "acc"
 
     @property
     def gains_connected(self) -> tuple[float, ...]:
-        """ATC's beta_b: (beta_B,), (beta_A,) or (beta_B, beta_A), the terms in this order."""
-        return (self.beta_b,) * self.reads_behind + (self.beta_a,) * self.reads_ahead
+        """ATC's beta_b: those of beta_B (the N-th vehicle behind), beta_A (the CAV ahead) and beta_R (the next
+        CAV behind) that are > 0, in this order."""
+        return (self.beta_b,) * self.reads_behind + (self.beta_a,) * self.reads_ahead + \
+            (self.beta_r,) * self.reads_ring
 
     def policy(self) -> RangePolicy:
         return RangePolicy(h_st=self.h_st, h_go=self.h_go, v_max=self.v_max, shape=self.shape)
@@ -277,22 +294,79 @@ def policies(humans: Sequence[Human], v_max: float) -> list[tuple[str, float, fl
     return out
 
 
-def _period(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool = False) -> EgoChain:
+def _held(ego: LinearLink) -> LinearLink:
+    """The CAV with its last connected term's input held at equilibrium (the term removed, its gain kept in the
+    damping c_v, which the linearisation already summed)."""
+    return dataclasses.replace(ego, c_behind=ego.c_behind[:-1])
+
+
+def _period(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool = False,
+            ring: bool = False) -> EgoChain:
     """The chain of one period: the CAV (``ego``, its terms in the order of :attr:`Candidate.gains_connected`)
-    and its M humans. ``ahead``: the CAV's last term reads the CAV ahead, so the previous period's M humans
-    stand between the lead (that CAV) and the ego, at distance -(M + 1): G of the chain is V_-M / V_C,j-1 =
-    T_H^M times one period's (:func:`period_gain`)."""
+    and its M humans. ``ahead``: the CAV's term after the one behind reads the CAV ahead, so the previous
+    period's M humans stand between the lead (that CAV) and the ego, at distance -(M + 1): G of the chain is
+    V_-M / V_C,j-1 = T_H^M times one period's (:func:`period_gain`). ``ring``: the CAV's last term reads the
+    next CAV behind, outside the period: it is held here (:func:`_held`; :func:`factor` closes it)."""
+    if ring:
+        ego = _held(ego)
     if not ahead:
         return EgoChain(ego, (), (human,) * m, (behind,) if ego.c_behind else ())
     return EgoChain(ego, (human,) * m, (human,) * m, ((behind,) if len(ego.c_behind) == 2 else ()) + (-(m + 1),))
 
 
-def _leader_chain(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool = False) -> EgoChain:
-    """The period with the CAV ahead held (its term's input removed, its gain kept in the CAV's damping c_v):
-    V_-M / V_L = T_F T_H^M / (1 - T_B T_H^N), the CAV's response to its leader times the humans'."""
+def _leader_chain(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool = False,
+                  ring: bool = False) -> EgoChain:
+    """The period with the CAV ahead and the next CAV behind held (their terms' inputs removed, their gains
+    kept in the CAV's damping c_v): V_-M / V_L = T_F T_H^M / (1 - T_B T_H^N), the CAV's response to its leader
+    times the humans'."""
+    if ring:
+        ego = _held(ego)
     if ahead:
-        ego = dataclasses.replace(ego, c_behind=ego.c_behind[:-1])
+        ego = _held(ego)
     return _period(ego, human, m, behind)
+
+
+def bloch_root(g0, rho):
+    """z = 2 G_0 / (1 + sqrt(1 - 4 rho G_0)) (principal root): of the two roots of rho z^2 - z + G_0 = 0 the one
+    of smaller modulus (Re sqrt >= 0 gives |1 + sqrt| >= |1 - sqrt|), continuous in rho and equal to G_0 at
+    rho = 0; the two have equal modulus only on the square root's branch cut, 1 - 4 rho G_0 <= 0."""
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        return 2.0 * g0 / (1.0 + np.sqrt(1.0 - 4.0 * rho * g0))
+
+
+def _ring_terms(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool, s):
+    """(G_0, rho) of the ring-of-CAVs period: G_0 = C_j / C_j-1 with the next CAV behind held (the period of
+    eq. ATC_H2TTF, or with the CAV ahead), rho = T_R / (1 - T_B T_H^N) the CAV's response to the next CAV
+    behind through its own loop (T_R = back_R / den, eq. ATC_TF_general; 1 - T_B T_H^N = R / den)."""
+    held = _period(ego, human, m, behind, ahead, ring=True)
+    _, r, _ = parts(held, s)
+    back = link_terms(ego, s)[2][-1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return period_gain(held, human, m, s), back / r
+
+
+def factor(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool = False, ring: bool = False, s=0j):
+    """The per-period factor of a wave travelling upstream: G(s) of one period (:func:`period_gain`), or, with
+    a term on the next CAV behind (``ring``), the Bloch factor z(s) of C_j = G_0 C_j-1 + rho C_j+1, the root
+    of rho z^2 - z + G_0 = 0 of smaller modulus (:func:`bloch_root`, docs/design.md)."""
+    if not ring:
+        return period_gain(_period(ego, human, m, behind, ahead), human, m, s)
+    return bloch_root(*_ring_terms(ego, human, m, behind, ahead, s))
+
+
+def branch_crossed(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool, omega) -> np.ndarray:
+    """True where x(i omega) = 1 - 4 rho G_0 reaches (-inf, 0] on ``omega`` (last axis; x = 1 at omega = 0):
+    there the two Bloch roots have equal modulus, and a straight platoon of K periods long enough has a
+    characteristic root on the imaginary axis (its roots solve x = 1 - 1 / cos^2(pi k / (K + 1)), the
+    tridiagonal Toeplitz platoon, :func:`sumo_vring.analysis.platoon_ring.platoon_links` with
+    ``held_last``). Found as the continuous phase of x reaching pi; nan counts as crossed."""
+    s = 1j * np.asarray(omega, dtype=float)
+    g0, rho = _ring_terms(ego, human, m, behind, ahead, s)
+    x = 1.0 - 4.0 * rho * g0
+    bad = ~np.all(np.isfinite(x), axis=-1)
+    x = np.where(np.isfinite(x), x, 1.0)
+    phase = np.unwrap(np.concatenate([np.zeros(x.shape[:-1] + (1,)), np.angle(x)], axis=-1), axis=-1)
+    return bad | (np.max(np.abs(phase), axis=-1) >= np.pi)
 
 
 def period_gain(chain: EgoChain, human: LinearLink, m: int, s):
@@ -315,39 +389,47 @@ def _ego_link(law_cls, policy: RangePolicy, sigma: float, gains: dict, v: float)
 
 
 def screen(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int, v_max: float,
-           behinds: Sequence[int], aheads: Sequence[float] = (0.0,)) -> list[tuple[tuple[int, float], Candidate]]:
+           behinds: Sequence[int], aheads: Sequence[float] = (0.0,),
+           rings: Sequence[float] = (0.0,)) -> list[tuple[tuple[int, float], Candidate]]:
     """Every grid candidate with its :func:`score` on the coarse frequency grid, best first; ``aheads``: the
-    gains beta_A on the CAV ahead (0: the period of eq. ATC_H2TTF, no such term)."""
+    gains beta_A on the CAV ahead (0: the period of eq. ATC_H2TTF, no such term); ``rings``: the gains beta_R
+    on the next CAV behind (0: none; > 0: a candidate whose Bloch roots meet on the axis, :func:`branch_crossed`,
+    is dropped)."""
     atc_cls = registry.get("atc").cls
     grid = np.array(list(itertools.product(ALPHAS, BETAS, BETA_BS, GAMMAS)))
     s = 1j * _COARSE
     scored: list[tuple[tuple[int, float], Candidate]] = []
     for shape, h_st, h_go in policies(humans, v_max):
         policy = RangePolicy(h_st=h_st, h_go=h_go, v_max=v_max, shape=shape)
-        for n, b_a in itertools.product(behinds, aheads):
-            fore = b_a > 0.0
+        for n, b_a, b_r in itertools.product(behinds, aheads, rings):
+            fore, ring = b_a > 0.0, b_r > 0.0
+            terms = (grid[:, 2],) + (np.full(len(grid), float(b_a)),) * fore + (np.full(len(grid), float(b_r)),) * ring
             gains = {"alpha": grid[:, 0], "beta": grid[:, 1], "gamma": grid[:, 3],
-                     "beta_b": (grid[:, 2], np.full(len(grid), float(b_a))) if fore else grid[:, 2]}
+                     "beta_b": terms if len(terms) > 1 else terms[0]}
             sups, own_ok = [], np.ones(len(grid), dtype=bool)
             for v in speeds:
                 ego = expand(_ego_link(atc_cls, policy, sigma, gains, v))
                 for h in humans:
                     hl = linearise(h.law, v)
-                    g = np.abs(period_gain(_period(ego, hl, m, n, fore), hl, m, s[None, :]))
+                    g = np.abs(factor(ego, hl, m, n, fore, ring, s[None, :]))
                     g = np.where(np.isfinite(g), g, np.inf)
                     sups.append(np.nanmax(g, axis=-1))
                     t_h = _human_response(hl, s)
-                    lead = np.abs(head_to_tail(_leader_chain(ego, hl, m, n, fore), s[None, :])) if fore else g
+                    lead = np.abs(head_to_tail(_leader_chain(ego, hl, m, n, fore, ring), s[None, :])) \
+                        if fore or ring else g
                     own_ok &= np.nanmax(lead / t_h ** m, axis=-1) <= np.max(t_h)
+                    if ring:
+                        own_ok &= ~branch_crossed(ego, hl, m, n, fore, s[None, :].imag)
             sups = np.array(sups).T.reshape(len(grid), len(speeds), len(humans))
             for k, row in enumerate(grid):
                 if not own_ok[k]:
                     continue
-                cand = Candidate(shape, h_st, h_go, v_max, *map(float, row), n if row[2] > 0 else 0, float(b_a))
+                cand = Candidate(shape, h_st, h_go, v_max, *map(float, row), n if row[2] > 0 else 0, float(b_a),
+                                 float(b_r))
                 scored.append((score(sups[k]), cand))
     scored.sort(key=lambda x: (-x[0][0], -x[0][1]))
     unique, seen = [], set()
-    for sc, c in scored:             # beta_B = 0 makes N irrelevant: one per (policy, gains, beta_A)
+    for sc, c in scored:             # beta_B = 0 makes N irrelevant: one per (policy, gains, beta_A, beta_R)
         if c not in seen:
             seen.add(c)
             unique.append((sc, c))
@@ -357,15 +439,19 @@ def screen(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
 def evaluate(c: Candidate, humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int,
              roots: bool = True) -> Design:
     """The candidate at every speed and human vType, exactly: plant stability from the period chain's roots
-    (:func:`analyse_chain`), the margin from the refined supremum of |G| (:func:`sup_gain`)."""
+    (:func:`analyse_chain`), the margin from the refined supremum of |G| (:func:`sup_gain`). With a term on the
+    next CAV behind, G is the Bloch factor (:func:`factor`), the roots are the held period's (R = 0: the CAV's
+    own loop, and the humans'), and plant stability also needs the Bloch roots apart on the axis
+    (:func:`branch_crossed` on :data:`PLANT_OMEGA`): with both, every straight platoon of such periods is plant
+    stable (docs/design.md)."""
     law = c.law(sigma)
     out = []
     for v in speeds:
         ego = linearise(law, v)
         for h in humans:
             hl = linearise(h.law, v)
-            chain = _period(ego, hl, m, c.behind, c.reads_ahead)
-            g = lambda s, chain=chain, hl=hl: period_gain(chain, hl, m, s)
+            chain = _period(ego, hl, m, c.behind, c.reads_ahead, c.reads_ring)
+            g = lambda s, ego=ego, hl=hl: factor(ego, hl, m, c.behind, c.reads_ahead, c.reads_ring, s)
             if roots:
                 res = analyse_chain(chain.linear_chain(), omega_min=OMEGA_MIN, omega_max=OMEGA_MAX, g=g)
                 gain, w, plant, right, lf = (res.max_gain, res.omega_peak, res.plant_stable, res.rightmost_root[0],
@@ -373,8 +459,10 @@ def evaluate(c: Candidate, humans: Sequence[Human], speeds: Sequence[float], sig
             else:
                 gain, w = sup_gain(g, OMEGA_MIN, OMEGA_MAX)
                 plant, right, lf = True, float("nan"), low_frequency_index(g)
+            if c.reads_ring:
+                plant = plant and not bool(branch_crossed(ego, hl, m, c.behind, c.reads_ahead, PLANT_OMEGA))
             th = lambda s, hl=hl: head_to_tail(EgoChain(hl, (), (hl,) * m), s)
-            lead = _leader_chain(ego, hl, m, c.behind, c.reads_ahead)
+            lead = _leader_chain(ego, hl, m, c.behind, c.reads_ahead, c.reads_ring)
             own = lambda s, lead=lead, hl=hl: head_to_tail(lead, s) / head_to_tail(EgoChain(hl, (), ()), s) ** m
             out.append(SpeedResult(float(v), h.vtype, float(gain), float(w), bool(plant), float(right), float(lf),
                                    float(sup_gain(th, OMEGA_MIN, OMEGA_MAX)[0]),
@@ -393,37 +481,42 @@ def _fine_score(c: Candidate, humans, speeds, sigma: float, m: int) -> float:
         ego = linearise(law, v)
         for h in humans:
             hl = linearise(h.law, v)
-            g = np.abs(period_gain(_period(ego, hl, m, c.behind, c.reads_ahead), hl, m, s))
+            g = np.abs(factor(ego, hl, m, c.behind, c.reads_ahead, c.reads_ring, s))
             g = np.where(np.isfinite(g), g, np.inf)
             t_h = _human_response(hl, s)
-            lead = np.abs(head_to_tail(_leader_chain(ego, hl, m, c.behind, c.reads_ahead), s)) if c.reads_ahead else g
+            lead = np.abs(head_to_tail(_leader_chain(ego, hl, m, c.behind, c.reads_ahead, c.reads_ring), s)) \
+                if c.reads_ahead or c.reads_ring else g
             if np.max(lead / t_h ** m) > np.max(t_h):
                 return -1e6                     # the CAV's own response above a human's: outside the design
+            if c.reads_ring and branch_crossed(ego, hl, m, c.behind, c.reads_ahead, _FINE):
+                return -1e6                     # a long platoon of such periods is plant unstable
             sups.append(float(np.max(g)))
     count, minus_growth = score(np.reshape(sups, (len(speeds), len(humans))))
     return count + 0.5 * float(np.tanh(minus_growth))
 
 
 def refine(best: Design, humans, speeds, sigma: float, m: int) -> Design:
-    """Bounded Powell (:data:`BOUNDS`) on (alpha, beta, beta_B, gamma), and beta_A if the candidate reads the
-    CAV ahead, from the best verified candidate; kept only if plant stable at every speed and better by
-    :func:`score`."""
+    """Bounded Powell (:data:`BOUNDS`) on (alpha, beta, beta_B, gamma), and beta_A / beta_R if the candidate
+    reads the CAV ahead / the next CAV behind, from the best verified candidate; kept only if plant stable at
+    every speed and better by :func:`score`."""
     from scipy.optimize import minimize
     c0 = best.candidate
-    behind, ahead = c0.reads_behind, c0.reads_ahead
-    bounds = BOUNDS if ahead else BOUNDS[:4]
+    behind = c0.reads_behind
+    names = ("alpha", "beta", "beta_b", "gamma") + ("beta_a",) * c0.reads_ahead + ("beta_r",) * c0.reads_ring
+    bounds = tuple(BOUNDS[k] for k in range(4)) + (BOUNDS[4],) * c0.reads_ahead + (BOUNDS[5],) * c0.reads_ring
 
     def cand(x) -> Candidate:
-        a, b, bb, g, *ba = (float(np.clip(xi, lo, hi)) for xi, (lo, hi) in zip(x, bounds))
-        return dataclasses.replace(c0, alpha=a, beta=b, beta_b=bb if behind else 0.0, gamma=g,
-                                   beta_a=ba[0] if ahead else 0.0)
+        values = dict(zip(names, (float(np.clip(xi, lo, hi)) for xi, (lo, hi) in zip(x, bounds))))
+        if not behind:
+            values["beta_b"] = 0.0
+        return dataclasses.replace(c0, **values)
 
-    x0 = np.clip(np.array([c0.alpha, c0.beta, c0.beta_b, c0.gamma, c0.beta_a][:len(bounds)]), *np.array(bounds).T)
+    x0 = np.clip(np.array([getattr(c0, k) for k in names]), *np.array(bounds).T)
     res = minimize(lambda x: -_fine_score(cand(x), humans, speeds, sigma, m), x0, method="Powell",
-                   bounds=bounds, options={"xtol": 1e-3, "ftol": 1e-5, "maxfev": 400 if not ahead else 500})
+                   bounds=bounds, options={"xtol": 1e-3, "ftol": 1e-5, "maxfev": 400 + 100 * (len(names) - 4)})
     c1 = cand(res.x)
     c1 = dataclasses.replace(c1, **{k: round(getattr(c1, k), 4)
-                                    for k in ("alpha", "beta", "beta_b", "gamma", "beta_a")})
+                                    for k in ("alpha", "beta", "beta_b", "gamma", "beta_a", "beta_r")})
     if not c1.reads_behind:
         c1 = dataclasses.replace(c1, behind=0, beta_b=0.0)
     d1 = evaluate(c1, humans, speeds, sigma, m)
@@ -432,14 +525,16 @@ def refine(best: Design, humans, speeds, sigma: float, m: int) -> Design:
 
 def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: int, v_max: float,
            behinds: Sequence[int] | None = None, do_refine: bool = True,
-           aheads: Sequence[float] | None = None) -> Design:
+           aheads: Sequence[float] | None = None, rings: Sequence[float] | None = None) -> Design:
     """The design of the module docstring (DesignError-free: the inputs are validated by the caller);
     ``aheads``: the grid of beta_A on the CAV ahead (default :data:`DEFAULT_AHEADS`, no such term; e.g.
-    :data:`BETA_AS`)."""
+    :data:`BETA_AS`); ``rings``: the grid of beta_R on the next CAV behind (default :data:`DEFAULT_RINGS`,
+    none; e.g. :data:`BETA_RS`)."""
     from sumo_vring.core.errors import DesignError
     behinds = tuple(behinds) if behinds else tuple(sorted({n for n in (1, 2, 3, 5, 8, 10, 15, 20, m) if n <= m}))
     aheads = tuple(sorted(set(aheads))) if aheads is not None else DEFAULT_AHEADS
-    scored = screen(humans, speeds, sigma, m, v_max, behinds, aheads)
+    rings = tuple(sorted(set(rings))) if rings is not None else DEFAULT_RINGS
+    scored = screen(humans, speeds, sigma, m, v_max, behinds, aheads, rings)
     if not scored:
         raise DesignError("no design of the space keeps h_CAV(v) <= h_H(v) at every speed with the CAV's own "
                           "response sup |V_0 / V_L| <= a human's sup |T_H|")
@@ -453,19 +548,21 @@ def design(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
 
 
 def gain_curve(c: Candidate | None, human: Human, v: float, sigma: float, m: int, omega) -> np.ndarray:
-    """|G(i omega)| of one period at v (eq. ATC_H2TTF); ``c = None``: a human in the CAV's place, |T_H|^(M+1)."""
+    """|G(i omega)| of one period at v (eq. ATC_H2TTF; the Bloch factor with a term on the next CAV behind,
+    :func:`factor`); ``c = None``: a human in the CAV's place, |T_H|^(M+1)."""
     hl = linearise(human.law, v)
-    chain = EgoChain(hl, (), (hl,) * m) if c is None else _period(linearise(c.law(sigma), v), hl, m, c.behind,
-                                                                    c.reads_ahead)
-    return np.abs(period_gain(chain, hl, m, 1j * np.asarray(omega, dtype=float)))
+    s = 1j * np.asarray(omega, dtype=float)
+    if c is None:
+        return np.abs(period_gain(EgoChain(hl, (), (hl,) * m), hl, m, s))
+    return np.abs(factor(linearise(c.law(sigma), v), hl, m, c.behind, c.reads_ahead, c.reads_ring, s))
 
 
 def own_curve(c: Candidate, human: Human, v: float, sigma: float, m: int, omega) -> np.ndarray:
-    """|V_0 / V_L (i omega)| = |T_F / (1 - T_B T_H^N)| at v: the CAV's response to its leader (the CAV ahead
-    held, :func:`_leader_chain`), the quantity of the own-response bound."""
+    """|V_0 / V_L (i omega)| = |T_F / (1 - T_B T_H^N)| at v: the CAV's response to its leader (the CAV ahead and
+    the next CAV behind held, :func:`_leader_chain`), the quantity of the own-response bound."""
     hl = linearise(human.law, v)
     s = 1j * np.asarray(omega, dtype=float)
-    lead = _leader_chain(linearise(c.law(sigma), v), hl, m, c.behind, c.reads_ahead)
+    lead = _leader_chain(linearise(c.law(sigma), v), hl, m, c.behind, c.reads_ahead, c.reads_ring)
     return np.abs(head_to_tail(lead, s)) / _human_response(hl, s) ** m
 
 
