@@ -292,6 +292,8 @@ BAD = [
     (["--behind", "0"], r"--behind 0: each must be in \[1, 9\]"),
     (["--ahead", "2"], r"--ahead 2: must be gains B1,B2,.. in \[0, 1\.2\] 1/s"),
     (["--ahead", "x"], r"--ahead x: must be gains B1,B2,.. in \[0, 1\.2\] 1/s"),
+    (["--ring-cav", "-0.1"], r"--ring-cav -0.1: must be gains B1,B2,.. in \[0, 1\.2\] 1/s \(0: no next-CAV-behind"),
+    (["--ring-cav", "0.1,nan"], r"--ring-cav 0.1,nan: must be gains B1,B2,.. in \[0, 1\.2\] 1/s"),
     (["--probe", "-1"], r"--probe -1: must be > 0 s"),
     (["--human-fit", "nosuch.json"], r"--human-fit 'nosuch.json': cannot be read"),
     (["--out", "x.txt"], r"--out 'x.txt': must name a \.toml file"),
