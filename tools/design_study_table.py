@@ -140,17 +140,22 @@ def humans_by_speed(gains: Mapping[tuple[float, str], float]) -> list[list[float
 
 def candidate(sc, m: int) -> tuple[search.Candidate, bool]:
     """The scenario's CAV as the design's Candidate, and whether its connected vehicle was moved to the M-th.
-    A term with ``pick = "cav-ahead"`` (the 1st CAV ahead) is the design's beta_A; ``pick = "cav"`` reads the
-    K-th CAV behind, K (M + 1) vehicles behind in the period model (hence moved to the M-th)."""
+    A term with ``pick = "cav-ahead"`` (the 1st CAV ahead) is the design's beta_A; ``pick = "cav"`` with
+    ``behind = 1`` (the next CAV behind) its beta_R; ``pick = "cav"`` with ``behind = K > 1`` reads the K-th CAV
+    behind, K (M + 1) vehicles behind in the period model (hence moved to the M-th)."""
     cav = sc.cav_type()
     law, pol = cav.law, cav.law.policy
     gains = tuple(float(g) for g in getattr(law, "gains_behind", ()))
-    beta_b, behind, beta_a = 0.0, 0, 0.0
+    beta_b, behind, beta_a, beta_r = 0.0, 0, 0.0, 0.0
     for g, pick, pos in zip(gains, cav.connected.picks, cav.connected.positions):
         if pick == "cav-ahead":
             if pos != 1 or beta_a:
                 raise SystemExit(f"{sc.name}: the period model has one CAV ahead (behind = 1), not the {pos}-th")
             beta_a = g
+        elif pick == "cav" and pos == 1 and g > 0.0:
+            if beta_r:
+                raise SystemExit(f"{sc.name}: the period model has one next CAV behind, not several terms on it")
+            beta_r = g
         elif g > 0.0:
             if behind:
                 raise SystemExit(f"{sc.name}: the period model has one connected vehicle behind, not several")
@@ -158,7 +163,7 @@ def candidate(sc, m: int) -> tuple[search.Candidate, bool]:
     clipped = behind > m
     return search.Candidate(pol.shape, float(pol.h_st), float(pol.h_go), float(pol.v_max), float(law.alpha),
                             float(law.beta), beta_b, float(getattr(law, "gamma", 0.0)), min(behind, m),
-                            beta_a), clipped
+                            beta_a, beta_r), clipped
 
 
 def predict(sc, speeds: Sequence[float], m: int) -> tuple[search.Design, bool]:
