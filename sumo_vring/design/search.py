@@ -18,7 +18,13 @@ C_j the CAV of period j, C_j = T_F T_H^M C_{j-1} + T_B T_H^N C_j + T_A C_{j-1}, 
 (the per-unit factor of the analysis' straight platoon of CAVs reading the CAV ahead,
 :mod:`sumo_vring.analysis.platoon_ring`); it is computed as the analysis' chain from the previous CAV to this
 period's tail (:class:`~sumo_vring.analysis.ego_chain.EgoChain` with the connected term at distance -(M + 1))
-divided by the M humans' T_H^M. The margin at one speed v* is
+divided by the M humans' T_H^M. A CAV that reads the next CAV behind (M + 1 vehicles behind: the next period's
+CAV, ``pick = "cav"``) with the gain beta_R couples each period to the next both ways: C_j = G_0 C_{j-1} +
+rho C_{j+1}, G_0 the period above with that CAV held, rho = T_R / (1 - T_B T_H^N); a wave C_j = z^j C_0 solves
+rho z^2 - z + G_0 = 0, and its factor per period upstream is the root of smaller modulus (:func:`factor`,
+:func:`bloch_root`); a straight platoon of such periods is plant stable, however long, when the period with the
+next CAV held is and the two roots never meet on the imaginary axis (:func:`branch_crossed`; docs/design.md).
+The margin at one speed v* is
 
     m(v*) = 1 - sup |G(i omega)| over omega in [omega_min, omega_max]
 
@@ -51,7 +57,7 @@ subject to
 The design space: the range policy's shape (linear, quadratic, cubic) and standstill gap h_st, with h_go the
 longest the capacity bound allows (a longer h_go is a flatter slope, kappa = V'(h*), hence more damping);
 the gains alpha, beta, beta_B, gamma (acceleration feedback); the connected vehicle N; the gain beta_A on the
-CAV ahead (0: none). sigma is the CAV's own delay (the scenario's), not a design choice. A coarse grid is
+CAV ahead and beta_R on the next CAV behind (0: none). sigma is the CAV's own delay (the scenario's), not a design choice. A coarse grid is
 screened on a coarse frequency grid, the best candidates are checked exactly
 (:func:`sumo_vring.analysis.stability.analyse_chain`: roots and the refined supremum), and the best of them by
 the exact score among those plant stable and within the own-response bound is refined locally (bounded
