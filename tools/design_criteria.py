@@ -53,7 +53,8 @@ def criteria(c, humans, speeds: Sequence[float], sigma: float, m: int) -> dict[s
                     for v in speeds])                           # ln |T_H|^(M+1)
     band = (OMEGA >= BAND[0]) & (OMEGA <= BAND[1])
     own = logs - hum * m / (m + 1.0)
-    if c is not None and c.reads_ahead:   # |G| / |T_H|^M includes the CAV ahead: its response to the leader alone
+    # |G| / |T_H|^M includes the CAV ahead or the next CAV behind: the CAV's response to its leader alone
+    if c is not None and (c.reads_ahead or c.reads_ring):
         own = np.log([np.max([search.own_curve(c, h, v, sigma, m, OMEGA) for h in humans], axis=0) for v in speeds])
     return {"worst": float(np.exp(logs.max())), "g": float(logs.max(axis=1).mean()),
             "g_band": float(logs[:, band].max(axis=1).mean()), "r": float(logs.mean(axis=0).max()),

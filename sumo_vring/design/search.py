@@ -119,7 +119,7 @@ PLANT_OMEGA = np.unique(np.concatenate([np.geomspace(1e-4, 0.1, 200), np.linspac
 @dataclass(frozen=True)
 class Candidate:
     """One CAV design: its range policy, gains and connected vehicles (``behind`` = N, 0: none; ``beta_a``
-    the gain on the CAV ahead, 0: none; neither: ACC)."""
+    the gain on the CAV ahead, ``beta_r`` on the next CAV behind, 0: none; none of them: ACC)."""
 
     shape: str
     h_st: float
