@@ -57,8 +57,8 @@ subject to
 The design space: the range policy's shape (linear, quadratic, cubic) and standstill gap h_st, with h_go the
 longest the capacity bound allows (a longer h_go is a flatter slope, kappa = V'(h*), hence more damping);
 the gains alpha, beta, beta_B, gamma (acceleration feedback); the connected vehicle N; the gain beta_A on the
-CAV ahead and beta_R on the next CAV behind (0: none). sigma is the CAV's own delay (the scenario's), not a design choice. A coarse grid is
-screened on a coarse frequency grid, the best candidates are checked exactly
+CAV ahead and beta_R on the next CAV behind (0: none). sigma is the CAV's own delay (the scenario's), not a
+design choice. A coarse grid is screened on a coarse frequency grid, the best candidates are checked exactly
 (:func:`sumo_vring.analysis.stability.analyse_chain`: roots and the refined supremum), and the best of them by
 the exact score among those plant stable and within the own-response bound is refined locally (bounded
 Powell) on the gains.
@@ -409,7 +409,8 @@ def screen(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
         policy = RangePolicy(h_st=h_st, h_go=h_go, v_max=v_max, shape=shape)
         for n, b_a, b_r in itertools.product(behinds, aheads, rings):
             fore, ring = b_a > 0.0, b_r > 0.0
-            terms = (grid[:, 2],) + (np.full(len(grid), float(b_a)),) * fore + (np.full(len(grid), float(b_r)),) * ring
+            terms = (grid[:, 2],) + (np.full(len(grid), float(b_a)),) * fore + \
+                (np.full(len(grid), float(b_r)),) * ring
             gains = {"alpha": grid[:, 0], "beta": grid[:, 1], "gamma": grid[:, 3],
                      "beta_b": terms if len(terms) > 1 else terms[0]}
             sups, own_ok = [], np.ones(len(grid), dtype=bool)
