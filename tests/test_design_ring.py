@@ -9,7 +9,8 @@ M + 1 vehicles behind in the period model, so that the CAVs and the humans betwe
 * That root is the physical one: in the analysis' straight platoon of 12 CAVs reading the next CAV behind
   (``platoon_ring.platoon_chain(ring=False)``, its humans the shipped highway's), the ratio of consecutive CAVs'
   speeds C_{j+1} / C_j equals it up to the wave reflected at the tail, which decays by |z_u / z_d| per period
-  towards the head (the tolerance is that bound); the other root z_d is far from it.
+  towards the head (the tolerance is that bound); the other root z_d is far from it; and so is the ratio of the
+  head-to-tail gains of the platoons of 12 and 11 CAVs.
 * The ring of K periods: every root s of the analysis' ring (root finder) solves 1 - T_B T_H^N - T_F T_H^M / w
   - T_R w = 0 with w^K = 1 (closed forms, residual < 1e-6), and the in-phase mode w = 1 does not depend on beta_R.
 * Plant stability: the straight platoon whose last CAV's term reads no one (the tridiagonal Toeplitz platoon,
@@ -35,6 +36,7 @@ from sumo_vring.analysis.chain import chain_dde
 from sumo_vring.analysis.linearise import linearise
 from sumo_vring.analysis.platoon_ring import platoon_chain, platoon_links
 from sumo_vring.analysis.roots import chain_spectrum
+from sumo_vring.analysis.transfer import chain_tf
 from sumo_vring.design import humans
 from sumo_vring.design.model import load
 from sumo_vring.design.search import (OMEGA_MAX, OMEGA_MIN, PLANT_OMEGA, Candidate, branch_crossed, evaluate, factor,
@@ -116,6 +118,10 @@ def test_the_factor_is_the_ratio_of_consecutive_cavs_in_a_long_platoon(shipped, 
         err = np.abs(cav[:, j + 1] / cav[:, j] / z - 1.0)
         assert np.all(err <= 4.0 * q ** (k - 2 - j) + 1e-9), (j, err, q)      # + the solve's round-off
         assert np.all(np.abs(cav[:, j + 1] / cav[:, j] - z_d) > 0.5 * np.abs(z_d))     # not the other root
+    # and the head-to-tail gain per period: G_K / G_(K-1) of the analysis' platoons of 12 and 11 CAVs (both end
+    # with a tail reflection, the same at both lengths up to |z_u / z_d|^(K - 2))
+    g = [chain_tf(platoon_chain("atc", M, kk, values, ring=False, v_star=v), s) for kk in (k - 1, k)]
+    assert np.all(np.abs(g[1] / g[0] / z - 1.0) <= 4.0 * q ** (k - 2) + 1e-9)
 
 
 @pytest.mark.parametrize("c", [RING, BOTH], ids=["ring", "behind+ring"])
