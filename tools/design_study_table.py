@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import math
 import sys
@@ -44,9 +45,12 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from controllers import registry
 from sumo_vring.design import model, search
 from sumo_vring.study.store import t_quantile
 
+#: the laws the design's period model covers (the rest are measured only)
+DESIGN_LAWS = ("acc", "atc")
 ROW_HEAD = ("| study folder, setting | CAV policy and gains | N | beta_B | stopped vehicles | Δ stopped (paired) | stopped / baseline | throughput [veh/h] | "
             "Δ throughput | travel time [s] | Δ travel time [s] | energy / baseline | fuel / baseline | live share | "
             "collisions | predicted: string stable speeds | predicted: growth per period g | "
@@ -237,19 +241,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         for tag, flags in settings_of(meta, rows, p):
             sc = model.load(meta["scenario"], [*meta["overrides"], *flags])
             runs = _by_seed(rows, tag, p)
-            d, clipped = predict(sc, speeds, m)
             cav = sc.cav_type()
             name = f"{folder.name}{' ' + tag if tag else ''}"
             law, pol = cav.law, cav.law.policy
-            gains = (f"{pol.shape} h_st={pol.h_st:g} h_go={pol.h_go:g}, alpha={law.alpha:g} beta={law.beta:g} "
-                     f"gamma={getattr(law, 'gamma', 0.0):g}")
-            c = d.candidate
-            behind = (f"{c.behind if c.reads_behind else '-'} + CAV ahead" if c.reads_ahead else
-                      f"{cav.connected.behind}") + (f" (as {m})" if clipped else "")
+            in_space = registry.name_of(law) in DESIGN_LAWS
+            d, clipped = predict(sc, speeds, m) if in_space else (None, False)
+            if in_space:
+                gains = (f"{pol.shape} h_st={pol.h_st:g} h_go={pol.h_go:g}, alpha={law.alpha:g} beta={law.beta:g} "
+                         f"gamma={getattr(law, 'gamma', 0.0):g}")
+                c = d.candidate
+                behind = (f"{c.behind if c.reads_behind else '-'} + CAV ahead" if c.reads_ahead else
+                          f"{cav.connected.behind}") + (f" (as {m})" if clipped else "")
+                w = d.worst
+                predicted = (f"{d.stable_count} of {len(d.results)} | {d.growth:+.3f} | {w.gain:.3f} ({w.speed:g}) | "
+                             f"{'yes' if d.plant_stable else 'no'} | {d.capacity_slack:.2f}")
+                label = f"predicted {d.stable_count}/{len(d.results)} stable, g {d.growth:+.3f}"
+            else:   # a law the design's period model does not cover: measured only
+                gains = f"{registry.name_of(law)} at " + " ".join(
+                    f"{f.name}={getattr(law, f.name):g}" for f in dataclasses.fields(law)
+                    if type(getattr(law, f.name)) in (int, float))
+                behind, predicted = "-", "not a law of the design (acc, atc) | - | - | - | -"
+                label = f"{registry.name_of(law)}, outside the design's laws"
             beta_bs = "/".join(f"{g:g}" for g in getattr(cav.law, "gains_behind", (0.0,)))
             if clipped:
                 notes.append(f"{name}: connected vehicle {cav.connected.behind} behind, predicted as the {m}-th")
-            w = d.worst
             print(f"| `{name}` | {gains} | {behind} | {beta_bs} | "
                   f"{_pm(_plain(runs, 'stopped_vehicles'), 1)} | "
                   f"{_pm(paired(runs, base, 'stopped_vehicles', 'diff'), 1, True)} | "
@@ -261,14 +276,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"{_pm(paired(runs, base, 'energy_per_km', 'ratio'), 3)} | "
                   f"{_pm(paired(runs, base, 'fuel_g_per_km', 'ratio'), 3)} | "
                   f"{_pm(_plain(runs, 'connected_live_share'), 3)} | "
-                  f"{sum(int(r['collisions']) for r in runs.values())} | {d.stable_count} of {len(d.results)} | "
-                  f"{d.growth:+.3f} | "
-                  f"{w.gain:.3f} ({w.speed:g}) | {'yes' if d.plant_stable else 'no'} | {d.capacity_slack:.2f} |")
+                  f"{sum(int(r['collisions']) for r in runs.values())} | {predicted} |")
             ratio = stopped_ratio(runs, base)
             dq, er = paired(runs, base, "throughput_veh_h", "diff"), paired(runs, base, "energy_per_km", "ratio")
             if ratio and dq and er:
-                points.append({"label": f"{name}: N={behind}, beta_B={beta_bs}; predicted "
-                                        f"{d.stable_count}/{len(d.results)} stable, g {d.growth:+.3f}",
+                points.append({"label": f"{name}: N={behind}, beta_B={beta_bs}; {label}",
                                "stopped_ratio": ratio, "d_throughput": dq, "energy_ratio": er})
     print(f"\nbaseline (0 % CAVs): energy {_pm(_plain(base, 'energy_per_km'), 1)} J/kg/km, fuel "
           f"{_pm(_plain(base, 'fuel_g_per_km'), 2)} g/km, stopped vehicles per seed "
