@@ -15,7 +15,6 @@ the N-th vehicle behind, the CAV ahead (the previous period's CAV, M + 1 vehicle
 
 from __future__ import annotations
 
-import shlex
 import subprocess
 import sys
 import tomllib
@@ -33,6 +32,7 @@ from sumo_vring.design import humans
 from sumo_vring.design.model import load
 from sumo_vring.design.search import OMEGA_MAX, OMEGA_MIN, Candidate, _period, evaluate, gain_curve, period_gain
 from test_design import period_gain as closed_form, policy_closed_form, own_response, human_tf
+from design_helpers import check_pasted_and_flagged
 
 ROOT = Path(__file__).resolve().parents[1]
 M = 9
@@ -122,9 +122,6 @@ def _run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
 
 
 def test_the_written_table_with_the_cav_ahead_loads_and_runs_in_sumo(tmp_path):
-    from sumo_vring.open.command import sumo_command
-    from sumo_vring.open.loop import OpenLoop
-    from sumo_vring.scenario.open import load_open
     out = tmp_path / "cav.toml"
     # --ahead 0.3 alone: every candidate reads the CAV ahead
     proc = _run("highway-onramp", "--speeds", "5,12,28", "--behind", "2", "--ahead", "0.3", "--no-refine",
@@ -138,26 +135,7 @@ def test_the_written_table_with_the_cav_ahead_loads_and_runs_in_sumo(tmp_path):
         assert conn["behind"] == [2, 1] and conn["pick"] == ["edge", "cav-ahead"] and len(table["beta_b"]) == 2
     else:
         assert conn == {"behind": 1, "pick": "cav-ahead", "range": 300.0}
-    # pasted as written into the shipped highway at 10 % CAVs
-    preset = (ROOT / "sumo_vring/open/presets/highway-onramp.toml").read_text()
-    head, _, _ = preset.partition("[[types]]\nvtype = \"cav\"")
-    head = head.replace("../../../networks", str(ROOT / "networks"))
-    scenario = tmp_path / "ahead.toml"
-    scenario.write_text(head + out.read_text() + "\n[roles]\nseed = 1\ncav = 0.1\n")
-    sc = load_open(str(scenario), ["duration=120"])
-    cav = sc.cav_type()
-    assert cav.connected.picks[-1] == "cav-ahead" and cav.law.gains_behind[-1] == 0.3
-    # and as the --set flags, the same law and connected vehicles
-    line = next(l for l in proc.stdout.splitlines() if l.startswith("# or: "))
-    words = shlex.split(line[len("# or: "):])
-    sets = [w for k, w in enumerate(words) if k % 2 and words[k - 1] == "--set"]
-    flagged = load_open("highway-onramp-10", sets).cav_type()
-    assert flagged.law == cav.law and flagged.connected.picks == cav.connected.picks
-    assert flagged.connected.positions == cav.connected.positions
-    res = OpenLoop(sc, record=False).run(sumo_command(sc, tmp_path))
-    assert res.status == "ok" and res.collisions == []
-    share = res.connected_live_share()
-    assert share is not None and 0.0 < share <= 1.0       # the terms were held some of the time
+    check_pasted_and_flagged(proc.stdout, out, tmp_path, "ahead", 120, "cav-ahead", 0.3)
 
 
 def test_a_connected_term_ahead_must_name_a_vehicle_ahead(shipped):

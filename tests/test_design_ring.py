@@ -23,7 +23,6 @@ M + 1 vehicles behind in the period model, so that the CAVs and the humans betwe
 
 from __future__ import annotations
 
-import shlex
 import subprocess
 import sys
 import tomllib
@@ -42,6 +41,7 @@ from sumo_vring.design.model import load
 from sumo_vring.design.search import (OMEGA_MAX, OMEGA_MIN, PLANT_OMEGA, Candidate, branch_crossed, evaluate, factor,
                                       gain_curve)
 from test_design import ALPHA_H, BETA_H, TAU, human_slope, human_tf, policy_closed_form
+from design_helpers import check_pasted_and_flagged
 
 ROOT = Path(__file__).resolve().parents[1]
 M = 9
@@ -210,9 +210,6 @@ def _run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize("behind", ["2", None], ids=["behind+ring", "ring"])
 def test_the_written_table_with_the_next_cav_behind_loads_and_runs_in_sumo(tmp_path, behind):
-    from sumo_vring.open.command import sumo_command
-    from sumo_vring.open.loop import OpenLoop
-    from sumo_vring.scenario.open import load_open
     out = tmp_path / "cav.toml"
     # --ring-cav 0.3 alone: every candidate reads the next CAV behind; "--behind 2" or the default positions
     args = ["highway-onramp", "--speeds", "5,12,28", "--ring-cav", "0.3", "--no-refine", "--out", str(out)]
@@ -226,21 +223,4 @@ def test_the_written_table_with_the_next_cav_behind_loads_and_runs_in_sumo(tmp_p
         assert conn["pick"] == ["edge", "cav"] and conn["behind"][1] == 1 and table["beta_b"][-1] == 0.3
     else:
         assert conn == {"behind": 1, "pick": "cav", "range": 300.0} and table["beta_b"] == 0.3
-    preset = (ROOT / "sumo_vring/open/presets/highway-onramp.toml").read_text()
-    head, _, _ = preset.partition("[[types]]\nvtype = \"cav\"")
-    head = head.replace("../../../networks", str(ROOT / "networks"))
-    scenario = tmp_path / "ring.toml"
-    scenario.write_text(head + out.read_text() + "\n[roles]\nseed = 1\ncav = 0.1\n")
-    sc = load_open(str(scenario), ["duration=90"])
-    cav = sc.cav_type()
-    assert cav.connected.picks[-1] == "cav" and cav.law.gains_behind[-1] == 0.3
-    line = next(l for l in proc.stdout.splitlines() if l.startswith("# or: "))
-    words = shlex.split(line[len("# or: "):])
-    sets = [w for k, w in enumerate(words) if k % 2 and words[k - 1] == "--set"]
-    flagged = load_open("highway-onramp-10", sets).cav_type()
-    assert flagged.law == cav.law and flagged.connected.picks == cav.connected.picks
-    assert flagged.connected.positions == cav.connected.positions
-    res = OpenLoop(sc, record=False).run(sumo_command(sc, tmp_path))
-    assert res.status == "ok" and res.collisions == []
-    share = res.connected_live_share()
-    assert share is not None and 0.0 < share <= 1.0       # the terms were held some of the time
+    check_pasted_and_flagged(proc.stdout, out, tmp_path, "ring", 90, "cav", 0.3)
