@@ -360,19 +360,31 @@ def factor(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool 
     return bloch_root(*_ring_terms(ego, human, m, behind, ahead, s))
 
 
-def branch_crossed(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool, omega) -> np.ndarray:
-    """True where x(i omega) = 1 - 4 rho G_0 reaches (-inf, 0] on ``omega`` (last axis; x = 1 at omega = 0):
-    there the two Bloch roots have equal modulus, and a straight platoon of K periods long enough has a
-    characteristic root on the imaginary axis (its roots solve x = 1 - 1 / cos^2(pi k / (K + 1)), the
-    tridiagonal Toeplitz platoon, :func:`sumo_vring.analysis.platoon_ring.platoon_links` with
-    ``held_last``). Found as the continuous phase of x reaching pi; nan counts as crossed."""
-    s = 1j * np.asarray(omega, dtype=float)
-    g0, rho = _ring_terms(ego, human, m, behind, ahead, s)
+def roots_meet(g0, rho) -> np.ndarray:
+    """True where x = 1 - 4 rho G_0, given along the imaginary axis (last axis, from omega > 0 up; x = 1 at
+    omega = 0), reaches (-inf, 0]: there the two Bloch roots have equal modulus, and a straight platoon of K
+    periods long enough has a characteristic root on the imaginary axis (its roots solve x = 1 - 1 /
+    cos^2(pi k / (K + 1)), the tridiagonal Toeplitz platoon, :func:`sumo_vring.analysis.platoon_ring.platoon_links`
+    with ``held_last``). Found as the continuous phase of x reaching pi; nan counts as crossed."""
     x = 1.0 - 4.0 * rho * g0
     bad = ~np.all(np.isfinite(x), axis=-1)
     x = np.where(np.isfinite(x), x, 1.0)
     phase = np.unwrap(np.concatenate([np.zeros(x.shape[:-1] + (1,)), np.angle(x)], axis=-1), axis=-1)
     return bad | (np.max(np.abs(phase), axis=-1) >= np.pi)
+
+
+def branch_crossed(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool, omega) -> np.ndarray:
+    """:func:`roots_meet` of the ring-of-CAVs period on ``omega`` [rad/s] (last axis)."""
+    return roots_meet(*_ring_terms(ego, human, m, behind, ahead, 1j * np.asarray(omega, dtype=float)))
+
+
+def _factor_checked(ego: LinearLink, human: LinearLink, m: int, behind: int, ahead: bool, ring: bool, s):
+    """(:func:`factor` on ``s``, whether the Bloch roots meet there: :func:`roots_meet`, False without the ring
+    term), the ring terms computed once for both."""
+    if not ring:
+        return factor(ego, human, m, behind, ahead, False, s), False
+    g0, rho = _ring_terms(ego, human, m, behind, ahead, s)
+    return bloch_root(g0, rho), roots_meet(g0, rho)
 
 
 def period_gain(chain: EgoChain, human: LinearLink, m: int, s):
@@ -418,7 +430,8 @@ def screen(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
                 ego = expand(_ego_link(atc_cls, policy, sigma, gains, v))
                 for h in humans:
                     hl = linearise(h.law, v)
-                    g = np.abs(factor(ego, hl, m, n, fore, ring, s[None, :]))
+                    z, crossed = _factor_checked(ego, hl, m, n, fore, ring, s[None, :])
+                    g = np.abs(z)
                     g = np.where(np.isfinite(g), g, np.inf)
                     sups.append(np.nanmax(g, axis=-1))
                     t_h = _human_response(hl, s)
@@ -426,7 +439,7 @@ def screen(humans: Sequence[Human], speeds: Sequence[float], sigma: float, m: in
                         if fore or ring else g
                     own_ok &= np.nanmax(lead / t_h ** m, axis=-1) <= np.max(t_h)
                     if ring:
-                        own_ok &= ~branch_crossed(ego, hl, m, n, fore, s[None, :].imag)
+                        own_ok &= ~crossed
             sups = np.array(sups).T.reshape(len(grid), len(speeds), len(humans))
             for k, row in enumerate(grid):
                 if not own_ok[k]:
@@ -488,14 +501,15 @@ def _fine_score(c: Candidate, humans, speeds, sigma: float, m: int) -> float:
         ego = linearise(law, v)
         for h in humans:
             hl = linearise(h.law, v)
-            g = np.abs(factor(ego, hl, m, c.behind, c.reads_ahead, c.reads_ring, s))
+            z, crossed = _factor_checked(ego, hl, m, c.behind, c.reads_ahead, c.reads_ring, s)
+            g = np.abs(z)
             g = np.where(np.isfinite(g), g, np.inf)
             t_h = _human_response(hl, s)
             lead = np.abs(head_to_tail(_leader_chain(ego, hl, m, c.behind, c.reads_ahead, c.reads_ring), s)) \
                 if c.reads_ahead or c.reads_ring else g
             if np.max(lead / t_h ** m) > np.max(t_h):
                 return -1e6                     # the CAV's own response above a human's: outside the design
-            if c.reads_ring and branch_crossed(ego, hl, m, c.behind, c.reads_ahead, _FINE):
+            if c.reads_ring and np.any(crossed):
                 return -1e6                     # a long platoon of such periods is plant unstable
             sups.append(float(np.max(g)))
     count, minus_growth = score(np.reshape(sups, (len(speeds), len(humans))))
