@@ -245,6 +245,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             name = f"{folder.name}{' ' + tag if tag else ''}"
             law, pol = cav.law, cav.law.policy
             in_space = registry.name_of(law) in DESIGN_LAWS
+            beta_bs = "/".join(f"{g:g}" for g in getattr(cav.law, "gains_behind", (0.0,)))
             d, clipped = predict(sc, speeds, m) if in_space else (None, False)
             if in_space:
                 gains = (f"{pol.shape} h_st={pol.h_st:g} h_go={pol.h_go:g}, alpha={law.alpha:g} beta={law.beta:g} "
@@ -255,14 +256,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 w = d.worst
                 predicted = (f"{d.stable_count} of {len(d.results)} | {d.growth:+.3f} | {w.gain:.3f} ({w.speed:g}) | "
                              f"{'yes' if d.plant_stable else 'no'} | {d.capacity_slack:.2f}")
-                label = f"N={behind}, beta_B={{}}; predicted {d.stable_count}/{len(d.results)} stable, g {d.growth:+.3f}"
+                label = f"N={behind}, beta_B={beta_bs}; predicted {d.stable_count}/{len(d.results)} stable, g {d.growth:+.3f}"
             else:   # a law the design's period model does not cover: measured only
                 gains = f"{registry.name_of(law)} at " + " ".join(
                     f"{f.name}={getattr(law, f.name):g}" for f in dataclasses.fields(law)
                     if type(getattr(law, f.name)) in (int, float))
                 behind, predicted = "-", "not a law of the design (acc, atc) | - | - | - | -"
                 label = f"{registry.name_of(law)} at its defaults, outside the design's laws"
-            beta_bs = "/".join(f"{g:g}" for g in getattr(cav.law, "gains_behind", (0.0,)))
             if clipped:
                 notes.append(f"{name}: connected vehicle {cav.connected.behind} behind, predicted as the {m}-th")
             print(f"| `{name}` | {gains} | {behind} | {beta_bs} | "
@@ -280,7 +280,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             ratio = stopped_ratio(runs, base)
             dq, er = paired(runs, base, "throughput_veh_h", "diff"), paired(runs, base, "energy_per_km", "ratio")
             if ratio and dq and er:
-                points.append({"label": f"{name}: {label.format(beta_bs)}",
+                points.append({"label": f"{name}: {label}",
                                "stopped_ratio": ratio, "d_throughput": dq, "energy_ratio": er})
     print(f"\nbaseline (0 % CAVs): energy {_pm(_plain(base, 'energy_per_km'), 1)} J/kg/km, fuel "
           f"{_pm(_plain(base, 'fuel_g_per_km'), 2)} g/km, stopped vehicles per seed "
