@@ -17,13 +17,12 @@ from sumo_vring.io import csvtext
 from sumo_vring.core.atomic import atomic_write
 from sumo_vring.io.export import COLUMNS, versions
 from sumo_vring.open.result import OpenResult
+from sumo_vring.open.rows import NUMBERS, TEXTS, Rows
 
 OPEN_COLUMNS = COLUMNS + ("lane", "edge", "vtype")
 DIGITS = 13
 
 
-NUMBERS = ("time", "position", "speed", "accel_cmd", "accel", "headway", "energy")
-TEXTS = ("id", "role", "mode", "lane", "edge", "vtype")
 #: rows formatted at a time
 BLOCK_ROWS = 200_000
 
@@ -49,24 +48,11 @@ def _csv_fields(values: list[str]) -> list[str]:
     return out
 
 
-def _factorize(column: np.ndarray) -> tuple[list[str], np.ndarray]:
-    """The distinct texts of a column (in the order they first appear) and each row's index into them: one
-    dict look-up a value, where sorting (``np.unique``) cost ~4x as much; the order does not change a byte."""
-    seen: dict = {}
-    add = seen.setdefault
-    codes = np.fromiter([add(x, len(seen)) for x in np.asarray(column, dtype=object).tolist()], np.int64,
-                        len(column))
-    return [str(x) for x in seen], codes
-
-
-def _block(r: dict[str, np.ndarray], lo: int, hi: int) -> bytes:
-    """Rows lo .. hi - 1 of trajectories.csv: numbers as ``%.13g`` ("" for NaN), csvtext's writers."""
+def _block(r: Rows, lo: int, hi: int, tables: list[list[str]]) -> bytes:
+    """Rows lo .. hi - 1 of trajectories.csv: numbers as ``%.13g`` ("" for NaN), the texts' fields ``tables``
+    (by column of TEXTS, indexed by the rows' codes), csvtext's writers."""
     numbers = np.stack([np.asarray(r[k][lo:hi], dtype=float) for k in NUMBERS], axis=-1)
-    tables, codes = [], []
-    for k in TEXTS:
-        values, inverse = _factorize(r[k][lo:hi])
-        tables.append(_csv_fields(values))
-        codes.append(inverse)
+    codes = [r.coded(k)[1][lo:hi] for k in TEXTS]
     spec = [0, -1, -2, 1, 2, 3, 4, 5, 6, -3, -4, -5, -6]
     if csvtext.use_compiled(hi - lo):
         first = np.cumsum([0] + [len(t) for t in tables[:-1]])
@@ -86,13 +72,14 @@ def _block(r: dict[str, np.ndarray], lo: int, hi: int) -> bytes:
 def write_trajectories(res: OpenResult, path: Path) -> Path:
     """One row per listed vehicle per step, in the order SUMO inserted them (the text ``csv.writer`` wrote
     from ``_fmt`` per value, built a block of rows at a time by :mod:`sumo_vring.io.csvtext`)."""
-    r = res.rows
+    r = Rows.of(res.rows)
+    tables = [_csv_fields(r.coded(k)[0]) for k in TEXTS] if r else []
 
     def write(handle) -> None:
         handle.write(",".join(OPEN_COLUMNS) + "\n")
         n = r["time"].size if r else 0
         for lo in range(0, n, BLOCK_ROWS):
-            handle.write(_block(r, lo, min(n, lo + BLOCK_ROWS)).decode())
+            handle.write(_block(r, lo, min(n, lo + BLOCK_ROWS), tables).decode())
     return atomic_write(path, write)
 
 

@@ -66,6 +66,7 @@ from sumo_vring.engines.adapter import SumoCalls, Walks, collision_record, headw
 from sumo_vring.open.cut_in import transition
 from sumo_vring.open.partners import Partners, RoadBehind
 from sumo_vring.open.result import OpenResult, TypeStats
+from sumo_vring.open.rows import RowRecorder
 from sumo_vring.open.slots import EdgeOf, Lengths, Slots
 from sumo_vring.scenario.open import LOOKAHEAD, RANGE_MAX, OpenScenario, OpenType
 from sumo_vring.scenario.sumo_files import is_sumo_error, sumo_error
@@ -222,7 +223,7 @@ class OpenLoop:
             self.new.append(j)
         self.vtype_of[vid] = vtype
         self.all_vtypes[vid] = vtype
-        sl.vtype[j] = vtype
+        sl.id_code[j], sl.vtype_code[j] = self.recorder.ids[vid], self.recorder.vtypes[vtype]
         sl.sent[j] = np.nan   # no setSpeed yet
         if sl.driven[j]:
             top = self.vtype_speed.get(vtype)
@@ -592,42 +593,36 @@ class OpenLoop:
             u[d_slots[prescribed]] = a[prescribed]
         return Driven(d_ids, d_slots, lanes, lids, h, u[d_slots], a_real, mode, v_next)
 
-    def _record(self, rec: dict[str, list], t: float, ids: list[str], slots: np.ndarray, v: np.ndarray,
-                odo: np.ndarray, drv: np.ndarray, listed: np.ndarray, step: Driven | None) -> None:
-        """This step's rows of the vehicles ``listed`` (indices into ``ids``; the driven ones ``drv``)."""
-        sl, n = self.slots, len(ids)
+    def _record(self, t: float, ids: list[str], slots: np.ndarray, v: np.ndarray, odo: np.ndarray, drv: np.ndarray,
+                listed: np.ndarray, step: Driven | None) -> None:
+        """This step's rows of the vehicles ``listed`` (indices into ``ids``; the driven ones ``drv``), texts as
+        codes (:class:`sumo_vring.open.rows.RowRecorder`)."""
+        sl, n, rec = self.slots, len(ids), self.recorder
         ls = slots[listed]
         if step is None:   # nothing driven: every row SUMO's, its lane from the lanes' lists
-            lanes = np.array(self.walks.lanes([ids[i] for i in listed] if listed.size < n else ids), dtype=object)
+            lanes = rec.lane_codes(self.walks.lanes([ids[i] for i in listed] if listed.size < n else ids))
             nan = np.full(listed.size, np.nan)
-            cols = (("speed", v[listed]), ("accel_cmd", nan), ("accel", nan), ("headway", nan),
-                    ("mode", np.full(listed.size, "sumo", dtype=object)))
+            speed, u, a, h = v[listed], nan, nan, nan
+            mode = np.full(listed.size, rec.modes["sumo"], dtype=np.int64)
         else:
             u_all = np.full(n, np.nan)
             a_all = np.full(n, np.nan)
             h_all = np.full(n, np.nan)
-            mode_all = np.full(n, "sumo", dtype=object)
-            lane_all = np.full(n, "", dtype=object)
+            mode_all = np.full(n, rec.modes["sumo"], dtype=np.int64)
+            lane_all = np.zeros(n, dtype=np.int64)
             u_all[drv], a_all[drv], h_all[drv] = step.u, step.a_real, step.h
             h_all[drv[step.h >= LOOKAHEAD]] = np.nan
-            mode_all[drv] = step.mode
-            lane_all[drv] = step.lanes
+            mode_all[drv] = rec.modes.of(step.mode.tolist())
+            if step.lanes:
+                lane_all[drv] = rec.lane_codes(step.lanes)
             und = listed[~sl.driven[ls]]
             if und.size:
-                lane_all[und] = self.walks.lanes([ids[i] for i in und])
+                lane_all[und] = rec.lane_codes(self.walks.lanes([ids[i] for i in und]))
             lanes = lane_all[listed]
-            cols = tuple((key, arr[listed]) for key, arr in (("speed", v), ("accel_cmd", u_all), ("accel", a_all),
-                                                             ("headway", h_all), ("mode", mode_all)))
-        rec["time"].append(np.full(listed.size, t))
-        rec["id"].append(np.array(ids, dtype=object)[listed])
-        rec["role"].append(self.roles[sl.type[ls]])
-        rec["vtype"].append(sl.vtype[ls])
-        rec["position"].append(sl.s0[ls] + odo[listed] - sl.odo0[ls])
-        for key, arr in cols:
-            rec[key].append(arr)
-        rec["energy"].append(sl.w[ls])
-        rec["lane"].append(lanes)
-        rec["edge"].append(np.array(list(map(self.edge_of.__getitem__, lanes)), dtype=object))
+            speed, u, a, h, mode = v[listed], u_all[listed], a_all[listed], h_all[listed], mode_all[listed]
+        rec.add(time=np.full(listed.size, t), id=sl.id_code[ls], role=sl.type[ls], vtype=sl.vtype_code[ls],
+                position=sl.s0[ls] + odo[listed] - sl.odo0[ls], speed=speed, accel_cmd=u, accel=a, headway=h,
+                mode=mode, energy=sl.w[ls], lane=lanes, edge=rec.edge_codes(lanes))
 
     def _send(self, step: Driven) -> None:
         """setSpeed(v + a dt) of the driven vehicles whose command changed (SUMO keeps a speed set: the adapter's
@@ -663,16 +658,15 @@ class OpenLoop:
         self.stats: dict[str, TypeStats] = res.types
         self.new: list[int] = []
         missing = res.feedback_missing_s
-        rec: dict[str, list] = {k: [] for k in ("time", "id", "role", "position", "speed", "accel_cmd", "accel",
-                                                  "headway", "energy", "mode", "lane", "edge", "vtype")}
+        self.recorder = RowRecorder(self.roles.tolist(), self.edge_of)
         K = sc.n_steps
         step_times = np.zeros(K) if self.time_steps else None
         sumo_times = np.zeros(K)
         counts = np.zeros(K, dtype=int)
         with captured_stderr() as self.stderr:
-            return self._run(cmd, res, rec, missing, K, step_times, sumo_times, counts)
+            return self._run(cmd, res, missing, K, step_times, sumo_times, counts)
 
-    def _run(self, cmd, res, rec, missing, K, step_times, sumo_times, counts) -> OpenResult:
+    def _run(self, cmd, res, missing, K, step_times, sumo_times, counts) -> OpenResult:
         api, sc, dt, sl, fn = self.api, self.sc, self.dt, self.slots, self._fn
         started = _time.perf_counter()
         when = "at start"
@@ -715,7 +709,7 @@ class OpenLoop:
                 if self.record:
                     listed = np.arange(n) if self.record_all else drv
                     if listed.size:
-                        self._record(rec, t, ids, slots, v, odo, drv, listed, step)
+                        self._record(t, ids, slots, v, odo, drv, listed, step)
                 hit = np.flatnonzero(step.h <= 0.0) if step is not None else ()
                 sumo_hits = fn.colliding()
                 if len(hit) or sumo_hits:
@@ -761,5 +755,5 @@ class OpenLoop:
             res.sumo_step_times = sumo_times[: res.steps_run]
             res.vehicle_counts = counts[: res.steps_run]
         if self.record:
-            res.rows = {k: (np.concatenate(v) if v else np.zeros(0)) for k, v in rec.items()}
+            res.rows = self.recorder.rows()
         return res

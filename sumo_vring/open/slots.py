@@ -23,13 +23,12 @@ class Slots:
 
     FLOATS = ("min_gap", "length", "w", "s0", "odo0", "odo_last", "t_dep", "v_prev", "v_cmd", "a_min", "a_max",
               "h_prev", "dv_prev", "h_off", "sent")
-    INTS = ("type", "k_dep")
+    INTS = ("type", "k_dep", "id_code", "vtype_code")   # the codes: into the recorder's tables (open/rows.py)
 
     def _grow(self, cap: int) -> None:
         old = self.cap
         new = {k: np.zeros(cap) for k in self.FLOATS} | {k: np.full(cap, -1, dtype=int) for k in self.INTS}
         new["driven"] = np.zeros(cap, dtype=bool)
-        new["vtype"] = np.full(cap, "", dtype=object)
         for k, a in self.arrays.items():
             new[k][:old] = a
         self.arrays = new
