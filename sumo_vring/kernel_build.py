@@ -28,11 +28,22 @@ def build(folder: Path = HERE) -> Path:
     with warnings.catch_warnings():   # pycc is "pending deprecation" since numba 0.57, still shipped
         warnings.simplefilter("ignore")
         from numba.pycc import CC
+        from numba.pycc import compiler as pycc_compiler
+
+    class NumpyErrors(pycc_compiler.Flags):
+        """pycc's compilation flags with the JIT's ``error_model="numpy"`` (pycc has no option for it; its
+        default, Python's, tests every division for zero, which keeps the loops from being vectorised)."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.error_model = "numpy"
 
     inline = numba.njit(inline="always", error_model="numpy")   # the helpers inlined, as the JIT does
     helpers = {kernel: kernel.INLINED, csvtext: csvtext.INLINED}
     saved = {(m, h): getattr(m, h) for m, names in helpers.items() for h in names}
+    pycc_flags = pycc_compiler.Flags
     try:
+        pycc_compiler.Flags = NumpyErrors
         for m, names in helpers.items():
             for h in names:
                 setattr(m, h, inline(getattr(m, h + "_py")))
@@ -40,10 +51,12 @@ def build(folder: Path = HERE) -> Path:
         cc = CC(name)
         cc.output_dir = str(folder)
         cc.verbose = False
+        cc.target_cpu = "host"   # this processor's instructions: the module's name says which (kernel_aot.cpu_tag)
         for export, (module, function, signature) in SIGNATURES.items():
             cc.export(export, signature)(getattr(importlib.import_module(module), function))
         cc.compile()
-    finally:   # this process's modules as they were (their Python helpers, or the JIT's)
+    finally:   # this process's modules as they were (their Python helpers, or the JIT's), and pycc's flags
+        pycc_compiler.Flags = pycc_flags
         for (m, h), f in saved.items():
             setattr(m, h, f)
     built = next(folder.glob(f"{name}.*"))

@@ -91,16 +91,23 @@ def test_single_run_on_the_loop_built_ahead_of_time(name, with_aot, monkeypatch)
         assert np.array_equal(getattr(got, f), getattr(ref, f), equal_nan=True), f
 
 
-def test_a_build_belongs_to_its_sources(tmp_path):
-    """The module is named after kernel.py's and csvtext.py's bytes: an edited source finds no build of its
-    name."""
+def test_a_build_belongs_to_its_sources_and_its_processor(tmp_path, monkeypatch):
+    """The module is named after kernel.py's and csvtext.py's bytes and the processor's model and flags: an
+    edited source, or another processor, finds no build of its name."""
     from sumo_vring.engines import kernel_aot
     kernel_py, csvtext_py = kernel_aot.SOURCES
     edited = tmp_path / "csvtext.py"
     edited.write_bytes(csvtext_py.read_bytes() + b"\n# edited\n")
     assert kernel_aot.module_name((kernel_py, edited)) != kernel_aot.module_name()
-    assert kernel_aot.module_name().startswith(kernel_aot.PREFIX) and len(kernel_aot.module_name()) == 12 + len(
-        kernel_aot.PREFIX)
+    name = kernel_aot.module_name()
+    assert name.startswith(kernel_aot.PREFIX) and len(name) == len(kernel_aot.PREFIX) + 12 + 1 + 8
+    assert name.endswith("_" + kernel_aot.cpu_tag())
+    kernel_aot.module_name.cache_clear()
+    monkeypatch.setattr(kernel_aot, "cpu_tag", lambda: "0badc0de")   # another processor
+    try:
+        assert kernel_aot.module_name() == name[:-8] + "0badc0de"
+    finally:
+        kernel_aot.module_name.cache_clear()
     from sumo_vring import kernel_build
     assert kernel_build.main(["--bogus"]) == 2
 

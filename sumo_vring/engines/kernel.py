@@ -208,119 +208,133 @@ def _fmax0(x):
 
 def _run(k0, k1, K, dt, s, v, w, lead_a, has_lead, leader, wrap, length, a_min, a_max, d, f, size, a_r, c_r,
          real, p_kind, p_quad, p_refc, p_ahead1, alpha, beta, h_st, h_go, v_max, v_ref, src, gain, nterm,
-         record, out, min_v, min_h, status, last, h_end, bufs, h_o, u_o, a_o, s1_o, v1_o):
+         record, out, min_v, min_h, status, last, h_end, buf, h, u, a, s1, v1, alive, hit, finite):
     """Steps k0 .. k1 - 1 (at most K) of every run still going (``status`` 0; see the module docstring).
 
-    ``s, v, w`` [runs, n] are the state at t_k0 and become the state after the last step; ``bufs`` [runs,
-    size, n] are the delay lines (zero before step 0); ``h_o .. v1_o`` [runs, n] hold h, u, a_realised,
-    s_next, v_next of the last step; ``out`` [6, rows, runs, n] every step if ``record``. A run that ends
-    (collision, non-finite state) keeps its state of that step. Runs are independent (every numpy operation
-    is elementwise over runs), so each run goes through its steps in turn: its state and delay line stay
-    in the processor's cache. The batch engine calls this once for the whole run, the single-run loop once
-    per step."""
-    R, n = s.shape
+    Every per-vehicle array is [n, runs] (vehicle-major: a vehicle's numbers over the runs are contiguous, so
+    each pass below is one loop over the runs that the compiler vectorises; the runs are independent, every
+    operation elementwise over them as in the numpy loop). ``s, v, w`` are the state at t_k0 and become the
+    state after the last step; ``buf`` [size, n, runs] the delay lines (zero before step 0); ``h .. v1`` hold
+    h, u, a_realised, s_next, v_next of the last step; ``src, gain`` [n, terms, runs]; ``lead_a`` [steps,
+    runs]; ``out`` [6, rows, runs, n] every step if ``record``; ``alive, hit, finite`` [runs] are scratch. A
+    run that ends (collision, non-finite state) keeps its state, minima and records of that step: every later
+    write to them is masked. The batch engine calls this once for the whole run, the single-run loop once per
+    step."""
+    n, R = s.shape
     half = 0.5 * dt
     for r in range(R):
-        if status[r] != OK:
-            continue
-        buf, h, u, a, s1, v1 = bufs[r], h_o[r], u_o[r], a_o[r], s1_o[r], v1_o[r]
-        sr, vr, wr = s[r], v[r], w[r]
-        slot = k0 % size - 1
-        for k in range(k0, min(k1, K + 1)):
-            slot = slot + 1 if slot + 1 < size else 0     # k % size, without a division per step
-            for i in range(n):
-                h[i] = sr[leader[i]] + wrap[r, i] - sr[i] - length[r, i]
-            if has_lead:
-                h[0] = np.nan
-            for i in range(n):
-                j = slot - d[i]                                # (k - d) % size, as 1 <= d < size - 1
-                j = j + size if j < 0 else j
-                u0 = buf[j, i]
-                if f[i] == 0.0:
-                    ua = u0
-                else:
-                    j = j - 1 if j > 0 else size - 1
-                    ua = (1.0 - f[i]) * u0 + f[i] * buf[j, i]
-                lo = -a_min[r, i]
+        alive[r] = status[r] == OK
+    slot = k0 % size - 1
+    for k in range(k0, min(k1, K + 1)):
+        slot = slot + 1 if slot + 1 < size else 0     # k % size, without a division per step
+        for i in range(n):
+            li = leader[i]
+            for r in range(R):
+                h[i, r] = s[li, r] + wrap[i, r] - s[i, r] - length[i, r]
+        if has_lead:
+            for r in range(R):
+                h[0, r] = np.nan
+        for i in range(n):
+            j = slot - d[i]                                # (k - d) % size, as 1 <= d < size - 1
+            j = j + size if j < 0 else j
+            j1 = j - 1 if j > 0 else size - 1
+            fi = f[i]
+            prescribed = has_lead and i == 0
+            for r in range(R):
+                u0 = buf[j, i, r]
+                ua = u0 if fi == 0.0 else (1.0 - fi) * u0 + fi * buf[j1, i, r]
+                lo = -a_min[i, r]
                 ua = ua if (ua != ua or ua >= lo) else lo
-                ua = ua if (ua != ua or ua <= a_max[r, i]) else a_max[r, i]
-                if has_lead and i == 0:
+                ua = ua if (ua != ua or ua <= a_max[i, r]) else a_max[i, r]
+                if prescribed:
                     ua = lead_a[k, r]
-                vf = vr[i] + ua * dt
-                if vf < 0.0:
-                    v1[i] = 0.0
-                    a[i] = -vr[i] / dt
-                else:
-                    v1[i] = vf
-                    a[i] = ua
-                s1[i] = sr[i] + half * (vr[i] + v1[i])
-            for i in range(n):
-                # u_i from the snapshot (h, v): the laws' formulas in the order numpy evaluates them
-                # (written out here: a helper taking the arrays costs more than the arithmetic)
-                kind = p_kind[i]
-                vi = vr[i]
-                if kind == NONE:
-                    ui = 0.0
-                elif kind == OVM:
-                    ui = alpha[r, i] * (_policy(h[i], h_st[r, i], h_go[r, i], v_max[r, i], p_quad[i]) - vi) \
-                        + beta[r, i] * (vr[p_ahead1[i]] - vi)
-                else:
+                vi = v[i, r]
+                vf = vi + ua * dt
+                stop = vf < 0.0
+                v1[i, r] = 0.0 if stop else vf
+                a[i, r] = -vi / dt if stop else ua
+                s1[i, r] = s[i, r] + half * (vi + v1[i, r])
+        for i in range(n):
+            # u_i from the snapshot (h, v): the laws' formulas in the order numpy evaluates them
+            # (written out here: a helper taking the arrays costs more than the arithmetic)
+            kind, quad, ahead, nt = p_kind[i], p_quad[i], p_ahead1[i], nterm[i]
+            if kind == NONE:
+                for r in range(R):
+                    u[i, r] = 0.0
+            elif kind == OVM:
+                for r in range(R):
+                    vi = v[i, r]
+                    u[i, r] = alpha[i, r] * (_policy(h[i, r], h_st[i, r], h_go[i, r], v_max[i, r], quad) - vi) \
+                        + beta[i, r] * (v[ahead, r] - vi)
+            else:
+                refc = p_refc[i]
+                for r in range(R):
+                    vi = v[i, r]
                     total = 0.0
-                    for t in range(nterm[i]):
-                        total = total + gain[r, i, t] * (_w(vr[src[r, i, t]], v_max[r, i]) - vi)
+                    for t in range(nt):
+                        total = total + gain[i, t, r] * (_w(v[src[i, t, r], r], v_max[i, r]) - vi)
                     if kind == FEEDBACK:
-                        ui = alpha[r, i] * (_policy(h[i], h_st[r, i], h_go[r, i], v_max[r, i], p_quad[i])
-                                            - vi) + total
+                        ui = alpha[i, r] * (_policy(h[i, r], h_st[i, r], h_go[i, r], v_max[i, r], quad) - vi) + total
                     else:   # CC, TC
-                        ref = v_ref[r, i] if p_refc[i] else _w(vr[p_ahead1[i]], v_max[r, i])
-                        ui = beta[r, i] * (ref - vi) + 0.0 * h[i]
-                        if nterm[i] > 0:
+                        ref = v_ref[i, r] if refc else _w(v[ahead, r], v_max[i, r])
+                        ui = beta[i, r] * (ref - vi) + 0.0 * h[i, r]
+                        if nt > 0:
                             ui = ui + total
-                buf[slot, i] = ui
-                u[i] = ui
-            if has_lead:
-                u[0] = lead_a[k, r]
-            if record:
-                for i in range(n):
-                    out[0, k, r, i] = sr[i]
-                    out[1, k, r, i] = vr[i]
-                    out[2, k, r, i] = u[i]
-                    out[3, k, r, i] = a[i]
-                    out[4, k, r, i] = h[i]
-                    out[5, k, r, i] = wr[i]
-            # minima as np.minimum (NaN propagates), then the run's end: collision, else non-finite
-            hit = False
-            finite = True
-            for i in range(n):
-                x = vr[i]
-                m = min_v[r, i]
-                if m == m and (x != x or x < m):
-                    min_v[r, i] = x
-                x = h[i]
-                m = min_h[r, i]
-                if m == m and (x != x or x < m):
-                    min_h[r, i] = x
-                if real[r, i]:
-                    if h[i] <= 0.0:
-                        hit = True
+                    u[i, r] = ui
+            for r in range(R):
+                buf[slot, i, r] = u[i, r]
+        if has_lead:
+            for r in range(R):
+                u[0, r] = lead_a[k, r]
+        if record:
+            for r in range(R):
+                if alive[r]:
+                    for i in range(n):
+                        out[0, k, r, i] = s[i, r]
+                        out[1, k, r, i] = v[i, r]
+                        out[2, k, r, i] = u[i, r]
+                        out[3, k, r, i] = a[i, r]
+                        out[4, k, r, i] = h[i, r]
+                        out[5, k, r, i] = w[i, r]
+        # minima as np.minimum (NaN propagates), then the run's end: collision, else non-finite
+        for r in range(R):
+            hit[r] = False
+            finite[r] = True
+        for i in range(n):
+            for r in range(R):
+                x = v[i, r]
+                m = min_v[i, r]
+                if alive[r] and m == m and (x != x or x < m):
+                    min_v[i, r] = x
+                x = h[i, r]
+                m = min_h[i, r]
+                if alive[r] and m == m and (x != x or x < m):
+                    min_h[i, r] = x
+                if real[i, r]:
+                    if h[i, r] <= 0.0:
+                        hit[r] = True
                     # x - x is 0 for a finite x and NaN for inf or NaN
-                    if (sr[i] - sr[i]) + (vr[i] - vr[i]) + (u[i] - u[i]) + (s1[i] - s1[i]) + (v1[i] - v1[i]) != 0.0:
-                        finite = False
-            if hit or not finite:
-                status[r] = COLLISION if hit else UNSTABLE
+                    if (s[i, r] - s[i, r]) + (v[i, r] - v[i, r]) + (u[i, r] - u[i, r]) + (s1[i, r] - s1[i, r]) \
+                            + (v1[i, r] - v1[i, r]) != 0.0:
+                        finite[r] = False
+        for r in range(R):
+            if alive[r] and (hit[r] or not finite[r]):
+                alive[r] = False
+                status[r] = COLLISION if hit[r] else UNSTABLE
                 last[r] = k
                 for i in range(n):
-                    h_end[r, i] = h[i]
-                break
-            if k == K:
-                break
-            for i in range(n):
-                vi, v2, ai = vr[i], v1[i], a[i]
+                    h_end[i, r] = h[i, r]
+        if k == K:
+            break
+        for i in range(n):
+            for r in range(R):
+                vi, v2, ai = v[i, r], v1[i, r], a[i, r]
                 p0 = vi * _fmax0(ai + a_r[r] + c_r[r] * vi * vi)
                 p1 = v2 * _fmax0(ai + a_r[r] + c_r[r] * v2 * v2)
-                wr[i] = wr[i] + half * (p0 + p1)
-                sr[i] = s1[i]
-                vr[i] = v2
+                if alive[r]:
+                    w[i, r] = w[i, r] + half * (p0 + p1)
+                    s[i, r] = s1[i, r]
+                    v[i, r] = v2
 
 
 _w_py, _policy_py, _fmax0_py = _w, _policy, _fmax0
@@ -330,46 +344,52 @@ INLINED = ("_w", "_policy", "_fmax0")
 
 
 class Loop:
-    """The compiled loop of one StepModel over arrays [runs, n] (see :func:`_run`): the arguments packed once."""
+    """The compiled loop of one StepModel over runs (see :func:`_run`): the arguments packed once, every
+    per-vehicle array vehicle-major ([n, runs]); :meth:`steps` takes and gives the state [runs, n]."""
 
     def __init__(self, p: Plan, model, energy, runs: int, lead_a, real, K: int, dt: float, record: bool):
         chain, R, n = model.chain, runs, model.chain.n
         shape = (R, n)
         # every array C-ordered and writable (copies): the one argument type of each (kernel_aot.RUN)
-        full = lambda x: np.array(np.broadcast_to(np.asarray(x, dtype=float), shape), order="C")
+        full = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), shape).T)
         per_run = lambda x: np.array(np.broadcast_to(np.asarray(x, dtype=float).reshape(-1), (R,)), order="C")
+        terms = lambda x: np.ascontiguousarray(np.transpose(x, (1, 2, 0)))
         lead = np.zeros((K + 1, R)) if lead_a is None else np.array(
             np.broadcast_to(np.asarray(lead_a, dtype=float).reshape(K + 1, -1), (K + 1, R)), order="C")
         self.K, self.dt, self.record = K, dt, record
         self._run = compiled()
         self.out = np.full((6, K + 1, R, n), np.nan) if record else np.zeros((6, 1, 1, 1))
-        self.min_v, self.min_h = np.full(shape, np.inf), np.full(shape, np.inf)
+        self.min_v, self.min_h = np.full((n, R), np.inf), np.full((n, R), np.inf)
         self.status, self.last = np.zeros(R, dtype=np.int64), np.full(R, K, dtype=np.int64)
-        self.h_end = np.full(shape, np.nan)
+        self.h_end = np.full((n, R), np.nan)
         size = int(model.delay.size)
-        self.bufs = np.zeros((R, size, n))
-        self.h, self.u, self.a, self.s1, self.v1 = (np.full(shape, np.nan) for _ in range(5))
-        real_ = np.ones(shape, dtype=np.bool_) if real is None else np.array(real, dtype=np.bool_, order="C")
+        self.buf = np.zeros((size, n, R))
+        self.h, self.u, self.a, self.s1, self.v1 = (np.full((n, R), np.nan) for _ in range(5))
+        real_ = np.ones((n, R), dtype=np.bool_) if real is None else np.ascontiguousarray(np.asarray(real, dtype=np.bool_).T)
+        scratch = (np.ones(R, dtype=np.bool_), np.zeros(R, dtype=np.bool_), np.ones(R, dtype=np.bool_))
         self._model = (lead, bool(chain.has_lead), np.array(chain.leader, dtype=np.int64), full(chain.wrap),
                        full(chain.lengths), full(chain.a_min), full(chain.a_max),
                        np.array(model.delay.d, dtype=np.int64), np.array(model.delay.f, dtype=float), size,
-                       per_run(energy.a_r), per_run(energy.c_r), real_, p.kind, p.quad, p.refc, p.ahead1, p.alpha,
-                       p.beta, p.h_st, p.h_go, p.v_max, p.v_ref, p.src, p.gain, p.nterm, bool(record), self.out,
-                       self.min_v, self.min_h, self.status, self.last, self.h_end, self.bufs, self.h, self.u,
-                       self.a, self.s1, self.v1)
+                       per_run(energy.a_r), per_run(energy.c_r), real_, p.kind, p.quad, p.refc, p.ahead1,
+                       *(full(x) for x in (p.alpha, p.beta, p.h_st, p.h_go, p.v_max, p.v_ref)), terms(p.src),
+                       terms(p.gain), p.nterm, bool(record), self.out, self.min_v, self.min_h, self.status, self.last,
+                       self.h_end, self.buf, self.h, self.u, self.a, self.s1, self.v1, *scratch)
 
     def steps(self, k0: int, k1: int, s: np.ndarray, v: np.ndarray, w: np.ndarray) -> None:
-        """Steps k0 .. k1 - 1: ``s, v, w`` [runs, n] (float64, C order) are updated in place."""
+        """Steps k0 .. k1 - 1: ``s, v, w`` [n, runs] (float64, C order) are updated in place."""
         self._run(k0, k1, self.K, self.dt, s, v, w, *self._model)
 
 
 def run(p: Plan, model, energy, s: np.ndarray, v: np.ndarray, lead_a, real, K: int, dt: float, record: bool):
-    """The whole batch loop compiled: (w, min_v, min_h, status codes, last steps, h at the end, out)."""
+    """The whole batch loop compiled: (w, min_v, min_h, status codes, last steps, h at the end, out), the
+    per-vehicle ones [runs, n] as ``s`` and ``v``."""
     R = s.shape[0]
     loop = Loop(p, model, energy, R, lead_a, real, K, dt, record)
-    s, v, w = np.array(s, dtype=float), np.array(v, dtype=float), np.zeros(s.shape)
+    s, v = np.ascontiguousarray(np.asarray(s, dtype=float).T), np.ascontiguousarray(np.asarray(v, dtype=float).T)
+    w = np.zeros(s.shape)
     loop.steps(0, K + 1, s, v, w)
-    return w, loop.min_v, loop.min_h, loop.status, loop.last, loop.h_end, (loop.out if record else None)
+    return (w.T, loop.min_v.T, loop.min_h.T, loop.status, loop.last, loop.h_end.T,
+            (loop.out if record else None))
 
 
 class SingleRun:
@@ -378,17 +398,17 @@ class SingleRun:
     def __init__(self, p: Plan, model, energy, lead_a, K: int, dt: float):
         self.loop = loop = Loop(p, model, energy, 1, lead_a, None, K, dt, False)
         n = model.chain.n
-        self.w = np.zeros((1, n))
-        self._s, self._v = np.zeros((1, n)), np.zeros((1, n))   # the loop's state, updated in place
-        self._out = (loop.h[0], loop.u[0], loop.a[0], loop.s1[0], loop.v1[0])
+        self.w = np.zeros((n, 1))
+        self._s, self._v = np.zeros((n, 1)), np.zeros((n, 1))   # the loop's state, updated in place
+        self._out = (loop.h[:, 0], loop.u[:, 0], loop.a[:, 0], loop.s1[:, 0], loop.v1[:, 0])
 
     def step(self, k: int, s: np.ndarray, v: np.ndarray):
         """(h, u, a_realised, s_next, v_next, w_k, ended) of step k from the snapshot (s, v); w_k is the
         energy at t_k (what step k records). The first five are the loop's own arrays, overwritten by the
         next step."""
         loop = self.loop
-        w_k = self.w[0].copy()
-        self._s[0], self._v[0] = s, v
+        w_k = self.w[:, 0].copy()
+        self._s[:, 0], self._v[:, 0] = s, v
         loop.steps(k, k + 1, self._s, self._v, self.w)
         return (*self._out, w_k, bool(loop.status[0] != OK))
 

@@ -5,13 +5,15 @@ loop otherwise).
 
     python -m sumo_vring.kernel_build    # build it (``dev.sh`` does, whenever a source changed)
 
-The module is named after its sources, ``_kernel_aot_<first 12 hex digits of the SHA-1 of kernel.py and
-csvtext.py, in that order>``, and sits beside kernel.py: a source edited since the build finds no module of
-its name and runs numba's loops (JIT, their on-disk cache), as does a machine where the build failed (no C
-compiler) or an interpreter of another version (the extension's file name carries it). The module is machine
-code of the same LLVM compilation as the JIT's, for a generic x86-64 processor (no fused multiply-add, no
-fast-math), so its numbers and bytes are the JIT's and the numpy paths', bit for bit
-(``tests/test_kernel_aot.py`` builds one and checks).
+The module is named after its sources and the processor it is built for, ``_kernel_aot_<first 12 hex digits
+of the SHA-1 of kernel.py and csvtext.py, in that order>_<8 hex digits of the processor's model and feature
+flags>`` (:func:`cpu_tag`), and sits beside kernel.py: a source edited since the build finds no module of its
+name and runs numba's loops (JIT, their on-disk cache), as does a machine where the build failed (no C
+compiler), an interpreter of another version (the extension's file name carries it) or another processor.
+The module is machine code of the same LLVM compilation as the JIT's: for this processor (its vector
+instructions: the batch loop runs over the runs in vector registers), numpy's error model (a division by zero
+gives inf or NaN, as in numpy, and costs no test), no fused multiply-add, no fast-math, so its numbers and
+bytes are the JIT's and the numpy paths', bit for bit (``tests/test_kernel_aot.py`` builds one and checks).
 
 Its argument types are fixed (:data:`SIGNATURES`): the types the callers pass (every array C-ordered and
 writable). ``SUMO_VRING_KERNEL=jit`` ignores a built module (numba's loops), ``SUMO_VRING_KERNEL=numpy``
@@ -25,6 +27,7 @@ import hashlib
 import importlib
 import importlib.util
 import os
+import platform
 from pathlib import Path
 from typing import Any, Callable
 
@@ -49,7 +52,8 @@ RUN = "void(" + ", ".join([
     *[_array("f8", 2)] * 6,                                             # alpha beta h_st h_go v_max v_ref
     _array("i8", 3), _array("f8", 3), _array("i8", 1), "b1",            # src gain nterm record
     _array("f8", 4), *[_array("f8", 2)] * 2, *[_array("i8", 1)] * 2, _array("f8", 2),  # out min_v min_h status last h_end
-    _array("f8", 3), *[_array("f8", 2)] * 5,                            # bufs h_o u_o a_o s1_o v1_o
+    _array("f8", 3), *[_array("f8", 2)] * 5,                            # buf h u a s1 v1
+    *[_array("b1", 1)] * 3,                                             # alive hit finite
 ]) + ")"
 #: every export: name -> (source module, function, signature); csvtext's two passes (see its _compile)
 SIGNATURES = {
@@ -61,13 +65,31 @@ SIGNATURES = {
 }
 
 
+#: the lines of /proc/cpuinfo that say which instructions the processor runs (x86 and Arm)
+CPU_FIELDS = ("vendor_id", "model name", "flags", "CPU implementer", "CPU architecture", "CPU part", "Features")
+
+
+@functools.lru_cache(maxsize=None)
+def cpu_tag() -> str:
+    """8 hex digits naming this processor's instruction set: the SHA-1 of its model and feature flags (the first
+    processor's :data:`CPU_FIELDS` in /proc/cpuinfo; elsewhere the platform's machine and processor names). The
+    module is machine code for the processor it was built on, so one found on another is not taken."""
+    try:
+        first = Path("/proc/cpuinfo").read_text(errors="replace").split("\n\n", 1)[0]
+    except OSError:
+        first = ""
+    lines = [ln.strip() for ln in first.splitlines() if ln.partition(":")[0].strip() in CPU_FIELDS]
+    ident = "\n".join(lines) or f"{platform.machine()} {platform.processor()}"
+    return hashlib.sha1(ident.encode()).hexdigest()[:8]
+
+
 @functools.lru_cache(maxsize=None)
 def module_name(sources: tuple[Path, ...] = SOURCES) -> str:
-    """The module name of a build of ``sources`` as they are now."""
+    """The module name of a build of ``sources`` as they are now, for this processor."""
     digest = hashlib.sha1()
     for path in sources:
         digest.update(path.read_bytes())
-    return PREFIX + digest.hexdigest()[:12]
+    return f"{PREFIX}{digest.hexdigest()[:12]}_{cpu_tag()}"
 
 
 @functools.lru_cache(maxsize=None)
