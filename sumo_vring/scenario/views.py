@@ -41,10 +41,25 @@ def law_view(law) -> Any:
             reads_accel_ahead(law), eq)
 
 
+#: vehicle -> its view, by identity (the vehicle is kept, so that its id is not reused): the scenarios of a
+#: sweep share every vehicle object but the swept ones (sweep/points.py), whose views are then worked out once
+_VEHICLE_VIEWS: dict[int, tuple[Any, Any]] = {}
+
+
+def vehicle_view(v) -> Any:
+    """A vehicle's fields but its law (values, or identities where unhashable), and its law's view."""
+    got = _VEHICLE_VIEWS.get(id(v))
+    if got is not None and got[0] is v:
+        return got[1]
+    view = (tuple(value_view(getattr(v, f.name)) for f in dataclasses.fields(v) if f.name != "law"), law_view(v.law))
+    if len(_VEHICLE_VIEWS) > 100_000:
+        _VEHICLE_VIEWS.clear()
+    _VEHICLE_VIEWS[id(v)] = (v, view)
+    return view
+
+
 def scenario_view(sc) -> Any:
     """The view of a whole scenario: its fields (values, or identities where unhashable), each vehicle's
-    fields but its law, and the law views."""
+    view (:func:`vehicle_view`)."""
     top = tuple((f.name, value_view(getattr(sc, f.name))) for f in dataclasses.fields(sc) if f.name not in _APART)
-    vehicles = tuple((tuple(value_view(getattr(v, f.name)) for f in dataclasses.fields(v) if f.name != "law"),
-                      law_view(v.law)) for v in sc.vehicles)
-    return top, vehicles
+    return top, tuple(map(vehicle_view, sc.vehicles))
