@@ -220,73 +220,140 @@ def save_figure(fig, path: Path) -> None:
         render(fig, tmp)
 
 
+class Staged:
+    """The files ``names`` of ``out``, all or nothing: each is a hidden temporary file in ``out`` (``staged[name]``,
+    made when the ``with`` block begins) until :meth:`commit` renames them all into place, one after another
+    with Ctrl-C / SIGTERM deferred, and calls ``on_written``. Whatever is not committed when the block ends
+    (an error, an interruption) is removed and leaves ``out`` as it was."""
+
+    def __init__(self, out: Path, names: Sequence[str]):
+        self.out, self.names = out, tuple(names)
+        self.temps: dict[str, Path] = {}
+
+    def __enter__(self) -> Staged:
+        try:
+            for name in self.names:
+                stem, suffix = os.path.splitext(name)
+                fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=suffix, dir=self.out)
+                os.close(fd)
+                self.temps[name] = Path(tmp)
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def __getitem__(self, name: str) -> Path:
+        return self.temps[name]
+
+    def commit(self, on_written: Callable[[], None] = lambda: None) -> None:
+        mode = 0o666 & ~current_umask()
+        with signals_deferred(), folder_lock(self.out):   # concurrent studies: last complete set wins
+            for tmp in self.temps.values():
+                os.chmod(tmp, mode)
+            for name in list(self.temps):
+                os.replace(self.temps[name], self.out / name)
+                del self.temps[name]
+            on_written()
+
+    def __exit__(self, *exc) -> None:
+        for tmp in self.temps.values():
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        self.temps.clear()
+
+
 def write_all(out: Path, writers: Mapping[str, Callable[[Path], None] | None], *,
               together: Callable[[list[Path]], None] | None = None,
               on_written: Callable[[], None] = lambda: None) -> None:
-    """Write ``out/<name>`` through ``writers[name](tmp_path)`` for every name, all or nothing; the names whose
-    writer is None are written by one call ``together([their tmp_paths])`` after the others.
-
-    Every file is written under a hidden temporary name in ``out`` first; only when all are written are
-    they renamed into place, one after another with Ctrl-C / SIGTERM deferred, and ``on_written`` is
-    called. An error or interruption before that removes the temporary files and leaves ``out`` as it was."""
-    temps: dict[str, Path] = {}
-    try:
-        for name in writers:
-            stem, suffix = os.path.splitext(name)
-            fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=suffix, dir=out)
-            os.close(fd)
-            temps[name] = Path(tmp)
+    """Write ``out/<name>`` through ``writers[name](tmp_path)`` for every name, all or nothing (:class:`Staged`);
+    the names whose writer is None are written by one call ``together([their tmp_paths])`` after the others."""
+    with Staged(out, list(writers)) as staged:
         for name, write in writers.items():
             if write is not None:
-                write(temps[name])
-        rest = [temps[name] for name, write in writers.items() if write is None]
+                write(staged[name])
+        rest = [staged[name] for name, write in writers.items() if write is None]
         if rest and together is not None:
             together(rest)
-        mode = 0o666 & ~current_umask()
-        with signals_deferred(), folder_lock(out):   # concurrent studies: last complete set wins
-            for tmp in temps.values():
-                os.chmod(tmp, mode)
-            for name in list(temps):
-                os.replace(temps[name], out / name)
-                del temps[name]
-            on_written()
-    finally:
-        for tmp in temps.values():
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp)
+        staged.commit(on_written)
 
 
-def draw_figures(m: EnergyMap, s: Savings, map_png: str | Path, savings_png: str | Path) -> None:
-    """energy_map.png (energy and minimum headway over the gains) and savings.png into these paths, written in
-    place: they are :func:`write_all`'s temporary files, which it removes on any failure, so no temporary file
-    of this function's own can be left behind (also the figure worker's job: :mod:`sumo_vring.io.figure_worker`,
-    a process that may be ended mid-way)."""
+def draw_map_figure(m: EnergyMap, path: str | Path) -> None:
+    """energy_map.png (energy and minimum headway over the gains) into ``path``, written in place (a
+    :class:`Staged` temporary file, removed on any failure; also the figure worker's job:
+    :mod:`sumo_vring.io.figure_worker`, a process that may be ended mid-way)."""
     from matplotlib.figure import Figure
     fig = Figure(figsize=(11, 4.2))
     plot_energy_map(m, fig.add_subplot(1, 2, 1))
     plot_energy_map(m, fig.add_subplot(1, 2, 2), quantity="ego_min_headway")
-    render(fig, map_png)
+    render(fig, path)
+
+
+def draw_savings_figure(s: Savings, path: str | Path) -> None:
+    """savings.png into ``path``, written in place (as :func:`draw_map_figure`)."""
+    from matplotlib.figure import Figure
     fig = Figure(figsize=(5.5, 4.2))
     plot_savings(s, fig.add_subplot())
-    render(fig, savings_png)
+    render(fig, path)
 
 
-#: the figure worker's job of this study's figures
-FIGURES_JOB = "sumo_vring.energy_study:draw_figures"
+def draw_figures(m: EnergyMap, s: Savings, map_png: str | Path, savings_png: str | Path) -> None:
+    """Both figures in this process: :func:`draw_map_figure` and :func:`draw_savings_figure`."""
+    draw_map_figure(m, map_png)
+    draw_savings_figure(s, savings_png)
+
+
+#: the figure worker's jobs of this study's figures
+MAP_FIGURE_JOB = "sumo_vring.energy_study:draw_map_figure"
+SAVINGS_FIGURE_JOB = "sumo_vring.energy_study:draw_savings_figure"
+
+
+class StudyFiles:
+    """The study's four files in ``out`` (:data:`OUTPUT_FILES`), all or nothing (:class:`Staged` from the start):
+    with a started :class:`~sumo_vring.io.figure_worker.FigureWorker` each figure is drawn there as soon as its
+    data exist (the map's while the savings run, :meth:`map_done`), else here at the end; a worker that fails
+    leaves both to this process (the same files). The worker is ended before any temporary file is removed."""
+
+    def __init__(self, out: Path, figures=None):
+        self.staged, self.figures = Staged(out, OUTPUT_FILES), figures
+        self.map_sent = False
+
+    def __enter__(self) -> StudyFiles:
+        try:
+            self.staged.__enter__()
+        except BaseException:
+            if self.figures is not None:
+                self.figures.close()
+            raise
+        return self
+
+    def map_done(self, m: EnergyMap) -> None:
+        if self.figures is not None:
+            self.map_sent = self.figures.send(MAP_FIGURE_JOB, m, str(self.staged["energy_map.png"]))
+
+    def finish(self, m: EnergyMap, s: Savings, on_written: Callable[[], None] = lambda: None) -> None:
+        """The CSVs, the figures not drawn yet, and every file renamed into place."""
+        write_map_csv(m, self.staged["energy_map.csv"])
+        write_savings_csv(s, self.staged["savings.csv"])
+        drawn = self.map_sent and self.figures.run(SAVINGS_FIGURE_JOB, s, str(self.staged["savings.png"]))
+        if not drawn:
+            draw_figures(m, s, self.staged["energy_map.png"], self.staged["savings.png"])
+        self.staged.commit(on_written)
+
+    def __exit__(self, *exc) -> None:
+        try:
+            if self.figures is not None:
+                self.figures.close()
+        finally:
+            self.staged.__exit__(*exc)
 
 
 def write_study(out: Path, m: EnergyMap, s: Savings, *, figures=None,
                 on_written: Callable[[], None] = lambda: None) -> None:
-    """The four files of the study in ``out`` (:data:`OUTPUT_FILES`), all or nothing (:func:`write_all`); the
-    figures by ``figures`` (a started :class:`~sumo_vring.io.figure_worker.FigureWorker`) where given and it
-    succeeds, else here."""
-    def draw(paths: list[Path]) -> None:
-        if figures is None or not figures.run(FIGURES_JOB, m, s, *map(str, paths)):
-            draw_figures(m, s, *paths)
-
-    write_all(out, {"energy_map.csv": lambda path: write_map_csv(m, path),
-                    "savings.csv": lambda path: write_savings_csv(s, path),
-                    "energy_map.png": None, "savings.png": None}, together=draw, on_written=on_written)
+    """The four files of the study in ``out`` (:class:`StudyFiles`): the figures by ``figures`` (a started
+    :class:`~sumo_vring.io.figure_worker.FigureWorker`) where given and it succeeds, else here."""
+    with StudyFiles(out, figures) as files:
+        files.map_done(m)
+        files.finish(m, s, on_written)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -314,22 +381,19 @@ def _body(args: argparse.Namespace, state: dict[str, str]) -> int:
             raise OutputError(f"--out {str(out)!r}: cannot write there: {exc.strerror or exc}") from None
         # one worker process on the study's own machine: the figures' process imports matplotlib on the
         # spare core while the study runs (io/figure_worker.py)
-        figures = FigureWorker.start(preload=(FIGURES_JOB.partition(":")[0],)) \
+        figures = FigureWorker.start(preload=(MAP_FIGURE_JOB.partition(":")[0],)) \
             if args.workers == 1 and args.scheduler is None and spare_core() else None
-        try:
+        with StudyFiles(out, figures) as files:
             with scheduler_executor(args.scheduler) as executor:
                 kw = dict(executor=executor, workers=args.workers, progress=False if args.no_progress else None)
                 m = energy_map(args.engine, **kw)
+                files.map_done(m)                   # its figure drawn by the worker while the savings run
                 s = savings(args.engine, **kw)
             check_out(out, files=OUTPUT_FILES)      # still usable after the long computation?
             try:
-                write_study(out, m, s, figures=figures,
-                            on_written=lambda: state.update(kept=f"the complete study was already written to {out}"))
+                files.finish(m, s, on_written=lambda: state.update(kept=f"the complete study was already written to {out}"))
             except OSError as exc:                  # e.g. --out removed while the study ran
                 raise OutputError(f"--out {str(out)!r}: cannot write the study: {exc.strerror or exc}") from None
-        finally:
-            if figures is not None:
-                figures.close()
     bad = int(np.sum(m.status != "ok"))
     ego5, chv14 = s.ego_saving_pct[s.n >= 5], s.chv_saving_pct[s.n >= 14]
     print(f"energy map: {m.status.size} runs ({bad} not ok); ego w_0(t_f) in "

@@ -145,14 +145,14 @@ def test_the_figure_worker_draws_the_study_figures_byte_for_byte(tmp_path):
     for d in (own, worker, broken):
         d.mkdir()
     es.write_study(own, m, s)
-    w = FigureWorker.start(preload=(es.FIGURES_JOB.partition(":")[0],))
+    w = FigureWorker.start(preload=(es.MAP_FIGURE_JOB.partition(":")[0],))
     try:
         es.write_study(worker, m, s, figures=w)
     finally:
         w.close()
     assert w.proc.returncode == 0 and w.error == ""
     w = FigureWorker.start()
-    w.run = lambda job, *args: False     # as a worker whose process failed
+    w.send = lambda job, *args: False    # as a worker whose process failed
     try:
         es.write_study(broken, m, s, figures=w)
     finally:

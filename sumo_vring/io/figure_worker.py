@@ -2,12 +2,14 @@
 the computation on the other core instead of following it.
 
 :class:`FigureWorker` starts the process before the run (it imports :mod:`sumo_vring.io.plots`, renders a first
-text and imports the ``preload`` modules while the run goes on), then hands it one job, a drawing function named
-``"module:function"`` and its arguments (pickled through its stdin), and waits for the files: the same figures
-the function draws in-process, from the same numbers. A run's figures are :meth:`FigureWorker.draw`
-(:class:`~sumo_vring.io.figure_data.FigureData` to :func:`sumo_vring.io.plots.save_figures`); the energy
-study's, :func:`sumo_vring.energy_study.draw_figures`. This module does not import matplotlib. Where no core is
-spare (:func:`spare_core`) the command draws its figures itself, as before.
+text and imports the ``preload`` modules while the run goes on), then hands it jobs, each a drawing function
+named ``"module:function"`` and its arguments (pickled through its stdin, each as soon as its data exist), and
+waits for the files: the same figures the functions draw in-process, from the same numbers. A run's figures
+are :meth:`FigureWorker.draw` (:class:`~sumo_vring.io.figure_data.FigureData` to
+:func:`sumo_vring.io.plots.save_figures`); the energy study's, :func:`sumo_vring.energy_study.draw_map_figure`
+once the map is done (drawn while the savings run), then :func:`~sumo_vring.energy_study.draw_savings_figure`.
+This module does not import matplotlib. Where no core is spare (:func:`spare_core`) the command draws its
+figures itself, as before.
 """
 
 from __future__ import annotations
@@ -64,13 +66,30 @@ class FigureWorker:
         return self.run(RUN_FIGURES, FigureData.of(result), str(folder))
 
     def run(self, job: str, *args) -> bool:
-        """Hand the process its job (``"module:function"`` and picklable arguments) and wait until it has drawn;
-        False if it failed (its last line in ``error``): the caller draws the figures itself, so that the
-        worker never changes what a command writes or which error it reports. Interrupted (Ctrl-C, SIGTERM)
-        while it draws, the process is ended before the interruption goes on, so that the caller's clean-up
-        finds no file still being written."""
+        """:meth:`send` the job, then :meth:`finish`: hand the process its last job and wait until it has drawn."""
+        return self.send(job, *args) and self.finish()
+
+    def send(self, job: str, *args) -> bool:
+        """Hand the process a job (``"module:function"`` and picklable arguments) without waiting for it (a job
+        larger than the pipe's buffer, ~64 kB, waits until the process reads it); False if the process is gone
+        (it failed: :meth:`finish` says why)."""
         try:
-            _, err = self.proc.communicate(pickle.dumps((job, args), pickle.HIGHEST_PROTOCOL))
+            self.proc.stdin.write(pickle.dumps((job, args), pickle.HIGHEST_PROTOCOL))
+            self.proc.stdin.flush()
+        except (BrokenPipeError, OSError, ValueError):
+            return False
+        except BaseException:
+            self.close()
+            raise
+        return True
+
+    def finish(self) -> bool:
+        """Wait until the process has drawn every job sent; False if it failed (its last line in ``error``):
+        the caller draws the figures itself, so that the worker never changes what a command writes or which
+        error it reports. Interrupted (Ctrl-C, SIGTERM) while it draws, the process is ended before the
+        interruption goes on, so that the caller's clean-up finds no file still being written."""
+        try:
+            _, err = self.proc.communicate()
         except BaseException:
             self.close()
             raise
@@ -91,16 +110,17 @@ class FigureWorker:
 
 def serve() -> None:
     """The worker process: import the figures' code (and the modules named after the path in argv), warm it
-    up, then run the job stdin brings (nothing: exit)."""
+    up, then run the jobs stdin brings, in turn, until it closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the run's process ends this one on an interruption
     from sumo_vring.io import plots
     plots.warm_up()
     for name in sys.argv[2:]:
         importlib.import_module(name)
     gc.freeze()   # matplotlib's ~10^5 objects out of the collector's passes: the first figure draws ~0.1 s sooner
-    try:
-        job, args = pickle.load(sys.stdin.buffer)
-    except EOFError:   # the run ended without figures
-        return
-    module, function = job.split(":")
-    getattr(importlib.import_module(module), function)(*args)
+    while True:
+        try:
+            job, args = pickle.load(sys.stdin.buffer)
+        except EOFError:   # no more jobs (or the run ended without figures)
+            return
+        module, function = job.split(":")
+        getattr(importlib.import_module(module), function)(*args)
