@@ -88,8 +88,23 @@ def completed(executor: Executor, tasks: Sequence, futures: list[Future], submit
     yield from as_completed(futures)
 
 
+class NoBar:
+    """The bar where none shows (tqdm is then not imported)."""
+
+    def __enter__(self) -> NoBar:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+
 def progress_bar(progress: bool | None, **kw):
     """A tqdm bar on stderr; ``progress`` True: always, None: only when stderr is a terminal, False: never."""
+    if not progress and not (progress is None and sys.stderr.isatty()):
+        return NoBar()
     from tqdm import tqdm
     return tqdm(file=sys.stderr, disable=None if progress is None else not progress, dynamic_ncols=True, **kw)
 
