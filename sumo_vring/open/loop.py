@@ -112,8 +112,8 @@ def vtype_index(types) -> dict[str, int]:
 @dataclasses.dataclass
 class Driven:
     """One step of the driven vehicles (indices into the present ones: ``drv``): ids, slots, lanes ([] when not
-    read), leaders ("" none), headways h [m], commands u [m/s^2], realised accelerations [m/s^2], modes, and the
-    speeds to set [m/s]."""
+    read), leaders ("" none), headways h [m], commands u [m/s^2], realised accelerations [m/s^2], modes (codes
+    into the rows' table: ``OpenLoop.mode_code``), and the speeds to set [m/s]."""
 
     d_ids: list[str]
     d_slots: np.ndarray
@@ -390,7 +390,7 @@ class OpenLoop:
         if not stateful and (live is None or live.all()):   # the common case: one call
             fb = {} if a1 is None else {"a_ahead": [a1[sel]]}
             u[d_slots[sel]] = law0.accel(h_in[sel], own, va, vb, **fb)
-            mode[sel] = t_.law_name
+            mode[sel] = self.mode_code[t_.law_name]
             if live is not None:
                 self._count_connected(k, d_ids, sel, missing)
             return
@@ -430,9 +430,9 @@ class OpenLoop:
                 um = law.accel(hm, vm, vam, vbm_, **fbm)
             u[d_slots[idx]] = um
             if rows is None:
-                mode[idx] = t_.law_name
+                mode[idx] = self.mode_code[t_.law_name]
                 continue
-            mode[idx] = t_.law_name if all(key) else (fallback if not any(key) else "partial")
+            mode[idx] = self.mode_code[t_.law_name if all(key) else (fallback if not any(key) else "partial")]
             if not all(key):
                 for i in idx:
                     missing[d_ids[i]] = missing.get(d_ids[i], 0.0) + self.dt
@@ -468,7 +468,7 @@ class OpenLoop:
             if sel.size:
                 u_h = np.zeros(self.slots.cap)
                 self._drive_capped(k, self.types[ti], ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u_h,
-                                   np.empty(d_typ.size, dtype=object), {}, a1=zero_a)
+                                   np.empty(d_typ.size, dtype=np.int64), {}, a1=zero_a)
                 out.update(zip(d_slots[sel].tolist(), u_h[d_slots[sel]].tolist()))
         return out
 
@@ -556,7 +556,7 @@ class OpenLoop:
             v_ahead[i] = fn.get_speed(lids[i])
         self.h_law = self._headway_for_laws(k, d_slots, h, vd, v_ahead) if self.tau.any() else None
         u = np.zeros(sl.cap)
-        mode = np.empty(m, dtype=object)
+        mode = np.empty(m, dtype=np.int64)
         d_typ = sl.type[d_slots]
         prescribed = np.zeros(m, dtype=bool)
         present = np.unique(d_typ)
@@ -566,7 +566,7 @@ class OpenLoop:
             sel = np.flatnonzero(d_typ == ti)
             if t_.law is None:   # the prescribed lead
                 prescribed[sel] = True
-                mode[sel] = "prescribed"
+                mode[sel] = self.mode_code["prescribed"]
                 continue
             self._drive_capped(k, t_, ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u, mode, missing)
         if self.new:   # history of a new delay-line column
@@ -600,7 +600,7 @@ class OpenLoop:
         sl, n, rec = self.slots, len(ids), self.recorder
         ls = slots[listed]
         if step is None:   # nothing driven: every row SUMO's, its lane from the lanes' lists
-            lanes = rec.lane_codes(self.walks.lanes([ids[i] for i in listed] if listed.size < n else ids))
+            lanes = rec.lanes.of(self.walks.lanes([ids[i] for i in listed] if listed.size < n else ids))
             nan = np.full(listed.size, np.nan)
             speed, u, a, h = v[listed], nan, nan, nan
             mode = np.full(listed.size, rec.modes["sumo"], dtype=np.int64)
@@ -609,15 +609,15 @@ class OpenLoop:
             a_all = np.full(n, np.nan)
             h_all = np.full(n, np.nan)
             mode_all = np.full(n, rec.modes["sumo"], dtype=np.int64)
-            lane_all = np.zeros(n, dtype=np.int64)
+            lane_all = np.full(n, rec.lanes[""], dtype=np.int64)
             u_all[drv], a_all[drv], h_all[drv] = step.u, step.a_real, step.h
             h_all[drv[step.h >= LOOKAHEAD]] = np.nan
-            mode_all[drv] = rec.modes.of(step.mode.tolist())
-            if step.lanes:
-                lane_all[drv] = rec.lane_codes(step.lanes)
+            mode_all[drv] = step.mode
+            if step.lanes:   # read whenever rows are recorded
+                lane_all[drv] = rec.lanes.of(step.lanes)
             und = listed[~sl.driven[ls]]
             if und.size:
-                lane_all[und] = rec.lane_codes(self.walks.lanes([ids[i] for i in und]))
+                lane_all[und] = rec.lanes.of(self.walks.lanes([ids[i] for i in und]))
             lanes = lane_all[listed]
             speed, u, a, h, mode = v[listed], u_all[listed], a_all[listed], h_all[listed], mode_all[listed]
         rec.add(time=np.full(listed.size, t), id=sl.id_code[ls], role=sl.type[ls], vtype=sl.vtype_code[ls],
@@ -659,6 +659,7 @@ class OpenLoop:
         self.new: list[int] = []
         missing = res.feedback_missing_s
         self.recorder = RowRecorder(self.roles.tolist(), self.edge_of)
+        self.mode_code = self.recorder.modes   # mode -> its code in the rows (Driven.mode)
         K = sc.n_steps
         step_times = np.zeros(K) if self.time_steps else None
         sumo_times = np.zeros(K)

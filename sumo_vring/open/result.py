@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -47,7 +47,7 @@ class OpenResult:
     types: dict[str, TypeStats] = field(default_factory=dict)
     feedback_missing_s: dict[str, float] = field(default_factory=dict)
     connected_time_s: dict[str, float] = field(default_factory=dict)   #: per vehicle with connected terms [s]
-    rows: dict[str, np.ndarray] = field(default_factory=dict)
+    rows: Mapping[str, np.ndarray] = field(default_factory=dict)   #: open/rows.py's Rows (texts decoded when read)
     sumo_args: list[str] = field(default_factory=list)
     max_vehicles: int = 0
     step_times: np.ndarray = field(default_factory=lambda: np.zeros(0))   #: [s] per step (time_steps=True)

@@ -95,9 +95,6 @@ class RowRecorder:
         self._edge_of = edge_of
         self._lane_edge = np.zeros(0, dtype=np.int64)   # lane code -> edge code
 
-    def lane_codes(self, lanes: list[str]) -> np.ndarray:
-        return self.lanes.of(lanes)
-
     def edge_codes(self, lane_codes: np.ndarray) -> np.ndarray:
         """The edge code of each lane code (each lane's edge asked of ``edge_of`` once)."""
         if len(self.lanes.table) > self._lane_edge.size:
