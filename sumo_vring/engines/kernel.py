@@ -1,8 +1,9 @@
 """A compiled batch loop (numba, optional): the steps of :class:`sumo_vring.engines.step.StepModel` fused per vehicle.
 
 The numpy loop of :mod:`sumo_vring.engines.batch` walks ~60 array passes per step over arrays [runs, n];
-this kernel does the same arithmetic in one pass per vehicle and step, in the same order, so its numbers
-are the numpy engine's (the tests ask 1e-12 and measure bit for bit: no fast-math, no fused multiply-add).
+this kernel does the same arithmetic in five passes per step, each a loop over the vehicles and, inside, over
+the runs (vectorised: the runs are independent), in the same order, so its numbers are the numpy engine's
+(the tests ask 1e-12 and measure bit for bit: no fast-math, no fused multiply-add).
 It is used only where it is that same model, and the numpy loop stays the reference:
 
 * numba installed (``pip install 'sumo-vring[fast]'``) and not switched off (``SUMO_VRING_KERNEL=numpy``);
@@ -345,7 +346,7 @@ INLINED = ("_w", "_policy", "_fmax0")
 
 class Loop:
     """The compiled loop of one StepModel over runs (see :func:`_run`): the arguments packed once, every
-    per-vehicle array vehicle-major ([n, runs]); :meth:`steps` takes and gives the state [runs, n]."""
+    per-vehicle array vehicle-major ([n, runs]), the state :meth:`steps` updates too."""
 
     def __init__(self, p: Plan, model, energy, runs: int, lead_a, real, K: int, dt: float, record: bool):
         chain, R, n = model.chain, runs, model.chain.n
