@@ -295,15 +295,15 @@ def simulate(scenario: Scenario) -> RunResult:
     return simulate_batch([scenario], record=True).run(0)
 
 
-def _lead_series(scenarios: Sequence[Scenario], rows: int, dt: float) -> np.ndarray:
-    """Prescribed lead accelerations [rows, runs] (each distinct profile computed once)."""
-    cache: dict[Any, np.ndarray] = {}
-    cols = []
+def _lead_series(scenarios: Sequence[Scenario], rows: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Prescribed lead accelerations: each distinct profile once, [rows, profiles], and each run's column."""
+    column: dict[Any, int] = {}
+    profiles = []
     for sc in scenarios:
-        if sc.lead not in cache:
-            cache[sc.lead] = sc.lead.accel_series(rows, dt)
-        cols.append(cache[sc.lead])
-    return np.ascontiguousarray(np.stack(cols, axis=1))
+        if sc.lead not in column:
+            column[sc.lead] = len(profiles)
+            profiles.append(sc.lead.accel_series(rows, dt))
+    return np.stack(profiles, axis=1), np.array([column[sc.lead] for sc in scenarios], dtype=np.int64)
 
 
 def _run(scenarios: tuple[Scenario, ...], chain: BatchChain, s: np.ndarray, v: np.ndarray,
@@ -311,12 +311,15 @@ def _run(scenarios: tuple[Scenario, ...], chain: BatchChain, s: np.ndarray, v: n
     sc0 = scenarios[0]
     R, n, K, dt = chain.runs, chain.n, sc0.n_steps, sc0.step
     rows = K + 1
-    lead_a = _lead_series(scenarios, rows, dt) if chain.has_lead else None
+    lead_a = lead = None
+    if chain.has_lead:   # [rows, runs] for the numpy loop: a view where the runs share one profile
+        lead = profiles, column = _lead_series(scenarios, rows, dt)
+        lead_a = np.broadcast_to(profiles, (rows, R)) if profiles.shape[1] == 1 else profiles[:, column]
     energy = stack_params([[sc.energy] for sc in scenarios])
     model = StepModel(chain, dt, lead_a, (R, n))
     plan = kernel.plan(model, energy, R)
     if plan is not None:   # the same loop compiled (sumo_vring.engines.kernel)
-        return _run_compiled(scenarios, chain, model, plan, energy, s, v, lead_a, record)
+        return _run_compiled(scenarios, chain, model, plan, energy, s, v, lead, record)
     rec = Recorder(rows, R, n, [sc.ids for sc in scenarios], chain.leader, dt,
                    real=None if chain.real.all() else chain.real, record=record)
     w = np.zeros((R, n))
@@ -346,13 +349,16 @@ def _run(scenarios: tuple[Scenario, ...], chain: BatchChain, s: np.ndarray, v: n
     return result
 
 
-def _run_compiled(scenarios, chain: BatchChain, model: StepModel, plan, energy, s, v, lead_a,
+def _run_compiled(scenarios, chain: BatchChain, model: StepModel, plan, energy, s, v, lead,
                   record: bool) -> BatchResult:
-    """:func:`_run` through the compiled loop: the same numbers (tests/test_perf_equivalence.py)."""
+    """:func:`_run` through the compiled loop: the same numbers (tests/test_perf_equivalence.py); ``lead``:
+    the lead's (profiles, each run's column) of :func:`_lead_series`, or None."""
     sc0 = scenarios[0]
     R, K, dt = chain.runs, sc0.n_steps, sc0.step
     real = None if chain.real.all() else chain.real
-    w, min_v, min_h, code, last, h_end, out = kernel.run(plan, model, energy, s, v, lead_a, real, K, dt, record)
+    lead_a, column = (None, None) if lead is None else lead
+    w, min_v, min_h, code, last, h_end, out = kernel.run(plan, model, energy, s, v, lead_a, real, K, dt, record,
+                                                         column)
     status = [("ok", "collision", "unstable")[c] for c in code]
     collisions: list[list[dict[str, Any]]] = [[] for _ in range(R)]
     bad = (h_end <= 0.0) & chain.real

@@ -207,7 +207,7 @@ def _fmax0(x):
     return x if (x != x or x > 0.0) else 0.0
 
 
-def _run(k0, k1, K, dt, s, v, w, lead_a, has_lead, leader, wrap, length, a_min, a_max, d, f, size, a_r, c_r,
+def _run(k0, k1, K, dt, s, v, w, lead_a, lead_col, has_lead, leader, wrap, length, a_min, a_max, d, f, size, a_r, c_r,
          real, p_kind, p_quad, p_refc, p_ahead1, alpha, beta, h_st, h_go, v_max, v_ref, src, gain, nterm,
          record, out, min_v, min_h, status, last, h_end, buf, h, u, a, s1, v1, alive, hit, finite):
     """Steps k0 .. k1 - 1 (at most K) of every run still going (``status`` 0; see the module docstring).
@@ -217,7 +217,7 @@ def _run(k0, k1, K, dt, s, v, w, lead_a, has_lead, leader, wrap, length, a_min, 
     operation elementwise over them as in the numpy loop). ``s, v, w`` are the state at t_k0 and become the
     state after the last step; ``buf`` [size, n, runs] the delay lines (zero before step 0); ``h .. v1`` hold
     h, u, a_realised, s_next, v_next of the last step; ``src, gain`` [n, terms, runs]; ``lead_a`` [steps,
-    runs]; ``out`` [6, rows, runs, n] every step if ``record``; ``alive, hit, finite`` [runs] are scratch. A
+    profiles] the lead's prescribed accelerations, run r's in column ``lead_col[r]``; ``out`` [6, rows, runs, n] every step if ``record``; ``alive, hit, finite`` [runs] are scratch. A
     run that ends (collision, non-finite state) keeps its state, minima and records of that step: every later
     write to them is masked. The batch engine calls this once for the whole run, the single-run loop once per
     step."""
@@ -240,21 +240,27 @@ def _run(k0, k1, K, dt, s, v, w, lead_a, has_lead, leader, wrap, length, a_min, 
             j = j + size if j < 0 else j
             j1 = j - 1 if j > 0 else size - 1
             fi = f[i]
-            prescribed = has_lead and i == 0
             for r in range(R):
                 u0 = buf[j, i, r]
                 ua = u0 if fi == 0.0 else (1.0 - fi) * u0 + fi * buf[j1, i, r]
                 lo = -a_min[i, r]
                 ua = ua if (ua != ua or ua >= lo) else lo
                 ua = ua if (ua != ua or ua <= a_max[i, r]) else a_max[i, r]
-                if prescribed:
-                    ua = lead_a[k, r]
                 vi = v[i, r]
                 vf = vi + ua * dt
                 stop = vf < 0.0
                 v1[i, r] = 0.0 if stop else vf
                 a[i, r] = -vi / dt if stop else ua
                 s1[i, r] = s[i, r] + half * (vi + v1[i, r])
+        if has_lead:   # the lead's row again, from its prescribed acceleration (a pass of its own: a look-up
+            for r in range(R):   # of each run's profile inside the loop above kept it from being vectorised)
+                ua = lead_a[k, lead_col[r]]
+                vi = v[0, r]
+                vf = vi + ua * dt
+                stop = vf < 0.0
+                v1[0, r] = 0.0 if stop else vf
+                a[0, r] = -vi / dt if stop else ua
+                s1[0, r] = s[0, r] + half * (vi + v1[0, r])
         for i in range(n):
             # u_i from the snapshot (h, v): the laws' formulas in the order numpy evaluates them
             # (written out here: a helper taking the arrays costs more than the arithmetic)
@@ -286,7 +292,7 @@ def _run(k0, k1, K, dt, s, v, w, lead_a, has_lead, leader, wrap, length, a_min, 
                 buf[slot, i, r] = u[i, r]
         if has_lead:
             for r in range(R):
-                u[0, r] = lead_a[k, r]
+                u[0, r] = lead_a[k, lead_col[r]]
         if record:
             for r in range(R):
                 if alive[r]:
@@ -348,15 +354,21 @@ class Loop:
     """The compiled loop of one StepModel over runs (see :func:`_run`): the arguments packed once, every
     per-vehicle array vehicle-major ([n, runs]), the state :meth:`steps` updates too."""
 
-    def __init__(self, p: Plan, model, energy, runs: int, lead_a, real, K: int, dt: float, record: bool):
+    def __init__(self, p: Plan, model, energy, runs: int, lead_a, real, K: int, dt: float, record: bool,
+                 lead_col=None):
         chain, R, n = model.chain, runs, model.chain.n
         shape = (R, n)
         # every array C-ordered and writable (copies): the one argument type of each (kernel_aot.RUN)
         full = lambda x: np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), shape).T)
         per_run = lambda x: np.array(np.broadcast_to(np.asarray(x, dtype=float).reshape(-1), (R,)), order="C")
         terms = lambda x: np.ascontiguousarray(np.transpose(x, (1, 2, 0)))
-        lead = np.zeros((K + 1, R)) if lead_a is None else np.array(
-            np.broadcast_to(np.asarray(lead_a, dtype=float).reshape(K + 1, -1), (K + 1, R)), order="C")
+        # the lead's profiles [K + 1, profiles] and each run's column: one column for all runs, or one per run
+        # where no lead_col says which (the 651 runs of a map share one profile, not 651 copies of it)
+        lead = np.zeros((K + 1, 1)) if lead_a is None else np.ascontiguousarray(
+            np.asarray(lead_a, dtype=float).reshape(K + 1, -1))
+        if lead_col is None:
+            lead_col = np.zeros(R, dtype=np.int64) if lead.shape[1] == 1 else np.arange(R, dtype=np.int64)
+        lead_col = np.array(lead_col, dtype=np.int64)
         self.K, self.dt, self.record = K, dt, record
         self._run = compiled()
         self.out = np.full((6, K + 1, R, n), np.nan) if record else np.zeros((6, 1, 1, 1))
@@ -368,7 +380,7 @@ class Loop:
         self.h, self.u, self.a, self.s1, self.v1 = (np.full((n, R), np.nan) for _ in range(5))
         real_ = np.ones((n, R), dtype=np.bool_) if real is None else np.ascontiguousarray(np.asarray(real, dtype=np.bool_).T)
         scratch = (np.ones(R, dtype=np.bool_), np.zeros(R, dtype=np.bool_), np.ones(R, dtype=np.bool_))
-        self._model = (lead, bool(chain.has_lead), np.array(chain.leader, dtype=np.int64), full(chain.wrap),
+        self._model = (lead, lead_col, bool(chain.has_lead), np.array(chain.leader, dtype=np.int64), full(chain.wrap),
                        full(chain.lengths), full(chain.a_min), full(chain.a_max),
                        np.array(model.delay.d, dtype=np.int64), np.array(model.delay.f, dtype=float), size,
                        per_run(energy.a_r), per_run(energy.c_r), real_, p.kind, p.quad, p.refc, p.ahead1,
@@ -381,11 +393,13 @@ class Loop:
         self._run(k0, k1, self.K, self.dt, s, v, w, *self._model)
 
 
-def run(p: Plan, model, energy, s: np.ndarray, v: np.ndarray, lead_a, real, K: int, dt: float, record: bool):
+def run(p: Plan, model, energy, s: np.ndarray, v: np.ndarray, lead_a, real, K: int, dt: float, record: bool,
+        lead_col=None):
     """The whole batch loop compiled: (w, min_v, min_h, status codes, last steps, h at the end, out), the
-    per-vehicle ones [runs, n] as ``s`` and ``v``."""
+    per-vehicle ones [runs, n] as ``s`` and ``v``; ``lead_a`` [K + 1, profiles] and ``lead_col`` as
+    :class:`Loop` takes them."""
     R = s.shape[0]
-    loop = Loop(p, model, energy, R, lead_a, real, K, dt, record)
+    loop = Loop(p, model, energy, R, lead_a, real, K, dt, record, lead_col)
     s, v = np.ascontiguousarray(np.asarray(s, dtype=float).T), np.ascontiguousarray(np.asarray(v, dtype=float).T)
     w = np.zeros(s.shape)
     loop.steps(0, K + 1, s, v, w)

@@ -46,7 +46,8 @@ def _array(dtype: str, ndim: int) -> str:
 RUN = "void(" + ", ".join([
     "i8", "i8", "i8", "f8",                                             # k0 k1 K dt
     *[_array("f8", 2)] * 3,                                             # s v w
-    _array("f8", 2), "b1", _array("i8", 1), *[_array("f8", 2)] * 4,    # lead_a has_lead leader wrap length a_min a_max
+    _array("f8", 2), _array("i8", 1), "b1", _array("i8", 1),          # lead_a lead_col has_lead leader
+    *[_array("f8", 2)] * 4,                                             # wrap length a_min a_max
     _array("i8", 1), _array("f8", 1), "i8", _array("f8", 1), _array("f8", 1), _array("b1", 2),   # d f size a_r c_r real
     _array("i8", 1), _array("b1", 1), _array("b1", 1), _array("i8", 1),  # p_kind p_quad p_refc p_ahead1
     *[_array("f8", 2)] * 6,                                             # alpha beta h_st h_go v_max v_ref
