@@ -1,0 +1,87 @@
+"""One command in two checkouts, alternated: the before and after of a change, measured side by side.
+
+    python benchmarks/ab_trees.py BEFORE AFTER [--repeats 6] -- COMMAND ...
+
+``BEFORE`` and ``AFTER`` are folders holding a checkout each (``git worktree add --detach DIR REV``; run
+``python -m sumo_vring.kernel_build`` in each, so that each has its own compiled loops). ``COMMAND`` runs in
+each folder in turn, with that folder first on ``PYTHONPATH`` (``run_scenario.py``, ``-m sumo_vring...`` and
+``benchmarks/...`` then import that checkout's code), ``--repeats`` times each, alternating; ``{out}`` in the
+command is replaced by a fresh temporary folder per run. Printed per checkout: the median wall time, the
+median CPU time of the child (user + system), each run's, and the median of what the command
+printed as "N steps in X s", where it did; then the ratio of the medians, AFTER / BEFORE. CPU time is this
+process's children's (``os.times``), so the command's own children (SUMO, a figure worker) count too.
+Writes nothing outside its temporary folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def run(folder: Path, command: list[str], out: Path) -> tuple[float, float, float | None]:
+    """(wall, CPU, the printed loop seconds or None) of one run of ``command`` in ``folder``."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(folder), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    argv = [str(out) if part == "{out}" else part.replace("{out}", str(out)) for part in command]
+    start = time.perf_counter()
+    proc = subprocess.run(argv, cwd=folder, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    wall = time.perf_counter() - start
+    cpu = _child_cpu()
+    if proc.returncode != 0:
+        sys.exit(f"ab_trees: {' '.join(argv)} in {folder} exited {proc.returncode}:\n"
+                 f"{proc.stdout.decode(errors='replace')[-2000:]}")
+    loop = re.search(rb"steps in ([0-9.]+) s", proc.stdout)
+    return wall, cpu, float(loop.group(1)) if loop else None
+
+
+_last_children = [0.0]
+
+
+def _child_cpu() -> float:
+    """CPU of the child that just ended: the growth of this process's children's CPU since the last call."""
+    t = os.times()
+    total = t.children_user + t.children_system
+    used, _last_children[0] = total - _last_children[0], total
+    return used
+
+
+def main() -> None:
+    argv = sys.argv[1:]
+    if "--" not in argv:
+        sys.exit("usage: python benchmarks/ab_trees.py BEFORE AFTER [--repeats N] -- COMMAND ...")
+    cut = argv.index("--")
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("before", type=Path)
+    p.add_argument("after", type=Path)
+    p.add_argument("--repeats", type=int, default=6)
+    args = p.parse_args(argv[:cut])
+    command = argv[cut + 1:]
+    trees = {"before": args.before.resolve(), "after": args.after.resolve()}
+    got: dict[str, list[tuple[float, float, float | None]]] = {k: [] for k in trees}
+    _child_cpu()
+    print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}; {' '.join(command)}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(args.repeats):
+            for name, folder in trees.items():
+                got[name].append(run(folder, command, Path(tmp) / f"{name}{r}"))
+    med = {}
+    for name, rows in got.items():
+        wall, cpu = [x[0] for x in rows], [x[1] for x in rows]
+        loops = [x[2] for x in rows if x[2] is not None]
+        med[name] = (statistics.median(wall), statistics.median(cpu))
+        loop = f"   loop {statistics.median(loops):.3f} s" if loops else ""
+        print(f"  {name:6s} {trees[name]}: wall {med[name][0]:.3f} s  CPU {med[name][1]:.3f} s{loop}   "
+              f"(wall {' '.join(f'{x:.2f}' for x in wall)})")
+    print(f"  after / before: wall {med['after'][0] / med['before'][0]:.2f}x, CPU {med['after'][1] / med['before'][1]:.2f}x; "
+          f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+if __name__ == "__main__":
+    main()
