@@ -2,9 +2,9 @@
 
     python -m sumo_vring.kernel_build [--if-missing]
 
-Writes ``_kernel_aot_<hash>`` beside kernel.py (numba's pycc and the machine's C compiler, ~20 s) and removes
-the builds of older sources; exit 1, with one line, where it cannot (no numba, no C compiler): runs then load
-numba's loops instead.
+Writes ``_kernel_aot_<hash>_<processor>`` beside kernel.py (numba's pycc and the machine's C compiler, ~20 s)
+and removes the builds of older sources (those of these sources for other processors stay); exit 1, with one
+line, where it cannot (no numba, no C compiler): runs then load numba's loops instead.
 """
 
 from __future__ import annotations
@@ -60,8 +60,9 @@ def build(folder: Path = HERE) -> Path:
         for (m, h), f in saved.items():
             setattr(m, h, f)
     built = next(folder.glob(f"{name}.*"))
-    for old in folder.glob(f"{PREFIX}*"):
-        if not old.name.startswith(name + "."):
+    sources = name[: -len(kernel_aot.cpu_tag())]   # PREFIX, the sources' hash, "_": builds for other processors
+    for old in folder.glob(f"{PREFIX}*"):            # of these sources stay (a folder shared between machines)
+        if not old.name.startswith(sources):
             old.unlink()
     return built
 

@@ -26,10 +26,12 @@ def aot_module(tmp_path_factory):
     from sumo_vring import kernel_build
     from sumo_vring.engines import kernel_aot
     folder = tmp_path_factory.mktemp("aot")
-    (folder / f"{kernel_aot.PREFIX}000000000000.so").write_text("an older build")
+    (folder / f"{kernel_aot.PREFIX}000000000000_{kernel_aot.cpu_tag()}.so").write_text("an older build")
+    other = folder / f"{kernel_aot.module_name()[:-8]}0badc0de.so"   # these sources, another processor's
+    other.write_text("another processor's build")
     built = kernel_build.build(folder)
     assert built.name.startswith(kernel_aot.module_name() + ".")
-    assert [p.name for p in folder.iterdir()] == [built.name]          # the older build removed
+    assert sorted(p.name for p in folder.iterdir()) == sorted([built.name, other.name])   # the older one removed
     spec = importlib.util.spec_from_file_location(kernel_aot.module_name(), built)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
