@@ -7,49 +7,28 @@
 each folder in turn, with that folder first on ``PYTHONPATH`` (``run_scenario.py``, ``-m sumo_vring...`` and
 ``benchmarks/...`` then import that checkout's code), ``--repeats`` times each, alternating; ``{out}`` in the
 command is replaced by a fresh temporary folder per run. Printed per checkout: the median wall time, the
-median CPU time of the child (user + system), each run's, and the median of what the command
-printed as "N steps in X s", where it did; then the ratio of the medians, AFTER / BEFORE. CPU time is this
-process's children's (``os.times``), so the command's own children (SUMO, a figure worker) count too.
-Writes nothing outside its temporary folder.
+median CPU time of the child (user + system), each run's, and the median of what the command printed as
+"N steps in X s", where it did; then the ratio of the medians, AFTER / BEFORE. Each run is bench_e2e.py's
+``timed`` (CPU time: this process's children's, ``os.times``, so the command's own children, SUMO or a
+figure worker, count too; a failing run raises with its stderr). Writes nothing outside its temporary folder.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import re
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from bench_e2e import _cpu_since, _loop_seconds, load, timed   # benchmarks/ is this script's import path
 
 
 def run(folder: Path, command: list[str], out: Path) -> tuple[float, float, float | None]:
     """(wall, CPU, the printed loop seconds or None) of one run of ``command`` in ``folder``."""
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(folder), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
-    argv = [str(out) if part == "{out}" else part.replace("{out}", str(out)) for part in command]
-    start = time.perf_counter()
-    proc = subprocess.run(argv, cwd=folder, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    wall = time.perf_counter() - start
-    cpu = _child_cpu()
-    if proc.returncode != 0:
-        sys.exit(f"ab_trees: {' '.join(argv)} in {folder} exited {proc.returncode}:\n"
-                 f"{proc.stdout.decode(errors='replace')[-2000:]}")
-    loop = re.search(rb"steps in ([0-9.]+) s", proc.stdout)
-    return wall, cpu, float(loop.group(1)) if loop else None
-
-
-_last_children = [0.0]
-
-
-def _child_cpu() -> float:
-    """CPU of the child that just ended: the growth of this process's children's CPU since the last call."""
-    t = os.times()
-    total = t.children_user + t.children_system
-    used, _last_children[0] = total - _last_children[0], total
-    return used
+    argv = [part.replace("{out}", str(out)) for part in command]
+    wall, cpu, printed = timed(argv, cwd=folder, checkout=folder)
+    return wall, cpu, _loop_seconds(printed)
 
 
 def main() -> None:
@@ -65,8 +44,8 @@ def main() -> None:
     command = argv[cut + 1:]
     trees = {"before": args.before.resolve(), "after": args.after.resolve()}
     got: dict[str, list[tuple[float, float, float | None]]] = {k: [] for k in trees}
-    _child_cpu()
-    print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}; {' '.join(command)}")
+    _cpu_since()
+    print(f"{load()}; {' '.join(command)}")
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.repeats):
             for name, folder in trees.items():
@@ -79,8 +58,8 @@ def main() -> None:
         loop = f"   loop {statistics.median(loops):.3f} s" if loops else ""
         print(f"  {name:6s} {trees[name]}: wall {med[name][0]:.3f} s  CPU {med[name][1]:.3f} s{loop}   "
               f"(wall {' '.join(f'{x:.2f}' for x in wall)})")
-    print(f"  after / before: wall {med['after'][0] / med['before'][0]:.2f}x, CPU {med['after'][1] / med['before'][1]:.2f}x; "
-          f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    ratio = [med["after"][i] / med["before"][i] for i in (0, 1)]
+    print(f"  after / before: wall {ratio[0]:.2f}x, CPU {ratio[1]:.2f}x; {load()}")
 
 
 if __name__ == "__main__":

@@ -89,11 +89,11 @@ def load() -> str:
     return f"load average {one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
 
 
-def timed(cmd: Sequence[str], cwd: Path = ROOT) -> tuple[float, float, str]:
-    """(wall [s], CPU [s], stdout) of a child process; raises if it fails."""
+def timed(cmd: Sequence[str], cwd: Path = ROOT, checkout: Path = ROOT) -> tuple[float, float, str]:
+    """(wall [s], CPU [s], stdout) of a child process importing ``checkout``'s code; raises if it fails."""
     t = time.perf_counter()
     proc = subprocess.Popen(list(cmd), stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=cwd,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+                            env={**os.environ, "PYTHONPATH": str(checkout)})
     out, err = proc.communicate()
     wall = time.perf_counter() - t
     if proc.returncode != 0:
