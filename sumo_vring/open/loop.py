@@ -113,7 +113,7 @@ def vtype_index(types) -> dict[str, int]:
 class Driven:
     """One step of the driven vehicles (indices into the present ones: ``drv``): ids, slots, lanes ([] when not
     read), leaders ("" none), headways h [m], commands u [m/s^2], realised accelerations [m/s^2], modes (codes
-    into the rows' table: ``OpenLoop.mode_code``), and the speeds to set [m/s]."""
+    into the rows' table: ``OpenLoop.recorder.modes``), and the speeds to set [m/s]."""
 
     d_ids: list[str]
     d_slots: np.ndarray
@@ -390,7 +390,7 @@ class OpenLoop:
         if not stateful and (live is None or live.all()):   # the common case: one call
             fb = {} if a1 is None else {"a_ahead": [a1[sel]]}
             u[d_slots[sel]] = law0.accel(h_in[sel], own, va, vb, **fb)
-            mode[sel] = self.mode_code[t_.law_name]
+            mode[sel] = self.recorder.modes[t_.law_name]
             if live is not None:
                 self._count_connected(k, d_ids, sel, missing)
             return
@@ -430,9 +430,9 @@ class OpenLoop:
                 um = law.accel(hm, vm, vam, vbm_, **fbm)
             u[d_slots[idx]] = um
             if rows is None:
-                mode[idx] = self.mode_code[t_.law_name]
+                mode[idx] = self.recorder.modes[t_.law_name]
                 continue
-            mode[idx] = self.mode_code[t_.law_name if all(key) else (fallback if not any(key) else "partial")]
+            mode[idx] = self.recorder.modes[t_.law_name if all(key) else (fallback if not any(key) else "partial")]
             if not all(key):
                 for i in idx:
                     missing[d_ids[i]] = missing.get(d_ids[i], 0.0) + self.dt
@@ -566,7 +566,7 @@ class OpenLoop:
             sel = np.flatnonzero(d_typ == ti)
             if t_.law is None:   # the prescribed lead
                 prescribed[sel] = True
-                mode[sel] = self.mode_code["prescribed"]
+                mode[sel] = self.recorder.modes["prescribed"]
                 continue
             self._drive_capped(k, t_, ti, sel, d_ids, d_slots, v, vd, h, v_ahead, u, mode, missing)
         if self.new:   # history of a new delay-line column
@@ -659,7 +659,6 @@ class OpenLoop:
         self.new: list[int] = []
         missing = res.feedback_missing_s
         self.recorder = RowRecorder(self.roles.tolist(), self.edge_of)
-        self.mode_code = self.recorder.modes   # mode -> its code in the rows (Driven.mode)
         K = sc.n_steps
         step_times = np.zeros(K) if self.time_steps else None
         sumo_times = np.zeros(K)
