@@ -391,7 +391,8 @@ def _body(args: argparse.Namespace, state: dict[str, str]) -> int:
                 s = savings(args.engine, **kw)
             check_out(out, files=OUTPUT_FILES)      # still usable after the long computation?
             try:
-                files.finish(m, s, on_written=lambda: state.update(kept=f"the complete study was already written to {out}"))
+                files.finish(m, s, on_written=lambda: state.update(
+                    kept=f"the complete study was already written to {out}"))
             except OSError as exc:                  # e.g. --out removed while the study ran
                 raise OutputError(f"--out {str(out)!r}: cannot write the study: {exc.strerror or exc}") from None
     bad = int(np.sum(m.status != "ok"))

@@ -217,9 +217,9 @@ def _run(k0, k1, K, dt, s, v, w, lead_a, lead_col, has_lead, leader, wrap, lengt
     operation elementwise over them as in the numpy loop). ``s, v, w`` are the state at t_k0 and become the
     state after the last step; ``buf`` [size, n, runs] the delay lines (zero before step 0); ``h .. v1`` hold
     h, u, a_realised, s_next, v_next of the last step; ``src, gain`` [n, terms, runs]; ``lead_a`` [steps,
-    profiles] the lead's prescribed accelerations, run r's in column ``lead_col[r]``; ``out`` [6, rows, runs, n] every step if ``record``; ``alive, hit, finite`` [runs] are scratch. A
-    run that ends (collision, non-finite state) keeps its state, minima and records of that step: every later
-    write to them is masked. The batch engine calls this once for the whole run, the single-run loop once per
+    profiles] the lead's prescribed accelerations, run r's in column ``lead_col[r]``; ``out`` [6, rows, runs,
+    n] every step if ``record``; ``alive, hit, finite`` [runs] are scratch. A run that ends (collision,
+    non-finite state) keeps its state, minima and records of that step: every later write to them is masked. The batch engine calls this once for the whole run, the single-run loop once per
     step."""
     n, R = s.shape
     half = 0.5 * dt
@@ -378,7 +378,8 @@ class Loop:
         size = int(model.delay.size)
         self.buf = np.zeros((size, n, R))
         self.h, self.u, self.a, self.s1, self.v1 = (np.full((n, R), np.nan) for _ in range(5))
-        real_ = np.ones((n, R), dtype=np.bool_) if real is None else np.ascontiguousarray(np.asarray(real, dtype=np.bool_).T)
+        real_ = (np.ones((n, R), dtype=np.bool_) if real is None
+                 else np.ascontiguousarray(np.asarray(real, dtype=np.bool_).T))
         scratch = (np.ones(R, dtype=np.bool_), np.zeros(R, dtype=np.bool_), np.ones(R, dtype=np.bool_))
         self._model = (lead, lead_col, bool(chain.has_lead), np.array(chain.leader, dtype=np.int64), full(chain.wrap),
                        full(chain.lengths), full(chain.a_min), full(chain.a_max),
