@@ -49,10 +49,12 @@ READY = r'''
 import os, sys, time
 W0 = time.time()
 sys.path.insert(0, sys.argv[1])
+from sumo_vring.energy_figures import MAP_FIGURE_JOB
 from sumo_vring.io.figure_worker import FigureWorker
+MAP_MODULE = MAP_FIGURE_JOB.partition(":")[0]
 stamp = sys.argv[2]
 open(stamp, "w").close()
-w = FigureWorker.start(preload=("sumo_vring.energy_study",))
+w = FigureWorker.start(preload=(MAP_MODULE,))
 w.send("os:utime", stamp, None)
 w.finish()
 print(f"ready={os.path.getmtime(stamp) - W0:.3f}")

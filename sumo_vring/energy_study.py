@@ -7,8 +7,9 @@
   (point B, preset ``fig5-atc``: the table's gains) for N = 1..20, and the relative saving
   100 (w_ACC - w_ATC) / w_ACC [%].
 
-Both are sweeps (:mod:`sumo_vring.sweep`) on either engine. Computation returns data objects; the plot
-functions take them plus an optional matplotlib ``ax`` and return the artists.
+Both are sweeps (:mod:`sumo_vring.sweep`) on either engine. Computation returns data objects
+(:mod:`sumo_vring.energy_figures`, re-exported here with its plot functions, which take them plus an optional
+matplotlib ``ax`` and return the artists).
 ``python -m sumo_vring.energy_study --out DIR [--engine batch|sumo]`` (or ``python -m sumo_vring.energy``)
 regenerates everything (:func:`main`). Its four files are written all or nothing: ``--out`` is checked before
 anything is computed, every file is written under a temporary name and the four are renamed into place
@@ -24,19 +25,20 @@ import math
 import os
 import tempfile
 from concurrent.futures import Executor
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from sumo_vring.core.atomic import atomic_write, current_umask, replacing
+from sumo_vring.core.atomic import atomic_write, current_umask
 from sumo_vring.core.cli_common import OneLineParser, run_command
 from sumo_vring.core.errors import OutputError
 from sumo_vring.core.outputs import OutputRoot, check_out, folder_lock
 from sumo_vring.scenario import load_scenario
 from sumo_vring.core.cli_common import signals_deferred
 from sumo_vring.core.executors import check_workers, scheduler_executor
+from sumo_vring.energy_figures import MAP_FIGURE_JOB, SAVINGS_FIGURE_JOB, EnergyMap, Savings, draw_figures
+from sumo_vring.energy_figures import plot_energy_map, plot_savings  # noqa: F401  (this module's API too)
 from sumo_vring.io.figure_worker import FigureWorker, spare_core
 from sumo_vring.sweep import Axis, run_sweep
 
@@ -55,42 +57,6 @@ def point_gains(preset: str) -> tuple[float, float]:
     """(beta, beta_B) [1/s] of the ego CAV in a preset: point A (fig5-acc) or B (fig5-atc)."""
     law = load_scenario(preset).vehicles[load_scenario(preset).index(EGO)].law
     return float(law.beta), float(law.beta_b)
-
-
-@dataclass(frozen=True)
-class EnergyMap:
-    """Fig. 6 left: arrays [len(beta), len(beta_b)]."""
-
-    beta: np.ndarray             #: [1/s]
-    beta_b: np.ndarray           #: [1/s]
-    ego_energy: np.ndarray       #: w_0(t_f) [J/kg] (NaN where the run did not finish: see status)
-    ego_min_headway: np.ndarray  #: min_t h_0(t) [m]
-    status: np.ndarray           #: "ok", "collision", ... per grid point
-    point_a: tuple[float, float]  #: (beta, beta_B) of ACC
-    point_b: tuple[float, float]  #: (beta, beta_B) of ATC
-    engine: str = "batch"
-
-
-@dataclass(frozen=True)
-class Savings:
-    """Fig. 6 right: arrays [len(N)]."""
-
-    n: np.ndarray
-    ego_energy_acc: np.ndarray   #: w_0(t_f) with ACC [J/kg]
-    ego_energy_atc: np.ndarray   #: w_0(t_f) with ATC [J/kg]
-    chv_energy_acc: np.ndarray   #: w_-N(t_f) with ACC [J/kg]
-    chv_energy_atc: np.ndarray   #: w_-N(t_f) with ATC [J/kg]
-    engine: str = "batch"
-
-    @property
-    def ego_saving_pct(self) -> np.ndarray:
-        """100 (w_ACC - w_ATC) / w_ACC for the ego CAV [%]."""
-        return 100.0 * (self.ego_energy_acc - self.ego_energy_atc) / self.ego_energy_acc
-
-    @property
-    def chv_saving_pct(self) -> np.ndarray:
-        """100 (w_ACC - w_ATC) / w_ACC for the CHV [%]."""
-        return 100.0 * (self.chv_energy_acc - self.chv_energy_atc) / self.chv_energy_acc
 
 
 def _finished(result, name: str) -> np.ndarray:
@@ -165,61 +131,6 @@ def write_savings_csv(s: Savings, path: Path) -> None:
     atomic_write(path, write)
 
 
-# ----------------------------------------------------------------------------------------------------------
-# plots (matplotlib is imported here only)
-def _axes(ax):
-    if ax is not None:
-        return ax
-    from matplotlib.figure import Figure
-    return Figure(figsize=(5.5, 4.2)).add_subplot()
-
-
-def plot_energy_map(m: EnergyMap, ax=None, *, quantity: str = "ego_energy", levels: int = 20):
-    """Filled contours of ``quantity`` ("ego_energy" or "ego_min_headway") over (beta_B, beta), with
-    points A and B marked. Returns (contour set, colorbar, [marker artists])."""
-    ax = _axes(ax)
-    z = getattr(m, quantity)
-    bb, b = np.meshgrid(m.beta_b, m.beta)
-    cs = ax.contourf(bb, b, z, levels=levels, cmap="viridis" if quantity == "ego_energy" else "magma")
-    cbar = ax.figure.colorbar(cs, ax=ax)
-    cbar.set_label(r"$w_0(t_{\rm f})$ [J/kg]" if quantity == "ego_energy" else r"$\min_t h_0(t)$ [m]")
-    marks = []
-    for (beta, beta_b), label in ((m.point_a, "A (ACC)"), (m.point_b, "B (ATC)")):
-        marks += ax.plot([beta_b], [beta], "o", color="white", mec="black", ms=7)
-        marks.append(ax.annotate(label, (beta_b, beta), xytext=(6, 6), textcoords="offset points",
-                                 color="white", fontweight="bold"))
-    ax.set_xlabel(r"$\beta_{\rm B}$ [1/s]")
-    ax.set_ylabel(r"$\beta$ [1/s]")
-    ax.set_title("ego CAV energy" if quantity == "ego_energy" else "ego CAV minimum headway")
-    return cs, cbar, marks
-
-
-def plot_savings(s: Savings, ax=None):
-    """Relative saving of ATC over ACC [%] versus N for the ego CAV and the CHV. Returns the lines."""
-    ax = _axes(ax)
-    lines = ax.plot(s.n, s.ego_saving_pct, "o-", label="ego CAV")
-    lines += ax.plot(s.n, s.chv_saving_pct, "s-", label="CHV")
-    ax.axhline(0.0, color="grey", lw=0.8)
-    ax.set_xlabel("N (CHV position behind the CAV)")
-    ax.set_ylabel(r"energy saving $100 (w_{\rm ACC} - w_{\rm ATC}) / w_{\rm ACC}$ [%]")
-    ax.set_xticks(s.n[:: max(1, len(s.n) // 10)])
-    ax.grid(alpha=0.3)
-    ax.legend()
-    return lines
-
-
-def render(fig, path: str | Path) -> None:
-    """The figure laid out tight, as a 150 dpi PNG written to ``path`` in place."""
-    fig.tight_layout()
-    fig.savefig(path, dpi=150)
-
-
-def save_figure(fig, path: Path) -> None:
-    """:func:`render` into ``path`` atomically (a temporary file renamed over it)."""
-    with replacing(path) as tmp:
-        render(fig, tmp)
-
-
 class Staged:
     """The files ``names`` of ``out``, all or nothing: each is a hidden temporary file in ``out`` (``staged[name]``,
     made when the ``with`` block begins) until :meth:`commit` renames them all into place, one after another
@@ -275,36 +186,6 @@ def write_all(out: Path, writers: Mapping[str, Callable[[Path], None] | None], *
         if rest and together is not None:
             together(rest)
         staged.commit(on_written)
-
-
-def draw_map_figure(m: EnergyMap, path: str | Path) -> None:
-    """energy_map.png (energy and minimum headway over the gains) into ``path``, written in place (a
-    :class:`Staged` temporary file, removed on any failure; also the figure worker's job:
-    :mod:`sumo_vring.io.figure_worker`, a process that may be ended mid-way)."""
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(11, 4.2))
-    plot_energy_map(m, fig.add_subplot(1, 2, 1))
-    plot_energy_map(m, fig.add_subplot(1, 2, 2), quantity="ego_min_headway")
-    render(fig, path)
-
-
-def draw_savings_figure(s: Savings, path: str | Path) -> None:
-    """savings.png into ``path``, written in place (as :func:`draw_map_figure`)."""
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(5.5, 4.2))
-    plot_savings(s, fig.add_subplot())
-    render(fig, path)
-
-
-def draw_figures(m: EnergyMap, s: Savings, map_png: str | Path, savings_png: str | Path) -> None:
-    """Both figures in this process: :func:`draw_map_figure` and :func:`draw_savings_figure`."""
-    draw_map_figure(m, map_png)
-    draw_savings_figure(s, savings_png)
-
-
-#: the figure worker's jobs of this study's figures
-MAP_FIGURE_JOB = "sumo_vring.energy_study:draw_map_figure"
-SAVINGS_FIGURE_JOB = "sumo_vring.energy_study:draw_savings_figure"
 
 
 class StudyFiles:

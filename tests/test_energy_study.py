@@ -160,3 +160,23 @@ def test_the_figure_worker_draws_the_study_figures_byte_for_byte(tmp_path):
     for name in es.OUTPUT_FILES:
         assert (worker / name).read_bytes() == (own / name).read_bytes() == (broken / name).read_bytes(), name
     assert sorted(p.name for p in worker.iterdir()) == sorted(es.OUTPUT_FILES)   # no temporary file left
+
+
+def test_the_study_figures_keep_every_text_inside_with_their_fixed_margins():
+    """energy_map.png and savings.png have fixed margins instead of a measured layout (energy_figures.py): all
+    that is drawn (titles, labels, tick labels, colorbars, legend, marks A and B) lies inside the figure, and
+    no axes' texts reach into another axes' (a colorbar's label into the next panel)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.transforms import Bbox
+    from sumo_vring import energy_figures as ef
+    m, s = es.energy_map(workers=1), es.savings(workers=1)
+    for fig in (ef.map_figure(m), ef.savings_figure(s)):
+        renderer = FigureCanvasAgg(fig).get_renderer()
+        fig.draw(renderer)
+        drawn = fig.get_tightbbox(renderer)                  # [in]
+        w, h = fig.get_size_inches()
+        assert drawn.x0 >= 0 and drawn.y0 >= 0 and drawn.x1 <= w and drawn.y1 <= h, (drawn, w, h)
+        boxes = [a.get_tightbbox(renderer) for a in fig.axes]   # each axes with its texts [px]
+        for i, a in enumerate(boxes):
+            for b in boxes[i + 1:]:
+                assert not a.overlaps(Bbox.from_extents(b.x0 + 1, b.y0 + 1, b.x1 - 1, b.y1 - 1)), (a, b)

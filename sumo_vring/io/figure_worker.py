@@ -6,8 +6,8 @@ text and imports the ``preload`` modules while the run goes on), then hands it j
 named ``"module:function"`` and its arguments (pickled through its stdin, each as soon as its data exist), and
 waits for the files: the same figures the functions draw in-process, from the same numbers. A run's figures
 are :meth:`FigureWorker.draw` (:class:`~sumo_vring.io.figure_data.FigureData` to
-:func:`sumo_vring.io.plots.save_figures`); the energy study's, :func:`sumo_vring.energy_study.draw_map_figure`
-once the map is done (drawn while the savings run), then :func:`~sumo_vring.energy_study.draw_savings_figure`.
+:func:`sumo_vring.io.plots.save_figures`); the energy study's, :func:`sumo_vring.energy_figures.draw_map_figure`
+once the map is done (drawn while the savings run), then :func:`~sumo_vring.energy_figures.draw_savings_figure`.
 This module does not import matplotlib. Where no core is spare (:func:`spare_core`) the command draws its
 figures itself, as before.
 """

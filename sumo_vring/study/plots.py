@@ -1,5 +1,5 @@
 """Figures of the open-highway study (:mod:`sumo_vring.study`), with matplotlib's object API (no pyplot, so
-no GUI backend: the Agg canvas), saved as energy_study's figures are (:func:`sumo_vring.energy_study.save_figure`).
+no GUI backend: the Agg canvas), saved as energy_study's figures are (:func:`sumo_vring.energy_figures.save_figure`).
 
 * :func:`timespace_figure`: per penetration, seed 1: one panel per lane (track) of the main road, the mean
   speed in each cell (study.CELL_M x study.CELL_S) over road position (vertical) and time (horizontal);
@@ -24,7 +24,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from sumo_vring.core.atomic import replacing
-from sumo_vring.energy_study import save_figure
+from sumo_vring.energy_figures import save_figure
 
 #: the colour map of the speed heatmaps: perceptually uniform and colour-blind safe
 CMAP = "viridis"
