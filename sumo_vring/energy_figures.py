@@ -66,8 +66,7 @@ def plot_energy_map(m: EnergyMap, ax=None, *, quantity: str = "ego_energy", leve
     points A and B marked. Returns (contour set, colorbar, [marker artists])."""
     ax = _axes(ax)
     z = getattr(m, quantity)
-    bb, b = np.meshgrid(m.beta_b, m.beta)
-    cs = ax.contourf(bb, b, z, levels=levels, cmap="viridis" if quantity == "ego_energy" else "magma")
+    cs = ax.contourf(m.beta_b, m.beta, z, levels=levels, cmap="viridis" if quantity == "ego_energy" else "magma")
     cbar = ax.figure.colorbar(cs, ax=ax)
     cbar.set_label(r"$w_0(t_{\rm f})$ [J/kg]" if quantity == "ego_energy" else r"$\min_t h_0(t)$ [m]")
     marks = []
