@@ -16,6 +16,7 @@ changes. The SUMO files are read and checked by :mod:`sumo_vring.scenario.sumo_f
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -74,12 +75,12 @@ class Connected:
     follow: bool = True        #: keep a chosen vehicle by id while it is behind within range
     at_least: float = 0.0      #: pick = "distance": the nearest at least this far behind, rear to rear [m]
 
-    @property
+    @cached_property   # (asked per CAV and step by the open loop: computed once per instance)
     def positions(self) -> tuple[int, ...]:
         """The positions behind (1 = the follower) of the connected vehicles, in the order of the gains."""
         return self.behind if isinstance(self.behind, tuple) else ((self.behind,) if self.behind else ())
 
-    @property
+    @cached_property
     def picks(self) -> tuple[str, ...]:
         """The pick rule of each position, in the order of the gains."""
         return self.pick if isinstance(self.pick, tuple) else (self.pick,) * len(self.positions)
