@@ -35,7 +35,7 @@ SUMO's quirks, absorbed here (and nowhere else):
 from __future__ import annotations
 
 from itertools import repeat
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -171,6 +171,14 @@ class Walks:
         if p is None:
             p = self.pos[vid] = self.fn.lane_position(vid)
         return p
+
+    def positions(self, ids: Sequence[str]) -> list[float]:
+        """:meth:`position` of every vehicle ``ids`` [m] (those not read this step read now, in one pass)."""
+        pos = self.pos
+        unread = [x for x in ids if x not in pos]
+        if unread:
+            pos.update(zip(unread, map(self.fn.lane_position, unread)))
+        return list(map(pos.__getitem__, ids))
 
     def leaders(self, ids: list[str], lanes: list[str], min_gap: np.ndarray, length: np.ndarray,
                 look: float) -> list[tuple[str, float]]:

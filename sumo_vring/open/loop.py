@@ -165,9 +165,9 @@ class OpenLoop:
         self.conn_k: dict[str, int] = {}          # per vehicle with connected terms: the last step counted
         self.conn_time: dict[str, float] = {}     # ... and its time with them in the network [s]
         self.lane_leaders = True   # leaders from the lanes' lists (adapter: Walks.leaders); set at start
-        self.partners = Partners(RoadBehind(api, self._fn, lambda vid: self.walks.position(vid), lambda: self.walks.lane_of,
-                                            self.edge_of), self._lane_walk, self._is_cav, lambda: self.index,
-                                 self.lengths.__getitem__)
+        self.partners = Partners(RoadBehind(api, self._fn, self.walks.position, lambda: self.walks.lane_of,
+                                            self.edge_of, self.walks.positions), self._lane_walk, self._is_cav,
+                                 lambda: self.index, self.lengths.__getitem__)
 
     def _lane_walk(self, vid: str, positions: tuple[int, ...], last: int, rng: float, look: float) -> list[str]:
         return self._behind(vid, positions, last, rng, look, self.walks.follow_cache.setdefault(look, {}))

@@ -29,7 +29,7 @@ while d(E) <= range.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -40,12 +40,15 @@ class RoadBehind:
     ``api`` is the running libsumo (or traci); per step the caller calls :meth:`new_step`; edges and edge
     vehicle lists are then asked of SUMO at most once per vehicle (edge) and step; ``position(vid)`` is the
     caller's lane position of the step, read once per vehicle and step (the adapter's ``Walks.position``,
-    shared with the leader and follower walks); ``lanes()`` the step's lanes it read, whose edges
+    shared with the leader and follower walks; ``positions(ids)`` the same of many, ``Walks.positions``);
+    ``lanes()`` the step's lanes it read, whose edges
     (``edge_of[lane]``, as getRoadID answers) replace getRoadID."""
 
     def __init__(self, api: Any, fn: Any, position: Callable[[str], float],
-                 lanes: Callable[[], dict[str, str]] | None = None, edge_of: Any = None):
+                 lanes: Callable[[], dict[str, str]] | None = None, edge_of: Any = None,
+                 positions: Callable[[Sequence[str]], list[float]] | None = None):
         self.api, self.fn, self.position, self.lanes, self.edge_of = api, fn, position, lanes, edge_of
+        self.positions = positions or (lambda ids: list(map(position, ids)))
         self._pred: dict[str, set[str]] | None = None
         self._length: dict[str, float] = {}
         self._upstream: dict[tuple[str, float], dict[str, float]] = {}
@@ -147,7 +150,7 @@ class RoadBehind:
         got = self._rears.get(edge)
         if got is None:
             on = self.vehicles_on(edge)
-            pos = list(map(self.position, on))
+            pos = self.positions(on)
             got = self._rears[edge] = (on, np.array(pos, dtype=float) - np.fromiter(map(length, on), float, len(on)))
         return got
 
