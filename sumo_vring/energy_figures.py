@@ -4,17 +4,20 @@ them (plus an optional matplotlib ``ax``, returning the artists) and the two PNG
 
 Apart from :mod:`sumo_vring.energy_study` (which computes them by sweeps and re-exports every name here), so that
 the figure worker (:mod:`sumo_vring.io.figure_worker`) unpickles the data and draws them with numpy and
-matplotlib alone, without the sweep machinery. matplotlib is imported by the plot functions only.
+matplotlib alone, without the sweep machinery, and so that ``python -m sumo_vring.energy_study`` starts that
+worker before it imports numpy. matplotlib is imported by the plot functions only.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from sumo_vring.core.atomic import replacing
+
+if TYPE_CHECKING:   # the arrays' type only: importing this module imports neither numpy nor matplotlib
+    import numpy as np
 
 @dataclass(frozen=True)
 class EnergyMap:

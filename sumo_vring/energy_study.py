@@ -24,23 +24,24 @@ import csv
 import math
 import os
 import tempfile
-from concurrent.futures import Executor
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
-
-import numpy as np
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 from sumo_vring.core.atomic import atomic_write, current_umask
-from sumo_vring.core.cli_common import OneLineParser, run_command
+from sumo_vring.core.cli_common import OneLineParser, run_command, signals_deferred
 from sumo_vring.core.errors import OutputError
 from sumo_vring.core.outputs import OutputRoot, check_out, folder_lock
-from sumo_vring.scenario import load_scenario
-from sumo_vring.core.cli_common import signals_deferred
-from sumo_vring.core.executors import check_workers, scheduler_executor
 from sumo_vring.energy_figures import MAP_FIGURE_JOB, SAVINGS_FIGURE_JOB, EnergyMap, Savings, draw_figures
 from sumo_vring.energy_figures import plot_energy_map, plot_savings  # noqa: F401  (this module's API too)
 from sumo_vring.io.figure_worker import FigureWorker, spare_core
-from sumo_vring.sweep import Axis, run_sweep
+
+if TYPE_CHECKING:
+    from concurrent.futures import Executor
+
+    import numpy as np
+
+# numpy, the scenarios and the sweep machinery are imported by the functions that use them: the command line
+# starts its figure worker first, whose matplotlib import then overlaps theirs (~0.1-0.2 s of the command)
 
 ACC_PRESET, ATC_PRESET = "fig5-acc", "fig5-atc"
 EGO, CHV = "cav", "chv"
@@ -55,12 +56,14 @@ PROG = "sumo_vring.energy_study"
 
 def point_gains(preset: str) -> tuple[float, float]:
     """(beta, beta_B) [1/s] of the ego CAV in a preset: point A (fig5-acc) or B (fig5-atc)."""
+    from sumo_vring.scenario import load_scenario
     law = load_scenario(preset).vehicles[load_scenario(preset).index(EGO)].law
     return float(law.beta), float(law.beta_b)
 
 
 def _finished(result, name: str) -> np.ndarray:
     """A column with NaN where the run did not end normally (its energy would cover a shorter time)."""
+    import numpy as np
     col = result.column(name)
     ok = np.array([row["status"] == "ok" for row in result.rows])
     return np.where(ok, col, np.nan)
@@ -70,6 +73,8 @@ def energy_map(engine: str = "batch", *, beta: str = BETA_GRID, beta_b: str = BE
                executor: Executor | None = None, workers: int | None = None,
                progress: bool = False) -> EnergyMap:
     """Sweep the ego CAV's gains on the Fig. 5 ATC chain (N = 10) and collect w_0(t_f) and min h_0."""
+    import numpy as np
+    from sumo_vring.sweep import run_sweep
     res = run_sweep(ATC_PRESET, [beta, beta_b], engine=engine, executor=executor, workers=workers,
                     progress=progress)
     b_axis, bb_axis = res.plan.axes
@@ -88,6 +93,8 @@ def savings(engine: str = "batch", *, n_grid: str = N_GRID, executor: Executor |
     fig5-acc and fig5-atc differ only in beta_B (tests/test_energy_study.py checks it), so both points
     are the ATC preset with beta_B of A or of B.
     """
+    import numpy as np
+    from sumo_vring.sweep import Axis, run_sweep
     (beta_a, bb_a), (beta_b_pt, bb_b) = point_gains(ACC_PRESET), point_gains(ATC_PRESET)
     if beta_a != beta_b_pt:
         raise ValueError(f"points A and B differ in beta ({beta_a:g} vs {beta_b_pt:g}): not one sweep")
@@ -250,20 +257,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _body(args: argparse.Namespace, state: dict[str, str]) -> int:
+    # one worker process on the study's own machine (--workers 1, a valid count): the figures' process imports
+    # matplotlib on the spare core while this one checks its input, imports numpy and the sweeps and runs the
+    # study (io/figure_worker.py); ended unused if the input is refused
+    figures = FigureWorker.start(preload=(MAP_FIGURE_JOB.partition(":")[0],)) \
+        if args.workers == 1 and args.scheduler is None and spare_core() else None
+    try:
+        return _study(args, state, figures)
+    finally:
+        if figures is not None:
+            figures.close()
+
+
+def _study(args: argparse.Namespace, state: dict[str, str], figures: FigureWorker | None) -> int:
+    from sumo_vring.core.executors import check_workers, scheduler_executor
     check_workers("--workers", args.workers, local=args.scheduler is None)
     if not args.out.strip():
         raise OutputError(f"--out {args.out!r}: must name a folder")
     out = check_out(args.out, files=OUTPUT_FILES)
+    import numpy as np
     with OutputRoot(out) as root:
         try:                    # make --out now, so an unusable location fails before the study runs
             root.ensure()
             tempfile.TemporaryFile(dir=out).close()
         except OSError as exc:
             raise OutputError(f"--out {str(out)!r}: cannot write there: {exc.strerror or exc}") from None
-        # one worker process on the study's own machine: the figures' process imports matplotlib on the
-        # spare core while the study runs (io/figure_worker.py)
-        figures = FigureWorker.start(preload=(MAP_FIGURE_JOB.partition(":")[0],)) \
-            if args.workers == 1 and args.scheduler is None and spare_core() else None
         with StudyFiles(out, figures) as files:
             with scheduler_executor(args.scheduler) as executor:
                 kw = dict(executor=executor, workers=args.workers, progress=False if args.no_progress else None)

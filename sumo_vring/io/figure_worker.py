@@ -23,8 +23,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-from sumo_vring.io.figure_data import FigureData
-
 #: the folder holding the sumo_vring package (the worker's import path)
 _ROOT = str(Path(__file__).resolve().parents[2])
 _CHILD = "import sys; sys.path.insert(0, sys.argv[1]); from sumo_vring.io.figure_worker import serve; serve()"
@@ -63,6 +61,7 @@ class FigureWorker:
 
     def draw(self, result, folder: Path) -> bool:
         """The run's figures into ``folder`` (:meth:`run` of :data:`RUN_FIGURES`)."""
+        from sumo_vring.io.figure_data import FigureData   # (numpy: not imported with this module)
         return self.run(RUN_FIGURES, FigureData.of(result), str(folder))
 
     def run(self, job: str, *args) -> bool:
