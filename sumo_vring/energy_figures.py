@@ -114,6 +114,9 @@ def save_figure(fig, path: Path) -> None:
 #: :func:`render`'s ``tight_layout`` would put them: measuring every text for that layout took ~40 % of drawing
 #: energy_map.png (tests/test_energy_study.py checks that every text stays inside the figure)
 MAP_SIZE, SAVINGS_SIZE, DPI = (11.0, 4.2), (5.5, 4.2), 150
+#: their PNG encoding: zlib level 1, not Pillow's 6 (energy_map.png 110 kB instead of 93 kB, the same pixels;
+#: encoding took 25 ms instead of 80 ms, the largest part of drawing it after the layout)
+PNG = {"compress_level": 1}
 MAP_MARGINS = {"left": 0.06, "right": 0.96, "bottom": 0.14, "top": 0.915, "wspace": 0.18}
 SAVINGS_MARGINS = {"left": 0.15, "right": 0.97, "bottom": 0.14, "top": 0.96}
 
@@ -141,12 +144,12 @@ def draw_map_figure(m: EnergyMap, path: str | Path) -> None:
     """energy_map.png (:func:`map_figure`) into ``path``, written in place (a :class:`sumo_vring.energy_study.Staged`
     temporary file, removed on any failure; also the figure worker's job: :mod:`sumo_vring.io.figure_worker`, a
     process that may be ended mid-way)."""
-    map_figure(m).savefig(path, dpi=DPI)
+    map_figure(m).savefig(path, dpi=DPI, pil_kwargs=PNG)
 
 
 def draw_savings_figure(s: Savings, path: str | Path) -> None:
     """savings.png (:func:`savings_figure`) into ``path``, written in place (as :func:`draw_map_figure`)."""
-    savings_figure(s).savefig(path, dpi=DPI)
+    savings_figure(s).savefig(path, dpi=DPI, pil_kwargs=PNG)
 
 
 def draw_figures(m: EnergyMap, s: Savings, map_png: str | Path, savings_png: str | Path) -> None:
