@@ -1,6 +1,7 @@
 """What a user waits for: whole commands, end to end, beside plain SUMO and a plain numpy loop (child processes).
 
-    python benchmarks/bench_e2e.py [--repeats 3] [--only closed,open,energy,cold,points] [--open-duration 300]
+    python benchmarks/bench_e2e.py [--repeats 3] [--only closed,open,user,energy,cold,points] [--open-duration 300]
+                                   [--user-duration 600]
 
 Every figure is one child process from start to exit, timed twice: wall time, and CPU time (user + system of
 the child and everything it waited for, ``os.wait4``), because other jobs on a shared machine inflate wall time
@@ -27,6 +28,12 @@ child compiles it under ``PYTHONDONTWRITEBYTECODE``.
   (``benchmarks/open_replay.py``: SUMO given the OVM run's own commands, logged once before the section, with
   those reads and each driven vehicle's ``getLeader``, no law: the same traffic, checked step by step).
   Targets: <= 2x (goal 4), nothing driven <= 1.2x.
+* ``user``: a user's own configuration, SUMO's A10KW motorway (``tools/game/A10KW.sumocfg`` of the eclipse-sumo
+  wheel, copied at run time and not redistributed; a 0.5 s step, ~700 vehicles at once after 600 s, up to
+  ~900 later), ``--user-duration`` seconds, against plain ``sumo`` with the very command line the open mode
+  starts SUMO with and with ``--fcd-output``: SUMO driving the humans with 10 % of the passengers of each
+  passenger vType ATC CAVs, the same with OVM passengers (trucks SUMO's), and nothing driven (0 % CAVs).
+  Skipped where the wheel ships no A10KW.
 * ``energy``: ``python -m sumo_vring.energy_study --out DIR --workers 1`` (the Fig. 6 map, the savings over N,
   their CSVs and figures) against ``benchmarks/fig6_numpy_reference.py`` (a plain numpy loop of the map
   alone), beside the same with its figures drawn in-process and with numba's JIT loop. Target: <= 0.55x.
@@ -274,6 +281,87 @@ def open_mode(repeats: int, tmp: Path, duration: float) -> None:
         print(f"  (largest vehicle count of the last run: {json.loads(summary.read_text())['settings']['max_vehicles']})")
 
 
+#: the A10KW configuration's passenger vTypes (trucks stay SUMO's)
+A10_PASSENGERS = ("veh_passenger", "veh_mw_passenger", "veh_mwb_passenger", "passenger")
+A10_TYPES = """
+[[types]]
+vtype = "{vtype}"
+role = "HV"
+law = "{law}"
+safety = "sumo"                 # with law = "ovm": SUMO's safe speed bounds it (junctions, merges)
+"""
+A10_TOML = """description = "SUMO's A10KW motorway, {what}"
+duration = {duration}
+[sumo]
+config = "A10KW.sumocfg"
+{types}
+[[types]]
+vtype = "cav"                   # derived from each passenger vType
+role = "CAV"
+law = "atc"
+beta_b = 0.2
+connected = {{ behind = 10, range = 300.0 }}
+safety = "sumo"
+
+[roles]
+seed = 1
+cav = {{ {rates} }}
+"""
+
+
+def a10_source() -> Path | None:
+    """SUMO's game folder with A10KW.sumocfg, or None where the wheel ships none."""
+    try:
+        import sumo
+    except ImportError:
+        return None
+    src = Path(sumo.SUMO_HOME) / "tools" / "game"
+    return src if (src / "A10KW.sumocfg").is_file() else None
+
+
+def user_config(repeats: int, tmp: Path, duration: float) -> None:
+    from sumo_vring.open.command import sumo_command
+    from sumo_vring.scenario.open import load_open
+    src = a10_source()
+    if src is None:
+        print("\nuser configuration: skipped (the eclipse-sumo wheel ships no tools/game/A10KW.sumocfg)")
+        return
+    demo = tmp / "a10"
+    demo.mkdir()
+    for name in ("A10KW.sumocfg", "input_additional.add.xml"):
+        shutil.copy(src / name, demo)
+    shutil.copytree(src / "A10KW", demo / "A10KW")
+
+    def toml(name: str, what: str, law: str, share: float) -> Path:
+        types = "".join(A10_TYPES.format(vtype=t, law=law) for t in A10_PASSENGERS)
+        rates = ", ".join(f"{t} = {share}" for t in A10_PASSENGERS)
+        path = demo / f"{name}.toml"
+        path.write_text(A10_TOML.format(what=what, duration=duration, types=types, rates=rates))
+        return path
+
+    sumo_humans = toml("sumo-humans", "SUMO's humans, 10 % ATC CAVs", "sumo", 0.1)
+    ovm = toml("ovm", "OVM passengers, 10 % ATC CAVs", "ovm", 0.1)
+    nothing = toml("nothing", "nothing driven (0 % CAVs)", "sumo", 0.0)
+    out, plain_dir = tmp / "user", tmp / "plain-user"
+    plain_dir.mkdir()
+    sc = load_open(str(nothing))
+    variants = {
+        "plain sumo -c": sumo_command(sc, plain_dir),
+        "plain sumo -c --fcd-output": sumo_command(sc, plain_dir, fcd=True),
+        "SUMO humans + 10 % ATC": [PY, RUN, str(sumo_humans), "--out", str(out)],
+        "OVM passengers + 10 % ATC": [PY, RUN, str(ovm), "--out", str(out)],
+        "nothing driven (0 % CAVs)": [PY, RUN, str(nothing), "--out", str(out)],
+    }
+    res = section(f"user configuration: SUMO's A10KW motorway, {duration:g} s, whole process", variants, repeats,
+                  "plain sumo -c", cleanup=out)
+    for key in ("SUMO humans + 10 % ATC", "nothing driven (0 % CAVs)"):
+        f = res[key]["cpu"] / res["plain sumo -c --fcd-output"]["cpu"]
+        print(f"  {key} against plain with FCD: {f:.2f}x CPU")
+    summary = next(out.rglob("summary.json"), None) if out.exists() else None
+    if summary is not None:
+        print(f"  (largest vehicle count of the last run: {json.loads(summary.read_text())['settings']['max_vehicles']})")
+
+
 def energy(repeats: int, tmp: Path) -> None:
     out = tmp / "energy"
     variants = {
@@ -341,8 +429,9 @@ def points() -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--only", default="closed,open,energy,cold,points")
+    p.add_argument("--only", default="closed,open,user,energy,cold,points")
     p.add_argument("--open-duration", type=float, default=300.0, help="seconds of the open runs")
+    p.add_argument("--user-duration", type=float, default=600.0, help="seconds of the A10KW runs")
     args = p.parse_args()
     only = set(args.only.split(","))
     # the project's bytecode cached, as in any installed copy: under PYTHONDONTWRITEBYTECODE every child would
@@ -360,6 +449,8 @@ def main() -> None:
             energy(args.repeats, tmp)
         if "open" in only:
             open_mode(args.repeats, tmp, args.open_duration)
+        if "user" in only:
+            user_config(args.repeats, tmp, args.user_duration)
         if "points" in only:
             points()
     print("\n" + load())
