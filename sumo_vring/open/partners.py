@@ -31,8 +31,6 @@ from __future__ import annotations
 
 from typing import Any, Callable, Sequence
 
-import numpy as np
-
 
 class RoadBehind:
     """Road distances behind a vehicle, over the network's edges (see the module docstring).
@@ -58,7 +56,7 @@ class RoadBehind:
         self._lane: dict[str, str] = self.lanes() if self.lanes is not None else {}
         self._road: dict[str, str] = {}
         self._on_edge: dict[str, tuple[str, ...]] = {}
-        self._rears: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
+        self._rears: dict[str, tuple[tuple[str, ...], list[float]]] = {}
 
     # ------------------------------------------------------------------------------------------------------
     def _network(self) -> dict[str, set[str]]:
@@ -145,13 +143,11 @@ class RoadBehind:
         out.sort()
         return out
 
-    def _edge_arrays(self, edge: str, length: Callable[[str], float]) -> tuple[tuple[str, ...], np.ndarray]:
-        """The vehicles on ``edge`` and their rear positions p - l this step (once per edge and step)."""
-        got = self._rears.get(edge)
-        if got is None:
-            on = self.vehicles_on(edge)
-            pos = self.positions(on)
-            got = self._rears[edge] = (on, np.array(pos, dtype=float) - np.fromiter(map(length, on), float, len(on)))
+    def _edge_rears(self, edge: str, length: Callable[[str], float]) -> tuple[tuple[str, ...], list[float]]:
+        """The vehicles on ``edge`` and their rear positions p - l this step [m] (once per edge and step; plain
+        lists: an edge holds a few vehicles, where numpy's per-call cost would exceed the arithmetic)."""
+        on = self.vehicles_on(edge)
+        got = self._rears[edge] = (on, list(map(float.__sub__, self.positions(on), map(length, on))) if on else [])
         return got
 
     def behind(self, cav: str, limit: float, length: Callable[[str], float],
@@ -161,16 +157,17 @@ class RoadBehind:
         e_c = self.road(cav)
         up = self.upstream(e_c, limit)
         rear_c = self.position(cav) - length(cav)
+        rears_of, edge_length = self._rears.get, self._length.get
         out: list[tuple[float, str]] = []
         for e, d_e in up.items():
-            on, rears = self._edge_arrays(e, length)
+            on, rears = rears_of(e) or self._edge_rears(e, length)
             if not on:
                 continue
-            d = rear_c - rears if e == e_c else rear_c + d_e + self._length.get(e, 0.0) - rears
-            for i in np.flatnonzero((d >= 0.0) & (d <= limit)):
-                x = on[i]
-                if x != cav and (keep is None or keep(x)):
-                    out.append((float(d[i]), x))
+            base = rear_c if e == e_c else rear_c + d_e + edge_length(e, 0.0)   # d = base - rear, as rear_c - ...
+            for x, r in zip(on, rears):
+                d = base - r
+                if 0.0 <= d <= limit and x != cav and (keep is None or keep(x)):
+                    out.append((d, x))
         out.sort()
         return out
 
