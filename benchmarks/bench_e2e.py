@@ -32,8 +32,10 @@ child compiles it under ``PYTHONDONTWRITEBYTECODE``.
   wheel, copied at run time and not redistributed; a 0.5 s step, ~700 vehicles at once after 600 s, up to
   ~900 later), ``--user-duration`` seconds, against plain ``sumo`` with the very command line the open mode
   starts SUMO with and with ``--fcd-output``: SUMO driving the humans with 10 % of the passengers of each
-  passenger vType ATC CAVs, the same with OVM passengers (trucks SUMO's), and nothing driven (0 % CAVs).
-  Skipped where the wheel ships no A10KW.
+  passenger vType ATC CAVs, the same with OVM passengers (trucks SUMO's), and nothing driven (0 % CAVs);
+  and the floor under each driven run (``open_replay.py``, as in ``open``: SUMO given that run's commands, with
+  the speed and odometer reads and each driven vehicle's ``getLeader``). Skipped where the wheel ships no
+  A10KW.
 * ``energy``: ``python -m sumo_vring.energy_study --out DIR --workers 1`` (the Fig. 6 map, the savings over N,
   their CSVs and figures) against ``benchmarks/fig6_numpy_reference.py`` (a plain numpy loop of the map
   alone), beside the same with its figures drawn in-process and with numba's JIT loop. Target: <= 0.55x.
@@ -345,18 +347,28 @@ def user_config(repeats: int, tmp: Path, duration: float) -> None:
     out, plain_dir = tmp / "user", tmp / "plain-user"
     plain_dir.mkdir()
     sc = load_open(str(nothing))
+    logs = {name: tmp / f"user-{name}-commands.npz" for name in ("sumo-humans", "ovm")}   # for the floors (untimed)
+    for name, log in logs.items():
+        subprocess.run([PY, REPLAY, "record", str(demo / f"{name}.toml"), repr(duration), str(log)], check=True,
+                       cwd=demo, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     variants = {
         "plain sumo -c": sumo_command(sc, plain_dir),
         "plain sumo -c --fcd-output": sumo_command(sc, plain_dir, fcd=True),
         "SUMO humans + 10 % ATC": [PY, RUN, str(sumo_humans), "--out", str(out)],
         "OVM passengers + 10 % ATC": [PY, RUN, str(ovm), "--out", str(out)],
         "nothing driven (0 % CAVs)": [PY, RUN, str(nothing), "--out", str(out)],
+        "floor: SUMO humans' commands + getLeader": [PY, REPLAY, "replay", str(logs["sumo-humans"]), "--leaders"],
+        "floor: OVM's commands + getLeader": [PY, REPLAY, "replay", str(logs["ovm"]), "--leaders"],
     }
     res = section(f"user configuration: SUMO's A10KW motorway, {duration:g} s, whole process", variants, repeats,
                   "plain sumo -c", cleanup=out)
     for key in ("SUMO humans + 10 % ATC", "nothing driven (0 % CAVs)"):
         f = res[key]["cpu"] / res["plain sumo -c --fcd-output"]["cpu"]
         print(f"  {key} against plain with FCD: {f:.2f}x CPU")
+    for key, floor in (("SUMO humans + 10 % ATC", "floor: SUMO humans' commands + getLeader"),
+                       ("OVM passengers + 10 % ATC", "floor: OVM's commands + getLeader")):
+        print(f"  {key} against its floor (the same traffic, no law, nothing kept): "
+              f"{res[key]['cpu'] / res[floor]['cpu']:.2f}x CPU")
     summary = next(out.rglob("summary.json"), None) if out.exists() else None
     if summary is not None:
         print(f"  (largest vehicle count of the last run: {json.loads(summary.read_text())['settings']['max_vehicles']})")
