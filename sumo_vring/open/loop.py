@@ -54,7 +54,7 @@ import tempfile
 import time as _time
 from contextlib import contextmanager
 from collections import deque
-from itertools import repeat
+from itertools import compress, repeat
 from typing import Any, Iterator
 
 import numpy as np
@@ -259,10 +259,10 @@ class OpenLoop:
 
     def _drop(self, gone: set[str]) -> None:
         """Remove arrived vehicles from ids / slot_list (order kept) and rebuild the index once."""
-        keep = [i for i, x in enumerate(self.ids) if x not in gone]
-        self.ids = [self.ids[i] for i in keep]
-        self.slot_list = [self.slot_list[i] for i in keep]
-        self.index = {x: i for i, x in enumerate(self.ids)}
+        keep = [x not in gone for x in self.ids]
+        self.ids = list(compress(self.ids, keep))
+        self.slot_list = list(compress(self.slot_list, keep))
+        self.index = dict(zip(self.ids, range(len(self.ids))))
 
     def _close_vehicle(self, j: int, st: TypeStats, t: float) -> None:
         sl = self.slots
