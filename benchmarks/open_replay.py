@@ -1,7 +1,8 @@
 """The floor under a *driven* open run: the same SUMO traffic with only the calls a driven vehicle needs.
 
     python benchmarks/open_replay.py record SCENARIO DURATION LOG.npz   # one open run, its commands logged
-    python benchmarks/open_replay.py replay LOG.npz [--leaders]         # SUMO replaying them (the floor)
+    python benchmarks/open_replay.py replay LOG.npz [--leaders] [--busy N]   # SUMO replaying them (the floor)
+    python benchmarks/open_replay.py split SCENARIO DURATION [--repeats 3]  # SUMO's own step: run and floor
 
 ``record`` runs the open loop (:class:`sumo_vring.open.loop.OpenLoop`, nothing recorded) through an API that
 passes every call to libsumo and logs, step by step, each command the loop gives SUMO: every ``setSpeed``, and
@@ -13,6 +14,13 @@ driven vehicle (a vehicle that got a ``setSpeedMode``, until it arrives): the in
 No law is evaluated and nothing is kept. SUMO then drives the very same traffic (``replay`` checks the vehicle
 count of every step against the log and fails on the first difference), so its CPU time is what the run
 costs before any law or bookkeeping of ours: bench_e2e.py's ``open`` section times it beside the run.
+Each replay prints the seconds spent inside ``simulationStep`` (``sumo_step=``); ``--busy N`` makes Python
+build and sum a list of N floats between the steps (a few MB of memory touched, as a loop's own work does).
+
+``split`` records the scenario once, then alternates, ``--repeats`` times: the open loop itself (as
+``run_scenario.py`` runs it, every row recorded), which prints the seconds inside ``simulationStep`` and the
+rest of its steps; the replay with ``--leaders``; and the replay with ``--busy 100000``. Printed: the medians,
+i.e. how much of the run's cost shows up inside SUMO's own step (the same traffic and commands in each).
 """
 
 from __future__ import annotations
@@ -105,7 +113,9 @@ def run_folder(log_path: Path) -> Path:
     return log_path.with_suffix(".run")
 
 
-def replay(log_path: Path, leaders: bool) -> None:
+def replay(log_path: Path, leaders: bool, busy: int = 0) -> None:
+    import time
+
     import libsumo
     from sumo_vring.scenario.open import LOOKAHEAD   # the open loop's getLeader distance [m]
     with np.load(log_path) as z:
@@ -122,6 +132,7 @@ def replay(log_path: Path, leaders: bool) -> None:
     call = {**{f"vehicle.{n}": getattr(libsumo.vehicle, n) for n in LOGGED_VEHICLE},
             **{f"vehicletype.{n}": getattr(libsumo.vehicletype, n) for n in LOGGED_VTYPE}}
     driven: set[str] = set()
+    in_step = 0.0
     libsumo.start(head["cmd"])
     for k in range(len(start) - 1):
         if k:
@@ -140,18 +151,70 @@ def replay(log_path: Path, leaders: bool) -> None:
             set_speed(names[vid[i]], speed[i])
         if k == len(counts):
             break
+        if busy:
+            sum(list(map(float, range(busy))))
+        tick = time.perf_counter()
         libsumo.simulationStep()
+        in_step += time.perf_counter() - tick
         if libsumo.vehicle.getIDCount() != counts[k]:
             raise SystemExit(f"step {k + 1}: {libsumo.vehicle.getIDCount()} vehicles, the run had {counts[k]}: "
                              f"not the same traffic")
     libsumo.close()
+    print(f"sumo_step={in_step:.3f}")
+
+
+def run_split(scenario: str, duration: float) -> None:
+    """The open loop on ``scenario`` (every row recorded, nothing written): the seconds inside simulationStep
+    and the rest of its steps, printed as ``sumo_step=`` and ``ours=``."""
+    import libsumo
+    from sumo_vring.open.command import sumo_command
+    from sumo_vring.open.loop import OpenLoop
+    from sumo_vring.scenario.open import load_open
+    sc = load_open(scenario, [f"duration={duration}"])
+    res = OpenLoop(sc, api=libsumo, time_steps=True).run(sumo_command(sc, None))
+    if res.status != "ok":
+        raise SystemExit(f"the run ended {res.status}")
+    sumo = float(res.sumo_step_times.sum())
+    print(f"sumo_step={sumo:.3f} ours={float(res.step_times.sum()) - sumo:.3f}")
+
+
+def split(scenario: str, duration: float, repeats: int) -> None:
+    import statistics
+    import subprocess
+    import tempfile
+
+    def child(*args: str) -> dict[str, float]:
+        out = subprocess.run([sys.executable, __file__, *args], check=True, capture_output=True, text=True).stdout
+        return {k: float(v) for k, v in (x.split("=") for x in out.split() if "=" in x)}
+
+    print(f"load average {os.getloadavg()[0]:.2f} at the start; {scenario}, {duration:g} s")
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / "commands.npz"
+        subprocess.run([sys.executable, __file__, "record", scenario, repr(duration), str(log)], check=True,
+                       capture_output=True)
+        rows: dict[str, list[dict[str, float]]] = {"run": [], "floor": [], "floor, busy": []}
+        for _ in range(repeats):
+            rows["run"].append(child("_run", scenario, repr(duration)))
+            rows["floor"].append(child("replay", str(log), "--leaders"))
+            rows["floor, busy"].append(child("replay", str(log), "--leaders", "--busy", "100000"))
+    for name, got in rows.items():
+        med = {k: statistics.median(r[k] for r in got) for k in got[0]}
+        each = " ".join(f"{r['sumo_step']:.2f}" for r in got)
+        rest = f", the rest of its steps {med['ours']:.2f} s" if "ours" in med else ""
+        print(f"  {name:12s} inside simulationStep {med['sumo_step']:.2f} s ({each}){rest}")
+    print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 
 def main(argv: list[str]) -> None:
     if argv[:1] == ["record"] and len(argv) == 4:
         record(argv[1], float(argv[2]), Path(argv[3]))
-    elif argv[:1] == ["replay"] and len(argv) in (2, 3):
-        replay(Path(argv[1]), "--leaders" in argv[2:])
+    elif argv[:1] == ["replay"] and 2 <= len(argv) <= 5:
+        busy = int(argv[argv.index("--busy") + 1]) if "--busy" in argv else 0
+        replay(Path(argv[1]), "--leaders" in argv[2:], busy)
+    elif argv[:1] == ["_run"] and len(argv) == 3:
+        run_split(argv[1], float(argv[2]))
+    elif argv[:1] == ["split"] and len(argv) in (3, 5):
+        split(argv[1], float(argv[2]), int(argv[4]) if len(argv) == 5 and argv[3] == "--repeats" else 3)
     else:
         raise SystemExit(__doc__.split("\n\n")[1])
 

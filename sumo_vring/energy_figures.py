@@ -19,6 +19,7 @@ from sumo_vring.core.atomic import replacing
 if TYPE_CHECKING:   # the arrays' type only: importing this module imports neither numpy nor matplotlib
     import numpy as np
 
+
 @dataclass(frozen=True)
 class EnergyMap:
     """Fig. 6 left: arrays [len(beta), len(beta_b)]."""
