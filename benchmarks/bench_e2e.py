@@ -215,6 +215,16 @@ def _loop_seconds(out: str) -> float | None:
     return float(m.group(2)) if m else None
 
 
+#: the CAVs of the open and user sections (a format template's text: braces doubled); on A10KW derived from
+#: each passenger vType
+ATC_CAV = """[[types]]
+vtype = "cav"
+role = "CAV"
+law = "atc"
+beta_b = 0.2
+connected = {{ behind = 10, range = 300.0 }}
+safety = "sumo"
+"""
 OPEN_SUMO_HUMANS = """description = "the shipped highway, SUMO driving the humans, 10 % ATC CAVs"
 duration = {duration}
 step = 0.1
@@ -224,14 +234,7 @@ config = "{config}"
 vtype = "human"
 role = "HV"
 law = "sumo"
-[[types]]
-vtype = "cav"
-role = "CAV"
-law = "atc"
-beta_b = 0.2
-connected = {{ behind = 10, range = 300.0 }}
-safety = "sumo"
-[roles]
+""" + ATC_CAV + """[roles]
 seed = 1
 cav = {share}
 """
@@ -297,14 +300,7 @@ duration = {duration}
 [sumo]
 config = "A10KW.sumocfg"
 {types}
-[[types]]
-vtype = "cav"                   # derived from each passenger vType
-role = "CAV"
-law = "atc"
-beta_b = 0.2
-connected = {{ behind = 10, range = 300.0 }}
-safety = "sumo"
-
+""" + ATC_CAV + """
 [roles]
 seed = 1
 cav = {{ {rates} }}
