@@ -29,6 +29,7 @@ while d(E) <= range.
 
 from __future__ import annotations
 
+from operator import sub
 from typing import Any, Callable, Sequence
 
 
@@ -147,7 +148,7 @@ class RoadBehind:
         """The vehicles on ``edge`` and their rear positions p - l this step [m] (once per edge and step; plain
         lists: an edge holds a few vehicles, where numpy's per-call cost would exceed the arithmetic)."""
         on = self.vehicles_on(edge)
-        got = self._rears[edge] = (on, list(map(float.__sub__, self.positions(on), map(length, on))) if on else [])
+        got = self._rears[edge] = (on, list(map(sub, self.positions(on), map(length, on))) if on else [])
         return got
 
     def behind(self, cav: str, limit: float, length: Callable[[str], float],
