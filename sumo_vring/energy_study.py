@@ -27,7 +27,7 @@ import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
-from sumo_vring.core.atomic import atomic_write, current_umask
+from sumo_vring.core.atomic import atomic_write, publish_mode, temporary_beside
 from sumo_vring.core.cli_common import OneLineParser, run_command, signals_deferred
 from sumo_vring.core.errors import OutputError
 from sumo_vring.core.outputs import OutputRoot, check_out, folder_lock
@@ -151,10 +151,7 @@ class Staged:
     def __enter__(self) -> Staged:
         try:
             for name in self.names:
-                stem, suffix = os.path.splitext(name)
-                fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=suffix, dir=self.out)
-                os.close(fd)
-                self.temps[name] = Path(tmp)
+                self.temps[name] = temporary_beside(self.out / name)
         except BaseException:
             self.__exit__()
             raise
@@ -164,10 +161,9 @@ class Staged:
         return self.temps[name]
 
     def commit(self, on_written: Callable[[], None] = lambda: None) -> None:
-        mode = 0o666 & ~current_umask()
         with signals_deferred(), folder_lock(self.out):   # concurrent studies: last complete set wins
             for tmp in self.temps.values():
-                os.chmod(tmp, mode)
+                publish_mode(tmp)
             for name in list(self.temps):
                 os.replace(self.temps[name], self.out / name)
                 del self.temps[name]

@@ -21,16 +21,28 @@ def current_umask() -> int:
     return mask
 
 
-@contextlib.contextmanager
-def replacing(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path`` with the same suffix (so savefig / np.savez pick the same
-    format); on success it replaces ``path``, on any error it is removed."""
-    path = Path(path)
+def temporary_beside(path: Path) -> Path:
+    """A new empty file beside ``path``, hidden, with its suffix (so savefig / np.savez pick the same format):
+    ``.<stem>.<random><suffix>``, readable only by its owner until :func:`publish_mode`."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
+    return Path(tmp)
+
+
+def publish_mode(tmp: str | Path) -> None:
+    """Give a temporary file the mode a plain ``open`` would have given it (0666 less the umask)."""
+    os.chmod(tmp, 0o666 & ~current_umask())
+
+
+@contextlib.contextmanager
+def replacing(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` (:func:`temporary_beside`); on success it replaces ``path``, on
+    any error it is removed."""
+    path = Path(path)
+    tmp = temporary_beside(path)
     try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~current_umask())
+        yield tmp
+        publish_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

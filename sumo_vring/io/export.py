@@ -41,7 +41,7 @@ import numpy as np
 import sumo_vring
 from controllers import registry
 from sumo_vring.io import csvtext
-from sumo_vring.core.atomic import atomic_write, current_umask
+from sumo_vring.core.atomic import atomic_write, current_umask, publish_mode
 from sumo_vring.engines.result import RunResult
 
 COLUMNS = ("time", "id", "role", "position", "speed", "accel_cmd", "accel", "headway", "energy", "mode")
@@ -218,7 +218,7 @@ class TrajectoryWriter:
     def close(self) -> Path:
         """Finish the file and rename it into place; returns its path."""
         self._close()
-        os.chmod(self.tmp, 0o666 & ~current_umask())
+        publish_mode(self.tmp)
         os.replace(self.tmp, self.path)
         return self.path
 
