@@ -23,12 +23,10 @@ if [ ! -f "$stamp" ]; then
 fi
 # the compiled loops built ahead of time for these sources (sumo_vring/engines/kernel_aot.py; ~20 s, once per
 # source): runs then need not load numba; where they cannot be built they load numba instead
-# (the module's name: the sources' digest and this processor's tag, kernel_aot.module_name, read without
-# importing the package)
-aot="sumo_vring/engines/$(.venv/bin/python -c 'import importlib.util as u; s = u.spec_from_file_location("k",
-  "sumo_vring/engines/kernel_aot.py"); m = u.module_from_spec(s); s.loader.exec_module(m); print(m.module_name())')"
-failed=".venv/.kernel_aot-failed-${aot#*_kernel_aot_}"
-if ! compgen -G "$aot.*" > /dev/null && [ ! -f "$failed" ]; then
+# (kernel_aot.present: a module of these sources for this processor; a failed build is not retried for them)
+failed=".venv/.kernel_aot-failed-$(cat sumo_vring/engines/kernel.py sumo_vring/io/csvtext.py | sha1sum | cut -c1-12)"
+if [ ! -f "$failed" ] && ! .venv/bin/python -c \
+    "from sumo_vring.engines import kernel_aot; raise SystemExit(not kernel_aot.present())"; then
   echo "dev.sh: building the compiled loops (log: .venv/kernel_aot.log) ..." >&2
   if ! .venv/bin/python -m sumo_vring.kernel_build > .venv/kernel_aot.log 2>&1; then
     echo "dev.sh: not built (.venv/kernel_aot.log); runs load numba for the compiled loops instead" >&2
