@@ -54,7 +54,6 @@ from __future__ import annotations
 
 import argparse
 import compileall
-import json
 import os
 import re
 import shutil
@@ -240,6 +239,14 @@ cav = {share}
 """
 
 
+def print_max_vehicles(log: Path) -> None:
+    """The largest vehicle count of a driven run, from its commands' log (open_replay.py's vehicle count after
+    every step; the section removes the runs' own folders, summary.json included, before each run)."""
+    import numpy as np
+    with np.load(log) as z:
+        print(f"  (largest vehicle count of the driven run: {int(z['counts'].max())})")
+
+
 def open_mode(repeats: int, tmp: Path, duration: float) -> None:
     from sumo_vring.open.command import sumo_command
     from sumo_vring.scenario.open import load_open
@@ -281,9 +288,7 @@ def open_mode(repeats: int, tmp: Path, duration: float) -> None:
     print(f"  OVM humans + 10 % ATC against its floor (the same traffic, no law, nothing kept): {f:.2f}x CPU")
     f = res["open: nothing driven (0 % CAVs)"]["cpu"] / res["plain sumo -c --fcd-output"]["cpu"]
     print(f"  nothing driven, record = \"all\" (a row per vehicle and step) against plain with FCD: {f:.2f}x CPU")
-    summary = next(out.rglob("summary.json"), None) if out.exists() else None
-    if summary is not None:
-        print(f"  (largest vehicle count of the last run: {json.loads(summary.read_text())['settings']['max_vehicles']})")
+    print_max_vehicles(log)
 
 
 #: the A10KW configuration's passenger vTypes (trucks stay SUMO's)
@@ -365,9 +370,7 @@ def user_config(repeats: int, tmp: Path, duration: float) -> None:
                        ("OVM passengers + 10 % ATC", "floor: OVM's commands + getLeader")):
         print(f"  {key} against its floor (the same traffic, no law, nothing kept): "
               f"{res[key]['cpu'] / res[floor]['cpu']:.2f}x CPU")
-    summary = next(out.rglob("summary.json"), None) if out.exists() else None
-    if summary is not None:
-        print(f"  (largest vehicle count of the last run: {json.loads(summary.read_text())['settings']['max_vehicles']})")
+    print_max_vehicles(logs["sumo-humans"])
 
 
 def energy(repeats: int, tmp: Path) -> None:
