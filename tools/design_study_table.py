@@ -256,7 +256,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 w = d.worst
                 predicted = (f"{d.stable_count} of {len(d.results)} | {d.growth:+.3f} | {w.gain:.3f} ({w.speed:g}) | "
                              f"{'yes' if d.plant_stable else 'no'} | {d.capacity_slack:.2f}")
-                label = f"N={behind}, beta_B={beta_bs}; predicted {d.stable_count}/{len(d.results)} stable, g {d.growth:+.3f}"
+                label = (f"N={behind}, beta_B={beta_bs}; predicted {d.stable_count}/{len(d.results)} stable, "
+                         f"g {d.growth:+.3f}")
             else:   # a law the design's period model does not cover: measured only
                 gains = f"{registry.name_of(law)} at " + " ".join(
                     f"{f.name}={getattr(law, f.name):g}" for f in dataclasses.fields(law)

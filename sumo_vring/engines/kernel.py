@@ -219,8 +219,8 @@ def _run(k0, k1, K, dt, s, v, w, lead_a, lead_col, has_lead, leader, wrap, lengt
     h, u, a_realised, s_next, v_next of the last step; ``src, gain`` [n, terms, runs]; ``lead_a`` [steps,
     profiles] the lead's prescribed accelerations, run r's in column ``lead_col[r]``; ``out`` [6, rows, runs,
     n] every step if ``record``; ``alive, hit, finite`` [runs] are scratch. A run that ends (collision,
-    non-finite state) keeps its state, minima and records of that step: every later write to them is masked. The batch engine calls this once for the whole run, the single-run loop once per
-    step."""
+    non-finite state) keeps its state, minima and records of that step: every later write to them is masked.
+    The batch engine calls this once for the whole run, the single-run loop once per step."""
     n, R = s.shape
     half = 0.5 * dt
     for r in range(R):
