@@ -51,6 +51,8 @@ from sumo_vring.open.loop import OpenLoop  # noqa: E402
 from sumo_vring.open.network import HIGHWAY_DIR, STEM  # noqa: E402
 from sumo_vring.scenario.open import load_open  # noqa: E402
 
+from bench_e2e import ATC_CAV  # noqa: E402  (benchmarks/ is this script's import path; the CAVs of its open runs)
+
 #: the filled main road: one vehicle per lane every SPACING m at FILL_SPEED (OVM equilibrium ~25 m/s there)
 SPACING, FILL_SPEED, LANES = 52.0, 25.0, 3
 MAIN_FLOW, RAMP_FLOW = 5400, 900
@@ -87,14 +89,7 @@ vtype = "human"
 role = "HV"
 law = "ovm"
 safety = "sumo"
-[[types]]
-vtype = "cav"
-role = "CAV"
-law = "atc"
-beta_b = 0.2
-connected = {{ behind = 10, range = 300.0 }}
-safety = "sumo"
-[roles]
+""" + ATC_CAV + """[roles]
 seed = 1
 cav = 0.10
 """
