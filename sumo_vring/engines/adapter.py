@@ -35,7 +35,7 @@ SUMO's quirks, absorbed here (and nowhere else):
 from __future__ import annotations
 
 from itertools import repeat
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
@@ -106,6 +106,19 @@ class SumoCalls:
 
     def arrived(self) -> tuple[str, ...]:
         return tuple(self._sim.getArrivedIDList())
+
+
+class Leaders(NamedTuple):
+    """:meth:`Walks.leaders`' answer for n vehicles: each one's leader ("" none), SUMO's gap to it [m] (-1 none;
+    the follower's minGap omitted) and the leader's index among the n vehicles (-1: not among them)."""
+
+    ids: tuple[str, ...]
+    gaps: np.ndarray
+    rows: np.ndarray
+
+    def pairs(self) -> list[tuple[str, float]]:
+        """(leader, gap) per vehicle, as ``getLeader`` answers."""
+        return list(zip(self.ids, self.gaps.tolist()))
 
 
 #: a follower found in its lane's vehicle list farther than this asks SUMO's getFollower instead [m]
@@ -181,11 +194,12 @@ class Walks:
         return list(map(pos.__getitem__, ids))
 
     def leaders(self, ids: list[str], lanes: list[str], min_gap: np.ndarray, length: np.ndarray,
-                look: float) -> list[tuple[str, float]]:
+                look: float, row: dict[str, int] | None = None) -> Leaders:
         """SUMO's ``getLeader(x, look)`` of every vehicle ``ids`` (on ``lanes``, with these minGaps and lengths
         [m]): the next vehicle ahead in its lane's list with SUMO's gap arithmetic, getLeader itself for the
         front vehicle of a lane (its leader may be on the next lanes) or a gap beyond SAME_LANE_GAP or ``look``
-        (module docstring). Reads every vehicle's lane position (kept for the step: :meth:`position`)."""
+        (module docstring). Reads every vehicle's lane position (kept for the step: :meth:`position`). ``row``:
+        each vehicle's index in ``ids``, when the caller has it."""
         fn, n = self.fn, len(ids)
         pos = np.fromiter(map(fn.lane_position, ids), float, n)
         self.pos.update(zip(ids, pos.tolist()))
@@ -194,7 +208,8 @@ class Walks:
             on = self._on(lane)
             ahead_of.update(zip(on, on[1:]))
         ahead = list(map(ahead_of.get, ids))           # None: the front of its lane
-        row = dict(zip(ids, range(n)))
+        if row is None:
+            row = dict(zip(ids, range(n)))
         r = np.fromiter(map(row.get, ahead, repeat(-1, n)), int, n)
         listed = r >= 0                                 # the vehicle ahead is one of ``ids``
         gap = np.full(n, np.inf)
@@ -204,11 +219,11 @@ class Walks:
             lg = self.len_gap.get(x) if x is not None else None
             if lg is not None:
                 gap[i] = (self.position(x) - lg[1]) - pos[i] - min_gap[i]
-        out = list(zip(ahead, gap.tolist()))
         for i in np.flatnonzero(~((gap <= SAME_LANE_GAP) & (gap <= look))):
             got = fn.get_leader(ids[i], look)
-            out[i] = (got[0], got[1]) if got and got[0] else ("", -1.0)
-        return out
+            ahead[i], gap[i] = (got[0], got[1]) if got and got[0] else ("", -1.0)
+            r[i] = -1
+        return Leaders(tuple("" if x is None else x for x in ahead), gap, r)
 
     def min_gap_length(self, vid: str) -> tuple[float, float]:
         lg = self.len_gap.get(vid)

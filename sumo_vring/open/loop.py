@@ -92,6 +92,12 @@ def captured_stderr() -> Iterator[Any]:
         finally:
             os.dup2(saved, 2)
             os.close(saved)
+def items_at(items: list[str], idx: np.ndarray) -> list[str]:
+    """``[items[i] for i in idx]`` for increasing indices ``idx`` (np.flatnonzero's), without a numpy scalar per
+    item (all of them: a copy of ``items``)."""
+    return list(items) if idx.size == len(items) else list(map(items.__getitem__, idx.tolist()))
+
+
 #: the colour of a derived CAV vType (RGBA)
 DERIVED_CAV_COLOUR = (255, 0, 0, 255)
 
@@ -155,7 +161,6 @@ class OpenLoop:
         self._fn = SumoCalls(api)
         self.capped: dict[tuple[int, float], Any] = {}    # (type, v_max) -> its law with that v_max
         self.vtype_speed: dict[str, float] = {}           # vType -> maxSpeed
-        self.type_speed: dict[str, float] = {}            # driven vehicle -> its vType's maxSpeed
         self.speed_capped = np.array([t.law is not None and t.speed_limit == "lane" for t in sc.types] + [False])
         self.record_all = sc.record == "all"
         self.walks = Walks(self._fn, self.len_gap)   # this step's leader and follower walks (the adapter's)
@@ -229,7 +234,7 @@ class OpenLoop:
             top = self.vtype_speed.get(vtype)
             if top is None:
                 top = self.vtype_speed[vtype] = api.vehicletype.getMaxSpeed(vtype)
-            self.type_speed[vid] = top
+            sl.top_speed[j] = top   # its vType's maxSpeed
         if vtype not in self.stats:
             self.stats[vtype] = TypeStats(mass=api.vehicletype.getMass(vtype))
         self.stats[vtype].vehicles += 1
@@ -253,7 +258,6 @@ class OpenLoop:
         self.slots.free.append(j)
         self.len_gap.pop(vid, None)
         self.lengths.pop(vid, None)
-        self.type_speed.pop(vid, None)
         self.partners.forget(vid)
         return True
 
@@ -318,14 +322,13 @@ class OpenLoop:
         return self.masked[key]
 
     # ------------------------------------------------------------------------------------------------------
-    def _speed_caps(self, d_ids: list[str], lanes: list[str]) -> np.ndarray:
+    def _speed_caps(self, d_slots: np.ndarray, lanes: list[str]) -> np.ndarray:
         """Each driven vehicle's speed limit [m/s]: the smaller of its lane's (``lane.getMaxSpeed``, once per
         lane and step) and its vType's maxSpeed (read at its departure)."""
         get = self.api.lane.getMaxSpeed
         lane_speed = {lane: (get(lane) if lane else np.inf) for lane in set(lanes)}
-        n = len(d_ids)
-        return np.minimum(np.fromiter(map(lane_speed.__getitem__, lanes), float, n),
-                          np.fromiter(map(self.type_speed.__getitem__, d_ids), float, n))
+        return np.minimum(np.fromiter(map(lane_speed.__getitem__, lanes), float, len(lanes)),
+                          self.slots.top_speed[d_slots])
 
     def _capped_law(self, ti: int, v_max: float):
         """Type ``ti``'s law with the range policy's v_max lowered to ``v_max`` (a constant set speed v_ref
@@ -379,7 +382,7 @@ class OpenLoop:
         if law0.n_connected:
             if c.behind:   # chosen by c.pick, followed by id with c.follow (open/partners.py)
                 look = c.range if np.isfinite(c.range) else RANGE_MAX
-                partners = [self.partners.of(k, d_ids[i], c, look) for i in sel]
+                partners = [self.partners.of(k, vid, c, look) for vid in items_at(d_ids, sel)]
             else:
                 partners = [[p if p in self.index else "" for p in c.ids] for i in sel]
             flat = [p for ps in partners for p in ps]   # "" (none) is not in the index: -1
@@ -530,26 +533,36 @@ class OpenLoop:
         """Steps 3-5 of the module docstring for the driven vehicles ``drv`` (indices into ``ids``, not empty)."""
         sl, fn, dt = self.slots, self._fn, self.dt
         n = len(ids)
-        d_ids = [ids[i] for i in drv]
+        d_ids = items_at(ids, drv)
         d_slots = slots[drv]
         m = drv.size
         capping = bool(self.speed_capped[sl.type[d_slots]].any())
         lanes = self.walks.lanes(d_ids) if self.record or capping else []
         if capping:
-            self.caps = self._speed_caps(d_ids, lanes)
+            self.caps = self._speed_caps(d_slots, lanes)
         # every driven vehicle's leader once (kept for the walks of laws reading several ahead)
         self.walks.lane_of = dict(zip(d_ids, lanes)) if self.walks_behind else {}
         if lanes and self.lane_leaders:
-            leaders = self.walks.leaders(d_ids, lanes, sl.min_gap[d_slots], sl.length[d_slots], LOOKAHEAD)
+            got = self.walks.leaders(d_ids, lanes, sl.min_gap[d_slots], sl.length[d_slots], LOOKAHEAD,
+                                     row=self.index if m == n else None)   # every vehicle driven: ids' index
+            lids, gaps, rows = got
+            if self.multi_ahead:
+                self.walks.lead_cache = dict(zip(d_ids, got.pairs()))
         else:
             leaders = list(map(fn.get_leader, d_ids, repeat(LOOKAHEAD, m)))
-        if self.multi_ahead:
-            self.walks.lead_cache = dict(zip(d_ids, leaders))
+            if self.multi_ahead:
+                self.walks.lead_cache = dict(zip(d_ids, leaders))
+            lids, gaps = zip(*leaders)
+            gaps, rows = np.array(gaps, dtype=float), np.full(m, -1)
         vd = v[drv]
-        lids, gaps = zip(*leaders)
-        j_ahead = np.fromiter(map(self.index.get, lids, repeat(-1, m)), int, m)
-        has = np.fromiter(map(bool, lids), bool, m)
-        gaps = np.array(gaps, dtype=float)
+        # each leader's index among the present vehicles (-1: none, or not listed): a driven leader's is its
+        # row's, the others' asked of the index
+        j_ahead = np.where(rows >= 0, drv[rows], -1)
+        has = rows >= 0
+        for i in np.flatnonzero(~has):
+            if lids[i]:
+                has[i] = True
+                j_ahead[i] = self.index.get(lids[i], -1)
         h = np.where(has, headway(gaps, sl.min_gap[d_slots]), LOOKAHEAD)
         v_ahead = np.where(has, v[j_ahead], vd)
         for i in np.flatnonzero(has & (j_ahead < 0)):   # a leader not (yet) listed: ask SUMO
@@ -600,7 +613,7 @@ class OpenLoop:
         sl, n, rec = self.slots, len(ids), self.recorder
         ls = slots[listed]
         if step is None:   # nothing driven: every row SUMO's, its lane from the lanes' lists
-            lanes = rec.lanes.of(self.walks.lanes([ids[i] for i in listed] if listed.size < n else ids))
+            lanes = rec.lanes.of(self.walks.lanes(items_at(ids, listed)))
             nan = np.full(listed.size, np.nan)
             speed, u, a, h = v[listed], nan, nan, nan
             mode = np.full(listed.size, rec.modes["sumo"], dtype=np.int64)
@@ -617,7 +630,7 @@ class OpenLoop:
                 lane_all[drv] = rec.lanes.of(step.lanes)
             und = listed[~sl.driven[ls]]
             if und.size:
-                lane_all[und] = rec.lanes.of(self.walks.lanes([ids[i] for i in und]))
+                lane_all[und] = rec.lanes.of(self.walks.lanes(items_at(ids, und)))
             lanes = lane_all[listed]
             speed, u, a, h, mode = v[listed], u_all[listed], a_all[listed], h_all[listed], mode_all[listed]
         rec.add(time=np.full(listed.size, t), id=sl.id_code[ls], role=sl.type[ls], vtype=sl.vtype_code[ls],
@@ -632,8 +645,7 @@ class OpenLoop:
         changed = np.flatnonzero(step.v_next != sl.sent[step.d_slots])
         if changed.size:
             sl.sent[step.d_slots[changed]] = step.v_next[changed]
-            d_ids = step.d_ids
-            deque(map(self._fn.set_speed, [d_ids[i] for i in changed], step.v_next[changed].tolist()), maxlen=0)
+            deque(map(self._fn.set_speed, items_at(step.d_ids, changed), step.v_next[changed].tolist()), maxlen=0)
 
     def _sumo_failed(self, exc: BaseException, when: str) -> BaseException:
         """SUMO's error as one line naming the file and element (exit 2; the run folder is removed)."""

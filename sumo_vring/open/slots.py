@@ -22,7 +22,7 @@ class Slots:
         self._grow(capacity)
 
     FLOATS = ("min_gap", "length", "w", "s0", "odo0", "odo_last", "t_dep", "v_prev", "v_cmd", "a_min", "a_max",
-              "h_prev", "dv_prev", "h_off", "sent")
+              "h_prev", "dv_prev", "h_off", "sent", "top_speed")
     INTS = ("type", "k_dep", "id_code", "vtype_code")   # the codes: into the recorder's tables (open/rows.py)
 
     def _grow(self, cap: int) -> None:
