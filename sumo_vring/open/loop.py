@@ -694,6 +694,7 @@ class OpenLoop:
             api.simulationStep()
             when = "during the run"
             t_begin = sc.begin
+            slots: np.ndarray | None = None
             for k in range(K):
                 tick = _time.perf_counter()
                 t = t_begin + k * dt
@@ -701,17 +702,19 @@ class OpenLoop:
                 if gone:
                     self._drop(gone)
                 self.new = []
-                for vid in fn.departed():
+                departed = fn.departed()
+                for vid in departed:
                     self._depart(vid, k, t)
                 res.teleports += fn.teleports()
                 res.max_vehicles = max(res.max_vehicles, len(self.ids))
                 counts[k] = len(self.ids)
                 ids = self.ids
                 n = len(ids)
-                slots = np.array(self.slot_list, dtype=int)
+                if gone or departed or slots is None:   # the present vehicles' slots, driven ones among them
+                    slots = np.array(self.slot_list, dtype=int)
+                    drv = np.flatnonzero(sl.driven[slots])
                 v = np.fromiter(map(fn.get_speed, ids), float, n)
                 odo = np.fromiter(map(fn.get_distance, ids), float, n)
-                drv = np.flatnonzero(sl.driven[slots])
                 if k > 0 and n:
                     self._totals(k, ids, slots, v, bool(drv.size))
                 sl.v_prev[slots] = v
