@@ -13,14 +13,13 @@ so the list cannot silently go stale.
 
 from __future__ import annotations
 
-import os
-
 # One BLAS thread per process, set before numpy is first imported here (and inherited by every process a test
 # starts): the suite runs on 2 workers of a 2-core machine, and OpenBLAS's own threads then spin against the
 # other worker. Measured on tests/analysis/test_analysis_gamma.py::test_neutral_ring_chart_agrees_with_the_roots
 # (72 small eigvals): 9.9 s CPU with 2 BLAS threads beside a busy core, 0.5 s with 1. Set only when not given.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+from sumo_vring.core.threads import one_blas_thread  # (imports nothing heavy)
+
+one_blas_thread()
 
 import signal
 import subprocess

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -88,3 +89,24 @@ def test_engine_batch_is_not_a_single_run_engine(tmp_path):
     assert r.returncode == 2 and r.stdout == ""
     assert len(r.stderr.strip().splitlines()) == 1 and "--engine" in r.stderr and "'batch'" in r.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_entry_points_run_numpy_with_one_blas_thread_unless_told_otherwise():
+    """run_scenario.py and `python -m sumo_vring.<module>` set the BLAS thread variables before numpy's import
+    (sumo_vring/core/threads.py); a value the user set stays; a library import changes nothing."""
+    from sumo_vring.core.threads import BLAS_THREAD_VARIABLES
+    clean = {k: v for k, v in os.environ.items() if k not in BLAS_THREAD_VARIABLES}
+    show = "import json, os; print(json.dumps([os.environ.get(v) for v in %r]))" % (BLAS_THREAD_VARIABLES,)
+
+    def seen(code: str, env: dict) -> list:
+        out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True,
+                             timeout=600, check=True).stdout
+        return json.loads(out.strip().splitlines()[-1])
+
+    entry = "import runpy; runpy.run_path('run_scenario.py', run_name='not_main')\n"   # its imports, not main()
+    assert seen(entry + show, clean) == ["1", "1", "1"]
+    assert seen(entry + show, {**clean, "OPENBLAS_NUM_THREADS": "2"}) == ["2", "1", "1"]
+    assert seen("import sumo_vring\n" + show, clean) == [None, None, None]
+    # python -m: the package's face sets them while sys.argv[0] is still "-m" (the module is being found)
+    code = "import sys; sys.argv[:1] = ['-m']; import sumo_vring\n" + show
+    assert seen(code, clean) == ["1", "1", "1"]
