@@ -73,7 +73,7 @@ LIMITS: dict[str, Bound] = {
     # scenarios (sumo_vring/scenario.py and the tables it reads)
     "scenario.duration": Bound(0.0, 1e6, lo_open=True, unit="s",
                                note="and the recorded trajectories must fit in memory (see below)"),
-    "scenario.step": Bound(0.0, 1.0, lo_open=True, unit="s"),
+    "scenario.step": Bound(0.0, 1.0, lo_open=True, unit="s", note="a whole number of ms (SUMO's clock)"),
     "scenario.v_star": Bound(0.0, SPEED_MAX, lo_open=True, unit="m/s", note="and <= every v_max"),
     "vehicle.length": Bound(0.0, 50.0, lo_open=True, unit="m"),
     "vehicle.a_min": Bound(0.0, ACCEL_MAX, lo_open=True, unit="m/s^2"),

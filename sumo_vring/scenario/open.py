@@ -30,7 +30,8 @@ from sumo_vring.scenario.load import parse_value
 from sumo_vring.scenario.parts import Body, LeadProfile
 from sumo_vring.scenario.reader import read_scenario
 from sumo_vring.scenario.sumo_files import SUMO_DEFAULT_STEP, SumoFiles, check_demand, read_files
-from sumo_vring.scenario.tables import build_law, checked_number, make_checked, reject_unknown, sub_table
+from sumo_vring.scenario.tables import (SHAPE_KEYS, build_law, check_shape_keys, checked_number, checked_step,
+                                       checked_string, make_checked, reject_unknown, sub_table)
 
 #: the pick rules of ``connected.pick``: how a CAV's connected vehicle behind is chosen
 #: (:mod:`sumo_vring.open.partners`)
@@ -345,7 +346,9 @@ def _type(i: int, entry: Any, files: SumoFiles, step: float, drawn_cav: bool = F
             raise ScenarioError(f"{where}: law = 'sumo' leaves SUMO's car following: no law parameters "
                                 f"({', '.join(k for k in entry if k != 'law')})")
     else:
+        shape_keys = {k: f"{where}.{k}" for k in SHAPE_KEYS if k in entry}
         law = build_law(where, role, entry)   # gamma (acc, ccc, atc) in [0, 1] s: see sumo_vring.open.loop
+        check_shape_keys(where, law, shape_keys)
         d, _ = _delay_steps(where, law.delay, step)
         if law.n_connected:
             if not (connected.behind or connected.ids):
@@ -394,7 +397,7 @@ def _time_window(raw: Mapping[str, Any], files: SumoFiles) -> tuple[float, float
     changes: list[str] = []
     cfg = Path(files.config).name if files.config else "the SUMO files"
     own_step = files.step_length if files.step_length is not None else SUMO_DEFAULT_STEP
-    step = checked_number("scenario.step", raw.get("step", own_step))
+    step = checked_step("scenario.step", raw.get("step", own_step))
     if step != own_step:
         said = (f"{cfg}'s {own_step:g} s" if files.step_length is not None
                 else f"SUMO's default {SUMO_DEFAULT_STEP:g} s ({cfg} sets no step-length)")
@@ -416,6 +419,8 @@ def _time_window(raw: Mapping[str, Any], files: SumoFiles) -> tuple[float, float
     if duration > DURATION_MAX:
         raise ScenarioError(f"scenario.duration = {duration!r}: must be in (0, {DURATION_MAX:g}] s in open mode")
     k = duration / step
+    if round(k) < 1:
+        raise ScenarioError(f"scenario.duration = {duration:g}: must be at least one step ({step:g} s)")
     if abs(k - round(k)) > 1e-9 * max(1.0, k):
         raise ScenarioError(f"scenario.duration = {duration:g} s: must be a whole number of steps of {step:g} s")
     return step, duration, changes
@@ -479,7 +484,8 @@ def from_dict(raw: Mapping[str, Any], *, base_dir: Path | None = None) -> OpenSc
     raw = {k: v for k, v in raw.items()}
     source = dict(raw)
     reject_unknown("scenario", raw, TOP_KEYS)
-    name = check_identifier("scenario.name", str(raw.get("name", "scenario")), ScenarioError)
+    name = check_identifier("scenario.name", checked_string("scenario.name", raw.get("name", "scenario")),
+                            ScenarioError)
     files = read_files(sub_table(raw, "sumo"), base_dir)
     check_demand(files)
     step, duration, changes = _time_window(raw, files)
@@ -500,6 +506,6 @@ def from_dict(raw: Mapping[str, Any], *, base_dir: Path | None = None) -> OpenSc
     else:
         lead = LeadProfile()
     energy = make_checked(EnergyModel, "energy", sub_table(raw, "energy"))
-    return OpenScenario(name=name, description=str(raw.get("description", "")), duration=duration, step=step,
+    return OpenScenario(name=name, description=checked_string("scenario.description", raw.get("description", "")), duration=duration, step=step,
                         sumo=files, types=types, roles=roles, lead=lead, energy=energy, source=source,
                         begin=files.begin, record=record, changes=tuple(changes), derived_cav=derived)

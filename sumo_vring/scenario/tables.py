@@ -7,6 +7,7 @@ import dataclasses
 from typing import Any, Iterable, Mapping
 
 from controllers import registry
+from controllers.policies import SHAPES
 from controllers.validate import check_limit
 from sumo_vring.core.errors import ScenarioError
 from sumo_vring.scenario.parts import BODY_KEYS, ENTRY_KEYS
@@ -27,6 +28,42 @@ def checked_number(where: str, value: Any) -> float:
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
     return float(value)
+
+
+#: SUMO's time resolution [s]: its clock counts milliseconds, so a step must be a whole number of them
+SUMO_TIME_RESOLUTION = 0.001
+
+
+def checked_step(where: str, value: Any) -> float:
+    """The simulation step [s]: its LIMITS bound, and a whole number of milliseconds (SUMO rounds a finer
+    step-length to its 1 ms clock, and a run's own times would then drift from SUMO's)."""
+    step = checked_number(where, value)
+    ms = step / SUMO_TIME_RESOLUTION
+    if abs(ms - round(ms)) > 1e-9 * ms:
+        raise ScenarioError(f"{where} = {value!r}: must be a whole number of milliseconds (SUMO's clock counts "
+                            f"ms), in (0, 1] s")
+    return step
+
+
+def checked_string(where: str, value: Any) -> str:
+    """A key documented as a string: a number or a table is refused, not turned into text."""
+    if not isinstance(value, str):
+        raise ScenarioError(f"{where} = {value!r}: must be a string (in quotes)")
+    return value
+
+
+#: range-policy keys that only some shapes use: given for another shape they would do nothing
+SHAPE_KEYS = {"kappa": ("idm",), "h_go": tuple(shape for shape in SHAPES if shape != "idm")}
+
+
+def check_shape_keys(where: str, law: Any, given: Mapping[str, str]) -> None:
+    """A range-policy key given (``given``: key -> where it was written) for a shape that does not use it."""
+    shape = getattr(getattr(law, "policy", None), "shape", None)
+    for key, written in given.items():
+        if shape is not None and shape not in SHAPE_KEYS[key]:
+            raise ScenarioError(f"{written} = {getattr(law.policy, key)!r}: only used with shape = "
+                                f"{' or '.join(map(repr, SHAPE_KEYS[key]))}, but {where} has shape = {shape!r}: "
+                                f"remove it or set the shape")
 
 
 def sub_table(raw: Mapping[str, Any], key: str) -> dict[str, Any]:

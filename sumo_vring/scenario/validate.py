@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from controllers import registry
-from controllers.policies import SHAPES
 from controllers.validate import LIMITS, VEHICLES_MAX, check_limit
 from sumo_vring.model import networks
 from sumo_vring.model.chain import Chain
@@ -31,7 +30,8 @@ from sumo_vring.model.replay import check_covers, load_recording
 from sumo_vring.scenario.parts import (AUTO, AUTOMATED_ROLES, BODY_KEYS, COLLISIONS, HISTORIES,
                                        HUMAN_ROLES, LANE_SPEED_MAX, PRESET_PACKAGE, RECORDING, ROLES, TOP_KEYS, Body,
                                        HeadwayTo, InitialState, LeadProfile, Network, Perturbation, VehicleSpec)
-from sumo_vring.scenario.tables import build_law, checked_number, make_checked, reject_unknown, sub_table
+from sumo_vring.scenario.tables import (SHAPE_KEYS, build_law, check_shape_keys, checked_number, checked_step,
+                                       checked_string, make_checked, reject_unknown, sub_table)
 
 #: keys of a vehicle entry only: a [human] / [automated] default would silently apply to every vehicle
 PER_VEHICLE = ("link", "replay", "initial", "headway_to", "speeds_from")
@@ -41,8 +41,6 @@ REPLAY_KEYS = ("file", "time", "speed", "position", "acceleration", "start", "en
 if TYPE_CHECKING:
     from sumo_vring.scenario.model import Scenario
 
-#: range-policy keys that only some shapes use: given for another shape they would do nothing
-SHAPE_KEYS = {"kappa": ("idm",), "h_go": tuple(shape for shape in SHAPES if shape != "idm")}
 
 #: margin kept between the lead's front and the end of a straight road after the run [m]
 ROAD_END_MARGIN = 50.0
@@ -106,10 +104,11 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
     composition = _apply_composition(raw)
     if "n_behind" in raw:
         _apply_n_behind(raw)
-    name = check_identifier("scenario.name", _string("scenario.name", raw.get("name", "scenario")), ScenarioError)
-    description = _string("scenario.description", raw.get("description", ""))
+    name = check_identifier("scenario.name", checked_string("scenario.name", raw.get("name", "scenario")),
+                            ScenarioError)
+    description = checked_string("scenario.description", raw.get("description", ""))
     duration = checked_number("scenario.duration", raw.get("duration", 60.0))
-    step = checked_number("scenario.step", raw.get("step", 0.01))
+    step = checked_step("scenario.step", raw.get("step", 0.01))
     v_star = checked_number("scenario.v_star", raw.get("v_star", 20.0))
     collisions = raw.get("collisions", "stop")
     if collisions not in COLLISIONS:
@@ -185,16 +184,6 @@ def fields(raw: dict[str, Any], base_dir: Path | None) -> dict[str, Any]:
                 description=description, source=raw, composition=composition)
 
 
-def _check_shape_keys(where: str, law, given: Mapping[str, str]) -> None:
-    """A range-policy key given (``given``: key -> where it was written) for a shape that does not use it."""
-    shape = getattr(getattr(law, "policy", None), "shape", None)
-    for key, written in given.items():
-        if shape is not None and shape not in SHAPE_KEYS[key]:
-            raise ScenarioError(f"{written} = {getattr(law.policy, key)!r}: only used with shape = "
-                                f"{' or '.join(map(repr, SHAPE_KEYS[key]))}, but {where} has shape = {shape!r}: "
-                                f"remove it or set the shape")
-
-
 def _connected(where: str, value: Any) -> list[str]:
     """``connected``: a list of vehicle ids, or "auto" (a bare id is refused: the list is the documented form)."""
     if value == AUTO:
@@ -206,13 +195,6 @@ def _connected(where: str, value: Any) -> list[str]:
     return value
 
 
-def _string(where: str, value: Any) -> str:
-    """A key documented as a string: a number or a table is refused, not turned into text."""
-    if not isinstance(value, str):
-        raise ScenarioError(f"{where} = {value!r}: must be a string (in quotes)")
-    return value
-
-
 def vehicle_law(where: str, role: str, entry: Mapping[str, Any], group: Mapping[str, Any]):
     """The law of a non-lead vehicle: its entry's law keys (the per-vehicle keys already taken out) over its
     ``[human]`` / ``[automated]`` table ``group``."""
@@ -221,7 +203,7 @@ def vehicle_law(where: str, role: str, entry: Mapping[str, Any], group: Mapping[
     group_name = "human" if role in HUMAN_ROLES else "automated"
     shape_keys = {k: f"{group_name}.{k}" if k not in entry else f"{where}.{k}" for k in SHAPE_KEYS if k in params}
     law = build_law(where, role, params, group_name, [k for k in group if k not in entry])   # pops from params
-    _check_shape_keys(where, law, shape_keys)
+    check_shape_keys(where, law, shape_keys)
     return law
 
 
