@@ -61,9 +61,10 @@ def run_one(sc, root: OutputRoot, *, fcd: bool, emissions: bool, gui: bool = Fal
     if sc.changes:
         print(f"{sc.name}: {'; '.join(sc.changes)}", flush=True)
     with run_folder(root, sc.name) as folder:
+        folder = folder.absolute()   # SUMO runs in it (OpenLoop.run's cwd): every path given to SUMO absolute
         loop = OpenLoop(sc, api=gui_api() if gui else None)
         cmd = sumo_command(sc, folder, fcd=fcd, emissions=emissions, gui=gui)
-        res = loop.run(cmd)   # SUMO's messages: in the run folder's sumo.log
+        res = loop.run(cmd, cwd=folder)   # SUMO's messages: in the run folder's sumo.log
         res.safety = safety_records(folder, cmd, res.vehicle_types)
         res.sumo_args = relative_to(cmd[1:], folder)
         export.write_trajectories(res, folder / "trajectories.csv")
@@ -112,6 +113,13 @@ def main(argv: Sequence[str] | None = None, read: Sequence[Reading] | ScenarioEr
         names = [sc.name for sc in scenarios]
         if len(set(names)) != len(names):
             raise ScenarioError(f"scenario {next(n for n in names if names.count(n) > 1)!r} given twice")
+        if args.emissions:
+            from sumo_vring.open.command import user_outputs
+            own = next((sc for sc in scenarios if "emission-output" in user_outputs(sc)), None)
+            if own is not None:
+                raise ScenarioError(f"--emissions: the SUMO configuration of scenario {own.name!r} already writes "
+                                    f"emission-output (into the run folder, under its own name): drop --emissions "
+                                    f"or that option")
         check_out(args.out, folders=names)
         failed = False
         with OutputRoot(args.out) as root:

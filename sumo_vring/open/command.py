@@ -20,7 +20,7 @@ def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, em
     method stays the configuration's. ``gui``: sumo-gui, started at once and closed at the end (run it through
     TraCI: :func:`gui_api`). Without a folder every output goes to the null device and warnings are off."""
     from sumo_vring.core.sumo_home import sumo_binary
-    from sumo_vring.open.files import additional_copies, redirected_outputs
+    from sumo_vring.open.files import input_args, redirected_outputs
     from sumo_vring.scenario.sumo_options import given, redirected_args
 
     f = sc.sumo
@@ -28,10 +28,7 @@ def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, em
     cmd = [sumo_binary(gui)]
     if gui:
         cmd += ["--start", "--quit-on-end"]
-    cmd += ["-c", f.config] if f.config else ["-n", f.net, "-r", ",".join(f.routes)]
-    adds = additional_copies(f.additional, folder)
-    if adds:
-        cmd += ["-a", ",".join(adds)]
+    cmd += input_args(f, folder)
     own_step = f.step_length
     if own_step is None or sc.step != own_step:
         cmd += ["--step-length", repr(sc.step)]
@@ -61,6 +58,18 @@ def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, em
         if name not in taken:
             cmd += [f"--{name}", value]
     return cmd + redirected_args(f.args, folder) + list(extra)
+
+
+def user_outputs(sc: OpenScenario) -> set[str]:
+    """The output options (long names) the scenario's configuration and ``[sumo] args`` set."""
+    from sumo_vring.open.files import redirected_outputs
+    from sumo_vring.scenario.sumo_options import lookup, writes_file
+    names = {name[2:] for name in redirected_outputs(sc.sumo.config, None)[::2]} if sc.sumo.config else set()
+    for token in sc.sumo.args:
+        opt = lookup(token) if token.startswith("-") else None
+        if opt is not None and writes_file(opt):
+            names.add(opt.name)
+    return names
 
 
 def extra_names(extra: tuple[str, ...]) -> list[str]:

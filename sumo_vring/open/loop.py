@@ -47,14 +47,16 @@ SUMO is stepped exactly ``sc.n_steps`` times; snapshot k is the state after its 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import sys
 import tempfile
 import time as _time
-from contextlib import contextmanager
 from collections import deque
+from contextlib import contextmanager
 from itertools import compress, repeat
+from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
@@ -96,6 +98,17 @@ def items_at(items: list[str], idx: np.ndarray) -> list[str]:
     """``[items[i] for i in idx]`` for increasing indices ``idx`` (np.flatnonzero's), without a numpy scalar per
     item (all of them: a copy of ``items``)."""
     return list(items) if idx.size == len(items) else list(map(items.__getitem__, idx.tolist()))
+
+
+@contextmanager
+def working_directory(folder: Path | None) -> Iterator[None]:
+    """The process's working directory is ``folder`` (None: a new temporary folder, removed after) while inside:
+    SUMO runs in-process and writes a file no option names there."""
+    with contextlib.ExitStack() as stack:
+        if folder is None:
+            folder = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="sumo-vring-cwd-")))
+        stack.enter_context(contextlib.chdir(folder))
+        yield
 
 
 #: the colour of a derived CAV vType (RGBA)
@@ -656,9 +669,11 @@ class OpenLoop:
         printed = self.stderr.read().decode("utf-8", errors="replace")
         return sumo_error(self.sc.sumo, exc, when, printed)
 
-    def run(self, cmd: list[str]) -> OpenResult:
+    def run(self, cmd: list[str], cwd: Path | None = None) -> OpenResult:
         """Start SUMO with ``cmd``, step it ``sc.n_steps`` times, close it; SUMO's start and insertion errors
-        are one-line ScenarioErrors naming the file and element (:func:`sumo_error`)."""
+        are one-line ScenarioErrors naming the file and element (:func:`sumo_error`). ``cwd``: the working
+        directory while SUMO runs, where it writes the files no option names (the SSM device's per-vehicle
+        files without ``device.ssm.file``): the run folder; None: a temporary folder, removed after."""
         sc = self.sc
         res = OpenResult(sc, sumo_args=cmd[1:])
         self.cmd = cmd
@@ -675,7 +690,7 @@ class OpenLoop:
         step_times = np.zeros(K) if self.time_steps else None
         sumo_times = np.zeros(K)
         counts = np.zeros(K, dtype=int)
-        with captured_stderr() as self.stderr:
+        with captured_stderr() as self.stderr, working_directory(cwd):
             return self._run(cmd, res, missing, K, step_times, sumo_times, counts)
 
     def _run(self, cmd, res, missing, K, step_times, sumo_times, counts) -> OpenResult:

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from sumo_vring.core.errors import ScenarioError
+from sumo_vring.scenario.sumo_options import WRITTEN_STR
 from sumo_vring.scenario.tables import reject_unknown
 
 SUMO_KEYS = ("config", "net", "routes", "additional", "args")
@@ -73,6 +74,9 @@ class SumoFiles:
     demand: tuple[Demand, ...] = field(default=(), compare=False, repr=False)
     routes_by_id: Mapping[str, tuple[str, ...]] = field(default_factory=dict, compare=False, repr=False)
     route_files: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)   #: route id -> file
+    #: the route files that make SUMO write a file (a device output <param>) or <include> another: the run
+    #: loads rewritten copies of them (:func:`sumo_vring.open.files.route_copies`)
+    routes_writing: frozenset[str] = frozenset()
 
     @property
     def declared(self) -> frozenset[str]:
@@ -128,6 +132,22 @@ def _config_options(root: ET.Element) -> dict[str, str]:
     return {el.tag: el.get("value", "") for section in root for el in section}
 
 
+def _refuse_not_a_run(cfg: str, options: dict[str, str]) -> None:
+    """A configuration option that keeps SUMO from running our simulation, refused: a TraCI server port (SUMO
+    would wait for a client forever; libsumo runs it in-process), or an option after which SUMO stops without
+    running (``--save-configuration``, ``--help``, ...)."""
+    from sumo_vring.scenario.sumo_options import NOT_A_RUN, lookup
+    for tag, value in options.items():
+        opt = lookup(tag)
+        name = opt.name if opt is not None else tag
+        if name == "remote-port" and value.strip() not in ("", "0"):
+            raise ScenarioError(f"sumo.config: {cfg} sets remote-port = {value!r}, which would make SUMO wait for "
+                                f"a TraCI client: remove it (libsumo runs SUMO in-process)")
+        if name in NOT_A_RUN and value.strip() and (opt is None or opt.type != "BOOL" or _is_true(value)):
+            raise ScenarioError(f"sumo.config: {cfg} sets {name} = {value!r}, which makes SUMO stop without "
+                                f"running the simulation: remove it")
+
+
 def read_files(table: dict[str, Any], base: Path | None) -> SumoFiles:
     """The ``[sumo]`` table's files and what they declare (see the module docstring)."""
     from sumo_vring.scenario.sumo_options import parse_args
@@ -160,6 +180,7 @@ def read_files(table: dict[str, Any], base: Path | None) -> SumoFiles:
             if options.get(key):
                 raise ScenarioError(f"sumo.config: {Path(config).name} sets {key} = {options[key]!r}, which would "
                                     f"move every output out of the run folder: remove it")
+        _refuse_not_a_run(Path(config).name, options)
     else:
         if "net" not in table or "routes" not in table:
             raise ScenarioError("sumo: needs config (a .sumocfg), or net and routes")
@@ -200,10 +221,13 @@ def _declarations(files: SumoFiles) -> SumoFiles:
     route_files: dict[str, str] = {}
     route_dists: dict[str, tuple[str, ...]] = {}
     demand: list[Demand] = []
+    routes_writing: set[str] = set()
     for file in files.routes + files.additional:
         root = _parse_xml("sumo route/additional file", file)
         for el in root.iter():
             tag = el.tag
+            if (tag == "include" or tag == "param" and el.get("key") in WRITTEN_STR) and file in files.routes:
+                routes_writing.add(file)
             if tag == "vType":
                 vtypes.add(el.get("id", ""))
                 attrs[el.get("id", "")] = dict(el.attrib)
@@ -246,7 +270,7 @@ def _declarations(files: SumoFiles) -> SumoFiles:
     return dataclasses.replace(files, vtypes=frozenset(vtypes), vehicle_ids=frozenset(vehicle_ids),
                                flow_ids=frozenset(flow_ids), distributions=dists, demand_vtypes=frozenset(reachable),
                                vtype_attrs=attrs, demand=tuple(demand), routes_by_id=routes_by_id,
-                               route_files=route_files)
+                               route_files=route_files, routes_writing=frozenset(routes_writing))
 
 
 # ----------------------------------------------------------------------------------------------------------

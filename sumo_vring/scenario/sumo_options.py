@@ -7,8 +7,9 @@ type and synonyms), read once per process. From it:
 * an option the scenario owns (the step, the time window, the input files, see :data:`OWNED`) is refused with
   the key to use instead: SUMO quits on an option given twice;
 * an option that makes SUMO write a file (:func:`writes_file`: every FILE-typed option of the ``output`` and
-  ``report`` sections, and every ``*-output`` / ``*.output`` option elsewhere) is redirected into the run
-  folder under its own base name, as the configuration's own outputs are (:mod:`sumo_vring.open.files`);
+  ``report`` sections, every ``*-output`` / ``*.output`` option elsewhere, and the devices' output files
+  typed STR, :data:`WRITTEN_STR`) is redirected into the run folder under its own base name, as the
+  configuration's own outputs are (:mod:`sumo_vring.open.files`);
 * an option that makes SUMO do something else than run (``--save-template``, ``--help``, ...) is refused.
 """
 
@@ -67,8 +68,15 @@ def sumo_options() -> tuple[dict[str, Option], dict[str, str]]:
     return options, synonyms
 
 
+#: options SUMO's template types STR that name a file SUMO writes (a device's output; also the vType and
+#: vehicle ``<param>`` keys of the same name)
+WRITTEN_STR = ("device.ssm.file", "device.toc.file")
+
+
 def writes_file(opt: Option) -> bool:
     """Whether SUMO writes the file this option names (see the module docstring)."""
+    if opt.name in WRITTEN_STR:
+        return True
     if opt.type != "FILE" or opt.name.endswith(READ_FILES_SUFFIX):
         return False
     return (opt.section in ("output", "report") or opt.name.endswith(("-output", ".output"))
@@ -129,10 +137,13 @@ def given(args: tuple[str, ...]) -> set[str]:
 
 def redirected_args(args: tuple[str, ...], folder: Path | None) -> list[str]:
     """``args`` with the value of every option that writes a file replaced by ``<folder>/<base name>`` (the
-    null device without a folder); every other option as given."""
+    null device without a folder), each file SUMO reads made absolute (from the current directory: SUMO
+    runs in the run folder, :func:`sumo_vring.open.loop.working_directory`); every other option as given."""
     out: list[str] = []
     for opt, value in parse_args(args):
         if value is not None and writes_file(opt):
             value = os.devnull if folder is None else str(folder / Path(value).name)
+        elif value and opt.type == "FILE":
+            value = ",".join(str(Path(v).absolute()) if v else v for v in value.split(","))
         out += [f"--{opt.name}"] + ([] if value is None else [value])
     return out

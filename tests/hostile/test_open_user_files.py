@@ -139,3 +139,81 @@ def test_two_identical_runs_record_identical_summaries(tmp_path: Path) -> None:
     assert ".tmp-" not in text and str(work / "a") not in text
     assert "trips.xml" in a["settings"]["sumo_args"] and "sumo.log" in a["settings"]["sumo_args"]
     assert os.path.isfile(work / "a" / "user" / a["settings"]["sumo_args"][a["settings"]["sumo_args"].index("--log") + 1])
+
+
+DEVICE_OUTPUTS = [
+    # (fields of workdir, extra files {name: text}, files expected in the run folder)
+    ({"args": 'args = ["--device.ssm.probability", "1"]'}, {}, ["ssm_f.0.xml", "ssm_f.1.xml"]),
+    ({"args": 'args = ["--device.ssm.probability", "1", "--device.ssm.file", "own/ssm.xml"]'}, {}, ["ssm.xml"]),
+    ({}, {"r.rou.xml": '<routes><vType id="car" maxSpeed="40"><param key="has.ssm.device" value="true"/>'
+                       '<param key="device.ssm.file" value="vt_ssm.xml"/></vType><route id="r" edges="up"/>'
+                       '<flow id="f" type="car" route="r" begin="0" end="10" period="2"/></routes>'}, ["vt_ssm.xml"]),
+    ({"adds": '<additional-files value="outer.add.xml"/>'},
+     {"outer.add.xml": '<additional><include href="inner.add.xml"/></additional>',
+      "inner.add.xml": '<additional><inductionLoop id="d" lane="up_0" pos="50" period="5" file="loop.xml"/>'
+                       '</additional>'}, ["loop.xml"]),
+]
+
+
+@pytest.mark.parametrize("fields, files, expected", DEVICE_OUTPUTS, ids=["ssm-default", "ssm-file", "ssm-param",
+                                                                          "include"])
+def test_device_and_included_outputs_land_in_the_run_folder(tmp_path: Path, fields, files, expected) -> None:
+    """Files no output option names: the SSM device's per-vehicle files (SUMO writes them in its working
+    directory: the run folder), ``device.ssm.file`` (typed STR in SUMO's list) as an option or a vType's
+    ``<param>`` in a route file, a detector in a file an additional file ``<include>``s. Everything beside the
+    user's files stays byte-identical."""
+    work = workdir(tmp_path, **fields)
+    for name, text in files.items():
+        (work / name).write_text(text)
+    before = snapshot(work)
+    result = run("run", "user.toml", "--out", "out", cwd=work, timeout=1800)
+    assert result.returncode == 0, result.stderr
+    after = {k: v for k, v in snapshot(work).items() if not k.startswith("out")}
+    assert after == {k: v for k, v in before.items() if not k.startswith("out")}
+    folder = work / "out" / "user"
+    for name in expected:
+        assert (folder / name).is_file() and (folder / name).stat().st_size > 0, sorted(os.listdir(folder))
+
+
+STOPPING_CONFIG = [
+    ('<traci_server><remote-port value="9999"/></traci_server>', r"sumo\.config: c\.sumocfg sets remote-port = "
+                                                                 r"'9999', which would make SUMO wait for a TraCI"),
+    ('<report><version value="true"/></report>', r"sumo\.config: c\.sumocfg sets version = 'true', which makes "
+                                                 r"SUMO stop without running"),
+]
+
+
+@pytest.mark.parametrize("section, pattern", STOPPING_CONFIG, ids=["remote-port", "version"])
+def test_a_configuration_that_would_not_run_is_one_line(tmp_path: Path, section: str, pattern: str) -> None:
+    """A configuration whose SUMO would wait for a TraCI client forever, or stop without running: refused
+    before SUMO starts (the same options in [sumo] args already were)."""
+    work = workdir(tmp_path)
+    cfg = work / "c.sumocfg"
+    cfg.write_text(cfg.read_text().replace("</configuration>", section + "</configuration>"))
+    assert_refused("run", ["user.toml", "--out", "out"], pattern, work)
+
+
+def test_emissions_beside_the_users_own_emission_output_is_one_line(tmp_path: Path) -> None:
+    """--emissions reads emissions.xml; a configuration writing its own emission output keeps it (in the run
+    folder), so asking for both is refused before anything runs."""
+    work = workdir(tmp_path, args='args = ["--emission-output", "em.xml"]')
+    assert_refused("run", ["user.toml", "--out", "out", "--emissions"],
+                   r"--emissions: the SUMO configuration of scenario 'user' already writes emission-output", work)
+
+
+SCENARIO_FIELDS = [
+    ("step=0.0005", r"scenario\.step = 0\.0005: must be a whole number of milliseconds"),
+    ("step=0.0015", r"scenario\.step = 0\.0015: must be a whole number of milliseconds"),
+    ("duration=1e-12", r"scenario\.duration = 1e-12: must be at least one step \(0\.1 s\)"),
+    ("name=5", r"scenario\.name = 5: must be a string"),
+    ("description=[1]", r"scenario\.description = \[1\]: must be a string"),
+    ("car.kappa=0.5", r"types\[car\]\.kappa = 0\.5: only used with shape = 'idm'"),
+]
+
+
+@pytest.mark.parametrize("setting, pattern", SCENARIO_FIELDS, ids=[s for s, _ in SCENARIO_FIELDS])
+def test_open_scenario_fields_are_checked_as_in_closed_mode(tmp_path: Path, setting: str, pattern: str) -> None:
+    """A step finer than SUMO's 1 ms clock (SUMO would run another step than the records say), no whole step,
+    a name or description that is not a string, a range-policy key the shape does not use: one line, exit 2."""
+    work = workdir(tmp_path)
+    assert_refused("run", ["user.toml", "--out", "out", "--set", setting], pattern, work)
