@@ -1,18 +1,26 @@
 """``python -m sumo_vring.networks``: build a single-lane ring or straight road with netconvert
-(:mod:`sumo_vring.model.networks`). Bad arguments are one line, exit 2; a netconvert failure exit 1."""
+(:mod:`sumo_vring.model.networks`). Bad arguments are one line, exit 2; a netconvert failure exit 1.
+
+``--out NAME.net.xml`` is checked before netconvert runs: its folder, which also receives the sources
+NAME.nod.xml and NAME.edg.xml, must be (or be creatable as) a folder where files can be made, and none of the
+three may exist as anything but a regular file. A folder the command makes is removed again if nothing is
+written into it."""
 
 from __future__ import annotations
 
+import contextlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from sumo_vring.core.cli_common import OneLineParser, run_command
-from sumo_vring.core.errors import NetconvertError, NetworkError
+from sumo_vring.core.errors import NetconvertError, NetworkError, OutputError
+from sumo_vring.core.outputs import check_out, file_folder
 from sumo_vring.model.networks import (CIRCUMFERENCE_RANGE, LENGTH_RANGE, build_ring, build_straight,
                                        ring_geometry, straight_geometry)
 
 PROG = "python -m sumo_vring.networks"
+NET, SOURCES = ".net.xml", (".nod.xml", ".edg.xml")
 
 
 def parser() -> OneLineParser:
@@ -32,22 +40,45 @@ def parser() -> OneLineParser:
     return p
 
 
+@contextlib.contextmanager
+def _out_folder(out: Path) -> Iterator[None]:
+    """Check ``--out`` and make its folder (see the module docstring); OutputError, one line, nothing left. A
+    name not ending in .net.xml is left to the builder, which refuses it before writing anything."""
+    stem = out.name[: -len(NET)] if out.name.endswith(NET) else ""
+    if not stem:
+        yield
+        return
+    try:
+        check_out(out.parent, files=[stem + suffix for suffix in (*SOURCES, NET)])
+    except OSError as exc:                                            # e.g. a name too long
+        raise OutputError(f"--out {str(out)!r}: cannot write in the folder {str(out.parent)!r} "
+                          f"({exc.strerror or exc})") from None
+    with file_folder(out):
+        yield
+
+
 def _body(argv: Sequence[str] | None) -> int:
     args = parser().parse_args(argv)
     try:
-        if args.kind == "ring":
-            out = build_ring(args.circumference, args.out, n_edges=args.n_edges, speed=args.speed, tol=args.tol)
-            g = ring_geometry(out)
-            print(f"{out}: ring of {len(g.edges)} edges, lap length {g.lap_length:.6f} m")
-        else:
-            out = build_straight(args.length, args.out, speed=args.speed)
-            print(f"{out}: straight road, length {straight_geometry(out).length:.6f} m")
+        with _out_folder(args.out):
+            return _build(args)
     except NetworkError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
     except NetconvertError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 1
+
+
+def _build(args) -> int:
+    """Build the network ``args`` ask for and print what it is."""
+    if args.kind == "ring":
+        out = build_ring(args.circumference, args.out, n_edges=args.n_edges, speed=args.speed, tol=args.tol)
+        g = ring_geometry(out)
+        print(f"{out}: ring of {len(g.edges)} edges, lap length {g.lap_length:.6f} m")
+    else:
+        out = build_straight(args.length, args.out, speed=args.speed)
+        print(f"{out}: straight road, length {straight_geometry(out).length:.6f} m")
     return 0
 
 

@@ -157,6 +157,24 @@ class OutputRoot:
         self._created.clear()
 
 
+@contextlib.contextmanager
+def file_folder(out: Path, flag: str = "--out") -> Iterator[Path]:
+    """The folder of the output file ``out``, made now (removed again on leaving when nothing was written into
+    it) and proven able to take a file: a temporary file is made and removed there, so a folder where even root
+    cannot create one (/proc, /sys) or a name too long is one line (OutputError) before any work is done."""
+    from sumo_vring.core.atomic import temporary_beside
+    from sumo_vring.core.cli_common import signals_deferred
+    with OutputRoot(out.parent, flag) as root:
+        try:
+            root.ensure()
+            with signals_deferred():   # a Ctrl-C here must not leave the probe behind
+                os.unlink(temporary_beside(out))
+        except OSError as exc:
+            raise OutputError(f"{flag} {str(out)!r}: cannot write in the folder {str(out.parent)!r} "
+                              f"({exc.strerror or exc})") from None
+        yield out.parent
+
+
 def _swap_into_place(tmp: Path, final: Path) -> None:
     """Replace ``final`` (a folder or nothing) by the folder ``tmp``, both inside one parent."""
     parent = final.parent

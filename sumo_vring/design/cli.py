@@ -12,7 +12,7 @@ from controllers import registry
 from sumo_vring.core.atomic import atomic_write
 from sumo_vring.core.cli_common import OneLineParser, run_command
 from sumo_vring.core.errors import DesignError
-from sumo_vring.core.outputs import check_out
+from sumo_vring.core.outputs import check_out, file_folder
 from sumo_vring.design import model, search
 from sumo_vring.scenario.open import Connected
 
@@ -118,10 +118,18 @@ def _check_out(path: str | None) -> Path | None:
     if not path.strip() or not path.endswith(".toml"):
         raise DesignError(f"--out {path!r}: must name a .toml file")
     out = Path(path)
-    check_out(out.parent if str(out.parent) else ".")
-    if out.exists() and not out.is_file():
-        raise DesignError(f"--out {path!r}: exists and is not a regular file")
+    try:
+        check_out(out.parent if str(out.parent) else ".")
+        if out.exists() and not out.is_file():
+            raise DesignError(f"--out {path!r}: exists and is not a regular file")
+    except OSError as exc:                 # e.g. a name too long
+        raise _unwritable(out, exc) from None
     return out
+
+
+def _unwritable(out: Path, exc: OSError) -> DesignError:
+    """The one line of an ``--out`` whose folder cannot take the file (``exc``: what the check met)."""
+    return DesignError(f"--out {str(out)!r}: cannot write in the folder {str(out.parent)!r} ({exc.strerror or exc})")
 
 
 def _toml_value(v: Any) -> str:
@@ -259,6 +267,14 @@ def report(d: search.Design, base: dict, speeds_how: str) -> str:
 
 def _body(args: argparse.Namespace) -> int:
     out = _check_out(args.out)
+    if out is None:
+        return _design(args, out)
+    with file_folder(out):   # made and proven writable before the design runs
+        return _design(args, out)
+
+
+def _design(args: argparse.Namespace, out: Path | None) -> int:
+    """The design and its report; ``out``: checked by :func:`_check_out` and :func:`_out_folder`."""
     if args.probe is not None and (not math.isfinite(args.probe) or args.probe <= 0):
         raise DesignError(f"--probe {args.probe:g}: must be > 0 s (the length of the run that measures speeds)")
     sc = model.load(args.scenario, args.overrides)
@@ -302,8 +318,11 @@ def _body(args: argparse.Namespace) -> int:
         print(f"# add it to the scenario's [[types]], with [roles] cav = {p:g} (or one vType's share: "
               f"cav = {{ VTYPE = {p:g} }}); a vType {entry['vtype']!r} not in SUMO's files is derived from the humans'")
     if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)   # checked writable before the design (_check_out)
-        atomic_write(out, lambda fh: fh.write(text))
+        try:                                            # its folder made and checked before the design
+            atomic_write(out, lambda fh: fh.write(text))
+        except OSError as exc:                          # e.g. the folder removed while the design ran
+            raise DesignError(f"--out {str(out)!r}: cannot be written: {exc.strerror or exc}; nothing written") \
+                from None
         print(f"-> {out}")
     return 0
 

@@ -121,12 +121,14 @@ def parse_speeds(text: str, v_max: float) -> tuple[float, ...]:
             lo, hi, step = (float(x) for x in text.split(":"))
             if not all(math.isfinite(x) for x in (lo, hi, step)) or step <= 0 or hi < lo:
                 raise ValueError
-            values = list(np.arange(lo, hi + 1e-9 * max(1.0, hi), step))
+            stop = hi + 1e-9 * max(1.0, hi)
+            # np.arange makes ceil((stop - lo) / step) values: counted before any is made (inf: too many)
+            values = list(np.arange(lo, stop, step)) if (stop - lo) / step <= SPEEDS_MAX else None
         else:
             values = [float(x) for x in text.split(",")]
     except ValueError:
         raise DesignError(f"{flag}: must be V1,V2,... or LO:HI:STEP (LO <= HI, STEP > 0) in m/s") from None
-    if not values or len(values) > SPEEDS_MAX:
+    if not values or len(values) > SPEEDS_MAX:           # None: a range of too many
         raise DesignError(f"{flag}: give 1 to {SPEEDS_MAX} speeds")
     for v in values:
         if not math.isfinite(v) or not 0.0 < v < v_max:
