@@ -170,6 +170,27 @@ def _read_scenario(name: str):
     return raw
 
 
+#: the keys the study sets per point (--penetration, --seeds): refused in --set and --grid, and so is every key
+#: inside them (``roles.cav.<vtype>``, one vType's penetration)
+STUDY_KEYS = ("roles.cav", "roles.seed")
+
+
+def study_key(key: str) -> bool:
+    """Whether ``key`` (a --set or --grid key) is, or lies inside, a key the study sets per point."""
+    return any(key == k or key.startswith(f"{k}.") for k in STUDY_KEYS)
+
+
+def check_swept_or_fixed(axes: Sequence[Axis], overrides: Sequence[str]) -> None:
+    """A key is swept (--grid) or fixed (--set), not both: the grid's values would replace the --set's (as the
+    sweep refuses it); so is a --set inside a swept key (``--set cav.connected.behind`` with ``--grid
+    cav.connected``)."""
+    fixed = [item.split("=", 1)[0].strip() for item in overrides]
+    for a in axes:
+        both = next((k for k in fixed if k == a.key or k.startswith(f"{a.key}.")), None)
+        if both is not None:
+            raise StudyError(f"--grid {a.key} and --set {both}: the key is both swept and fixed: give one of them")
+
+
 def parse_grid(specs: Sequence[str], cav_vtype: str) -> tuple[Axis, ...]:
     """``--grid KEY=VALUES`` axes (the sweep's syntax: ``KEY=V1,V2,...`` or ``KEY=START:STOP[:STEP]``); a key is
     one ``--set`` accepts (``cav.h_go``, ``cav.connected.behind``, ``human.alpha``, ``duration`` ...)."""
@@ -177,7 +198,7 @@ def parse_grid(specs: Sequence[str], cav_vtype: str) -> tuple[Axis, ...]:
     axes = []
     for spec in specs:
         axis = parse_axis(spec, max_points=GRID_MAX)
-        if axis.key in ("roles.cav", "roles.seed"):
+        if study_key(axis.key):
             raise StudyError(f"--grid {axis.key}: the study sets it per point (--penetration, --seeds)")
         if any(a.key == axis.key for a in axes):
             raise StudyError(f"--grid {axis.key}: given twice")
@@ -208,7 +229,7 @@ def prepare(scenario: str, penetrations: Sequence[str | float], seeds: int, over
     overrides = tuple(overrides)
     for item in overrides:
         key = item.split("=", 1)[0].strip()
-        if key in ("roles.cav", "roles.seed"):
+        if study_key(key):
             raise StudyError(f"--set {key}: the study sets it per point (--penetration, --seeds)")
     try:
         base = load_open(scenario, [*overrides, "roles.cav=0.0", "roles.seed=1"])
@@ -216,6 +237,7 @@ def prepare(scenario: str, penetrations: Sequence[str | float], seeds: int, over
         raise StudyError(f"scenario {Path(scenario).name}: {exc}") from None
     cav0 = base.cav_type()
     axes = parse_grid(grid, cav0.vtype if cav0 else "")
+    check_swept_or_fixed(axes, overrides)
     settings = tuple((f"g{k}" if axes else "", dict(zip([a.key for a in axes], combo)))
                      for k, combo in enumerate(itertools.product(*[a.values for a in axes])))
     scenarios = {}

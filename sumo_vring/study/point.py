@@ -242,13 +242,51 @@ def _scratch(info: Mapping[str, Any], point: Point):
     return tempfile.TemporaryDirectory(prefix=f"{SCRATCH}{info.get('owner', 0)}-{point.name}-", dir=where)
 
 
-def _outputs(folder: Path, emissions: bool) -> tuple[str, ...]:
-    """SUMO options of every study run: the trip information (unfinished and undeparted trips too) and, with
-    ``emissions``,
-    the emissions device on every vehicle (its totals go into the tripinfo)."""
-    extra = ("--tripinfo-output", str(folder / TRIPINFO), "--tripinfo-output.write-unfinished", "true",
-             "--tripinfo-output.write-undeparted", "true")
-    return extra + (("--device.emissions.probability", "1") if emissions else ())
+def _outputs(folder: Path, emissions: bool) -> tuple[tuple[str, str], ...]:
+    """SUMO options of every study run, as (name, value): the trip information (unfinished and undeparted
+    trips too) and, with ``emissions``, the emissions device on every vehicle (its totals go into the
+    tripinfo)."""
+    extra = (("tripinfo-output", str(folder / TRIPINFO)), ("tripinfo-output.write-unfinished", "true"),
+             ("tripinfo-output.write-undeparted", "true"))
+    return extra + ((("device.emissions.probability", "1"),) if emissions else ())
+
+
+def _option_names(cmd: Sequence[str]) -> set[str]:
+    """The long names of the options a SUMO command line sets (``--name value``, ``--name=value``)."""
+    return {t[2:].split("=", 1)[0] for t in cmd if t.startswith("--")}
+
+
+def study_options(cmd: Sequence[str], folder: Path, emissions: bool) -> list[str]:
+    """What the study adds to the SUMO command line ``cmd`` (the user's configuration and ``[sumo] args``,
+    their outputs already redirected into ``folder``): each of :func:`_outputs` the command does not set yet.
+    SUMO quits on an option given twice, so one the user set stays theirs: a ``tripinfo-output`` of the
+    configuration or of ``[sumo] args`` is written where the command sends it (``folder``, under its own
+    name) and is the file the study reads (:func:`tripinfo_file`)."""
+    have = _option_names(cmd)
+    return [x for name, value in _outputs(folder, emissions) if name not in have for x in (f"--{name}", value)]
+
+
+def tripinfo_file(cmd: Sequence[str]) -> Path | None:
+    """The file a SUMO command line sends the trip information to (its last ``--tripinfo-output``)."""
+    out = None
+    for i, t in enumerate(cmd):
+        if t == "--tripinfo-output" and i + 1 < len(cmd):
+            out = cmd[i + 1]
+        elif t.startswith("--tripinfo-output="):
+            out = t.split("=", 1)[1]
+    return None if out is None else Path(out)
+
+
+def read_tripinfo(path: Path | None) -> str | None:
+    """The text of SUMO's tripinfo output (gzip-compressed when its name ends in .gz, as SUMO writes it);
+    None if SUMO wrote none."""
+    if path is None or not path.is_file():
+        return None
+    if path.suffix == ".gz":
+        import gzip
+        with gzip.open(path, "rt", encoding="utf-8") as fh:
+            return fh.read()
+    return path.read_text(encoding="utf-8")
 
 
 def run_point(sc, point: Point, road: Road, info: Mapping[str, Any]) -> dict[str, Any]:
@@ -262,12 +300,13 @@ def run_point(sc, point: Point, road: Road, info: Mapping[str, Any]) -> dict[str
     from sumo_vring.open.loop import OpenLoop
 
     with _scratch(info, point) as tmp:
-        folder = Path(tmp)
-        extra = ("--seed", str(point.seed)) + _outputs(folder, bool(info.get("emissions")))
-        res = OpenLoop(sc, record=True).run(sumo_command(sc, folder, extra=extra))
+        folder = Path(tmp).absolute()   # SUMO runs in it: every path it is given absolute
+        cmd = sumo_command(sc, folder, extra=("--seed", str(point.seed)))
+        cmd += study_options(cmd, folder, bool(info.get("emissions")))
+        res = OpenLoop(sc, record=True).run(cmd, cwd=folder)
         texts = {name: (folder / name).read_text(encoding="utf-8") for name in road.detector_files
                  if (folder / name).is_file()}
-        trips = (folder / TRIPINFO).read_text(encoding="utf-8") if (folder / TRIPINFO).is_file() else None
+        trips = read_tripinfo(tripinfo_file(cmd))
     samples = _road_samples(res.rows, road)
     row = point_row(info, res, list(texts.values()), road, float(info.get("warmup", 0.0)), samples, trips)
     times = [t for s in res.types.values() for t in s.travel_times]
@@ -281,21 +320,26 @@ def as_written_command(sc, folder: Path, seed: int, emissions: bool) -> list[str
     """The user's configuration as SUMO runs it (``sumo -c``, or ``-n``/``-r``/``-a``), with only what the study
     needs added: its outputs redirected into ``folder``, SUMO's ``--seed`` (the study's seed), ``--end`` (the
     scenario's duration after the configuration's begin, so every row covers the same time), the trip
-    information; [sumo] args as given, their output files redirected into ``folder`` as in every open run.
+    information (:func:`study_options`: the user's own tripinfo output if the configuration or [sumo] args ask
+    for one); [sumo] args as given, their output files redirected into ``folder`` as in every open run (an
+    option they set replaces the configuration's, as on SUMO's own command line).
     Nothing else: SUMO's own step, integration and warnings."""
     from sumo_vring.core.sumo_home import sumo_binary
-    from sumo_vring.open.files import additional_copies, redirected_outputs
-    from sumo_vring.scenario.sumo_options import redirected_args
+    from sumo_vring.open.files import input_args, redirected_outputs
+    from sumo_vring.scenario.sumo_options import given, redirected_args
     f = sc.sumo
-    cmd = [sumo_binary(False)]
-    cmd += ["-c", f.config] if f.config else ["-n", f.net, "-r", ",".join(f.routes)]
-    adds = additional_copies(f.additional, folder)
-    if adds:
-        cmd += ["-a", ",".join(adds)]
+    user = given(f.args)
+    cmd = [sumo_binary(False)] + input_args(f, folder)
     if f.config:
-        cmd += redirected_outputs(f.config, folder)
-    return cmd + ["--seed", str(seed), "--end", repr(config_begin(sc) + sc.duration), "--no-step-log", "true",
-                  *_outputs(folder, emissions)] + redirected_args(f.args, folder)
+        configured = redirected_outputs(f.config, folder)
+        for name, value in zip(configured[::2], configured[1::2]):
+            if name[2:] not in user:
+                cmd += [name, value]
+    cmd += ["--seed", str(seed), "--end", repr(config_begin(sc) + sc.duration)]
+    if "no-step-log" not in user:
+        cmd += ["--no-step-log", "true"]
+    args = redirected_args(f.args, folder)
+    return cmd + study_options(cmd + args, folder, emissions) + args
 
 
 def config_begin(sc) -> float:
@@ -315,9 +359,11 @@ def run_as_written(sc, point: Point, road: Road, info: Mapping[str, Any]) -> dic
     columns computed from our records (speed_std, energy_per_km) stay empty."""
     import libsumo as api
     warmup = float(info.get("warmup", 0.0))
-    with _scratch(info, point) as tmp:
-        folder = Path(tmp)
-        api.start(as_written_command(sc, folder, point.seed, bool(info.get("emissions"))))
+    from sumo_vring.open.loop import working_directory
+    with _scratch(info, point) as tmp, working_directory(Path(tmp).absolute()):
+        folder = Path(tmp).absolute()   # SUMO runs in it (files no option names land there)
+        cmd = as_written_command(sc, folder, point.seed, bool(info.get("emissions")))
+        api.start(cmd)
         last = road.edges[-1]
         collisions, teleports, leaving = 0, 0, []
         try:
@@ -337,7 +383,7 @@ def run_as_written(sc, point: Point, road: Road, info: Mapping[str, Any]) -> dic
             api.close()
         texts = {name: (folder / name).read_text(encoding="utf-8") for name in road.detector_files
                  if (folder / name).is_file()}
-        trips = (folder / TRIPINFO).read_text(encoding="utf-8") if (folder / TRIPINFO).is_file() else None
+        trips = read_tripinfo(tripinfo_file(cmd))
     flow = throughput(list(texts.values()), road.detectors, warmup) if road.detectors else \
         leaving_throughput(leaving, span, warmup)
     per_type: dict[str, list[float]] = {}
