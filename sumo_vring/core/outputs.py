@@ -69,10 +69,17 @@ def check_out(out: str | Path, *, folders: Iterable[str] = (), files: Iterable[s
     """Check that ``out`` can receive the sub-folders ``folders`` and files ``files``; create nothing.
 
     Raises :class:`OutputError` (one line) when ``out`` is an existing file, lies under a file, is not
-    writable, or when an entry that must be a folder (a file) exists as a file (a folder)."""
+    writable, or when an entry that must be a folder (a file) exists as a file (a folder), or when the
+    system cannot even look at it (a name too long)."""
     if str(out).strip() == "":           # Path("") would silently be the current folder
         raise OutputError(f"{flag} '': must name a folder")
-    out = Path(out)
+    try:
+        return _check_out(Path(out), folders, files, flag)
+    except OSError as exc:
+        raise OutputError(f"{flag} {str(out)!r}: cannot be used ({exc.strerror or exc})") from None
+
+
+def _check_out(out: Path, folders: Iterable[str], files: Iterable[str], flag: str) -> Path:
     if out.exists() and not out.is_dir():
         raise OutputError(f"{flag} {str(out)!r}: is an existing file, not a folder")
     probe = _nearest_existing(out.absolute())

@@ -159,3 +159,21 @@ SWEEP_CASES = [
 @pytest.mark.parametrize("args, pattern", [c[1:] for c in SWEEP_CASES], ids=[c[0] for c in SWEEP_CASES])
 def test_sweep_points_given_twice_or_in_conflict_are_refused(workdir, args, pattern):
     assert_refused("sweep", ["fig5-atc", *args, "--out", "new"], pattern, workdir)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# an --out name longer than the system allows (255 bytes a name): the system refuses even to look at it
+LONG = "a" * 300
+LONG_OUT_CASES = [
+    ("run", ["fig1a", "--out", f"{LONG}/x"]),
+    ("run", ["highway-onramp", "--set", "duration=1", "--out", LONG]),
+    ("sweep", ["fig1a", "--grid", "duration=1,2", "--out", LONG]),
+    ("energy", ["--out", LONG]),
+    ("analysis", ["chart", "--controller", "acc", "--ring", "--N", "5", "--out", LONG]),
+    ("study", ["highway-onramp", *SHORT_STUDY, "--out", LONG]),
+]
+
+
+@pytest.mark.parametrize("cli, args", LONG_OUT_CASES, ids=[f"{c}-{i}" for i, (c, _) in enumerate(LONG_OUT_CASES)])
+def test_an_out_name_too_long_is_one_line(workdir, cli, args):
+    assert_refused(cli, args, r"--out 'a{300}.*': cannot be used \(File name too long\)", workdir)
