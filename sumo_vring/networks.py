@@ -14,7 +14,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from sumo_vring.core.cli_common import OneLineParser, run_command
-from sumo_vring.core.errors import NetconvertError, NetworkError, OutputError
+from sumo_vring.core.errors import NetconvertError, NetworkError
 from sumo_vring.core.outputs import check_out, file_folder
 from sumo_vring.model.networks import (CIRCUMFERENCE_RANGE, LENGTH_RANGE, build_ring, build_straight,
                                        ring_geometry, straight_geometry)
@@ -48,11 +48,7 @@ def _out_folder(out: Path) -> Iterator[None]:
     if not stem:
         yield
         return
-    try:
-        check_out(out.parent, files=[stem + suffix for suffix in (*SOURCES, NET)])
-    except OSError as exc:                                            # e.g. a name too long
-        raise OutputError(f"--out {str(out)!r}: cannot write in the folder {str(out.parent)!r} "
-                          f"({exc.strerror or exc})") from None
+    check_out(out.parent, files=[stem + suffix for suffix in (*SOURCES, NET)])
     with file_folder(out):
         yield
 

@@ -76,7 +76,8 @@ def check_out(out: str | Path, *, folders: Iterable[str] = (), files: Iterable[s
     try:
         return _check_out(Path(out), folders, files, flag)
     except OSError as exc:
-        raise OutputError(f"{flag} {str(out)!r}: cannot be used ({exc.strerror or exc})") from None
+        what = f"{str(exc.filename)!r} " if exc.filename and str(exc.filename) != str(out) else ""
+        raise OutputError(f"{flag} {str(out)!r}: {what}cannot be used ({exc.strerror or exc})") from None
 
 
 def _check_out(out: Path, folders: Iterable[str], files: Iterable[str], flag: str) -> Path:

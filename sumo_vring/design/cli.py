@@ -118,8 +118,8 @@ def _check_out(path: str | None) -> Path | None:
     if not path.strip() or not path.endswith(".toml"):
         raise DesignError(f"--out {path!r}: must name a .toml file")
     out = Path(path)
+    check_out(out.parent if str(out.parent) else ".")
     try:
-        check_out(out.parent if str(out.parent) else ".")
         if out.exists() and not out.is_file():
             raise DesignError(f"--out {path!r}: exists and is not a regular file")
     except OSError as exc:                 # e.g. a name too long

@@ -55,7 +55,7 @@ DESIGN_OUT = [
     ("empty", "", r"--out '': must name a \.toml file"),
     ("name-too-long", "a" * 250 + ".toml", r"--out 'a+\.toml': cannot write in the folder '\.' \(File name too long"),
     ("name-far-too-long", "a" * 260 + ".toml", r"--out 'a+\.toml': cannot write in the folder '\.' \(File name too"),
-    ("folder-name-too-long", "a" * 260 + "/x.toml", r"--out 'a+/x\.toml': cannot write in the folder 'a+' \(File name"),
+    ("folder-name-too-long", "a" * 260 + "/x.toml", r"--out 'a+': cannot be used \(File name too long"),
 ]
 
 
@@ -107,8 +107,8 @@ NETWORKS_OUT = [
     ("a-folder", "adir.net.xml", r"--out '\.': 'adir\.net\.xml' exists and is not a regular file"),
     ("source-is-a-folder", "adir/r.net.xml", r"--out 'adir': 'adir/r\.nod\.xml' exists and is not a regular file"),
     ("name-too-long", "a" * 246 + ".net.xml", r"--out 'a+\.net\.xml': cannot write in the folder '\.' \(File name too"),
-    ("name-far-too-long", "a" * 260 + ".net.xml", r"--out 'a+\.net\.xml': cannot write in the folder '\.' \(File name"),
-    ("folder-name-too-long", "a" * 260 + "/x.net.xml", r"--out 'a+/x\.net\.xml': cannot write in the folder 'a+'"),
+    ("name-far-too-long", "a" * 260 + ".net.xml", r"--out '\.': 'a+\.nod\.xml' cannot be used \(File name too long"),
+    ("folder-name-too-long", "a" * 260 + "/x.net.xml", r"--out 'a+': cannot be used \(File name too long"),
 ]
 
 
