@@ -13,7 +13,6 @@ run goes on (``--record-every K`` keeps every K-th step and the last; summaries 
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 from pathlib import Path
 from typing import Sequence
@@ -80,8 +79,9 @@ def check_flags(args: argparse.Namespace) -> None:
         raise ScenarioError(f"--fcd: SUMO's FCD output needs --engine sumo (got --engine {args.engine})")
     if args.gui and args.engine != "sumo":
         raise ScenarioError(f"--gui: sumo-gui needs --engine sumo (got --engine {args.engine})")
-    if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise ScenarioError("--gui: no display (DISPLAY is not set): run headless without --gui, or under xvfb-run")
+    if args.gui:
+        from sumo_vring.core.display import check_display
+        check_display()
     if args.format == "parquet":
         from sumo_vring.io.export import has_parquet
         if not has_parquet():

@@ -106,9 +106,9 @@ def main(argv: Sequence[str] | None = None, read: Sequence[Reading] | ScenarioEr
                                 f"and closed ones in separate commands")
         if args.engine != "sumo":
             raise ScenarioError(f"--engine {args.engine}: open scenarios run in SUMO only (--engine sumo)")
-        if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            raise ScenarioError("--gui: no display (DISPLAY is not set): run headless without --gui, or under "
-                                "xvfb-run")
+        if args.gui:
+            from sumo_vring.core.display import check_display
+            check_display()
         scenarios = [open_from_raw(raw, base, args.overrides) for raw, base, _ in readings]
         names = [sc.name for sc in scenarios]
         if len(set(names)) != len(names):

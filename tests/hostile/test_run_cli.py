@@ -201,6 +201,18 @@ def test_gui_without_display_fails_at_once(workdir):
     assert snapshot(workdir) == before
 
 
+@pytest.mark.parametrize("scenario", ["fig5-atc", "highway-onramp-10"])
+def test_gui_with_a_display_nobody_serves_fails_at_once(workdir, scenario):
+    """DISPLAY names an X server that does not exist: sumo-gui could not open its window and TraCI would
+    start it again and again; refused before anything runs (a display number no test machine serves)."""
+    env = {**{k: v for k, v in os.environ.items() if k != "WAYLAND_DISPLAY"}, "DISPLAY": ":987"}
+    before = snapshot(workdir)
+    proc = subprocess.run(command("run", scenario, "--gui", "--out", "out"), cwd=workdir, env=env,
+                          capture_output=True, text=True, timeout=HANG)
+    assert_one_line(proc, r"--gui: no X server answers at DISPLAY = ':987'")
+    assert snapshot(workdir) == before
+
+
 def test_new_out_is_not_created_on_bad_input(workdir):
     assert_refused("run", ["fig5-atc", "--out", "new/deeper", "--set", "v_star=100"], r"v_star", workdir)
     assert not (workdir / "new").exists()
