@@ -293,6 +293,11 @@ def _choice(where: str, value: Any, allowed: tuple[str, ...]) -> str:
     return value
 
 
+def _in_demand(files: SumoFiles, vid: str) -> bool:
+    """Whether the route files' demand has a vehicle ``vid`` (a vehicle or trip id, or a flow's ``<id>.<n>``)."""
+    return vid in files.vehicle_ids or any(vid.startswith(f + ".") for f in files.flow_ids)
+
+
 def _type(i: int, entry: Any, files: SumoFiles, step: float, drawn_cav: bool = False) -> OpenType:
     """One [[types]] entry; ``drawn_cav``: the scenario has [roles], so a CAV entry's vType is the one drawn
     vehicles get (derived from each converted human's vType when the SUMO files do not declare it)."""
@@ -318,12 +323,17 @@ def _type(i: int, entry: Any, files: SumoFiles, step: float, drawn_cav: bool = F
         raise ScenarioError(f"{where}.vtype = {vtype!r}: no vehicle of the demand can have this vType (the "
                             f"route files' vehicles, trips and flows have: {can})")
     for vid in ids:
-        if vid not in files.vehicle_ids and not any(vid.startswith(f + ".") for f in files.flow_ids):
+        if not _in_demand(files, vid):
             raise ScenarioError(f"{where}.ids: no vehicle {vid!r} in the SUMO route files")
+    if len(set(ids)) != len(ids):
+        raise ScenarioError(f"{where}.ids: vehicle {next(x for x in ids if ids.count(x) > 1)!r} is listed twice")
     role = entry.pop("role", None)
     if role not in OPEN_ROLES:
         raise ScenarioError(f"{where}.role = {role!r}: must be one of {', '.join(OPEN_ROLES)}")
     connected = _connected(where, entry.pop("connected")) if "connected" in entry else Connected()
+    for vid in connected.ids:
+        if not _in_demand(files, vid):
+            raise ScenarioError(f"{where}.connected: no vehicle {vid!r} in the SUMO route files")
     safety = _choice(f"{where}.safety", entry.pop("safety", "none"), SAFETY)
     lane_change = _choice(f"{where}.lane_change", entry.pop("lane_change", "sumo"), LANE_CHANGE)
     history = _choice(f"{where}.history", entry.pop("history", "zero"), HISTORY)
@@ -450,6 +460,9 @@ def _roles(raw: Mapping[str, Any], types: tuple[OpenType, ...], files: SumoFiles
     per: dict[str, float] = {}
     if isinstance(cav, dict):
         names = {t.vtype for t in humans} | {m for t in humans for m in t.members}
+        if not cav:
+            raise ScenarioError(f"roles.cav = {{}}: names no vType: give a share in [0, 1] or {{ VTYPE = share }} "
+                                f"(allowed vTypes: {', '.join(sorted(names))})")
         for vt, p in cav.items():
             if vt not in names:
                 raise ScenarioError(f"roles.cav.{vt}: not the vType of an HV/CHV [[types]] entry or one of its "
@@ -495,10 +508,17 @@ def from_dict(raw: Mapping[str, Any], *, base_dir: Path | None = None) -> OpenSc
         raise ScenarioError("types: must list at least one [[types]] entry (the vehicles we drive)")
     types = tuple(_type(i, e, files, step, drawn_cav="roles" in raw) for i, e in enumerate(entries))
     seen: set[str] = set()
-    for t in types:
+    listed: dict[str, str] = {}
+    for i, t in enumerate(types):
         if t.vtype and t.vtype in seen:
             raise ScenarioError(f"types[{t.vtype}]: the vType is listed twice")
         seen.add(t.vtype)
+        for vid in t.ids:
+            where = f"types[{t.vtype or i}]"
+            if vid in listed:
+                raise ScenarioError(f"{where}.ids: vehicle {vid!r} is also in {listed[vid]}: a vehicle has one "
+                                    f"type entry")
+            listed[vid] = where
     roles = _roles(raw, types, files)
     derived = _derived_cav(types, roles, files)
     if any(t.role == "lead" for t in types) or "lead" in raw:

@@ -217,3 +217,23 @@ def test_open_scenario_fields_are_checked_as_in_closed_mode(tmp_path: Path, sett
     a name or description that is not a string, a range-policy key the shape does not use: one line, exit 2."""
     work = workdir(tmp_path)
     assert_refused("run", ["user.toml", "--out", "out", "--set", setting], pattern, work)
+
+
+EXTRA_TYPES = [
+    ('[[types]]\nids = ["f.0", "f.0"]\nrole = "AV"\nlaw = "acc"\n', r"types\[1\]\.ids: vehicle 'f\.0' is listed twice"),
+    ('[[types]]\nids = ["f.0"]\nrole = "AV"\nlaw = "acc"\n[[types]]\nids = ["f.0"]\nrole = "AV"\nlaw = "cc"\n',
+     r"types\[2\]\.ids: vehicle 'f\.0' is also in types\[1\]: a vehicle has one type entry"),
+    ('[[types]]\nids = ["f.1"]\nrole = "CAV"\nlaw = "atc"\nconnected = ["nope"]\n',
+     r"types\[1\]\.connected: no vehicle 'nope' in the SUMO route files"),
+    ('[[types]]\nvtype = "cav"\nrole = "CAV"\nlaw = "acc"\n[roles]\ncav = {}\n', r"roles\.cav = \{\}: names no vType"),
+]
+
+
+@pytest.mark.parametrize("extra, pattern", EXTRA_TYPES, ids=["twice-in-one", "in-two-entries", "connected-id",
+                                                              "roles-cav-empty"])
+def test_given_input_that_would_silently_do_nothing_is_one_line(tmp_path: Path, extra: str, pattern: str) -> None:
+    """A vehicle in two type entries (one would be ignored), a connected id no vehicle has (its term would
+    always be missing), an empty per-vType CAV share: refused, not ignored."""
+    work = workdir(tmp_path)
+    (work / "user.toml").write_text((work / "user.toml").read_text() + extra)
+    assert_refused("run", ["user.toml", "--out", "out"], pattern, work)
