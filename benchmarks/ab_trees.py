@@ -16,7 +16,8 @@ figure worker, count too; a failing run raises with its stderr). Writes nothing 
 instructions it executed (the process itself, not its children: SUMO in-process through libsumo counts, a
 figure worker or a ``sumo`` child does not). The count does not depend on the machine's load, so a change of a
 few per cent shows where wall and CPU times move by +-30 % from run to run (the count is not time: cache
-misses are not in it).
+misses are not in it). Under callgrind the command runs with ``SUMO_VRING_KERNEL=numpy`` (the numpy step and CSV
+writer: valgrind cannot execute the AVX-512 code the loops compiled for this processor may hold).
 """
 
 from __future__ import annotations
@@ -44,10 +45,10 @@ def run(folder: Path, command: list[str], out: Path) -> tuple[float, float, floa
 def instructions(folder: Path, command: list[str], out: Path) -> int:
     """The instructions callgrind counts for one run of ``command`` in ``folder`` (the process itself)."""
     argv = [part.replace("{out}", str(out)) for part in command]
+    env = {**os.environ, "PYTHONPATH": str(folder), "SUMO_VRING_KERNEL": "numpy"}
     with tempfile.TemporaryDirectory() as tmp:
         proc = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/cg.out", *argv],
-                              cwd=folder, env={**os.environ, "PYTHONPATH": str(folder)}, capture_output=True,
-                              text=True)
+                              cwd=folder, env=env, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(argv)} under callgrind: exit {proc.returncode}: {proc.stderr[-500:]}")
     return int(re.search(r"Collected : (\d+)", proc.stderr).group(1))

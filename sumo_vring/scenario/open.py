@@ -499,6 +499,7 @@ def from_dict(raw: Mapping[str, Any], *, base_dir: Path | None = None) -> OpenSc
     reject_unknown("scenario", raw, TOP_KEYS)
     name = check_identifier("scenario.name", checked_string("scenario.name", raw.get("name", "scenario")),
                             ScenarioError)
+    description = checked_string("scenario.description", raw.get("description", ""))
     files = read_files(sub_table(raw, "sumo"), base_dir)
     check_demand(files)
     step, duration, changes = _time_window(raw, files)
@@ -526,6 +527,6 @@ def from_dict(raw: Mapping[str, Any], *, base_dir: Path | None = None) -> OpenSc
     else:
         lead = LeadProfile()
     energy = make_checked(EnergyModel, "energy", sub_table(raw, "energy"))
-    return OpenScenario(name=name, description=checked_string("scenario.description", raw.get("description", "")), duration=duration, step=step,
+    return OpenScenario(name=name, description=description, duration=duration, step=step,
                         sumo=files, types=types, roles=roles, lead=lead, energy=energy, source=source,
                         begin=files.begin, record=record, changes=tuple(changes), derived_cav=derived)
