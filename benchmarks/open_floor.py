@@ -11,8 +11,14 @@ from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from sumo_vring.core.threads import one_blas_thread  # noqa: E402
+
+one_blas_thread()   # as run_scenario.py does before numpy's import: the floor pays no more than the run
+
+import numpy as np  # noqa: E402
 
 
 def main(argv: list[str]) -> None:

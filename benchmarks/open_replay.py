@@ -31,10 +31,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from sumo_vring.core.threads import one_blas_thread  # noqa: E402
+
+one_blas_thread()   # as run_scenario.py does before numpy's import: the floor pays no more than the run
+
+import numpy as np  # noqa: E402
 
 LOGGED_VEHICLE = ("setType", "setSpeedMode", "setLaneChangeMode")
 LOGGED_VTYPE = ("copy", "setColor")

@@ -94,6 +94,8 @@ def captured_stderr() -> Iterator[Any]:
         finally:
             os.dup2(saved, 2)
             os.close(saved)
+
+
 def items_at(items: list[str], idx: np.ndarray) -> list[str]:
     """``[items[i] for i in idx]`` for increasing indices ``idx`` (np.flatnonzero's), without a numpy scalar per
     item (all of them: a copy of ``items``)."""
