@@ -94,7 +94,7 @@ def _redirected_copy(file: str, folder: Path | None, prefix: str, *, additional:
     includes = []
     for j, inc in enumerate(el for el in root.iter("include") if el.get("href")):
         target = str(Path(file).parent / inc.get("href"))   # an absolute href stays itself
-        if target in chain + (file,):   # an include cycle: SUMO reports it
+        if target in chain + (file,):   # an include cycle: refused when the scenario was read
             continue
         got = _redirected_copy(target, folder, f"{prefix}{j}-", additional=additional, chain=chain + (file,))
         includes.append((inc, got, got != target))

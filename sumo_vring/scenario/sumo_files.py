@@ -107,6 +107,23 @@ def _parse_xml(where: str, file: str) -> ET.Element:
         raise ScenarioError(f"{where}: {file!r} is not readable SUMO XML: {exc}") from None
 
 
+def _check_includes(file: str, root: ET.Element, chain: tuple[str, ...] = ()) -> None:
+    """Every file ``file`` ``<include>``s (resolved beside it, as SUMO does) exists and is XML, and none
+    includes itself through the others (SUMO 1.28 crashes on an include cycle); one line naming the include."""
+    here = str(Path(file).resolve())
+    for inc in root.iter("include"):
+        href = inc.get("href")
+        if not href:
+            continue
+        target = Path(file).parent / href
+        where = f"sumo: {Path(file).name}: include {href!r}"
+        if str(target.resolve()) in chain + (here,):
+            raise ScenarioError(f"{where}: an include cycle ({target.name} includes itself)")
+        if not target.is_file():
+            raise ScenarioError(f"{where}: file does not exist ({target})")
+        _check_includes(str(target), _parse_xml(where, str(target)), chain + (here,))
+
+
 def _files_of(value: str) -> list[str]:
     return [x for x in value.replace(",", " ").split() if x]
 
@@ -224,6 +241,7 @@ def _declarations(files: SumoFiles) -> SumoFiles:
     routes_writing: set[str] = set()
     for file in files.routes + files.additional:
         root = _parse_xml("sumo route/additional file", file)
+        _check_includes(file, root)
         for el in root.iter():
             tag = el.tag
             if (tag == "include" or tag == "param" and el.get("key") in WRITTEN_STR) and file in files.routes:

@@ -237,3 +237,26 @@ def test_given_input_that_would_silently_do_nothing_is_one_line(tmp_path: Path, 
     work = workdir(tmp_path)
     (work / "user.toml").write_text((work / "user.toml").read_text() + extra)
     assert_refused("run", ["user.toml", "--out", "out"], pattern, work)
+
+
+BAD_INCLUDES = [
+    ({"outer.add.xml": '<additional><include href="nope.add.xml"/></additional>'},
+     r"sumo: outer\.add\.xml: include 'nope\.add\.xml': file does not exist"),
+    ({"outer.add.xml": '<additional><include href="outer.add.xml"/></additional>'},
+     r"sumo: outer\.add\.xml: include 'outer\.add\.xml': an include cycle \(outer\.add\.xml includes itself\)"),
+    ({"outer.add.xml": '<additional><include href="b.add.xml"/></additional>',
+      "b.add.xml": '<additional><include href="outer.add.xml"/></additional>'},
+     r"sumo: b\.add\.xml: include 'outer\.add\.xml': an include cycle \(outer\.add\.xml includes itself\)"),
+    ({"outer.add.xml": '<additional><include href="g.txt"/></additional>', "g.txt": "garbage"},
+     r"include 'g\.txt': '.*g\.txt' is not readable SUMO XML"),
+]
+
+
+@pytest.mark.parametrize("files, pattern", BAD_INCLUDES, ids=["missing", "itself", "cycle", "not-xml"])
+def test_a_bad_include_is_one_line_before_sumo_starts(tmp_path: Path, files, pattern) -> None:
+    """An included file that does not exist or is not XML, and an include cycle (on which SUMO 1.28
+    crashes): one line naming the file and the include, before anything runs."""
+    work = workdir(tmp_path, adds='<additional-files value="outer.add.xml"/>')
+    for name, text in files.items():
+        (work / name).write_text(text)
+    assert_refused("run", ["user.toml", "--out", "out"], pattern, work)
