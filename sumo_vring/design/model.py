@@ -133,7 +133,10 @@ def parse_speeds(text: str, v_max: float) -> tuple[float, ...]:
     for v in values:
         if not math.isfinite(v) or not 0.0 < v < v_max:
             raise DesignError(f"{flag}: {v:g} is outside (0, {v_max:g}) m/s (the humans' v_max)")
-    return tuple(sorted(set(float(v) for v in values)))
+    if len(set(values)) != len(values):                   # as the sweep's and the study's axes refuse it
+        raise DesignError(f"{flag}: {next(v for v in values if values.count(v) > 1):g} is given twice: give "
+                          f"each speed once")
+    return tuple(sorted(float(v) for v in values))
 
 
 def probe_speeds(sc, duration: float, v_max: float) -> tuple[tuple[float, ...], str]:

@@ -183,10 +183,11 @@ def study_key(key: str) -> bool:
 def check_swept_or_fixed(axes: Sequence[Axis], overrides: Sequence[str]) -> None:
     """A key is swept (--grid) or fixed (--set), not both: the grid's values would replace the --set's (as the
     sweep refuses it); so is a --set inside a swept key (``--set cav.connected.behind`` with ``--grid
-    cav.connected``)."""
+    cav.connected``) or around it (``--set cav.connected={...}`` with ``--grid cav.connected.behind``)."""
     fixed = [item.split("=", 1)[0].strip() for item in overrides]
     for a in axes:
-        both = next((k for k in fixed if k == a.key or k.startswith(f"{a.key}.")), None)
+        both = next((k for k in fixed if k == a.key or k.startswith(f"{a.key}.") or a.key.startswith(f"{k}.")),
+                    None)
         if both is not None:
             raise StudyError(f"--grid {a.key} and --set {both}: the key is both swept and fixed: give one of them")
 

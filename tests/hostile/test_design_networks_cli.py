@@ -148,6 +148,7 @@ SPEEDS = [
     ("step-nan", "1:29:nan", r"--speeds 1:29:nan: must be V1,V2,\.\.\. or LO:HI:STEP"),
     ("step-inf", "1:29:inf", r"--speeds 1:29:inf: must be V1,V2,\.\.\. or LO:HI:STEP"),
     ("start-above-stop", "29:1:1", r"--speeds 29:1:1: must be V1,V2,\.\.\. or LO:HI:STEP \(LO <= HI"),
+    ("twice", "20,25,20", r"--speeds 20,25,20: 20 is given twice: give each speed once"),
 ]
 
 

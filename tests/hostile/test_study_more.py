@@ -143,6 +143,8 @@ REFUSED = [
      r"--grid cav\.h_go and --set cav\.h_go: the key is both swept and fixed"),
     ("swept-and-fixed-inside", ["--grid", "cav.connected=1,2", "--set", "cav.connected.behind=3"],
      r"--grid cav\.connected and --set cav\.connected\.behind: the key is both swept and fixed"),
+    ("swept-and-fixed-around", ["--grid", "cav.connected.behind=1,2", "--set", "cav.connected={behind=1}"],
+     r"--grid cav\.connected\.behind and --set cav\.connected: the key is both swept and fixed"),
 ]
 
 
