@@ -671,6 +671,16 @@ class OpenLoop:
         printed = self.stderr.read().decode("utf-8", errors="replace")
         return sumo_error(self.sc.sumo, exc, when, printed)
 
+    def _refuse_start_errors(self, when: str) -> None:
+        """An ``Error:`` SUMO printed while starting (an invalid option value, e.g. ``--collision.action
+        explode``): the ``sumo`` binary quits on it, libsumo runs on with a default; refused as SUMO's one line."""
+        self.stderr.flush()
+        self.stderr.seek(0)
+        printed = self.stderr.read().decode("utf-8", errors="replace")
+        self.stderr.seek(0, os.SEEK_END)
+        if any(line.startswith("Error:") for line in printed.splitlines()):
+            raise sumo_error(self.sc.sumo, RuntimeError(""), when, printed)
+
     def run(self, cmd: list[str], cwd: Path | None = None) -> OpenResult:
         """Start SUMO with ``cmd``, step it ``sc.n_steps`` times, close it; SUMO's start and insertion errors
         are one-line ScenarioErrors naming the file and element (:func:`sumo_error`). ``cwd``: the working
@@ -704,6 +714,7 @@ class OpenLoop:
         except Exception as exc:
             raise self._sumo_failed(exc, when) from None
         try:
+            self._refuse_start_errors(when)
             self._derive_cav_types()
             self.lane_leaders = not lateral_resolution(api)
             self.walks.all_lanes = tuple(api.lane.getIDList())

@@ -62,6 +62,9 @@ BROKEN = [
                                       r"maxSpeed 40 m/s"),
     ({"depart": 'departPos="500"'}, r"sumo: r\.rou\.xml: flow 'f': departPos = 500 m is beyond edge 'up' \(100 m"),
     ({"depart": 'departLane="2"'}, r"sumo: r\.rou\.xml: flow 'f': departLane = 2: edge 'up' has 1 lane"),
+    # the sumo binary quits on an invalid option value; libsumo prints the same Error: and would run on
+    ({"args": 'args = ["--collision.action", "explode"]'},
+     r"^run_scenario\.py: error: sumo: SUMO refused it at start: Invalid collision\.action 'explode'"),
 ]
 
 
