@@ -178,9 +178,14 @@ def file_folder(out: Path, flag: str = "--out") -> Iterator[Path]:
             with signals_deferred():   # a Ctrl-C here must not leave the probe behind
                 os.unlink(temporary_beside(out))
         except OSError as exc:
-            raise OutputError(f"{flag} {str(out)!r}: cannot write in the folder {str(out.parent)!r} "
-                              f"({exc.strerror or exc})") from None
+            raise unwritable(out, exc, flag) from None
         yield out.parent
+
+
+def unwritable(out: Path, exc: OSError, flag: str = "--out") -> OutputError:
+    """The one line of an output file ``out`` whose folder cannot take it (``exc``: what the system said)."""
+    return OutputError(f"{flag} {str(out)!r}: cannot write in the folder {str(out.parent)!r} "
+                       f"({exc.strerror or exc})")
 
 
 def _swap_into_place(tmp: Path, final: Path) -> None:

@@ -12,7 +12,7 @@ from controllers import registry
 from sumo_vring.core.atomic import atomic_write
 from sumo_vring.core.cli_common import OneLineParser, run_command
 from sumo_vring.core.errors import DesignError
-from sumo_vring.core.outputs import check_out, file_folder
+from sumo_vring.core.outputs import check_out, file_folder, unwritable
 from sumo_vring.design import model, search
 from sumo_vring.scenario.open import Connected
 
@@ -123,13 +123,8 @@ def _check_out(path: str | None) -> Path | None:
         if out.exists() and not out.is_file():
             raise DesignError(f"--out {path!r}: exists and is not a regular file")
     except OSError as exc:                 # e.g. a name too long
-        raise _unwritable(out, exc) from None
+        raise unwritable(out, exc) from None
     return out
-
-
-def _unwritable(out: Path, exc: OSError) -> DesignError:
-    """The one line of an ``--out`` whose folder cannot take the file (``exc``: what the check met)."""
-    return DesignError(f"--out {str(out)!r}: cannot write in the folder {str(out.parent)!r} ({exc.strerror or exc})")
 
 
 def _toml_value(v: Any) -> str:
@@ -274,7 +269,7 @@ def _body(args: argparse.Namespace) -> int:
 
 
 def _design(args: argparse.Namespace, out: Path | None) -> int:
-    """The design and its report; ``out``: checked by :func:`_check_out` and :func:`_out_folder`."""
+    """The design and its report; ``out``: checked by :func:`_check_out`, its folder made by ``file_folder``."""
     if args.probe is not None and (not math.isfinite(args.probe) or args.probe <= 0):
         raise DesignError(f"--probe {args.probe:g}: must be > 0 s (the length of the run that measures speeds)")
     sc = model.load(args.scenario, args.overrides)

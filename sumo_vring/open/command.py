@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 from sumo_vring.scenario.open import OpenScenario
 
@@ -63,17 +64,14 @@ def sumo_command(sc: OpenScenario, folder: Path | None, *, fcd: bool = False, em
 def user_outputs(sc: OpenScenario) -> set[str]:
     """The output options (long names) the scenario's configuration and ``[sumo] args`` set."""
     from sumo_vring.open.files import redirected_outputs
-    from sumo_vring.scenario.sumo_options import lookup, writes_file
-    names = {name[2:] for name in redirected_outputs(sc.sumo.config, None)[::2]} if sc.sumo.config else set()
-    for token in sc.sumo.args:
-        opt = lookup(token) if token.startswith("-") else None
-        if opt is not None and writes_file(opt):
-            names.add(opt.name)
-    return names
+    from sumo_vring.scenario.sumo_options import parse_args, writes_file
+    names = set(extra_names(redirected_outputs(sc.sumo.config, None))) if sc.sumo.config else set()
+    return names | {opt.name for opt, _ in parse_args(sc.sumo.args) if writes_file(opt)}
 
 
-def extra_names(extra: tuple[str, ...]) -> list[str]:
-    """The option names of extra command-line items (a benchmark's or study's own options)."""
+def extra_names(extra: Sequence[str]) -> list[str]:
+    """The long names of the options in command-line items (``--name value``, ``--name=value``): a
+    benchmark's or study's own options, or a whole SUMO command line."""
     return [x.lstrip("-").split("=", 1)[0] for x in extra if x.startswith("--")]
 
 

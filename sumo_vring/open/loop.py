@@ -666,18 +666,20 @@ class OpenLoop:
         """SUMO's error as one line naming the file and element (exit 2; the run folder is removed)."""
         if not is_sumo_error(exc):
             return exc
-        self.stderr.flush()
-        self.stderr.seek(0)
-        printed = self.stderr.read().decode("utf-8", errors="replace")
-        return sumo_error(self.sc.sumo, exc, when, printed)
+        return sumo_error(self.sc.sumo, exc, when, self._printed())
 
-    def _refuse_start_errors(self, when: str) -> None:
-        """An ``Error:`` SUMO printed while starting (an invalid option value, e.g. ``--collision.action
-        explode``): the ``sumo`` binary quits on it, libsumo runs on with a default; refused as SUMO's one line."""
+    def _printed(self) -> str:
+        """What SUMO has printed to the captured stderr so far (further output is appended after it)."""
         self.stderr.flush()
         self.stderr.seek(0)
         printed = self.stderr.read().decode("utf-8", errors="replace")
         self.stderr.seek(0, os.SEEK_END)
+        return printed
+
+    def _refuse_start_errors(self, when: str) -> None:
+        """An ``Error:`` SUMO printed while starting (an invalid option value, e.g. ``--collision.action
+        explode``): the ``sumo`` binary quits on it, libsumo runs on with a default; refused as SUMO's one line."""
+        printed = self._printed()
         if any(line.startswith("Error:") for line in printed.splitlines()):
             raise sumo_error(self.sc.sumo, RuntimeError(""), when, printed)
 

@@ -251,18 +251,14 @@ def _outputs(folder: Path, emissions: bool) -> tuple[tuple[str, str], ...]:
     return extra + ((("device.emissions.probability", "1"),) if emissions else ())
 
 
-def _option_names(cmd: Sequence[str]) -> set[str]:
-    """The long names of the options a SUMO command line sets (``--name value``, ``--name=value``)."""
-    return {t[2:].split("=", 1)[0] for t in cmd if t.startswith("--")}
-
-
 def study_options(cmd: Sequence[str], folder: Path, emissions: bool) -> list[str]:
     """What the study adds to the SUMO command line ``cmd`` (the user's configuration and ``[sumo] args``,
     their outputs already redirected into ``folder``): each of :func:`_outputs` the command does not set yet.
     SUMO quits on an option given twice, so one the user set stays theirs: a ``tripinfo-output`` of the
     configuration or of ``[sumo] args`` is written where the command sends it (``folder``, under its own
     name) and is the file the study reads (:func:`tripinfo_file`)."""
-    have = _option_names(cmd)
+    from sumo_vring.open.command import extra_names
+    have = set(extra_names(cmd))
     return [x for name, value in _outputs(folder, emissions) if name not in have for x in (f"--{name}", value)]
 
 
