@@ -49,6 +49,7 @@ from pathlib import Path
 
 from sumo_vring.core.errors import NetconvertError, NetworkError
 from sumo_vring.core.sumo_home import netconvert_binary
+from sumo_vring.model import netxml
 
 LANE_WIDTH = 3.2  #: lane width [m], SUMO's default
 PRECISION = 6  #: digits after the decimal point in the written network (1e-6 m)
@@ -153,52 +154,52 @@ def edge_index(geometry: RingGeometry | StraightGeometry, lane_id: str) -> int:
 
 def _read_chain(net_file: Path | str):
     """Follow the single-lane path from the first normal edge; return (edges, lanes, lengths, closed)."""
-    import sumolib  # heavy import, only needed here
-
-    net = sumolib.net.readNet(str(net_file), withInternal=True)
-    normal = [e for e in net.getEdges(withInternal=False)]
+    net = netxml.read_net(net_file, with_internal=True)
+    normal = net.normal_edges()
     if not normal:
         raise NetworkError(f"{net_file}: no edges")
     for e in normal:
-        if e.getLaneNumber() != 1:
-            raise NetworkError(f"{net_file}: edge {e.getID()!r} has {e.getLaneNumber()} lanes, expected 1")
-    ids = {e.getID() for e in normal}
-    if "E0" in ids:
-        first = net.getEdge("E0")
+        if len(e.lanes) != 1:
+            raise NetworkError(f"{net_file}: edge {e.id!r} has {len(e.lanes)} lanes, expected 1")
+    if "E0" in net.edges and net.edges["E0"].is_normal:
+        first = net.edges["E0"]
     else:  # no E0: a straight road starts at the edge nobody drives into; otherwise take the smallest id
-        heads = [e for e in normal if not e.getIncoming()]
-        first = heads[0] if heads else min(normal, key=lambda e: e.getID())
+        heads = [e for e in normal if not e.incoming]
+        first = heads[0] if heads else min(normal, key=lambda e: e.id)
 
     edges: list[str] = []
     lanes: list[str] = []
     lengths: list[float] = []
-    lane = first.getLane(0)
+    lane = first.lanes[0]
     closed = False
-    for _ in range(10 * len(net.getEdges(withInternal=True)) + 10):
-        if not lane.getID().startswith(":"):
-            if lane.getEdge().getID() == first.getID() and edges:
+    for _ in range(10 * len(net.edges) + 10):
+        edge = net.lane_edge[lane]
+        if not lane.startswith(":"):
+            if edge == first.id and edges:
                 closed = True
                 break
-            edges.append(lane.getEdge().getID())
-        lanes.append(lane.getID())
-        lengths.append(lane.getLength())
-        outgoing = lane.getOutgoing()
+            edges.append(edge)
+        lanes.append(lane)
+        lengths.append(net.lane_length[lane])
+        outgoing = net.lane_outgoing[lane]
         if not outgoing:
             break
         if len(outgoing) != 1:
-            raise NetworkError(f"{net_file}: lane {lane.getID()!r} has {len(outgoing)} successors, expected 1")
+            raise NetworkError(f"{net_file}: lane {lane!r} has {len(outgoing)} successors, expected 1")
         conn = outgoing[0]
-        via = conn.getViaLaneID()
-        lane = net.getLane(via) if via else conn.getToLane()
+        lane = conn.via if conn.via else conn.to_lane
+        if lane not in net.lane_edge:
+            raise NetworkError(f"{net_file}: lane {conn.from_lane!r} leads to lane {lane!r}, which the network "
+                               f"does not have")
     else:
-        raise NetworkError(f"{net_file}: the lane path from {first.getID()!r} neither ends nor closes")
+        raise NetworkError(f"{net_file}: the lane path from {first.id!r} neither ends nor closes")
     if len(edges) != len(normal):
-        raise NetworkError(f"{net_file}: the path from {first.getID()!r} visits {len(edges)} of {len(normal)} edges")
+        raise NetworkError(f"{net_file}: the path from {first.id!r} visits {len(edges)} of {len(normal)} edges")
     return tuple(edges), tuple(lanes), tuple(lengths), closed
 
 
 def ring_geometry(net_file: Path | str) -> RingGeometry:
-    """Read a single-lane ring network (all lanes, internal ones included) with sumolib."""
+    """Read a single-lane ring network (all lanes, internal ones included)."""
     edges, lanes, lengths, closed = _read_chain(net_file)
     if not closed:
         raise NetworkError(f"{net_file}: not a ring, the path from {edges[0]!r} ends at {edges[-1]!r}")
@@ -206,7 +207,7 @@ def ring_geometry(net_file: Path | str) -> RingGeometry:
 
 
 def straight_geometry(net_file: Path | str) -> StraightGeometry:
-    """Read a single-lane straight (open) road network with sumolib."""
+    """Read a single-lane straight (open) road network."""
     edges, lanes, lengths, closed = _read_chain(net_file)
     if closed:
         raise NetworkError(f"{net_file}: a ring, not a straight road")

@@ -3,8 +3,8 @@
 :func:`read_files` reads the ``[sumo]`` table: the ``.sumocfg`` (its input files, its time window
 ``<begin>``/``<end>``/``<step-length>``, its ``step-method.ballistic``), the route and additional files (the
 vTypes and vTypeDistributions they declare, their routes, vehicles, trips and flows) and checks ``args`` against
-SUMO's option list (:mod:`sumo_vring.scenario.sumo_options`). :func:`check_demand` then checks with sumolib
-what SUMO would otherwise refuse only once running (each a one-line :class:`ScenarioError` naming the file,
+SUMO's option list (:mod:`sumo_vring.scenario.sumo_options`). :func:`check_demand` then checks on the network's
+road graph (:mod:`sumo_vring.model.netxml`) what SUMO would otherwise refuse only once running (each a one-line :class:`ScenarioError` naming the file,
 the element and the reason): a route whose consecutive edges are not connected, a trip or flow with no path
 from ``from`` to ``to``, an undeclared ``type`` or ``route``, a ``departLane`` the edge lacks, a ``departPos``
 beyond the edge, a ``departSpeed`` above the vType's ``maxSpeed``. The run and the study call the same
@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from sumo_vring.core.errors import ScenarioError
+from sumo_vring.model import netxml
 from sumo_vring.scenario.sumo_options import WRITTEN_STR
 from sumo_vring.scenario.tables import reject_unknown
 
@@ -102,8 +103,8 @@ def _path(where: str, value: Any, base: Path | None, what: str) -> str:
 
 def _parse_xml(where: str, file: str) -> ET.Element:
     try:
-        return ET.parse(file).getroot()
-    except (ET.ParseError, OSError) as exc:
+        return netxml.parse(file)   # gzip-compressed or not, as SUMO reads them
+    except (ET.ParseError, OSError, EOFError) as exc:
         raise ScenarioError(f"{where}: {file!r} is not readable SUMO XML: {exc}") from None
 
 
@@ -224,9 +225,9 @@ def read_files(table: dict[str, Any], base: Path | None) -> SumoFiles:
 
 def _declarations(files: SumoFiles) -> SumoFiles:
     """``files`` with what its route and additional files declare; edges named but absent from the network
-    are refused here (the cheap check, before sumolib reads the network)."""
+    are refused here (the cheap check, before the road graph is built)."""
     net_root = _parse_xml("sumo net", files.net)
-    edges = {e.get("id") for e in net_root.iter("edge") if e.get("function") != "internal"}
+    edges = {e.get("id") for e in net_root.iter("edge") if e.get("function", "") == ""}   # normal ones
     if not edges:
         raise ScenarioError(f"sumo net {files.net!r}: has no edges")
     vtypes: set[str] = set(BUILTIN_VTYPES)
@@ -306,11 +307,10 @@ def _number(text: str | None) -> float | None:
 
 def check_demand(files: SumoFiles) -> None:
     """What SUMO would refuse or silently change once running, refused now (see the module docstring)."""
-    import sumolib
     try:
-        net = sumolib.net.readNet(files.net, withInternal=False)
-    except Exception as exc:   # sumolib raises whatever its XML parser does
-        raise ScenarioError(f"sumo net {Path(files.net).name}: sumolib cannot read it: {exc}") from None
+        net = netxml.read_net(files.net, with_internal=False)
+    except (ValueError, OSError, EOFError, ET.ParseError) as exc:
+        raise ScenarioError(f"sumo net {Path(files.net).name}: not a readable SUMO network: {exc}") from None
     for rid, edges in files.routes_by_id.items():
         where = Path(files.route_files[rid]).name if rid in files.route_files else "routeDistribution"
         _check_connected(net, edges, lambda reason: ScenarioError(f"sumo: {where}: route {rid!r}: {reason}"))
@@ -330,32 +330,32 @@ def check_demand(files: SumoFiles) -> None:
             for a, b in zip(stops, stops[1:]):
                 key = (a, b)
                 if key not in paths:
-                    path, _ = net.getShortestPath(net.getEdge(a), net.getEdge(b))
-                    paths[key] = path is not None
+                    paths[key] = net.reachable(a, b)
                 if not paths[key]:
                     raise _refuse(d, f"no path from edge {a!r} to edge {b!r} in {Path(files.net).name} (SUMO: "
                                      f"\"has no valid route\")")
             edges = (d.attrs["from"],)
         if edges:
-            _check_depart(files, net.getEdge(edges[0]), d)
+            _check_depart(files, net, edges[0], d)
 
 
-def _check_connected(net, edges: tuple[str, ...], error) -> None:
+def _check_connected(net: netxml.Net, edges: tuple[str, ...], error) -> None:
     for a, b in zip(edges, edges[1:]):
-        if net.getEdge(b) not in net.getEdge(a).getOutgoing():
+        if b not in net.edges[a].outgoing:
             raise error(f"edge {b!r} does not follow edge {a!r}: the network has no connection from {a!r} to "
                         f"{b!r} (SUMO: \"has no valid route\")")
 
 
-def _check_depart(files: SumoFiles, edge, d: Demand) -> None:
-    lanes = edge.getLanes()
+def _check_depart(files: SumoFiles, net: netxml.Net, edge_id: str, d: Demand) -> None:
+    lanes = net.edges[edge_id].lanes
+    length = net.edge_length(edge_id)
     lane = d.attrs.get("departLane")
     if lane is not None and lane.isdigit() and int(lane) >= len(lanes):
-        raise _refuse(d, f"departLane = {lane}: edge {edge.getID()!r} has {len(lanes)} lane(s) (0 to "
+        raise _refuse(d, f"departLane = {lane}: edge {edge_id!r} has {len(lanes)} lane(s) (0 to "
                          f"{len(lanes) - 1})")
     pos = _number(d.attrs.get("departPos"))
-    if pos is not None and not -edge.getLength() <= pos <= edge.getLength():
-        raise _refuse(d, f"departPos = {pos:g} m is beyond edge {edge.getID()!r} ({edge.getLength():g} m long; "
+    if pos is not None and not -length <= pos <= length:
+        raise _refuse(d, f"departPos = {pos:g} m is beyond edge {edge_id!r} ({length:g} m long; "
                          f"SUMO would insert it elsewhere)")
     speed = _number(d.attrs.get("departSpeed"))
     if speed is not None:
