@@ -8,6 +8,7 @@ written into it."""
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import sys
 from collections.abc import Iterator, Sequence
@@ -23,6 +24,14 @@ PROG = "python -m sumo_vring.networks"
 NET, SOURCES = ".net.xml", (".nod.xml", ".edg.xml")
 
 
+def net_path(text: str) -> Path:
+    """``--out``: a file name ending in .net.xml (argparse's ``type``: an empty name is refused as given, not
+    as Path's ".")."""
+    if not Path(text).name.endswith(NET) or Path(text).name == NET:
+        raise argparse.ArgumentTypeError(f"must be a file name ending in {NET}, got {text!r}")
+    return Path(text)
+
+
 def parser() -> OneLineParser:
     p = OneLineParser(prog=PROG, description="Build a single-lane ring or straight SUMO network with netconvert.")
     sub = p.add_subparsers(dest="kind", required=True, parser_class=OneLineParser)
@@ -36,18 +45,15 @@ def parser() -> OneLineParser:
                           help=f"road length [m], in [{LENGTH_RANGE[0]:g}, {LENGTH_RANGE[1]:g}]")
     for s in (ring, straight):
         s.add_argument("--speed", type=float, default=50.0, help="lane speed limit [m/s] (default 50)")
-        s.add_argument("--out", type=Path, required=True, help="output FILE.net.xml")
+        s.add_argument("--out", type=net_path, required=True, help="output FILE.net.xml")
     return p
 
 
 @contextlib.contextmanager
 def _out_folder(out: Path) -> Iterator[None]:
-    """Check ``--out`` and make its folder (see the module docstring); OutputError, one line, nothing left. A
-    name not ending in .net.xml is left to the builder, which refuses it before writing anything."""
-    stem = out.name[: -len(NET)] if out.name.endswith(NET) else ""
-    if not stem:
-        yield
-        return
+    """Check ``--out`` (a name ending in .net.xml, :func:`net_path`) and make its folder (see the module
+    docstring); OutputError, one line, nothing left."""
+    stem = out.name[: -len(NET)]
     check_out(out.parent, files=[stem + suffix for suffix in (*SOURCES, NET)])
     with file_folder(out):
         yield

@@ -172,6 +172,18 @@ def test_cli_bad_input_exits_2_with_one_line_and_no_file(tmp_path, argv, name):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("out", ["", "x.txt", ".net.xml", "sub/.net.xml"])
+def test_cli_out_not_a_net_file_name_names_out(tmp_path, out):
+    """An --out that is no NAME.net.xml, the empty name among them (argparse's Path would make it '.'), is one
+    line naming --out and the name as given; nothing is made."""
+    proc = subprocess.run([sys.executable, "-m", "sumo_vring.networks", "ring", "--circumference", "300",
+                           "--out", out], cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--out" in lines[0] and repr(out) in lines[0], proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
 # ------------------------------------------------------------------------------------------------
 # driving in libsumo
 

@@ -21,10 +21,34 @@ def current_umask() -> int:
     return mask
 
 
+#: the random characters tempfile.mkstemp puts between prefix and suffix
+RANDOM_CHARS = 8
+
+
+def name_max(folder: Path) -> int:
+    """The longest file name ``folder``'s file system takes [bytes] (255 where it does not say)."""
+    try:
+        return os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        return 255
+
+
+def hidden_prefix(folder: Path, stem: str, suffix: str = "") -> str:
+    """``.<stem>.``, the stem shortened so that prefix, tempfile's random characters and ``suffix`` fit in one
+    file name of ``folder``."""
+    room = name_max(folder) - len(os.fsencode(suffix)) - 2 - RANDOM_CHARS
+    while stem and len(os.fsencode(stem)) > room:
+        stem = stem[:-1]
+    return f".{stem}."
+
+
 def temporary_beside(path: Path) -> Path:
     """A new empty file beside ``path``, hidden, with its suffix (so savefig / np.savez pick the same format):
-    ``.<stem>.<random><suffix>``, readable only by its owner until :func:`publish_mode`."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    ``.<stem>.<random><suffix>``, readable only by its owner until :func:`publish_mode`. The stem is shortened
+    where the whole would exceed the folder's longest file name (a ``path`` whose own name fits must not fail
+    on its temporary one)."""
+    fd, tmp = tempfile.mkstemp(prefix=hidden_prefix(path.parent, path.stem, path.suffix), suffix=path.suffix,
+                               dir=path.parent)
     os.close(fd)
     return Path(tmp)
 

@@ -170,11 +170,13 @@ def file_folder(out: Path, flag: str = "--out") -> Iterator[Path]:
     """The folder of the output file ``out``, made now (removed again on leaving when nothing was written into
     it) and proven able to take a file: a temporary file is made and removed there, so a folder where even root
     cannot create one (/proc, /sys) or a name too long is one line (OutputError) before any work is done."""
-    from sumo_vring.core.atomic import temporary_beside
+    from sumo_vring.core.atomic import name_max, temporary_beside
     from sumo_vring.core.cli_common import signals_deferred
     with OutputRoot(out.parent, flag) as root:
         try:
             root.ensure()
+            if len(os.fsencode(out.name)) > name_max(out.parent):
+                raise OSError(errno.ENAMETOOLONG, os.strerror(errno.ENAMETOOLONG), str(out))
             with signals_deferred():   # a Ctrl-C here must not leave the probe behind
                 os.unlink(temporary_beside(out))
         except OSError as exc:

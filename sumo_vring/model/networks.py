@@ -47,6 +47,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from sumo_vring.core.atomic import hidden_prefix
 from sumo_vring.core.errors import NetconvertError, NetworkError
 from sumo_vring.core.sumo_home import netconvert_binary
 from sumo_vring.model import netxml
@@ -276,7 +277,7 @@ def _workspace(out: Path):
     out = Path(out)
     stem = _stem(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out.parent, prefix=f".{stem}.") as tmp:
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=hidden_prefix(out.parent, stem)) as tmp:
         yield Path(tmp), stem
 
 

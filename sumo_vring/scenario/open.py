@@ -413,7 +413,7 @@ def _time_window(raw: Mapping[str, Any], files: SumoFiles) -> tuple[float, float
                 else f"SUMO's default {SUMO_DEFAULT_STEP:g} s ({cfg} sets no step-length)")
         changes.append(f"step {step:g} s replaces {said}")
     if "duration" in raw:
-        duration = checked_number("scenario.duration", raw["duration"])
+        duration = checked_number("scenario.duration", raw["duration"], hi=DURATION_MAX)
         if files.end is None:
             changes.append(f"end {files.begin + duration:g} s (duration {duration:g} s; {cfg} sets no <end>)")
         elif files.begin + duration != files.end:
@@ -423,11 +423,9 @@ def _time_window(raw: Mapping[str, Any], files: SumoFiles) -> tuple[float, float
         if files.end <= files.begin:
             raise ScenarioError(f"sumo.config: {cfg}'s <end> {files.end:g} s is not after its <begin> "
                                 f"{files.begin:g} s")
-        duration = checked_number("scenario.duration", files.end - files.begin)
+        duration = checked_number("scenario.duration", files.end - files.begin, hi=DURATION_MAX)
     else:
         raise ScenarioError(f"scenario.duration: {cfg} sets no <end>: give duration (s) in the scenario file")
-    if duration > DURATION_MAX:
-        raise ScenarioError(f"scenario.duration = {duration!r}: must be in (0, {DURATION_MAX:g}] s in open mode")
     k = duration / step
     if round(k) < 1:
         raise ScenarioError(f"scenario.duration = {duration:g}: must be at least one step ({step:g} s)")

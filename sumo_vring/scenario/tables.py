@@ -20,11 +20,12 @@ def reject_unknown(where: str, table: Mapping[str, Any], allowed: Iterable[str])
             raise ScenarioError(f"{where}: unknown key {key!r}: allowed keys are {', '.join(allowed)}")
 
 
-def checked_number(where: str, value: Any) -> float:
-    """A top-level number checked against its LIMITS entry (``where`` = "scenario.<key>")."""
+def checked_number(where: str, value: Any, *, hi: float | None = None) -> float:
+    """A top-level number checked against its LIMITS entry (``where`` = "scenario.<key>"), ``hi`` a lower
+    upper bound where the mode sets one (the open mode's duration)."""
     owner, name = where.rsplit(".", 1)
     try:
-        check_limit(owner, name, value)
+        check_limit(owner, name, value, hi=hi)
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
     return float(value)

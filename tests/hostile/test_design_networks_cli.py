@@ -53,7 +53,7 @@ DESIGN_OUT = [
     ("a-folder", "adir.toml", r"--out 'adir\.toml': exists and is not a regular file"),
     ("a-folder-no-suffix", "adir", r"--out 'adir': must name a \.toml file"),
     ("empty", "", r"--out '': must name a \.toml file"),
-    ("name-too-long", "a" * 250 + ".toml", r"--out 'a+\.toml': cannot write in the folder '\.' \(File name too long"),
+    ("name-too-long", "a" * 251 + ".toml", r"--out 'a+\.toml': cannot write in the folder '\.' \(File name too long"),
     ("name-far-too-long", "a" * 260 + ".toml", r"--out 'a+\.toml': cannot write in the folder '\.' \(File name too"),
     ("folder-name-too-long", "a" * 260 + "/x.toml", r"--out 'a+': cannot be used \(File name too long"),
 ]
@@ -91,6 +91,15 @@ def test_design_valid_relative_out_with_dotdot_is_written(workdir):
     assert not leftovers(workdir)
 
 
+def test_design_out_of_the_longest_name_is_written(workdir):
+    """A name of 255 bytes, the most the file system takes: its temporary file beside it has a shorter stem."""
+    name = "a" * 250 + ".toml"
+    result = run("design", *FAST, "--out", name, cwd=workdir)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert tomllib.loads((workdir / name).read_text())["types"]
+    assert not [p for p in workdir.iterdir() if p.name.startswith(".")]
+
+
 # ---- defect 2: the networks command's --out --------------------------------------------------------------
 
 def _sources_folder(workdir: Path) -> None:
@@ -106,7 +115,7 @@ NETWORKS_OUT = [
     ("deep-under-a-file", "a_file/sub/x.net.xml", r"--out 'a_file/sub': '.*a_file' is a file"),
     ("a-folder", "adir.net.xml", r"--out '\.': 'adir\.net\.xml' exists and is not a regular file"),
     ("source-is-a-folder", "adir/r.net.xml", r"--out 'adir': 'adir/r\.nod\.xml' exists and is not a regular file"),
-    ("name-too-long", "a" * 246 + ".net.xml", r"--out 'a+\.net\.xml': cannot write in the folder '\.' \(File name too"),
+    ("name-too-long", "a" * 248 + ".net.xml", r"--out '\.': 'a+\.nod\.xml' cannot be used \(File name too long"),
     ("name-far-too-long", "a" * 260 + ".net.xml", r"--out '\.': 'a+\.nod\.xml' cannot be used \(File name too long"),
     ("folder-name-too-long", "a" * 260 + "/x.net.xml", r"--out 'a+': cannot be used \(File name too long"),
 ]
@@ -121,6 +130,17 @@ def test_networks_bad_out_is_one_line_and_nothing_written(workdir, out, pattern)
     _no_temporary_in("/proc")
     _no_temporary_in("/sys")
     assert not Path("/proc/new").exists()
+
+
+def test_networks_out_of_the_longest_name_is_written(workdir):
+    """NAME.net.xml with NAME.nod.xml and NAME.edg.xml of 255 bytes each: netconvert's temporary folder beside
+    them has a shorter name."""
+    stem = "a" * 247
+    result = run("networks", *RING, "--out", stem + ".net.xml", cwd=workdir)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert sorted(p.name for p in workdir.iterdir() if p.name.startswith(stem)) == \
+        [stem + x for x in (".edg.xml", ".net.xml", ".nod.xml")]
+    assert not [p for p in workdir.iterdir() if p.name.startswith(".")]
 
 
 def test_networks_bad_input_after_out_leaves_no_new_out_folder(workdir):

@@ -208,6 +208,8 @@ SCENARIO_FIELDS = [
     ("step=0.0005", r"scenario\.step = 0\.0005: must be a whole number of milliseconds"),
     ("step=0.0015", r"scenario\.step = 0\.0015: must be a whole number of milliseconds"),
     ("duration=1e-12", r"scenario\.duration = 1e-12: must be at least one step \(0\.1 s\)"),
+    ("duration=abc", r"scenario\.duration = 'abc': must be a finite number in \(0, 86400\] s"),   # the open range
+    ("duration=1e5", r"scenario\.duration = 100000\.0: must be in \(0, 86400\] s"),
     ("name=5", r"scenario\.name = 5: must be a string"),
     ("description=[1]", r"scenario\.description = \[1\]: must be a string"),
     ("car.kappa=0.5", r"types\[car\]\.kappa = 0\.5: only used with shape = 'idm'"),
