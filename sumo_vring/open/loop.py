@@ -71,7 +71,7 @@ from sumo_vring.open.result import OpenResult, TypeStats
 from sumo_vring.open.rows import RowRecorder
 from sumo_vring.open.slots import EdgeOf, Lengths, Slots
 from sumo_vring.scenario.open import LOOKAHEAD, RANGE_MAX, OpenScenario, OpenType
-from sumo_vring.scenario.sumo_files import is_sumo_error, sumo_error
+from sumo_vring.scenario.sumo_files import SumoFiles, is_sumo_error, sumo_error
 
 #: speed below which a vehicle counts as stopped [m/s] (a stop: a fall below it from above it)
 STOP_SPEED = 0.1
@@ -94,6 +94,24 @@ def captured_stderr() -> Iterator[Any]:
         finally:
             os.dup2(saved, 2)
             os.close(saved)
+
+
+def printed_so_far(capture: Any) -> str:
+    """What SUMO has printed to a :func:`captured_stderr` so far (further output is appended after it)."""
+    capture.flush()
+    capture.seek(0)
+    printed = capture.read().decode("utf-8", errors="replace")
+    capture.seek(0, os.SEEK_END)
+    return printed
+
+
+def refuse_start_errors(files: SumoFiles, capture: Any, when: str) -> None:
+    """An ``Error:`` SUMO printed to ``capture`` while starting (an invalid option value, e.g.
+    ``--collision.action explode``): the ``sumo`` binary quits on it, libsumo runs on with a default; refused
+    as SUMO's one line (:func:`sumo_error`)."""
+    printed = printed_so_far(capture)
+    if any(line.startswith("Error:") for line in printed.splitlines()):
+        raise sumo_error(files, RuntimeError(""), when, printed)
 
 
 def items_at(items: list[str], idx: np.ndarray) -> list[str]:
@@ -669,19 +687,7 @@ class OpenLoop:
         return sumo_error(self.sc.sumo, exc, when, self._printed())
 
     def _printed(self) -> str:
-        """What SUMO has printed to the captured stderr so far (further output is appended after it)."""
-        self.stderr.flush()
-        self.stderr.seek(0)
-        printed = self.stderr.read().decode("utf-8", errors="replace")
-        self.stderr.seek(0, os.SEEK_END)
-        return printed
-
-    def _refuse_start_errors(self, when: str) -> None:
-        """An ``Error:`` SUMO printed while starting (an invalid option value, e.g. ``--collision.action
-        explode``): the ``sumo`` binary quits on it, libsumo runs on with a default; refused as SUMO's one line."""
-        printed = self._printed()
-        if any(line.startswith("Error:") for line in printed.splitlines()):
-            raise sumo_error(self.sc.sumo, RuntimeError(""), when, printed)
+        return printed_so_far(self.stderr)
 
     def run(self, cmd: list[str], cwd: Path | None = None) -> OpenResult:
         """Start SUMO with ``cmd``, step it ``sc.n_steps`` times, close it; SUMO's start and insertion errors
@@ -716,7 +722,7 @@ class OpenLoop:
         except Exception as exc:
             raise self._sumo_failed(exc, when) from None
         try:
-            self._refuse_start_errors(when)
+            refuse_start_errors(self.sc.sumo, self.stderr, when)
             self._derive_cav_types()
             self.lane_leaders = not lateral_resolution(api)
             self.walks.all_lanes = tuple(api.lane.getIDList())

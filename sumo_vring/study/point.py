@@ -355,14 +355,21 @@ def run_as_written(sc, point: Point, road: Road, info: Mapping[str, Any]) -> dic
     columns computed from our records (speed_std, energy_per_km) stay empty."""
     import libsumo as api
     warmup = float(info.get("warmup", 0.0))
-    from sumo_vring.open.loop import working_directory
-    with _scratch(info, point) as tmp, working_directory(Path(tmp).absolute()):
+    from sumo_vring.open.loop import captured_stderr, printed_so_far, refuse_start_errors, working_directory
+    from sumo_vring.scenario.sumo_files import is_sumo_error, sumo_error
+    with _scratch(info, point) as tmp, working_directory(Path(tmp).absolute()), captured_stderr() as err:
         folder = Path(tmp).absolute()   # SUMO runs in it (files no option names land there)
         cmd = as_written_command(sc, folder, point.seed, bool(info.get("emissions")))
-        api.start(cmd)
+        try:
+            api.start(cmd)
+        except Exception as exc:   # as an open run's: SUMO's reason, one line
+            if is_sumo_error(exc):
+                raise sumo_error(sc.sumo, exc, "at start", printed_so_far(err)) from None
+            raise
         last = road.edges[-1]
         collisions, teleports, leaving = 0, 0, []
         try:
+            refuse_start_errors(sc.sumo, err, "at start")
             t0 = api.simulation.getTime()
             end = t0 + sc.duration
             before: set[str] = set()

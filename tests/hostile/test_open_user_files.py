@@ -97,6 +97,17 @@ def test_the_study_refuses_the_same_broken_files(tmp_path: Path) -> None:
                    r"route 'r': edge 'down' does not follow edge 'up'", work, timeout=1800)
 
 
+def test_the_study_refuses_what_sumo_refuses_at_start(tmp_path: Path) -> None:
+    """An option value SUMO prints an Error: for while starting: libsumo would run on with a default, in the
+    study's as-written run (plain libsumo, SUMO driving) as in its controlled ones: one line, exit 2."""
+    work = workdir(tmp_path, args='args = ["--collision.action", "explode"]')
+    with open(work / "user.toml", "a") as handle:
+        handle.write('[[types]]\nvtype = "cav"\nrole = "CAV"\nlaw = "acc"\n[roles]\ncav = 0.0\n')
+    assert_refused("study", ["user.toml", "--penetration", "0", "--seeds", "1", "--no-progress", "--out", "s"],
+                   r"^sumo_vring\.study: error: sumo: SUMO refused it at start: Invalid collision\.action 'explode'",
+                   work, timeout=1800)
+
+
 def test_every_output_option_of_sumos_list_is_redirected() -> None:
     """Every option SUMO's own list marks as writing a file (not a hand list) goes into the run folder under
     its base name; the decision covers logs and save options too."""
