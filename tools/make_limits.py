@@ -130,10 +130,11 @@ Checked before SUMO starts (one line naming the file and the element, or the opt
 - Every option that writes a file, by SUMO's list (its `output` and `report` sections, every `*-output`, the
   `save-*` options), whether in `args` or in the `.sumocfg`, and every `file`/`dest`/`output` attribute of an
   additional file, is redirected into the run folder under its base name: nothing is written elsewhere.
-- On the network's road graph (read as sumolib reads it, `sumo_vring/model/netxml.py`): a route whose consecutive edges are not connected, a trip or flow with no path between its
-  `from`, `via` and `to` edges, a `type` or `route` declared nowhere, a `vTypeDistribution` naming an
-  undeclared vType, a `departLane` the edge lacks, a `departPos` beyond the edge, a `departSpeed` above the
-  vType's `maxSpeed`; a `[[types]]` vType that no vehicle of the demand can have.
+- On the network's road graph (read as sumolib reads it, `sumo_vring/model/netxml.py`): a route whose
+  consecutive edges are not connected, a trip or flow with no path between its `from`, `via` and `to` edges,
+  a `type` or `route` declared nowhere, a `vTypeDistribution` naming an undeclared vType, a `departLane` the
+  edge lacks, a `departPos` beyond the edge, a `departSpeed` above the vType's `maxSpeed`; a `[[types]]`
+  vType that no vehicle of the demand can have.
 - What SUMO still refuses at start or at an insertion is one line with SUMO's own reason and the file and
   element it names (exit 2, the run folder removed).
 - `duration` (else the configuration's `<end>` - `<begin>`) must be a whole number of steps; a configuration

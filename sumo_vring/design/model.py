@@ -151,11 +151,13 @@ def probe_speeds(sc, duration: float, v_max: float) -> tuple[tuple[float, ...], 
         res = OpenLoop(probe, record=True).run(sumo_command(probe, Path(tmp)))
     rows = res.rows
     if not rows or rows["time"].size == 0:
-        raise DesignError(f"scenario {sc.name}: no human vehicle drove in {duration:g} s: give a longer --probe, or --speeds")
+        raise DesignError(f"scenario {sc.name}: no human vehicle drove in {duration:g} s: give a longer --probe, "
+                          f"or --speeds")
     human = np.isin(rows["role"].astype(str), HUMAN_ROLES)
     speeds = rows["speed"][human].astype(float)
     if speeds.size == 0:
-        raise DesignError(f"scenario {sc.name}: no human vehicle drove in {duration:g} s: give a longer --probe, or --speeds")
+        raise DesignError(f"scenario {sc.name}: no human vehicle drove in {duration:g} s: give a longer --probe, "
+                          f"or --speeds")
     q = np.quantile(speeds, SPEED_QUANTILES)
     q = np.clip(q, SPEED_EDGE, v_max - SPEED_EDGE)
     how = (f"the humans' speeds of a {duration:g} s run at 0 % CAVs ({speeds.size} samples), quantiles "
