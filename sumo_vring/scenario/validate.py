@@ -389,7 +389,7 @@ def _check_network_file(net_file: str, kind: Any) -> None:
         reader(net_file)
     except networks.NetworkError as exc:
         raise ScenarioError(f"network.file: {exc}") from None
-    except Exception as exc:  # sumolib's XML parser: not a network at all
+    except Exception as exc:  # the XML parser (netxml): not a network at all
         raise ScenarioError(f"network.file = {net_file!r}: not a readable SUMO network "
                             f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'parse error'})") from None
 
