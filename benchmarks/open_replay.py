@@ -18,9 +18,10 @@ Each replay prints the seconds spent inside ``simulationStep`` (``sumo_step=``);
 build and sum a list of N floats between the steps (a few MB of memory touched, as a loop's own work does).
 
 ``split`` records the scenario once, then alternates, ``--repeats`` times: the open loop itself (as
-``run_scenario.py`` runs it, every row recorded), which prints the seconds inside ``simulationStep`` and the
-rest of its steps; the replay with ``--leaders``; and the replay with ``--busy 100000``. Printed: the medians,
-i.e. how much of the run's cost shows up inside SUMO's own step (the same traffic and commands in each).
+``run_scenario.py`` runs it, every row recorded), which prints the seconds inside ``simulationStep``, the
+rest of its steps and the CPU seconds of writing its ``trajectories.csv`` afterwards; the replay with
+``--leaders``; and the replay with ``--busy 100000``. Printed: the medians, i.e. how much of the run's cost
+shows up inside SUMO's own step (the same traffic and commands in each), and what its file costs after it.
 """
 
 from __future__ import annotations
@@ -167,9 +168,14 @@ def replay(log_path: Path, leaders: bool, busy: int = 0) -> None:
 
 
 def run_split(scenario: str, duration: float) -> None:
-    """The open loop on ``scenario`` (every row recorded, nothing written): the seconds inside simulationStep
-    and the rest of its steps, printed as ``sumo_step=`` and ``ours=``."""
+    """The open loop on ``scenario`` (every row recorded): the seconds inside simulationStep and the rest of its
+    steps, printed as ``sumo_step=`` and ``ours=``; then the CPU seconds of writing its trajectories.csv into a
+    temporary folder as ``run_scenario.py`` writes it (``export=``), and the rows (``rows=``)."""
+    import tempfile
+    import time
+
     import libsumo
+    from sumo_vring.open import export
     from sumo_vring.open.command import sumo_command
     from sumo_vring.open.loop import OpenLoop
     from sumo_vring.scenario.open import load_open
@@ -178,7 +184,12 @@ def run_split(scenario: str, duration: float) -> None:
     if res.status != "ok":
         raise SystemExit(f"the run ended {res.status}")
     sumo = float(res.sumo_step_times.sum())
-    print(f"sumo_step={sumo:.3f} ours={float(res.step_times.sum()) - sumo:.3f}")
+    with tempfile.TemporaryDirectory() as tmp:
+        tick = time.process_time()
+        export.write_trajectories(res, Path(tmp) / "trajectories.csv")
+        written = time.process_time() - tick
+    print(f"sumo_step={sumo:.3f} ours={float(res.step_times.sum()) - sumo:.3f} export={written:.3f} "
+          f"rows={res.rows['time'].size}")
 
 
 def split(scenario: str, duration: float, repeats: int) -> None:
@@ -204,6 +215,8 @@ def split(scenario: str, duration: float, repeats: int) -> None:
         med = {k: statistics.median(r[k] for r in got) for k in got[0]}
         each = " ".join(f"{r['sumo_step']:.2f}" for r in got)
         rest = f", the rest of its steps {med['ours']:.2f} s" if "ours" in med else ""
+        if "export" in med:
+            rest += f", then trajectories.csv {med['export']:.2f} s of CPU ({med['rows']:.0f} rows)"
         print(f"  {name:12s} inside simulationStep {med['sumo_step']:.2f} s ({each}){rest}")
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
