@@ -74,22 +74,23 @@ def test_gzip_compressed_network_reads_as_the_plain_one(tmp_path):
     assert straight_geometry(packed) == straight_geometry(plain)
 
 
-def test_connection_to_a_missing_edge_or_lane_is_a_value_error(tmp_path):
+def _ring_with(tmp_path: Path, old: str, new: str) -> Path:
+    """The shipped ring's network with the first ``old`` replaced by ``new``."""
     text = (REPO / "networks" / "ring.net.xml").read_text()
+    assert old in text
     bad = tmp_path / "bad.net.xml"
-    bad.write_text(text.replace('<connection from="E0" to="E1"', '<connection from="E0" to="E9"', 1))
-    assert bad.read_text() != text
+    bad.write_text(text.replace(old, new, 1))
+    return bad
+
+
+def test_connection_to_a_missing_edge_or_lane_is_a_value_error(tmp_path):
     with pytest.raises(ValueError, match="no edge 'E9'"):
-        netxml.read_net(bad, with_internal=True)
-    bad.write_text(text.replace('fromLane="0"', 'fromLane="3"', 1))
+        netxml.read_net(_ring_with(tmp_path, '<connection from="E0" to="E1"', '<connection from="E0" to="E9"'),
+                        with_internal=True)
     with pytest.raises(ValueError, match="has no lane '3'"):
-        netxml.read_net(bad, with_internal=True)
+        netxml.read_net(_ring_with(tmp_path, 'fromLane="0"', 'fromLane="3"'), with_internal=True)
 
 
 def test_a_lane_path_into_nowhere_is_a_network_error(tmp_path):
-    text = (REPO / "networks" / "ring.net.xml").read_text()
-    bad = tmp_path / "bad.net.xml"
-    bad.write_text(text.replace('via=":', 'via=":missing', 1))
-    assert bad.read_text() != text
     with pytest.raises(NetworkError, match="does not have"):
-        ring_geometry(bad)
+        ring_geometry(_ring_with(tmp_path, 'via=":', 'via=":missing'))
