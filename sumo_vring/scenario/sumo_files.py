@@ -1,16 +1,16 @@
 """A user's SUMO files, read and checked before SUMO starts (open scenarios, docs/open-world.md).
 
 :func:`read_files` reads the ``[sumo]`` table: the ``.sumocfg`` (its input files, its time window
-``<begin>``/``<end>``/``<step-length>``, its ``step-method.ballistic``), the route and additional files (the
-vTypes and vTypeDistributions they declare, their routes, vehicles, trips and flows) and checks ``args`` against
-SUMO's option list (:mod:`sumo_vring.scenario.sumo_options`). :func:`check_demand` then checks on the
-network's road graph (:mod:`sumo_vring.model.netxml`) what SUMO would otherwise refuse only once running (each
-a one-line :class:`ScenarioError` naming the file, the element and the reason): a route whose consecutive
-edges are not connected, a trip or flow with no path from ``from`` to ``to``, an undeclared ``type`` or
-``route``, a ``departLane`` the edge lacks, a ``departPos`` beyond the edge, a ``departSpeed`` above the
-vType's ``maxSpeed``. The run and the study call the same
-functions (through :func:`sumo_vring.scenario.open.from_dict`). What SUMO still raises at start or insertion is
-turned into one line by :func:`sumo_error` (the file and element found from the element id in SUMO's message).
+``<begin>``/``<end>``/``<step-length>``, its ``step-method.ballistic``), the route and additional files (the vTypes
+and vTypeDistributions they declare, their routes, vehicles, trips and flows) and checks ``args`` against SUMO's
+option list (:mod:`sumo_vring.scenario.sumo_options`). :func:`check_demand` then checks on the network's road graph
+(:mod:`sumo_vring.model.netxml`) what SUMO would otherwise refuse only once running (each a one-line
+:class:`ScenarioError` naming the file, the element and the reason): a route whose consecutive edges are not
+connected, a trip or flow with no path from ``from`` to ``to``, an undeclared ``type`` or ``route``, a
+``departLane`` the edge lacks, a ``departPos`` beyond the edge, a ``departSpeed`` above the vType's ``maxSpeed``.
+The run and the study call the same functions (through :func:`sumo_vring.scenario.open.from_dict`). What SUMO still
+raises at start or insertion is turned into one line by :func:`sumo_error` (the file and element found from the
+element id in SUMO's message).
 """
 
 from __future__ import annotations
