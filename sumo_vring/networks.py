@@ -17,7 +17,7 @@ from pathlib import Path
 from sumo_vring.core.cli_common import OneLineParser, run_command
 from sumo_vring.core.errors import NetconvertError, NetworkError
 from sumo_vring.core.outputs import check_out, file_folder
-from sumo_vring.model.networks import (CIRCUMFERENCE_RANGE, LENGTH_RANGE, build_ring, build_straight,
+from sumo_vring.model.networks import (CIRCUMFERENCE_RANGE, LENGTH_RANGE, build_ring, build_straight, net_stem,
                                        ring_geometry, straight_geometry)
 
 PROG = "python -m sumo_vring.networks"
@@ -25,10 +25,12 @@ NET, SOURCES = ".net.xml", (".nod.xml", ".edg.xml")
 
 
 def net_path(text: str) -> Path:
-    """``--out``: a file name ending in .net.xml (argparse's ``type``: an empty name is refused as given, not
-    as Path's ".")."""
-    if not Path(text).name.endswith(NET) or Path(text).name == NET:
-        raise argparse.ArgumentTypeError(f"must be a file name ending in {NET}, got {text!r}")
+    """``--out``: a file name ending in .net.xml (:func:`~sumo_vring.model.networks.net_stem`; argparse's
+    ``type``: an empty name is refused as given, not as Path's ".")."""
+    try:
+        net_stem(Path(text))
+    except NetworkError:
+        raise argparse.ArgumentTypeError(f"must be a file name ending in {NET}, got {text!r}") from None
     return Path(text)
 
 
@@ -53,7 +55,7 @@ def parser() -> OneLineParser:
 def _out_folder(out: Path) -> Iterator[None]:
     """Check ``--out`` (a name ending in .net.xml, :func:`net_path`) and make its folder (see the module
     docstring); OutputError, one line, nothing left."""
-    stem = out.name[: -len(NET)]
+    stem = net_stem(out)
     check_out(out.parent, files=[stem + suffix for suffix in (*SOURCES, NET)])
     with file_folder(out):
         yield

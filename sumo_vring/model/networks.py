@@ -250,7 +250,8 @@ def _check(name: str, value, lo, hi, unit: str = "") -> None:
         raise NetworkError(f"{name} must be in [{lo:g}, {hi:g}]{u}, got {value!r}")
 
 
-def _stem(out: Path) -> str:
+def net_stem(out: Path) -> str:
+    """NAME of an output path ``out`` = .../NAME.net.xml; NetworkError for any other name."""
     if not out.name.endswith(".net.xml") or out.name == ".net.xml":
         raise NetworkError(f"out must be a file name ending in .net.xml, got {str(out)!r}")
     return out.name[: -len(".net.xml")]
@@ -275,7 +276,7 @@ def _netconvert(workdir: Path, stem: str) -> None:
 def _workspace(out: Path):
     """(temporary folder beside ``out``, file stem): netconvert works there, nothing reaches ``out`` on error."""
     out = Path(out)
-    stem = _stem(out)
+    stem = net_stem(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out.parent, prefix=hidden_prefix(out.parent, stem)) as tmp:
         yield Path(tmp), stem

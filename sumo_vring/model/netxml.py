@@ -88,11 +88,11 @@ def parse(file: str | os.PathLike) -> ET.Element:
     return ET.parse(file).getroot()
 
 
-def read_net(file: str | os.PathLike, *, with_internal: bool) -> Net:
-    """``file``'s road graph (see the module docstring). A connection naming an edge or lane the network does
-    not have raises ValueError; an unreadable file ET.ParseError or OSError (a broken gzip stream: OSError or
-    EOFError)."""
-    root = parse(file)
+def read_net(source: str | os.PathLike | ET.Element, *, with_internal: bool) -> Net:
+    """The road graph (see the module docstring) of a network file, or of its root element already parsed
+    (:func:`parse`). A connection naming an edge or lane the network does not have raises ValueError; an
+    unreadable file ET.ParseError or OSError (a broken gzip stream: OSError or EOFError)."""
+    root = source if isinstance(source, ET.Element) else parse(source)
     net = Net()
     skipped: set[str] = set()   # edges not read: their connections are not either
     for el in root.iter("edge"):

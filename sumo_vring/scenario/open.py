@@ -29,7 +29,7 @@ from sumo_vring.core.outputs import check_identifier
 from sumo_vring.scenario.load import parse_value
 from sumo_vring.scenario.parts import Body, LeadProfile
 from sumo_vring.scenario.reader import read_scenario
-from sumo_vring.scenario.sumo_files import SUMO_DEFAULT_STEP, SumoFiles, check_demand, read_files
+from sumo_vring.scenario.sumo_files import SUMO_DEFAULT_STEP, SumoFiles, read_files
 from sumo_vring.scenario.tables import (SHAPE_KEYS, build_law, check_shape_keys, checked_number, checked_step,
                                        checked_string, make_checked, reject_unknown, sub_table)
 
@@ -498,8 +498,7 @@ def from_dict(raw: Mapping[str, Any], *, base_dir: Path | None = None) -> OpenSc
     name = check_identifier("scenario.name", checked_string("scenario.name", raw.get("name", "scenario")),
                             ScenarioError)
     description = checked_string("scenario.description", raw.get("description", ""))
-    files = read_files(sub_table(raw, "sumo"), base_dir)
-    check_demand(files)
+    files = read_files(sub_table(raw, "sumo"), base_dir)   # and sumo_files.check_demand
     step, duration, changes = _time_window(raw, files)
     record = _choice("scenario.record", raw.get("record", "all"), RECORD)
     entries = raw.get("types")

@@ -3,10 +3,10 @@
 :func:`read_files` reads the ``[sumo]`` table: the ``.sumocfg`` (its input files, its time window
 ``<begin>``/``<end>``/``<step-length>``, its ``step-method.ballistic``), the route and additional files (the vTypes
 and vTypeDistributions they declare, their routes, vehicles, trips and flows) and checks ``args`` against SUMO's
-option list (:mod:`sumo_vring.scenario.sumo_options`). :func:`check_demand` then checks on the network's road graph
-(:mod:`sumo_vring.model.netxml`) what SUMO would otherwise refuse only once running (each a one-line
-:class:`ScenarioError` naming the file, the element and the reason): a route whose consecutive edges are not
-connected, a trip or flow with no path from ``from`` to ``to``, an undeclared ``type`` or ``route``, a
+option list (:mod:`sumo_vring.scenario.sumo_options`), then calls :func:`check_demand`, which checks on the
+network's road graph (:mod:`sumo_vring.model.netxml`) what SUMO would otherwise refuse only once running (each a
+one-line :class:`ScenarioError` naming the file, the element and the reason): a route whose consecutive edges are
+not connected, a trip or flow with no path from ``from`` to ``to``, an undeclared ``type`` or ``route``, a
 ``departLane`` the edge lacks, a ``departPos`` beyond the edge, a ``departSpeed`` above the vType's ``maxSpeed``.
 The run and the study call the same functions (through :func:`sumo_vring.scenario.open.from_dict`). What SUMO still
 raises at start or insertion is turned into one line by :func:`sumo_error` (the file and element found from the
@@ -218,16 +218,18 @@ def read_files(table: dict[str, Any], base: Path | None) -> SumoFiles:
     ballistic = _is_true(options.get("step-method.ballistic", "false"))
     if "step-method.ballistic" in parsed:
         ballistic = parsed["step-method.ballistic"] is None or _is_true(parsed["step-method.ballistic"])
-    return _declarations(SumoFiles(config=config, net=net, routes=tuple(routes), additional=tuple(additional),
-                                   args=tuple(args), vtypes=frozenset(), vehicle_ids=frozenset(),
-                                   flow_ids=frozenset(), begin=begin, end=end, step_length=step_length,
-                                   ballistic=ballistic))
+    net_root = _parse_xml("sumo net", net)   # parsed once: the declared edges, then the road graph
+    files = _declarations(SumoFiles(config=config, net=net, routes=tuple(routes), additional=tuple(additional),
+                                    args=tuple(args), vtypes=frozenset(), vehicle_ids=frozenset(),
+                                    flow_ids=frozenset(), begin=begin, end=end, step_length=step_length,
+                                    ballistic=ballistic), net_root)
+    check_demand(files, net_root)
+    return files
 
 
-def _declarations(files: SumoFiles) -> SumoFiles:
+def _declarations(files: SumoFiles, net_root: ET.Element) -> SumoFiles:
     """``files`` with what its route and additional files declare; edges named but absent from the network
-    are refused here (the cheap check, before the road graph is built)."""
-    net_root = _parse_xml("sumo net", files.net)
+    (``net_root``: its parsed XML) are refused here (the cheap check, before the road graph is built)."""
     edges = {e.get("id") for e in net_root.iter("edge") if e.get("function", "") == ""}   # normal ones
     if not edges:
         raise ScenarioError(f"sumo net {files.net!r}: has no edges")
@@ -306,10 +308,11 @@ def _number(text: str | None) -> float | None:
     return x if x is not None and math.isfinite(x) else None
 
 
-def check_demand(files: SumoFiles) -> None:
-    """What SUMO would refuse or silently change once running, refused now (see the module docstring)."""
+def check_demand(files: SumoFiles, net_root: ET.Element | None = None) -> None:
+    """What SUMO would refuse or silently change once running, refused now (see the module docstring);
+    ``net_root``: the network's parsed XML where the caller has it (else the file is read)."""
     try:
-        net = netxml.read_net(files.net, with_internal=False)
+        net = netxml.read_net(files.net if net_root is None else net_root, with_internal=False)
     except (ValueError, OSError, EOFError, ET.ParseError) as exc:
         raise ScenarioError(f"sumo net {Path(files.net).name}: not a readable SUMO network: {exc}") from None
     for rid, edges in files.routes_by_id.items():
